@@ -1,0 +1,149 @@
+"""A thin, read-only accessor layer over the MuJoCo plant (dm_control ``Physics``).
+
+Controllers never see this class: the runner reads the measurable state from it and hands the
+controller plain arrays. Conventions (DESIGN §1, §7):
+
+* ``q = [X, Y, θ]``: base position in the world plane [m] and yaw [rad], θ in (-π, π].
+* ``q̇`` in the world frame. MuJoCo's free-joint ``qvel[0:3]`` is the world-frame linear velocity
+  and ``qvel[3:6]`` the angular velocity *in the body frame*; the yaw rate is the world z
+  component of the latter rotated to the world frame.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless: never try to open an X display
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from dm_control import mujoco as dm_mujoco  # noqa: E402
+
+from omni_mj.constants import WHEEL_RADIUS  # noqa: E402
+from omni_mj.plant import WHEEL_NAMES  # noqa: E402
+
+
+class OmniPhysics(dm_mujoco.Physics):
+    """dm_control ``Physics`` of the omni4 scene with named, read-only accessors.
+
+    Build it with :meth:`from_mj_model` (``OmniPhysics.from_mj_model(plant.load_model(...))``).
+    Every accessor returns a new array (never a view into ``mjData``).
+    """
+
+    @classmethod
+    def from_mj_model(cls, model: mujoco.MjModel) -> OmniPhysics:
+        """Wrap a compiled ``mujoco.MjModel`` (dm_control's ``from_model`` wants its wrapper)."""
+        return cls.from_model(dm_mujoco.wrapper.MjModel(model))
+
+    _ids_cache: dict[str, np.ndarray] | None = None
+
+    def _ids(self) -> dict[str, np.ndarray]:
+        if self._ids_cache is None:
+            m = self.model.ptr
+            joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{w}_joint") for w in WHEEL_NAMES]
+            self._ids_cache = {
+                "base": np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")]),
+                "wheel_body": np.array(
+                    [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, w) for w in WHEEL_NAMES]
+                ),
+                "wheel_qpos": np.array([m.jnt_qposadr[j] for j in joints]),
+                "wheel_dof": np.array([m.jnt_dofadr[j] for j in joints]),
+                "actuator": np.array(
+                    [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, w) for w in WHEEL_NAMES]
+                ),
+            }
+        return self._ids_cache
+
+    # --- base -------------------------------------------------------------------------------
+    def base_quat(self) -> np.ndarray:
+        """Base orientation quaternion [w, x, y, z], shape (4,)."""
+        return self.data.qpos[3:7].copy()
+
+    def yaw(self) -> float:
+        """Heading θ [rad] in (-π, π]: the angle of the base x axis projected on the floor."""
+        w, x, y, z = self.data.qpos[3:7]
+        return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+    def pose(self) -> np.ndarray:
+        """q = [X, Y, θ] [m, m, rad], shape (3,)."""
+        return np.array([self.data.qpos[0], self.data.qpos[1], self.yaw()])
+
+    def height(self) -> float:
+        """Height of the base origin (wheel-axle height) above the floor [m]."""
+        return float(self.data.qpos[2])
+
+    def tilt(self) -> float:
+        """Angle between the base z axis and the world vertical [rad]."""
+        _, x, y, _ = self.data.qpos[3:7]
+        return float(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+
+    def angular_velocity_world(self) -> np.ndarray:
+        """Base angular velocity in the world frame [rad/s], shape (3,)."""
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, self.data.qpos[3:7])
+        return rot.reshape(3, 3) @ self.data.qvel[3:6]
+
+    def velocity(self) -> np.ndarray:
+        """q̇ = [Ẋ, Ẏ, θ̇] in the world frame [m/s, m/s, rad/s], shape (3,)."""
+        return np.array(
+            [self.data.qvel[0], self.data.qvel[1], self.angular_velocity_world()[2]]
+        )
+
+    # --- wheels and motors ------------------------------------------------------------------
+    def wheel_angles(self) -> np.ndarray:
+        """Wheel angles φ [rad], shape (4,)."""
+        return self.data.qpos[self._ids()["wheel_qpos"]].copy()
+
+    def wheel_speeds(self) -> np.ndarray:
+        """Wheel speeds φ̇ [rad/s] (the encoders), shape (4,)."""
+        return self.data.qvel[self._ids()["wheel_dof"]].copy()
+
+    def voltages(self) -> np.ndarray:
+        """Terminal voltages currently applied (the controls) [V], shape (4,)."""
+        return self.data.ctrl[self._ids()["actuator"]].copy()
+
+    def motor_torques(self) -> np.ndarray:
+        """Torque each motor applies to its wheel axle, after the gear [N m], shape (4,)."""
+        a = self._ids()["actuator"]
+        return self.data.actuator_force[a] * self.model.actuator_gear[a, 0]
+
+    def currents(self) -> np.ndarray:
+        """Armature currents i_a [A] (eq. 4–5: motor torque before the gear / Kt), shape (4,).
+
+        MuJoCo's dcmotor stores ``gainprm = [Ra, K]`` with ``K = sqrt(Kt·Kb)``; for Table I
+        (Kt = Kb) that is Kt.
+        """
+        a = self._ids()["actuator"]
+        return self.data.actuator_force[a] / self.model.actuator_gainprm[a, 1]
+
+    def wheel_tangents(self) -> np.ndarray:
+        """World-frame rolling direction of each wheel (CCW tangent), shape (4, 3).
+
+        The wheel frame's z axis is the axle pointing to the centre, so the rolling direction
+        of a positive wheel speed is ``axle × ẑ`` ... expressed as ``ẑ × (-axle)``.
+        """
+        b = self._ids()["wheel_body"]
+        axles = self.data.xmat[b].reshape(-1, 3, 3)[:, :, 2]
+        return np.cross(np.array([0.0, 0.0, 1.0]), -axles)
+
+    def wheel_slip(self) -> np.ndarray:
+        """Slip speed of each wheel along its rolling direction [m/s], shape (4,).
+
+        ``r φ̇ − v_c·t``: rim speed minus the ground speed of the wheel centre along the rolling
+        direction ``t``. Zero when the wheel rolls without slipping (the rollers make the
+        axial direction free, so only this component is constrained).
+        """
+        b = self._ids()["wheel_body"]
+        tangents = self.wheel_tangents()
+        vel = np.empty(6)
+        ground = np.empty(4)
+        for k, body in enumerate(b):
+            mujoco.mj_objectVelocity(
+                self.model.ptr, self.data.ptr, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0
+            )
+            ground[k] = vel[3:6] @ tangents[k]
+        return WHEEL_RADIUS * self.wheel_speeds() - ground
+
+    def robot_com(self) -> np.ndarray:
+        """Centre of mass of the whole robot (base subtree) in the world frame [m], shape (3,)."""
+        return self.data.subtree_com[self._ids()["base"][0]].copy()

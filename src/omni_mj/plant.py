@@ -1,0 +1,214 @@
+"""The MuJoCo plant: the omni4 model and its variants, made by editing an ``MjSpec``.
+
+The MJCF under ``models/omni4`` is the nominal robot. Variants (heavier robot, payload, other
+floor friction, weaker battery, the paper's ``1.5F`` uncertainty) are never written as XML
+strings: :func:`build_spec` loads the scene into an :class:`mujoco.MjSpec`, edits it, and
+:func:`load_model` compiles it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from omni_mj.errors import ConfigError, check_finite, check_positive
+
+__all__ = ["PRESETS", "ConfigError", "PlantVariant", "build_spec", "load_model", "variant"]
+
+_REPO_MODELS = Path(__file__).resolve().parents[2] / "models"
+MODELS_DIR = Path(os.environ.get("OMNI_MJ_MODELS", _REPO_MODELS))
+"""Folder holding the MJCF models (override with the ``OMNI_MJ_MODELS`` environment variable)."""
+
+SCENE_PATH = MODELS_DIR / "omni4" / "scene.xml"
+"""The robot on a floor, with light and the ``home`` keyframe."""
+
+WHEEL_NAMES = ("wheel1", "wheel2", "wheel3", "wheel4")
+"""Wheel bodies and actuators; the hinge of wheel ``k`` is ``wheel{k}_joint``."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantVariant:
+    """A perturbation of the nominal plant. The default instance is the nominal robot.
+
+    Attributes:
+        base_mass_scale: Scales the base body's mass and inertia (> 0).
+        wheel_mass_scale: Scales mass and inertia of every wheel hub and roller (> 0).
+        armature_scale: Scales every joint armature: the gear-reflected rotor inertia of the wheel
+            hinges and the rollers' (> 0).
+        axle_friction_scale: Scales the viscous damping of every hinge: the wheel axles' ``Fv``
+            and the rollers' (> 0).
+        payload_mass: Extra point-like mass rigidly fixed to the base [kg] (≥ 0).
+        payload_offset: Position of the payload in the base frame [m], 3 numbers.
+        floor_friction: Sliding friction coefficient μ of floor and rollers (> 0).
+        supply_voltage: Battery voltage Vs [V]; the actuators' control range is ±Vs (> 0).
+        inductance: Armature inductance La [H] of eq. (4); 0 uses eq. (5) (≥ 0).
+    """
+
+    base_mass_scale: float = 1.0
+    wheel_mass_scale: float = 1.0
+    armature_scale: float = 1.0
+    axle_friction_scale: float = 1.0
+    payload_mass: float = 0.0
+    payload_offset: tuple[float, float, float] = (0.0, 0.0, 0.08)
+    floor_friction: float = 1.0
+    supply_voltage: float = 24.0
+    inductance: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "base_mass_scale",
+            "wheel_mass_scale",
+            "armature_scale",
+            "axle_friction_scale",
+            "floor_friction",
+            "supply_voltage",
+        ):
+            object.__setattr__(self, name, check_positive(f"plant.{name}", getattr(self, name)))
+        for name in ("payload_mass", "inductance"):
+            value = check_positive(f"plant.{name}", getattr(self, name), allow_zero=True)
+            object.__setattr__(self, name, value)
+        offset = self.payload_offset
+        if isinstance(offset, (str, bytes)) or not hasattr(offset, "__len__") or len(offset) != 3:
+            raise ConfigError(
+                f"plant.payload_offset must be 3 finite numbers [m], got {offset!r}"
+            )
+        values = tuple(check_finite(f"plant.payload_offset[{i}]", v) for i, v in enumerate(offset))
+        object.__setattr__(self, "payload_offset", values)
+
+
+PRESETS: dict[str, PlantVariant] = {
+    "nominal": PlantVariant(),
+    # Paper §IV.B, "F -> 1.5F": F = D(...) + C(...) is linear in m, J, Jw and Fv (DESIGN §6).
+    "1.5F": PlantVariant(
+        base_mass_scale=1.5, wheel_mass_scale=1.5, armature_scale=1.5, axle_friction_scale=1.5
+    ),
+}
+"""Named variants; ``variant()`` accepts these names."""
+
+
+def variant(name: str = "nominal", **overrides: Any) -> PlantVariant:
+    """Return the preset ``name`` with some fields replaced.
+
+    Args:
+        name: One of :data:`PRESETS`.
+        **overrides: Fields of :class:`PlantVariant` to replace.
+
+    Raises:
+        ConfigError: Unknown preset or field name, or an out-of-range value.
+    """
+    if name not in PRESETS:
+        raise ConfigError(f"plant.variant must be one of {sorted(PRESETS)}, got {name!r}")
+    fields = {f.name for f in dataclasses.fields(PlantVariant)}
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise ConfigError(
+            f"unknown plant field {unknown[0]!r}; allowed: {sorted(fields | {'variant'})}"
+        )
+    return dataclasses.replace(PRESETS[name], **overrides)
+
+
+def variant_from_mapping(table: Mapping[str, Any]) -> PlantVariant:
+    """Build a variant from an experiment file's ``[plant]`` table (``variant`` = preset name)."""
+    table = dict(table)
+    name = table.pop("variant", "nominal")
+    if not isinstance(name, str):
+        raise ConfigError(f"plant.variant must be one of {sorted(PRESETS)}, got {name!r}")
+    return variant(name, **table)
+
+
+def _scale_body(body: mujoco.MjsBody, scale: float) -> None:
+    body.mass = body.mass * scale
+    body.inertia = np.asarray(body.inertia) * scale
+
+
+def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH) -> mujoco.MjSpec:
+    """Load the scene into an ``MjSpec`` and apply a variant.
+
+    Mass properties are made explicit first (``inertiafromgeom`` is resolved per body by compiling
+    once), so that scaling a body scales exactly its compiled mass and inertia.
+
+    Args:
+        plant: The variant (default: nominal).
+        scene: Path of the scene MJCF.
+
+    Returns:
+        The edited, uncompiled spec.
+    """
+    plant = plant or PlantVariant()
+    scene = Path(scene)
+    if not scene.is_file():
+        raise ConfigError(f"model file not found: {scene}")
+    spec = mujoco.MjSpec.from_file(str(scene))
+    model = spec.compile()
+    # Freeze the compiled mass properties into the spec (full inertia, body frame).
+    for body in spec.bodies[1:]:
+        b = model.body(body.name)
+        body.explicitinertial = True
+        body.mass = float(b.mass[0])
+        body.ipos = b.ipos.copy()
+        body.iquat = b.iquat.copy()
+        body.inertia = b.inertia.copy()
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+
+    for body in spec.bodies[1:]:
+        if body.name == "base":
+            _scale_body(body, plant.base_mass_scale)
+        else:
+            _scale_body(body, plant.wheel_mass_scale)
+    for joint in spec.joints:
+        if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
+            joint.armature = joint.armature * plant.armature_scale
+            joint.damping = np.asarray(joint.damping) * plant.axle_friction_scale
+
+    if plant.payload_mass > 0:
+        payload = spec.body("base").add_body(name="payload", pos=list(plant.payload_offset))
+        payload.explicitinertial = True
+        payload.mass = plant.payload_mass
+        i = 0.4 * plant.payload_mass * 0.04**2  # a 4 cm-radius solid sphere
+        payload.inertia = [i, i, i]
+        payload.add_geom(
+            name="payload",
+            type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[0.04, 0, 0],
+            contype=0,
+            conaffinity=0,
+            group=2,
+            rgba=[0.9, 0.7, 0.1, 1],
+        )
+
+    for geom in spec.geoms:
+        if geom.name == "floor" or geom.classname.name == "roller":
+            friction = np.asarray(geom.friction, dtype=float)
+            friction[0] = plant.floor_friction
+            geom.friction = friction
+
+    for act in spec.actuators:
+        act.ctrlrange = [-plant.supply_voltage, plant.supply_voltage]
+        if plant.inductance > 0:
+            resistance = float(act.gainprm[0])
+            act.dyntype = mujoco.mjtDyn.mjDYN_DCMOTOR
+            act.dynprm = np.r_[plant.inductance / resistance, np.zeros(9)]
+            act.actdim = 1
+    return spec
+
+
+def load_model(plant: PlantVariant | str | None = None, scene: Path | str = SCENE_PATH) -> mujoco.MjModel:
+    """Compile the scene with a variant (a :class:`PlantVariant` or a preset name)."""
+    if isinstance(plant, str):
+        plant = variant(plant)
+    return build_spec(plant, scene).compile()
+
+
+def ensure_finite_model(model: mujoco.MjModel) -> None:
+    """Raise if a variant produced a model with non-finite or non-positive masses."""
+    if not np.all(np.isfinite(model.body_mass)) or model.body_mass[1:].min() <= 0:
+        raise ConfigError("plant variant produced a body with non-positive or non-finite mass")
+    if math.isclose(mujoco.mj_getTotalmass(model), 0.0):
+        raise ConfigError("plant variant produced a massless robot")

@@ -1,0 +1,73 @@
+"""Results of a closed-loop run: data first; metrics, figures and Rerun logging consume it."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+import numpy as np
+
+Status = Literal["completed", "diverged", "interrupted"]
+
+
+@dataclasses.dataclass
+class RunResult:
+    """Everything one controller's run produced, sampled once per control period.
+
+    All arrays share the first axis ``N`` (number of control steps taken). Row ``k`` holds the
+    state measured at ``t[k]`` (noise-free truth), the reference at ``t[k]``, and the inputs the
+    controller computed from it and applied during ``[t[k], t[k] + control_period)``.
+
+    Attributes:
+        controller: Controller label (unique within one experiment), e.g. ``"spac"``.
+        t: Times [s], shape (N,).
+        q: True pose [X, Y, θ] [m, m, rad], shape (N, 3); θ is unwrapped (continuous).
+        qdot: True world-frame velocity [m/s, m/s, rad/s], shape (N, 3).
+        q_ref: Reference pose, shape (N, 3).
+        qdot_ref: Reference velocity, shape (N, 3).
+        qddot_ref: Reference acceleration, shape (N, 3).
+        wheel_speed: True wheel speeds φ̇ [rad/s], shape (N, 4).
+        voltage: Terminal voltages applied [V], shape (N, 4) (after clipping and delay).
+        torque: Wheel-axle torques produced by the motors [N m], shape (N, 4).
+        current: Armature currents [A], shape (N, 4).
+        slip: Wheel slip speed [m/s] (rim speed minus ground speed of the contact point along
+            the rolling direction), shape (N, 4).
+        qpos: Full MuJoCo ``qpos`` (for 3D playback), shape (N, nq).
+        diagnostics: Controller internals, each of shape (N, ...) (e.g. ``"s"`` (N, 3),
+            ``"T"`` (N, 3), ``"phi_hat"`` (N,)).
+        compute_us: Wall-clock controller compute time per step [µs], shape (N,).
+        control_period: Control period [s].
+        status: ``"completed"``, ``"diverged"`` or ``"interrupted"``.
+        reason: Why the run stopped early ("" when completed).
+        wall_time: Wall-clock duration of the simulation loop [s].
+    """
+
+    controller: str
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    q_ref: np.ndarray
+    qdot_ref: np.ndarray
+    qddot_ref: np.ndarray
+    wheel_speed: np.ndarray
+    voltage: np.ndarray
+    torque: np.ndarray
+    current: np.ndarray
+    slip: np.ndarray
+    qpos: np.ndarray
+    diagnostics: dict[str, np.ndarray]
+    compute_us: np.ndarray
+    control_period: float
+    status: Status = "completed"
+    reason: str = ""
+    wall_time: float = 0.0
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tracking error e = q_d − q (eq. 9), shape (N, 3)."""
+        return self.q_ref - self.q
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps recorded."""
+        return int(self.t.shape[0])
