@@ -1,0 +1,121 @@
+"""Trajectory-tracking controllers and their registry.
+
+``make_controller("spac", nominal, dt)`` builds the paper's SPAC; other names are listed in
+:data:`CONTROLLERS`, each with its gains dataclass in :data:`GAINS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+from omni_mj.controllers.allocation import Allocation, allocate, min_norm_pinv, wheel_torque
+from omni_mj.controllers.base import (
+    COMMON_DIAGNOSTICS,
+    Controller,
+    ControlOutput,
+    Measurement,
+    Reference,
+)
+from omni_mj.controllers.ctc import CTC, CTCGains
+from omni_mj.controllers.rbf import RBFLayer, rbf_inputs
+from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains
+from omni_mj.controllers.spac import SPAC, SPACGains
+from omni_mj.controllers.tsmc import TSMC, TSMCGains
+from omni_mj.errors import ConfigError
+
+CONTROLLERS: dict[str, type[Controller]] = {
+    SPAC.name: SPAC,
+    TSMC.name: TSMC,
+    RBFSMC.name: RBFSMC,
+    CTC.name: CTC,
+}
+"""Controller classes by name: ``spac``, ``tsmc``, ``rbf_smc``, ``ctc``."""
+
+GAINS: dict[str, type] = {
+    SPAC.name: SPACGains,
+    TSMC.name: TSMCGains,
+    RBFSMC.name: RBFSMCGains,
+    CTC.name: CTCGains,
+}
+"""Gains dataclass of each controller, by the same names."""
+
+
+def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
+    """Build controller ``name``'s gains from a mapping of overrides (defaults for the rest).
+
+    Args:
+        name: Controller name (a key of :data:`CONTROLLERS`).
+        gains: ``None`` (defaults), a mapping ``{field: value}``, or an instance of the gains
+            dataclass (returned as is).
+
+    Raises:
+        ConfigError: (a ValueError) unknown controller name, unknown gain key, or an invalid
+            gain value.
+    """
+    if name not in GAINS:
+        allowed = ", ".join(sorted(CONTROLLERS))
+        raise ConfigError(f"unknown controller {name!r}; allowed: {allowed}")
+    cls = GAINS[name]
+    if gains is None:
+        return cls()
+    if isinstance(gains, cls):
+        return gains
+    if not isinstance(gains, Mapping):
+        raise ConfigError(
+            f"gains for {name!r} must be a mapping or a {cls.__name__}, got {type(gains).__name__}"
+        )
+    fields = [f.name for f in dataclasses.fields(cls)]
+    for key in gains:
+        if key not in fields:
+            raise ConfigError(
+                f"unknown gain {key!r} for {cls.__name__}; allowed: {', '.join(fields)}"
+            )
+    return cls(**dict(gains))
+
+
+def make_controller(
+    name: str, nominal: Any, dt: float, gains: Mapping[str, Any] | Any | None = None
+) -> Controller:
+    """Build a controller by name.
+
+    Args:
+        name: One of :data:`CONTROLLERS` (``spac``, ``tsmc``, ``rbf_smc``, ``ctc``).
+        nominal: Nominal model (``omni_mj.dynamics.NominalModel``).
+        dt: Control period [s].
+        gains: Gain overrides (see :func:`make_gains`).
+
+    Raises:
+        ConfigError: (a ValueError) unknown name (message lists the allowed names), unknown
+            gain key (message names the key and the allowed keys), invalid gain value or dt.
+    """
+    g = make_gains(name, gains)
+    return CONTROLLERS[name](nominal, dt, g)
+
+
+__all__ = [
+    "COMMON_DIAGNOSTICS",
+    "CONTROLLERS",
+    "CTC",
+    "GAINS",
+    "RBFSMC",
+    "SPAC",
+    "TSMC",
+    "Allocation",
+    "CTCGains",
+    "ControlOutput",
+    "Controller",
+    "Measurement",
+    "RBFLayer",
+    "RBFSMCGains",
+    "Reference",
+    "SPACGains",
+    "TSMCGains",
+    "allocate",
+    "make_controller",
+    "make_gains",
+    "min_norm_pinv",
+    "rbf_inputs",
+    "wheel_torque",
+]

@@ -1,0 +1,235 @@
+"""Base types shared by all controllers: measurement, reference, output, and gain validation.
+
+Controllers never touch MuJoCo. Each one reads a :class:`Measurement` (what encoders and a pose
+estimate give: ``q``, ``q̇`` and wheel speeds ``φ̇``) and a :class:`Reference`, and returns terminal
+voltages for the four motors (DESIGN §5). Internally every controller computes a generalized
+force ``T`` [N, N, N m] and hands it to :class:`omni_mj.controllers.allocation.Allocator`.
+
+Every controller's diagnostics contain at least :data:`COMMON_DIAGNOSTICS`. The tracking error
+is ``e = q_d − q`` component-wise (eq. 9); θ is unwrapped on both sides, so no angle wrapping.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from omni_mj.controllers.allocation import Allocator
+from omni_mj.errors import ConfigError
+
+COMMON_DIAGNOSTICS: tuple[str, ...] = (
+    "e",
+    "edot",
+    "s",
+    "T",
+    "tau",
+    "voltage_request",
+    "saturated",
+)
+"""Keys present in every controller's ``ControlOutput.diagnostics``."""
+
+
+def _as_vector(value: Any, n: int, owner: str, name: str) -> np.ndarray:
+    """Return ``value`` as a read-only float array of shape (n,), or raise ValueError."""
+    arr = np.array(value, dtype=float)
+    if arr.shape != (n,):
+        raise ValueError(f"{owner}.{name} must have shape ({n},), got {arr.shape}")
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """What the controller may read at one control instant.
+
+    Attributes:
+        q: Pose [X, Y, θ] in the world frame [m, m, rad], shape (3,).
+        qdot: World-frame velocity [m/s, m/s, rad/s], shape (3,).
+        wheel_speed: Wheel speeds φ̇ from the encoders [rad/s], shape (4,).
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    wheel_speed: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q", _as_vector(self.q, 3, "Measurement", "q"))
+        object.__setattr__(self, "qdot", _as_vector(self.qdot, 3, "Measurement", "qdot"))
+        object.__setattr__(
+            self, "wheel_speed", _as_vector(self.wheel_speed, 4, "Measurement", "wheel_speed")
+        )
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Desired trajectory sample.
+
+    Attributes:
+        q: Desired pose q_d [m, m, rad], shape (3,).
+        qdot: Desired velocity q̇_d [m/s, m/s, rad/s], shape (3,).
+        qddot: Desired acceleration q̈_d [m/s², m/s², rad/s²], shape (3,).
+    """
+
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q", _as_vector(self.q, 3, "Reference", "q"))
+        object.__setattr__(self, "qdot", _as_vector(self.qdot, 3, "Reference", "qdot"))
+        object.__setattr__(self, "qddot", _as_vector(self.qddot, 3, "Reference", "qddot"))
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """Result of one control step.
+
+    Attributes:
+        voltage: Terminal voltage per motor after clipping to ±Vs [V], shape (4,).
+        diagnostics: Controller internals for logging; always contains
+            :data:`COMMON_DIAGNOSTICS` (``e``, ``edot``, ``s``, ``T`` (3,); ``tau``,
+            ``voltage_request`` (4,); ``saturated`` (4,) bool), plus controller-specific keys.
+    """
+
+    voltage: np.ndarray
+    diagnostics: dict[str, np.ndarray | float]
+
+
+class Controller(abc.ABC):
+    """A discrete-time trajectory-tracking controller with period ``dt``.
+
+    ``compute`` must be called exactly once per control period: controllers with internal state
+    (adaptive laws, integrators) advance it by ``dt`` on every call.
+
+    Args:
+        nominal: Nominal model (``omni_mj.dynamics.NominalModel``): ``.params``, ``D(q)``,
+            ``C(q, qdot)``, ``B(q)``, ``inverse(q, qdot, qddot)``.
+        dt: Control period [s], finite and > 0.
+    """
+
+    name: ClassVar[str] = "controller"
+
+    def __init__(self, nominal: Any, dt: float) -> None:
+        dt = float(dt)
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ConfigError(f"{type(self).__name__}: dt must be a finite number > 0, got {dt!r}")
+        self.nominal = nominal
+        self.params = nominal.params
+        self.dt = dt
+        self.allocator = Allocator(nominal)
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Restore the initial internal state (adaptive parameters, integrators)."""
+
+    @abc.abstractmethod
+    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
+        """Compute the motor voltages for one control period.
+
+        Args:
+            t: Time [s] (informational; the controllers' laws are time-invariant).
+            meas: Current measurement.
+            ref: Reference at time ``t``.
+
+        Returns:
+            Clipped voltages and diagnostics.
+        """
+
+    def _output(
+        self,
+        meas: Measurement,
+        e: np.ndarray,
+        edot: np.ndarray,
+        s: np.ndarray,
+        T: np.ndarray,
+        extra: dict[str, np.ndarray | float] | None = None,
+    ) -> ControlOutput:
+        """Allocate ``T`` to clipped voltages and assemble the common diagnostics."""
+        alloc = self.allocator(T, meas.q, meas.wheel_speed)
+        diagnostics: dict[str, np.ndarray | float] = {
+            "e": e,
+            "edot": edot,
+            "s": s,
+            "T": T,
+            "tau": alloc.tau,
+            "voltage_request": alloc.voltage_request,
+            "saturated": alloc.saturated,
+        }
+        if extra:
+            diagnostics.update(extra)
+        return ControlOutput(voltage=alloc.voltage, diagnostics=diagnostics)
+
+
+# --- Gain validation helpers (used by every ``*Gains`` dataclass) -----------------------------
+
+
+def positive_diag(owner: str, name: str, value: float | Sequence[float]) -> tuple[float, ...]:
+    """Validate a diagonal gain given as a scalar or 3 entries, all finite and > 0.
+
+    Returns:
+        The 3 diagonal entries as a tuple of floats.
+
+    Raises:
+        ConfigError: (a ValueError)
+            ``"<owner>.<name> must be a scalar or 3 finite numbers > 0, got ..."``.
+    """
+    msg = f"{owner}.{name} must be a scalar or 3 finite numbers > 0, got {value!r}"
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(msg) from None
+    if arr.ndim == 0:
+        arr = np.full(3, float(arr))
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not np.all(arr > 0.0):
+        raise ConfigError(msg)
+    return tuple(float(v) for v in arr)
+
+
+def _number(owner: str, name: str, value: Any, what: str) -> float:
+    if isinstance(value, bool):
+        raise ConfigError(f"{owner}.{name} must be {what}, got {value!r}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{owner}.{name} must be {what}, got {value!r}") from None
+    return x
+
+
+def positive(owner: str, name: str, value: Any) -> float:
+    """Validate a finite scalar > 0; message ``"<owner>.<name> must be a finite number > 0"``."""
+    what = "a finite number > 0"
+    x = _number(owner, name, value, what)
+    if not (math.isfinite(x) and x > 0.0):
+        raise ConfigError(f"{owner}.{name} must be {what}, got {x!r}")
+    return x
+
+
+def nonnegative(owner: str, name: str, value: Any) -> float:
+    """Validate a finite scalar ≥ 0; message ``"<owner>.<name> must be a finite number ≥ 0"``."""
+    what = "a finite number ≥ 0"
+    x = _number(owner, name, value, what)
+    if not (math.isfinite(x) and x >= 0.0):
+        raise ConfigError(f"{owner}.{name} must be {what}, got {x!r}")
+    return x
+
+
+def boolean(owner: str, name: str, value: Any) -> bool:
+    """Validate a bool (``True``/``False`` only, not 0/1)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ConfigError(f"{owner}.{name} must be a bool, got {value!r}")
+    return bool(value)
+
+
+def switching(s: np.ndarray, boundary_layer: float) -> np.ndarray:
+    """Switching function: ``sgn(s)`` if ``boundary_layer == 0``, else ``sat(s/Φ)``.
+
+    ``sgn(0) = 0`` (numpy's sign). ``sat(x) = clip(x, -1, 1)``.
+    """
+    if boundary_layer > 0.0:
+        return np.clip(s / boundary_layer, -1.0, 1.0)
+    return np.sign(s)

@@ -1,0 +1,161 @@
+"""SPAC: adaptive sliding-mode control with single-parameter approximation (paper §III.B).
+
+As printed (DESIGN §4) the law uses no model: the nominal model enters only through the
+allocation ``T → τ → V``. Variants (feed-forward, boundary layer, σ-leakage) are separate named
+options, all off by default, so that ``SPAC(nominal, dt)`` is the paper's controller verbatim.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from omni_mj.controllers.base import (
+    Controller,
+    ControlOutput,
+    Measurement,
+    Reference,
+    boolean,
+    nonnegative,
+    positive,
+    positive_diag,
+    switching,
+)
+from omni_mj.controllers.rbf import RBFLayer
+from omni_mj.errors import ConfigError
+
+_OWNER = "SPACGains"
+
+
+@dataclass(frozen=True)
+class SPACGains:
+    """Gains of :class:`SPAC`; defaults are the paper's (§IV).
+
+    Attributes:
+        K: Diagonal of K [N s/m, N s/m, N m s/rad] (scalar or 3 entries, > 0). Paper: 100.
+        Lambda: Diagonal of Λ [1/s] (scalar or 3 entries, > 0). Paper: 45.
+        gamma: Adaptation gain γ > 0 of eq. (21). Paper: 300.
+        eps_N: NN approximation-error bound ε_N ≥ 0. Paper: 0.5.
+        b_d: Disturbance bound b_d ≥ 0 (‖T_d‖ ≤ b_d). Paper: 0.2.
+        phi0: Initial estimate φ̂(0) ≥ 0. The paper does not print it; 0 is used.
+        feedforward: Variant: add the nominal-model term F̂ = D̂(q̈_d + Λė) + Ĉ(q̇_d + Λe).
+        boundary_layer: Variant: Φ ≥ 0; 0 ⇒ sgn(s) (paper), > 0 ⇒ sat(s/Φ) [same units as s].
+        leakage: Variant: σ ≥ 0 of the σ-modification
+            dφ̂/dt = (γ/2) Σ s_i² ‖h_i‖² − σ γ φ̂ (0 ⇒ the paper's eq. 21).
+    """
+
+    K: float | Sequence[float] = (100.0, 100.0, 100.0)
+    Lambda: float | Sequence[float] = (45.0, 45.0, 45.0)
+    gamma: float = 300.0
+    eps_N: float = 0.5  # noqa: N815  (the paper's ε_N)
+    b_d: float = 0.2
+    phi0: float = 0.0
+    feedforward: bool = False
+    boundary_layer: float = 0.0
+    leakage: float = 0.0
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "K", positive_diag(_OWNER, "K", self.K))
+        set_(self, "Lambda", positive_diag(_OWNER, "Lambda", self.Lambda))
+        set_(self, "gamma", positive(_OWNER, "gamma", self.gamma))
+        set_(self, "eps_N", nonnegative(_OWNER, "eps_N", self.eps_N))
+        set_(self, "b_d", nonnegative(_OWNER, "b_d", self.b_d))
+        set_(self, "phi0", nonnegative(_OWNER, "phi0", self.phi0))
+        set_(self, "feedforward", boolean(_OWNER, "feedforward", self.feedforward))
+        set_(self, "boundary_layer", nonnegative(_OWNER, "boundary_layer", self.boundary_layer))
+        set_(self, "leakage", nonnegative(_OWNER, "leakage", self.leakage))
+
+
+class SPAC(Controller):
+    """Single-parameter adaptive sliding-mode controller, eq. (9), (10), (13), (15), (20), (21).
+
+    Control law, per axis i = 1..3 (eq. 20)::
+
+        e = q_d − q                    (9)        s = ė + Λ e                (10)
+        h_i = RBF(x_i),  x_i = [e_i, ė_i, q_d,i, q̇_d,i, q̈_d,i]        (13), (15), corrected
+        T_i = ½ φ̂ s_i ‖h_i‖² + K_i s_i + (ε_N + b_d) sgn(s_i)          (20)
+
+    Adaptive law (eq. 21; with the optional σ-leakage variant)::
+
+        dφ̂/dt = (γ/2) Σ_i s_i² ‖h_i‖²  −  σ γ φ̂
+
+    Discretization: forward Euler over the control period, updated *after* T is computed, so
+    the T of step k uses φ̂_k and ``φ̂_{k+1} = φ̂_k + dt·[(γ/2) Σ s_i,k² ‖h_i,k‖² − σγ φ̂_k]``.
+    Without leakage φ̂ is non-decreasing. With leakage, ``φ̂_{k+1} = (1−a) φ̂_k + a S_k/(2σ)``
+    (a = σγ dt, S = Σ s_i² ‖h_i‖²), a convex combination when a ≤ 1 (enforced), hence
+    ``0 ≤ φ̂ ≤ max(φ̂_0, sup_k S_k / (2σ))``. φ̂(0) = ``gains.phi0`` (default 0).
+
+    Variants (off by default): ``feedforward`` adds F̂ = D̂(q)(q̈_d + Λė) + Ĉ(q, q̇)(q̇_d + Λe)
+    (the F of eq. 12 evaluated on the nominal model, at the measured q, q̇); ``boundary_layer``
+    Φ > 0 replaces sgn(s_i) by sat(s_i/Φ). sgn(0) = 0.
+
+    The θ error is the plain difference θ_d − θ (θ is unwrapped, no angle wrapping).
+
+    Diagnostics: the common ones, plus ``phi_hat`` (float, the φ̂_k used in this step's T) and
+    ``h_norm2`` (3,) = ‖h_i‖².
+
+    Args:
+        nominal: Nominal model (for the allocation and the feed-forward variant).
+        dt: Control period [s].
+        gains: :class:`SPACGains`; default the paper's.
+        rbf: RBF layer; default the paper's 7 centres, width 0.5.
+    """
+
+    name = "spac"
+
+    def __init__(
+        self,
+        nominal: Any,
+        dt: float,
+        gains: SPACGains | None = None,
+        rbf: RBFLayer | None = None,
+    ) -> None:
+        super().__init__(nominal, dt)
+        self.gains = SPACGains() if gains is None else gains
+        g = self.gains
+        a = g.leakage * g.gamma * self.dt
+        if a > 1.0:
+            raise ConfigError(
+                f"SPACGains.leakage: sigma*gamma*dt must be <= 1 for the forward-Euler update, "
+                f"got {g.leakage}*{g.gamma}*{self.dt} = {a}"
+            )
+        self.rbf = RBFLayer() if rbf is None else rbf
+        self._K = np.array(g.K)
+        self._Lam = np.array(g.Lambda)
+        self._k_sw = g.eps_N + g.b_d
+        self._half_gamma_dt = 0.5 * g.gamma * self.dt
+        self._decay = 1.0 - a
+        self.reset()
+
+    @property
+    def phi_hat(self) -> float:
+        """Current adaptive estimate φ̂ (the value the next ``compute`` will use)."""
+        return self._phi_hat
+
+    def reset(self) -> None:
+        """Restore φ̂ = φ̂(0) = ``gains.phi0``."""
+        self._phi_hat = float(self.gains.phi0)
+
+    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
+        """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)."""
+        g = self.gains
+        e = ref.q - meas.q
+        edot = ref.qdot - meas.qdot
+        s = edot + self._Lam * e
+        h = self.rbf.features(e, edot, ref.q, ref.qdot, ref.qddot)
+        h_norm2 = (h * h).sum(axis=1)
+        phi = self._phi_hat
+        T = (0.5 * phi * h_norm2 + self._K) * s + self._k_sw * switching(s, g.boundary_layer)
+        if g.feedforward:
+            q = meas.q
+            T = (
+                T
+                + self.nominal.D(q) @ (ref.qddot + self._Lam * edot)
+                + self.nominal.C(q, meas.qdot) @ (ref.qdot + self._Lam * e)
+            )
+        self._phi_hat = self._decay * phi + self._half_gamma_dt * float(np.dot(s * s, h_norm2))
+        return self._output(meas, e, edot, s, T, {"phi_hat": phi, "h_norm2": h_norm2})

@@ -1,0 +1,119 @@
+"""TSMC: the paper's baseline, integral sliding-mode control on the nominal model (paper ref. [10]).
+
+The paper does not print this law (DESIGN §4); the standard integral-sliding-mode form on the
+nominal inverse dynamics is used, with the same K and Λ as SPAC so the comparison is fair.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from omni_mj.controllers.base import (
+    Controller,
+    ControlOutput,
+    Measurement,
+    Reference,
+    nonnegative,
+    positive_diag,
+    switching,
+)
+
+_OWNER = "TSMCGains"
+
+
+@dataclass(frozen=True)
+class TSMCGains:
+    """Gains of :class:`TSMC`.
+
+    Attributes:
+        K: Diagonal of K (scalar or 3 entries, > 0); default 100 as SPAC.
+        Lambda: Diagonal of Λ [1/s] (> 0); default 45 as SPAC.
+        Lambda_I: Diagonal of the integral gain Λ_I [1/s²] (> 0). ``None`` (default) ⇒ Λ²/4,
+            which makes the sliding-surface dynamics ë + Λė + Λ_I e = 0 critically damped
+            (double pole at −Λ/2 = −22.5 1/s for Λ = 45): no overshoot, fastest non-oscillatory
+            decay for the given Λ.
+        k_sw: Switching gain k ≥ 0 [N, N, N m]; default 0.7 = ε_N + b_d of SPAC, so both
+            controllers carry the same discontinuous amplitude (the chattering comparison of
+            §IV is then about the laws, not about a larger switching gain).
+        boundary_layer: Φ ≥ 0; 0 ⇒ sgn(σ) (default), > 0 ⇒ sat(σ/Φ).
+    """
+
+    K: float | Sequence[float] = (100.0, 100.0, 100.0)
+    Lambda: float | Sequence[float] = (45.0, 45.0, 45.0)
+    Lambda_I: float | Sequence[float] | None = None
+    k_sw: float = 0.7
+    boundary_layer: float = 0.0
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "K", positive_diag(_OWNER, "K", self.K))
+        lam = positive_diag(_OWNER, "Lambda", self.Lambda)
+        set_(self, "Lambda", lam)
+        lam_i = tuple(v * v / 4.0 for v in lam) if self.Lambda_I is None else self.Lambda_I
+        set_(self, "Lambda_I", positive_diag(_OWNER, "Lambda_I", lam_i))
+        set_(self, "k_sw", nonnegative(_OWNER, "k_sw", self.k_sw))
+        set_(self, "boundary_layer", nonnegative(_OWNER, "boundary_layer", self.boundary_layer))
+
+
+class TSMC(Controller):
+    """Integral sliding-mode controller on the nominal model (baseline, paper ref. [10]).
+
+    Law::
+
+        e = q_d − q,   σ = ė + Λ e + Λ_I ∫₀ᵗ e dτ
+        T = D̂(q) (q̈_d + Λ ė + Λ_I e) + Ĉ(q, q̇) q̇ + K σ + k_sw sgn(σ)
+
+    With a perfect model (D̂ = D, Ĉ = C) the closed loop is D σ̇ = −K σ − k_sw sgn(σ) + T_d, and on
+    σ = 0 the error obeys ë + Λė + Λ_I e = 0. The term D̂(·) + Ĉ q̇ is ``nominal.inverse``.
+
+    Integral: forward Euler, updated after T is computed: T at step k uses
+    ``I_k = Σ_{j<k} e_j dt`` (I_0 = 0, so σ(0) = ė(0) + Λ e(0): there is a reaching phase).
+    No anti-windup (the standard law has none). sgn(0) = 0.
+
+    Diagnostics: the common ones (``s`` is σ, the sliding variable used), plus ``e_int`` (3,)
+    = I_k.
+
+    Args:
+        nominal: Nominal model.
+        dt: Control period [s].
+        gains: :class:`TSMCGains`.
+    """
+
+    name = "tsmc"
+
+    def __init__(self, nominal: Any, dt: float, gains: TSMCGains | None = None) -> None:
+        super().__init__(nominal, dt)
+        self.gains = TSMCGains() if gains is None else gains
+        g = self.gains
+        self._K = np.array(g.K)
+        self._Lam = np.array(g.Lambda)
+        self._LamI = np.array(g.Lambda_I)
+        self.reset()
+
+    @property
+    def e_int(self) -> np.ndarray:
+        """Current error integral ∫e dt [m s, m s, rad s], shape (3,) (a copy)."""
+        return self._e_int.copy()
+
+    def reset(self) -> None:
+        """Restore ∫e dt = 0."""
+        self._e_int = np.zeros(3)
+
+    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
+        """One control step of the integral sliding-mode law."""
+        e = ref.q - meas.q
+        edot = ref.qdot - meas.qdot
+        e_int = self._e_int
+        sigma = edot + self._Lam * e + self._LamI * e_int
+        a = ref.qddot + self._Lam * edot + self._LamI * e
+        T = (
+            np.asarray(self.nominal.inverse(meas.q, meas.qdot, a), dtype=float)
+            + self._K * sigma
+            + self.gains.k_sw * switching(sigma, self.gains.boundary_layer)
+        )
+        self._e_int = e_int + self.dt * e
+        return self._output(meas, e, edot, sigma, T, {"e_int": e_int})
