@@ -157,7 +157,9 @@ def test_wheel_placement_matches_eq2(nominal_model):
     for k, name in enumerate(plant.WHEEL_NAMES):
         pos = nominal_model.body(name).pos
         assert np.hypot(pos[0], pos[1]) == pytest.approx(c.WHEEL_DISTANCE, abs=1e-6)
-        assert np.arctan2(pos[1], pos[0]) % (2 * np.pi) == pytest.approx(c.WHEEL_ANGLES[k], abs=1e-6)
+        assert np.arctan2(pos[1], pos[0]) % (2 * np.pi) == pytest.approx(
+            c.WHEEL_ANGLES[k], abs=1e-6
+        )
 
 
 def test_1p5f_variant_scales_exactly(nominal_model):
@@ -199,5 +201,7 @@ def test_bad_variant_arguments(kwargs, message):
 
 
 def test_unknown_preset():
-    with pytest.raises(plant.ConfigError, match=r"plant.variant must be one of \['1.5F', 'nominal'\]"):
+    with pytest.raises(
+        plant.ConfigError, match=r"plant.variant must be one of \['1.5F', 'nominal'\]"
+    ):
         plant.variant("2F")
