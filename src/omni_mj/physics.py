@@ -119,29 +119,28 @@ class OmniPhysics(dm_mujoco.Physics):
     def wheel_tangents(self) -> np.ndarray:
         """World-frame rolling direction of each wheel (CCW tangent), shape (4, 3).
 
-        The wheel frame's z axis is the axle pointing to the centre, so the rolling direction
-        of a positive wheel speed is ``axle × ẑ`` ... expressed as ``ẑ × (-axle)``.
+        The wheel frame's z axis ``a`` is the axle pointing to the centre; a positive wheel speed
+        rolls the wheel centre along ``ẑ × (−a) = (a_y, −a_x, 0)``.
         """
-        b = self._ids()["wheel_body"]
-        axles = self.data.xmat[b].reshape(-1, 3, 3)[:, :, 2]
-        return np.cross(np.array([0.0, 0.0, 1.0]), -axles)
+        axles = self.data.xmat[self._ids()["wheel_body"]][:, [2, 5, 8]]
+        return np.stack([axles[:, 1], -axles[:, 0], np.zeros(len(axles))], axis=1)
 
     def wheel_slip(self) -> np.ndarray:
         """Slip speed of each wheel along its rolling direction [m/s], shape (4,).
 
         ``r φ̇ − v_c·t``: rim speed minus the ground speed of the wheel centre along the rolling
         direction ``t``. Zero when the wheel rolls without slipping (the rollers make the
-        axial direction free, so only this component is constrained).
+        axial direction free, so only this component is constrained). The wheel-centre velocity
+        is that of a point of the base: ``v_c = v + ω × (p_c − p)``.
         """
-        b = self._ids()["wheel_body"]
-        tangents = self.wheel_tangents()
-        vel = np.empty(6)
-        ground = np.empty(4)
-        for k, body in enumerate(b):
-            mujoco.mj_objectVelocity(
-                self.model.ptr, self.data.ptr, mujoco.mjtObj.mjOBJ_BODY, body, vel, 0
-            )
-            ground[k] = vel[3:6] @ tangents[k]
+        ids = self._ids()
+        base = ids["base"][0]
+        offsets = self.data.xpos[ids["wheel_body"]] - self.data.xpos[base]
+        w = self.angular_velocity_world()
+        vx = self.data.qvel[0] + w[1] * offsets[:, 2] - w[2] * offsets[:, 1]  # v + ω × Δp
+        vy = self.data.qvel[1] + w[2] * offsets[:, 0] - w[0] * offsets[:, 2]
+        axles = self.data.xmat[ids["wheel_body"]][:, [2, 5]]
+        ground = vx * axles[:, 1] - vy * axles[:, 0]  # along the tangent (a_y, −a_x, 0)
         return WHEEL_RADIUS * self.wheel_speeds() - ground
 
     def robot_com(self) -> np.ndarray:

@@ -9,6 +9,22 @@ import numpy as np
 
 Status = Literal["completed", "diverged", "interrupted"]
 
+SAMPLED_FIELDS = (
+    "t",
+    "q",
+    "qdot",
+    "q_ref",
+    "qdot_ref",
+    "qddot_ref",
+    "wheel_speed",
+    "voltage",
+    "torque",
+    "current",
+    "slip",
+    "compute_us",
+)
+"""Fields of :class:`RunResult` sampled once per logged control step (first axis N)."""
+
 
 @dataclasses.dataclass
 class RunResult:
@@ -32,7 +48,9 @@ class RunResult:
         current: Armature currents [A], shape (N, 4).
         slip: Wheel slip speed [m/s] (rim speed minus ground speed of the contact point along
             the rolling direction), shape (N, 4).
-        qpos: Full MuJoCo ``qpos`` (for 3D playback), shape (N, nq).
+        qpos: Full MuJoCo ``qpos`` for 3D playback, decimated to the recording frame rate,
+            shape (F, nq).
+        qpos_t: Times of the ``qpos`` rows [s], shape (F,).
         diagnostics: Controller internals, each of shape (N, ...) (e.g. ``"s"`` (N, 3),
             ``"T"`` (N, 3), ``"phi_hat"`` (N,)).
         compute_us: Wall-clock controller compute time per step [µs], shape (N,).
@@ -55,12 +73,27 @@ class RunResult:
     current: np.ndarray
     slip: np.ndarray
     qpos: np.ndarray
+    qpos_t: np.ndarray
     diagnostics: dict[str, np.ndarray]
     compute_us: np.ndarray
     control_period: float
     status: Status = "completed"
     reason: str = ""
     wall_time: float = 0.0
+
+    def truncated(self, n: int) -> RunResult:
+        """The first ``n`` samples (used when a run stops early)."""
+        keep = self.qpos_t <= (self.t[n - 1] if n else -1.0)
+        return dataclasses.replace(
+            self,
+            **{
+                name: getattr(self, name)[:n]
+                for name in SAMPLED_FIELDS
+            },
+            qpos=self.qpos[keep],
+            qpos_t=self.qpos_t[keep],
+            diagnostics={k: v[:n] for k, v in self.diagnostics.items()},
+        )
 
     @property
     def e(self) -> np.ndarray:

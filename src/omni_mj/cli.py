@@ -1,0 +1,187 @@
+"""``omni-mj``: the command line.
+
+Every user error (bad file, bad field, bad flag) is reported as one line naming the field and
+what is allowed, with exit status 2 and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from omni_mj.errors import ConfigError
+
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
+DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
+
+
+class _Progress:
+    """A one-line progress bar on stderr (a line per quarter when stderr is not a terminal)."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.last: dict[str, int] = {}
+        self.t0 = time.perf_counter()
+
+    def __call__(self, label: str, fraction: float) -> None:
+        pct = int(fraction * 100)
+        if self.tty:
+            bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
+            end = "\n" if fraction >= 1.0 else ""
+            print(f"\r  {label:<10} [{bar}] {pct:3d}%", end=end, file=sys.stderr, flush=True)
+        elif pct // 25 != self.last.get(label, -1):
+            self.last[label] = pct // 25
+            print(f"  {label:<10} {pct:3d}%", file=sys.stderr, flush=True)
+
+
+def _existing_file(value: str) -> Path:
+    path = Path(value)
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"no such file: {value}")
+    return path
+
+
+def _existing_dir(value: str) -> Path:
+    path = Path(value)
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"no such run folder: {value}")
+    return path
+
+
+def _positive_float(value: str) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {value!r}") from None
+    if not (x > 0 and x != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {value!r}")
+    return x
+
+
+def _seed(value: str) -> int:
+    try:
+        x = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 0, got {value!r}") from None
+    if x < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number ≥ 0, got {value!r}")
+    return x
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for tests)."""
+    parser = argparse.ArgumentParser(
+        prog="omni-mj",
+        description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot (SPAC and baselines).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run an experiment file and write a run folder")
+    run.add_argument("file", type=_existing_file, help="experiment file (TOML)")
+    run.add_argument("--out", type=Path, help="run folder (default: runs/<experiment name>)")
+    run.add_argument("--controller", help="run only the controller with this label or type")
+    run.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    run.add_argument("--no-figures", action="store_true", help="skip the figures")
+
+    demo = sub.add_parser("demo", help="run the headline experiment (paper §IV.A)")
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="run folder")
+
+    check = sub.add_parser("check", help="validate an experiment file and its reference's feasibility")
+    check.add_argument("file", type=_existing_file)
+
+    val = sub.add_parser("validate-model", help="nominal models against the MuJoCo plant")
+    val.add_argument("--out", type=Path, default=Path("runs/validate-model"))
+    val.add_argument("--seed", type=_seed, default=0)
+    val.add_argument("--duration", type=_positive_float, default=20.0, help="seconds of excitation")
+    val.add_argument("--physics-step", type=_positive_float, default=0.001, help="MuJoCo timestep [s]")
+
+    rep = sub.add_parser("replay", help="open a run's recording in the Rerun viewer")
+    rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
+    rep.add_argument("--web", action="store_true", help="serve the web viewer instead")
+    return parser
+
+
+def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figures: bool) -> int:
+    from omni_mj import config, pipeline
+
+    cfg = config.load(file)
+    out = out or Path("runs") / cfg.name
+    print(f"omni-mj: running {cfg.name} ({file}) -> {out}", file=sys.stderr)
+    result, folder = pipeline.run_and_save(
+        cfg, out, only=only, record=record and cfg.record, figures=figures and cfg.figures, progress=_Progress()
+    )
+    assert result is not None
+    print(f"\nrun folder: {folder}")
+    print(f"  {'controller':<10} {'status':<11} {'pos RMSE':>10} {'after settle':>13} {'sat %':>6}")
+    from omni_mj.storage import read_json
+
+    metrics = read_json(folder / "metrics.json")
+    for label, m in metrics.items():
+        print(
+            f"  {label:<10} {m['status']:<11} {m['position_rmse'] or float('nan'):>9.4f}m "
+            f"{m['position_rmse_after_settle'] or float('nan'):>12.4f}m {100 * m['saturation_fraction']:>5.1f}"
+        )
+        if m["reason"]:
+            print(f"    stopped: {m['reason']}")
+    if (folder / "figures").is_dir():
+        print(f"figures:   {folder / 'figures'}")
+    if (folder / "recording.rrd").is_file():
+        print(f"recording: {folder / 'recording.rrd'}  (open: omni-mj replay {folder}  [--web])")
+    return 0 if all(r.status == "completed" for r in result.runs) else 1
+
+
+def _cmd_check(file: Path) -> int:
+    from omni_mj import config, runner
+
+    cfg = config.load(file)
+    _, _, feas, _ = runner.prepare(cfg)
+    print(f"{file}: valid; {feas.describe()}")
+    return 0
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from omni_mj import validation
+
+    report = validation.run_validation(
+        out=args.out, seed=args.seed, duration=args.duration, physics_step=args.physics_step
+    )
+    print(validation.summary(report))
+    print(f"report: {args.out / 'validation.json'}")
+    return 0
+
+
+def _cmd_replay(run_dir: Path, web: bool) -> int:
+    from omni_mj import recording
+
+    rrd = run_dir / "recording.rrd"
+    if not rrd.is_file():
+        raise ConfigError(f"{run_dir} has no recording.rrd (was it run with --no-record?)")
+    proc = recording.open_viewer(rrd, web=web)
+    return proc.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``omni-mj``; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _cmd_run(args.file, args.out, args.controller, not args.no_record, not args.no_figures)
+        if args.command == "demo":
+            return _cmd_run(DEMO_FILE, args.out, None, True, True)
+        if args.command == "check":
+            return _cmd_check(args.file)
+        if args.command == "validate-model":
+            return _cmd_validate(args)
+        return _cmd_replay(args.run_dir, args.web)
+    except ConfigError as exc:
+        print(f"omni-mj: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("omni-mj: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

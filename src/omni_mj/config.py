@@ -1,0 +1,377 @@
+"""Experiment files (TOML) parsed into typed, validated config objects.
+
+Every field is checked; an unknown key, a wrong type or an out-of-range value raises one
+:class:`~omni_mj.errors.ConfigError` whose message names the field (dotted path) and the allowed
+values. See ``experiments/paper_a_exact.toml`` for an annotated example.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from omni_mj.errors import ConfigError, check_finite, check_positive
+from omni_mj.plant import PlantVariant, variant_from_mapping
+from omni_mj.references import HEADING_MODES, Trajectory, circle, figure8, line
+
+REFERENCE_KINDS = ("circle", "figure8", "line")
+NOMINAL_MODELS = ("derived", "paper")
+PARAM_SOURCES = ("mjcf", "plant", "table1")
+FORCE_KINDS = ("constant", "step", "impulse", "sinusoid")
+
+
+class _Table:
+    """A TOML table being read: tracks the keys used so that leftovers are reported."""
+
+    def __init__(self, data: Any, path: str) -> None:
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{path} must be a table, got {type(data).__name__}")
+        self.data, self.path, self.used = dict(data), path, set()
+
+    def get(self, key: str, default: Any = None) -> Any:
+        self.used.add(key)
+        return self.data.get(key, default)
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def finish(self, allowed: list[str] | None = None) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            keys = sorted(allowed or self.used)
+            raise ConfigError(f"{self.path}: unknown key {unknown[0]!r}; allowed keys: {keys}")
+
+    def positive(self, key: str, default: Any, *, allow_zero: bool = False) -> float:
+        return check_positive(f"{self.path}.{key}", self.get(key, default), allow_zero=allow_zero)
+
+    def number(self, key: str, default: Any) -> float:
+        return check_finite(f"{self.path}.{key}", self.get(key, default))
+
+    def choice(self, key: str, default: str, allowed: tuple[str, ...]) -> str:
+        value = self.get(key, default)
+        if value not in allowed:
+            raise ConfigError(f"{self.path}.{key} must be one of {list(allowed)}, got {value!r}")
+        return value
+
+    def boolean(self, key: str, default: bool) -> bool:
+        value = self.get(key, default)
+        if not isinstance(value, bool):
+            raise ConfigError(f"{self.path}.{key} must be true or false, got {value!r}")
+        return value
+
+    def vector(self, key: str, default: Any, n: int) -> tuple[float, ...]:
+        value = self.get(key, default)
+        if not isinstance(value, (list, tuple)) or len(value) != n:
+            raise ConfigError(f"{self.path}.{key} must be a list of {n} finite numbers, got {value!r}")
+        return tuple(check_finite(f"{self.path}.{key}[{i}]", v) for i, v in enumerate(value))
+
+
+@dataclasses.dataclass(frozen=True)
+class NominalConfig:
+    """The controllers' nominal model: ``model`` (derived | paper), ``params`` source, back-EMF."""
+
+    model: str = "derived"
+    params: str = "mjcf"
+    back_emf: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceConfig:
+    """Reference path and heading law (see :mod:`omni_mj.references`)."""
+
+    kind: str = "circle"
+    radius: float = 1.0
+    rate: float = 0.5
+    center: tuple[float, float] = (0.0, 0.0)
+    size: float = 1.0
+    start: tuple[float, float] = (0.0, 0.0)
+    velocity: tuple[float, float] = (0.3, 0.0)
+    heading_mode: str = "fixed"
+    heading: float = 0.0
+    spin_rate: float = 0.0
+
+    def build(self) -> Trajectory:
+        """The callable reference q_d(t)."""
+        if self.kind == "circle":
+            path = circle(self.radius, self.rate, self.center)
+        elif self.kind == "figure8":
+            path = figure8(self.size, self.rate, self.center)
+        else:
+            path = line(self.start, self.velocity)
+        return Trajectory(self.kind, path, self.heading_mode, self.heading, self.spin_rate)
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """One controller of the experiment: its type, a unique label, and gain overrides."""
+
+    type: str
+    label: str
+    gains: Mapping[str, Any]
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceConfig:
+    """External wrench [Fx, Fy, Mz] (world frame, N and N m) on the base.
+
+    ``constant``: always; ``step``: from ``start`` on; ``impulse``: during ``[start, start +
+    width)``; ``sinusoid``: value·sin(2π·frequency·(t − start)) from ``start`` on.
+    """
+
+    kind: str
+    value: tuple[float, float, float]
+    start: float = 0.0
+    width: float = 0.01
+    frequency: float = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class DisturbanceConfig:
+    """Disturbances and sensing imperfections; all random draws come from the experiment seed."""
+
+    forces: tuple[ForceConfig, ...] = ()
+    noise_q: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    noise_qdot: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    noise_wheel_speed: float = 0.0
+    delay_steps: int = 0
+    supply_voltage_changes: tuple[tuple[float, float], ...] = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class TimingConfig:
+    """Physics step, control period (a whole multiple of it) and duration, all in seconds."""
+
+    physics_step: float = 0.001
+    control_period: float = 0.001
+    duration: float = 20.0
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return round(self.control_period / self.physics_step)
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment file, parsed."""
+
+    name: str
+    description: str
+    seed: int
+    plant: PlantVariant
+    nominal: NominalConfig
+    reference: ReferenceConfig
+    controllers: tuple[ControllerConfig, ...]
+    disturbances: DisturbanceConfig
+    timing: TimingConfig
+    q0: tuple[float, float, float]
+    settle_time: float
+    slip_threshold: float
+    record: bool
+    figures: bool
+    frame_rate: float
+    run_anyway: bool
+    source: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-serialisable view (for ``config.json`` in the run folder)."""
+        return dataclasses.asdict(self)
+
+
+def _nominal(t: _Table) -> NominalConfig:
+    cfg = NominalConfig(
+        t.choice("model", "derived", NOMINAL_MODELS),
+        t.choice("params", "mjcf", PARAM_SOURCES),
+        t.boolean("back_emf", False),
+    )
+    t.finish()
+    return cfg
+
+
+def _reference(t: _Table) -> ReferenceConfig:
+    kind = t.choice("kind", "circle", REFERENCE_KINDS)
+    d = ReferenceConfig()
+    cfg = ReferenceConfig(
+        kind=kind,
+        radius=t.positive("radius", d.radius),
+        rate=t.number("rate", d.rate),
+        center=t.vector("center", d.center, 2),  # type: ignore[arg-type]
+        size=t.positive("size", d.size),
+        start=t.vector("start", d.start, 2),  # type: ignore[arg-type]
+        velocity=t.vector("velocity", d.velocity, 2),  # type: ignore[arg-type]
+        heading_mode=t.choice("heading_mode", "fixed", HEADING_MODES),
+        heading=t.number("heading", 0.0),
+        spin_rate=t.number("spin_rate", 0.0),
+    )
+    t.finish()
+    if kind in ("circle", "figure8") and cfg.rate == 0.0:
+        raise ConfigError(f"reference.rate must be non-zero for a {kind}, got 0")
+    return cfg
+
+
+def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
+    from omni_mj.controllers import CONTROLLERS, make_gains
+
+    if not isinstance(value, list) or not value:
+        raise ConfigError(
+            "controllers must be a non-empty list of [[controllers]] tables, "
+            f"each with type in {sorted(CONTROLLERS)}"
+        )
+    out, labels = [], set()
+    for i, item in enumerate(value):
+        t = _Table(item, f"controllers[{i}]")
+        kind = t.choice("type", "", tuple(sorted(CONTROLLERS)))
+        label = t.get("label", kind)
+        if not isinstance(label, str) or not label.isidentifier():
+            raise ConfigError(f"controllers[{i}].label must be an identifier string, got {label!r}")
+        if label in labels:
+            raise ConfigError(f"controllers[{i}].label {label!r} is used twice; labels must be unique")
+        labels.add(label)
+        gains = t.get("gains", {})
+        if not isinstance(gains, Mapping):
+            raise ConfigError(f"controllers[{i}].gains must be a table, got {gains!r}")
+        t.finish()
+        try:
+            make_gains(kind, gains)
+        except ConfigError as exc:
+            raise ConfigError(f"controllers[{i}].gains: {exc}") from None
+        out.append(ControllerConfig(kind, label, dict(gains)))
+    return tuple(out)
+
+
+def _force(t: _Table) -> ForceConfig:
+    cfg = ForceConfig(
+        kind=t.choice("kind", "step", FORCE_KINDS),
+        value=t.vector("value", None, 3),  # type: ignore[arg-type]
+        start=t.positive("start", 0.0, allow_zero=True),
+        width=t.positive("width", 0.01),
+        frequency=t.positive("frequency", 1.0),
+    )
+    t.finish()
+    return cfg
+
+
+def _disturbances(t: _Table) -> DisturbanceConfig:
+    forces = t.get("forces", [])
+    if not isinstance(forces, list):
+        raise ConfigError(f"disturbances.forces must be a list of tables, got {forces!r}")
+    noise = _Table(t.get("noise", {}), "disturbances.noise")
+    nq = noise.vector("q", (0.0, 0.0, 0.0), 3)
+    nqd = noise.vector("qdot", (0.0, 0.0, 0.0), 3)
+    for field, vec in (("q", nq), ("qdot", nqd)):
+        if min(vec) < 0:
+            raise ConfigError(f"disturbances.noise.{field} standard deviations must be ≥ 0, got {list(vec)}")
+    nw = noise.positive("wheel_speed", 0.0, allow_zero=True)
+    noise.finish()
+    delay = t.get("delay_steps", 0)
+    if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
+        raise ConfigError(f"disturbances.delay_steps must be a whole number ≥ 0, got {delay!r}")
+    changes = []
+    for i, item in enumerate(t.get("supply_voltage", [])):
+        c = _Table(item, f"disturbances.supply_voltage[{i}]")
+        changes.append((c.positive("time", None, allow_zero=True), c.positive("value", None)))
+        c.finish()
+    cfg = DisturbanceConfig(
+        forces=tuple(_force(_Table(f, f"disturbances.forces[{i}]")) for i, f in enumerate(forces)),
+        noise_q=nq,  # type: ignore[arg-type]
+        noise_qdot=nqd,  # type: ignore[arg-type]
+        noise_wheel_speed=nw,
+        delay_steps=delay,
+        supply_voltage_changes=tuple(sorted(changes)),
+    )
+    t.finish()
+    return cfg
+
+
+def _timing(t: _Table) -> TimingConfig:
+    cfg = TimingConfig(
+        physics_step=t.positive("physics_step", 0.001),
+        control_period=t.positive("control_period", 0.001),
+        duration=t.positive("duration", 20.0),
+    )
+    t.finish()
+    ratio = cfg.control_period / cfg.physics_step
+    if ratio < 1 - 1e-9 or not math.isclose(ratio, round(ratio), rel_tol=0, abs_tol=1e-6):
+        raise ConfigError(
+            "timing.control_period must be a whole multiple (≥ 1) of timing.physics_step, got "
+            f"{cfg.control_period} / {cfg.physics_step} = {ratio:.6g}"
+        )
+    if cfg.physics_step > 0.005:
+        raise ConfigError(f"timing.physics_step must be ≤ 0.005 s for stable contacts, got {cfg.physics_step}")
+    return cfg
+
+
+def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
+    """Validate a parsed TOML document. Raises ConfigError naming the bad field."""
+    root = _Table(data, "experiment")
+    name = root.get("name", Path(source).stem if source else "experiment")
+    if not isinstance(name, str) or not name:
+        raise ConfigError(f"name must be a non-empty string, got {name!r}")
+    description = root.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError(f"description must be a string, got {description!r}")
+    seed = root.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"seed must be a whole number ≥ 0, got {seed!r}")
+    plant_table = root.get("plant", {})
+    if not isinstance(plant_table, Mapping):
+        raise ConfigError(f"plant must be a table, got {plant_table!r}")
+    initial = _Table(root.get("initial", {}), "initial")
+    q0 = initial.vector("q", (0.5, 0.5, 0.5), 3)
+    initial.finish()
+    metrics = _Table(root.get("metrics", {}), "metrics")
+    settle = metrics.positive("settle_time", 5.0, allow_zero=True)
+    slip = metrics.positive("slip_threshold", 0.02)
+    metrics.finish()
+    outputs = _Table(root.get("outputs", {}), "outputs")
+    record = outputs.boolean("record", True)
+    figures = outputs.boolean("figures", True)
+    frame_rate = outputs.positive("frame_rate", 30.0)
+    outputs.finish()
+    feas = _Table(root.get("feasibility", {}), "feasibility")
+    run_anyway = feas.boolean("run_anyway", False)
+    feas.finish()
+    timing = _timing(_Table(root.get("timing", {}), "timing"))
+    if settle >= timing.duration:
+        raise ConfigError(
+            f"metrics.settle_time must be < timing.duration ({timing.duration}), got {settle}"
+        )
+    cfg = ExperimentConfig(
+        name=name,
+        description=description,
+        seed=seed,
+        plant=variant_from_mapping({**plant_table}),
+        nominal=_nominal(_Table(root.get("nominal", {}), "nominal")),
+        reference=_reference(_Table(root.get("reference", {}), "reference")),
+        controllers=_controllers(root.get("controllers")),
+        disturbances=_disturbances(_Table(root.get("disturbances", {}), "disturbances")),
+        timing=timing,
+        q0=q0,  # type: ignore[arg-type]
+        settle_time=settle,
+        slip_threshold=slip,
+        record=record,
+        figures=figures,
+        frame_rate=frame_rate,
+        run_anyway=run_anyway,
+        source=source,
+    )
+    root.finish()
+    return cfg
+
+
+def load(path: str | Path) -> ExperimentConfig:
+    """Read and validate an experiment file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"experiment file not found: {path}")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"cannot read experiment file {path}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+    return parse(data, str(path))

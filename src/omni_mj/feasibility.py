@@ -1,0 +1,98 @@
+"""Is a reference feasible for the robot? Nominal inverse dynamics along it (DESIGN §2, §7).
+
+Along q_d(t) (no tracking error), the exact no-slip model gives the generalized force
+``T = D q̈_d + C q̇_d``, the wheel torques ``τ = B⁺T``, the wheel speeds ``φ̇ = g q̇_d / r``, the
+voltages of eq. (5) ``V = (Ra/(Kt n)) τ + Kb n φ̇`` and the traction force each wheel must pass
+to the floor ``f = (τ − Jw φ̈ − Fv φ̇)/r`` (eq. 6). The limits: ``|V| ≤ Vs``, and
+``|f| ≤ μ N`` with the static normal load ``N = m g / 4`` per wheel.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from omni_mj import kinematics
+from omni_mj.constants import GRAVITY
+from omni_mj.dynamics import DerivedModel
+from omni_mj.motor import max_wheel_speed, motor_voltage
+from omni_mj.params import Params
+from omni_mj.references import Trajectory
+
+
+@dataclasses.dataclass(frozen=True)
+class Feasibility:
+    """Peak demands of a reference against the robot's limits (all positive numbers).
+
+    Attributes:
+        peak_voltage: max |V| [V]; limit ``voltage_limit`` (= Vs).
+        peak_wheel_speed: max |φ̇| [rad/s]; limit ``wheel_speed_limit`` (no-load speed at Vs).
+        peak_traction: max |f| [N]; limit ``traction_limit`` (= μ m g / 4).
+    """
+
+    peak_voltage: float
+    voltage_limit: float
+    peak_wheel_speed: float
+    wheel_speed_limit: float
+    peak_traction: float
+    traction_limit: float
+
+    @property
+    def feasible(self) -> bool:
+        """True when every peak is within its limit."""
+        return (
+            self.peak_voltage <= self.voltage_limit
+            and self.peak_wheel_speed <= self.wheel_speed_limit
+            and self.peak_traction <= self.traction_limit
+        )
+
+    def describe(self) -> str:
+        """One line per demand, e.g. ``peak wheel voltage 12.3 V of 24 V``."""
+        return (
+            f"peak wheel voltage {self.peak_voltage:.2f} V (limit {self.voltage_limit:.2f} V), "
+            f"peak wheel speed {self.peak_wheel_speed:.2f} rad/s (limit "
+            f"{self.wheel_speed_limit:.2f} rad/s), peak traction force {self.peak_traction:.1f} N "
+            f"per wheel (friction limit {self.traction_limit:.1f} N)"
+        )
+
+
+def check_reference(
+    reference: Trajectory,
+    params: Params,
+    duration: float,
+    friction: float,
+    dt: float = 0.005,
+) -> Feasibility:
+    """Evaluate the demands of ``reference`` over ``[0, duration]`` with plant ``params``.
+
+    Args:
+        reference: The trajectory.
+        params: Parameters of the plant (use the exact plant: this is about physics).
+        duration: Time span [s].
+        friction: Floor friction coefficient μ.
+        dt: Sampling step [s] (finite differences of φ̇ for φ̈).
+    """
+    model = DerivedModel(params)
+    times = np.arange(0.0, duration + dt / 2, dt)
+    q, qd, qdd = reference.sample(times)
+    volts, speeds, forces = [], [], []
+    prev_speed = None
+    for k in range(len(times)):
+        T = model.inverse(q[k], qd[k], qdd[k])
+        B = model.B(q[k])
+        tau = np.linalg.pinv(B) @ T
+        phid = kinematics.wheel_speeds(q[k], qd[k], r=params.r, l=params.l, alpha=params.alpha)
+        phidd = np.zeros(4) if prev_speed is None else (phid - prev_speed) / dt
+        prev_speed = phid
+        volts.append(np.abs(motor_voltage(tau, phid, params)).max())
+        speeds.append(np.abs(phid).max())
+        forces.append(np.abs((tau - params.Jw * phidd - params.Fv * phid) / params.r).max())
+    return Feasibility(
+        peak_voltage=float(max(volts)),
+        voltage_limit=float(params.Vs),
+        peak_wheel_speed=float(max(speeds)),
+        wheel_speed_limit=float(max_wheel_speed(params)),
+        peak_traction=float(max(forces[1:] or forces)),
+        traction_limit=float(friction * params.m * GRAVITY / 4.0),
+    )

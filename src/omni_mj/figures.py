@@ -1,0 +1,296 @@
+"""Static PNG figures of an experiment's runs (paper §IV, Figs. 2–7), drawn with matplotlib.
+
+Figures are built on :class:`matplotlib.figure.Figure` directly (Agg rendering, no pyplot, no
+global state) and written atomically: to a temporary file in the output folder, then
+``os.replace``-d into place, so a reader never sees a half-written PNG. Runs that stopped early
+(status ``"diverged"`` or ``"interrupted"``) are drawn as far as they got, flagged in the legend
+labels and explained in the figure title, and their last sample is marked with a cross.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import textwrap
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from omni_mj.results import RunResult
+
+DPI = 120
+_AXES = ("x", "y", "θ")
+_WHEELS = ("wheel 1", "wheel 2", "wheel 3", "wheel 4")
+
+
+def _finite(x: np.ndarray) -> np.ndarray:
+    """``x`` as float with non-finite entries replaced by NaN (drawn as gaps)."""
+    x = np.asarray(x, dtype=float)
+    return np.where(np.isfinite(x), x, np.nan)
+
+
+def _label(run: RunResult) -> str:
+    """Legend label: the controller, plus how and when it stopped if it did not complete."""
+    if run.status == "completed":
+        return run.controller
+    end = f" at t = {run.t[-1]:.2f} s" if run.n_steps else " before the first step"
+    return f"{run.controller} ({run.status}{end})"
+
+
+def _title(fig: Figure, title: str, runs: Sequence[RunResult]) -> None:
+    """Figure title, with one line per run that stopped early giving its reason."""
+    lines = [title]
+    for run in runs:
+        if run.status != "completed":
+            lines.append(textwrap.shorten(f"{_label(run)}: {run.reason or 'no reason given'}", 110))
+    fig.suptitle("\n".join(lines), fontsize=11 if len(lines) == 1 else 9)
+
+
+def _mark_end(ax: Axes, run: RunResult, x: np.ndarray, y: np.ndarray, color: str) -> None:
+    """Cross at the last finite sample of a run that stopped early."""
+    ok = np.isfinite(x) & np.isfinite(y)
+    if run.status != "completed" and ok.any():
+        i = np.flatnonzero(ok)[-1]
+        ax.plot(x[i], y[i], "x", color=color, ms=9, mew=2, zorder=5)
+
+
+def _legend(ax: Axes, **kwargs) -> None:
+    """Legend of ``ax`` if it has labelled artists (avoids matplotlib's empty-legend warning)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(**kwargs)
+
+
+def _new_figure(runs: Sequence[RunResult], width: float, height: float) -> Figure:
+    if not runs:
+        raise ValueError("no runs to plot")
+    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
+
+
+def _save(fig: Figure, out: str | os.PathLike[str], name: str) -> Path:
+    """Write ``fig`` to ``out/name`` atomically and return the path."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / name
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".png.tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=DPI)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def plot_paths(runs: Sequence[RunResult], out: str | os.PathLike[str]) -> Path:
+    """XY path of each run against its reference, one panel per controller (paper Figs. 2, 4, 6, 7).
+
+    Args:
+        runs: The runs of one experiment.
+        out: Output folder (created if missing).
+
+    Returns:
+        Path of ``paths.png``.
+    """
+    ncols = min(len(runs), 3)
+    nrows = -(-len(runs) // 3)
+    fig = _new_figure(runs, 4.2 * ncols, 4.0 * nrows + 0.4)
+    axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
+    for i, (ax, run) in enumerate(zip(axes, runs, strict=False)):
+        color = f"C{i}"
+        ref, q = _finite(run.q_ref), _finite(run.q)
+        ax.plot(ref[:, 0], ref[:, 1], "--", color="0.45", lw=1.2, label="reference")
+        ax.plot(q[:, 0], q[:, 1], color=color, lw=1.5, label="robot")
+        if run.n_steps:
+            ax.plot(*ref[0, :2], "s", color="0.45", ms=6, label="reference start")
+            ax.plot(*q[0, :2], "o", color=color, mec="k", ms=7, label="robot start")
+        _mark_end(ax, run, q[:, 0], q[:, 1], color)
+        ax.set(title=_label(run), xlabel="X [m]", ylabel="Y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        _legend(ax, fontsize=7)
+    for ax in axes[len(runs) :]:
+        ax.set_visible(False)
+    _title(fig, "Path in the XY plane", runs)
+    return _save(fig, out, "paths.png")
+
+
+def plot_errors(runs: Sequence[RunResult], out: str | os.PathLike[str]) -> Path:
+    """Tracking errors e = q_d − q (true state) against time, controllers overlaid.
+
+    Args:
+        runs: The runs of one experiment.
+        out: Output folder (created if missing).
+
+    Returns:
+        Path of ``errors.png``.
+    """
+    fig = _new_figure(runs, 9.0, 7.0)
+    axes = fig.subplots(3, 1, sharex=True)
+    for i, run in enumerate(runs):
+        t, e = _finite(run.t), _finite(run.e)
+        for j, ax in enumerate(axes):
+            ax.plot(t, e[:, j], color=f"C{i}", lw=1.2, label=_label(run))
+            _mark_end(ax, run, t, e[:, j], f"C{i}")
+    for ax, axis, unit in zip(axes, _AXES, ("m", "m", "rad"), strict=True):
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.set_ylabel(f"$e_{{{axis}}}$ [{unit}]")
+        ax.grid(alpha=0.3)
+    _legend(axes[0], fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    _title(fig, "Tracking error e = q_d − q", runs)
+    return _save(fig, out, "errors.png")
+
+
+def plot_generalized_forces(runs: Sequence[RunResult], out: str | os.PathLike[str]) -> Path:
+    """Generalized forces T = [T_x, T_y, T_θ] commanded by each controller (paper Figs. 3, 5).
+
+    One row per controller, one column per axis. Runs without a ``"T"`` diagnostic get an
+    empty row saying so.
+
+    Args:
+        runs: The runs of one experiment.
+        out: Output folder (created if missing).
+
+    Returns:
+        Path of ``generalized_forces.png``.
+    """
+    fig = _new_figure(runs, 12.0, 2.3 * len(runs) + 0.8)
+    axes = fig.subplots(len(runs), 3, sharex=True, squeeze=False)
+    for i, (row, run) in enumerate(zip(axes, runs, strict=True)):
+        T = run.diagnostics.get("T")
+        for j, (ax, axis, unit) in enumerate(zip(row, _AXES, ("N", "N", "N·m"), strict=True)):
+            if T is None or not run.n_steps:
+                note = "no samples" if not run.n_steps else "no T recorded"
+                ax.text(0.5, 0.5, note, ha="center", va="center", transform=ax.transAxes)
+            else:
+                t, y = _finite(run.t), _finite(T[:, j])
+                ax.plot(t, y, color=f"C{i}", lw=0.9)
+                _mark_end(ax, run, t, y, f"C{i}")
+            ax.set_ylabel(f"$T_{{{axis}}}$ [{unit}]")
+            ax.grid(alpha=0.3)
+        row[0].set_title(_label(run), loc="left", fontsize=10)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    _title(fig, "Generalized forces T = B τ", runs)
+    return _save(fig, out, "generalized_forces.png")
+
+
+def plot_voltages(runs: Sequence[RunResult], out: str | os.PathLike[str], vs: float = 24.0) -> Path:
+    """Applied wheel voltages against time, one row per controller, with the ±Vs limits dashed.
+
+    Args:
+        runs: The runs of one experiment.
+        out: Output folder (created if missing).
+        vs: Supply voltage bound Vs [V].
+
+    Returns:
+        Path of ``voltages.png``.
+    """
+    fig = _new_figure(runs, 10.0, 2.2 * len(runs) + 0.8)
+    axes = fig.subplots(len(runs), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, run in zip(axes, runs, strict=True):
+        t, v = _finite(run.t), _finite(run.voltage)
+        for k, wheel in enumerate(_WHEELS):
+            ax.plot(t, v[:, k], color=f"C{k}", lw=0.9, label=wheel)
+        for sign in (-1.0, 1.0):
+            ax.axhline(sign * vs, color="k", ls="--", lw=1.0, label="±Vs" if sign > 0 else None)
+        title = _label(run)
+        sat = run.diagnostics.get("saturated")
+        if sat is not None and run.n_steps:
+            title += f" — saturated in {100 * np.asarray(sat).any(axis=1).mean():.0f}% of steps"
+        ax.set_title(title, loc="left", fontsize=10)
+        lo, hi = np.nanmin(v, initial=-vs), np.nanmax(v, initial=vs)
+        ax.set_ylim(1.1 * min(lo, -vs), 1.1 * max(hi, vs))
+        ax.set_ylabel("voltage [V]")
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=5, fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    _title(fig, f"Wheel terminal voltages (Vs = {vs:g} V)", runs)
+    return _save(fig, out, "voltages.png")
+
+
+def plot_sliding(
+    runs: Sequence[RunResult],
+    out: str | os.PathLike[str],
+    s_bounds: Mapping[str, float] | None = None,
+) -> Path:
+    """‖s‖ against time (log scale) with ultimate bounds, and φ̂ for the runs that have it.
+
+    Args:
+        runs: The runs of one experiment.
+        out: Output folder (created if missing).
+        s_bounds: Optional label → bound on ‖s‖, e.g. ``{"spac": 0.122}`` for the paper's
+            √(n/(2 K_min)); drawn as horizontal lines (in the colour of the run of that label).
+
+    Returns:
+        Path of ``sliding.png``.
+    """
+    with_phi = [(i, r) for i, r in enumerate(runs) if "phi_hat" in r.diagnostics]
+    fig = _new_figure(runs, 9.0, 6.5 if with_phi else 4.0)
+    axes = fig.subplots(2 if with_phi else 1, 1, sharex=True, squeeze=False)[:, 0]
+    colors = {r.controller: f"C{i}" for i, r in enumerate(runs)}
+    ax = axes[0]
+    for i, run in enumerate(runs):
+        s = run.diagnostics.get("s")
+        if s is not None:
+            t, norm = _finite(run.t), _finite(np.linalg.norm(_finite(s), axis=1))
+            norm[norm <= 0] = np.nan  # log scale
+            ax.plot(t, norm, color=f"C{i}", lw=1.0, label=_label(run))
+            _mark_end(ax, run, t, norm, f"C{i}")
+    groups: dict[float, list[str]] = {}  # controllers sharing a bound get one line
+    for label, bound in (s_bounds or {}).items():
+        if np.isfinite(bound) and bound > 0:
+            groups.setdefault(float(bound), []).append(label)
+    for bound, labels in groups.items():
+        color = colors.get(labels[0], "0.3") if len(labels) == 1 else "0.3"
+        text = f"bound √(n/2K_min) = {bound:.3g} ({', '.join(labels)})"
+        ax.axhline(bound, color=color, ls="--", lw=1.2, label=text)
+    ax.set_yscale("log")
+    ax.set_ylabel("‖s‖ [m/s, rad/s]")
+    ax.grid(alpha=0.3, which="both")
+    _legend(ax, fontsize=8)
+    if with_phi:
+        for i, run in with_phi:
+            t, phi = _finite(run.t), _finite(run.diagnostics["phi_hat"])
+            axes[1].plot(t, phi, color=f"C{i}", lw=1.2, label=_label(run))
+            _mark_end(axes[1], run, t, phi, f"C{i}")
+        axes[1].set_ylabel("φ̂")
+        axes[1].grid(alpha=0.3)
+        _legend(axes[1], fontsize=8)
+    axes[-1].set_xlabel("time [s]")
+    _title(
+        fig, "Sliding variable s = ė + Λe" + (" and adaptive estimate φ̂" if with_phi else ""), runs
+    )
+    return _save(fig, out, "sliding.png")
+
+
+def make_all(
+    runs: Sequence[RunResult],
+    out: str | os.PathLike[str],
+    *,
+    vs: float = 24.0,
+    s_bounds: Mapping[str, float] | None = None,
+) -> list[Path]:
+    """Draw every figure of an experiment into ``out``.
+
+    Args:
+        runs: The runs of one experiment (one per controller).
+        out: Output folder (created if missing).
+        vs: Supply voltage bound Vs [V] for the voltage figure.
+        s_bounds: Optional label → bound on ‖s‖ for the sliding figure.
+
+    Returns:
+        Paths of the PNGs written.
+    """
+    return [
+        plot_paths(runs, out),
+        plot_errors(runs, out),
+        plot_generalized_forces(runs, out),
+        plot_voltages(runs, out, vs=vs),
+        plot_sliding(runs, out, s_bounds=s_bounds),
+    ]

@@ -1,0 +1,106 @@
+"""Run an experiment and write its run folder: the one path every entry point shares.
+
+Order of writes: ``status.json`` (running), config, provenance; each controller's time series as
+soon as it finishes; then feasibility, metrics, timing, figures, the recording; ``status.json``
+last (``complete``, or ``incomplete`` if a run was interrupted or anything failed on the way).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from omni_mj import storage
+from omni_mj.config import ExperimentConfig
+from omni_mj.controllers import make_gains
+from omni_mj.metrics import compute_metrics, timing_metrics
+from omni_mj.plant import SCENE_PATH
+from omni_mj.results import RunResult
+from omni_mj.runner import ExperimentResult, run_experiment
+
+
+def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, Any]:
+    """``metrics.json`` content: per controller label, deterministic metrics."""
+    out = {}
+    by_label = {c.label: c for c in cfg.controllers}
+    for run in runs:
+        c = by_label[run.controller]
+        out[run.controller] = {
+            "type": c.type,
+            **compute_metrics(
+                run,
+                settle_time=cfg.settle_time,
+                slip_threshold=cfg.slip_threshold,
+                gains=make_gains(c.type, c.gains),
+            ),
+        }
+    return out
+
+
+def run_and_save(
+    cfg: ExperimentConfig,
+    out: Path,
+    *,
+    only: str | None = None,
+    record: bool | None = None,
+    figures: bool | None = None,
+    progress: Callable[[str, float], None] | None = None,
+) -> tuple[ExperimentResult | None, Path]:
+    """Run ``cfg`` and write everything to the folder ``out``.
+
+    Returns:
+        The experiment result (``None`` if interrupted before any run finished) and the folder.
+    """
+    record = cfg.record if record is None else record
+    figures = cfg.figures if figures is None else figures
+    folder = storage.RunFolder(out)
+    folder.set_status("running")
+    storage.write_json(folder.path / "config.json", cfg.as_dict())
+    storage.write_json(
+        folder.path / "meta.json",
+        {**storage.provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
+    )
+    result: ExperimentResult | None = None
+    try:
+        result = run_experiment(cfg, only=only, progress=progress, on_run=folder.add_run)
+        storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
+        storage.write_json(folder.path / "metrics.json", experiment_metrics(cfg, result.runs))
+        storage.write_json(
+            folder.path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs}
+        )
+        storage.write_json(
+            folder.path / "params.json",
+            {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
+        )
+        if figures:
+            from omni_mj import figures as fig
+
+            bounds = _s_bounds(cfg)
+            fig.make_all(result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds)
+        if record:
+            from omni_mj import recording
+
+            recording.write_recording(folder.path / "recording.rrd", SCENE_PATH, result.runs, model=result.model)
+    except BaseException:
+        folder.set_status("incomplete", reason="stopped while writing the run folder")
+        raise
+    interrupted = any(r.status == "interrupted" for r in result.runs)
+    folder.set_status(
+        "incomplete" if interrupted else "complete",
+        **({"reason": "interrupted by the user"} if interrupted else {}),
+    )
+    return result, folder.path
+
+
+def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:
+    from omni_mj.metrics import sliding_bound
+
+    bounds = {}
+    for c in cfg.controllers:
+        K = getattr(make_gains(c.type, c.gains), "K", None)
+        if K is not None:
+            bounds[c.label] = sliding_bound(K)
+    return bounds

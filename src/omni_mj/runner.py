@@ -1,0 +1,296 @@
+"""The closed loop: plant (dm_control Environment) ↔ sensing ↔ controller ↔ actuation.
+
+The runner owns the loop. Per control period it reads the measurable state from the
+environment's observation, adds the seeded measurement noise, asks the controller for voltages,
+delays them by whole control periods if asked, and steps the environment. It records the true
+state, the reference, the inputs and every controller diagnostic into a :class:`RunResult`.
+
+A run stops early, with the reason, within one control period of:
+non-finite state or inputs, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
+more than 5 cm above its rest height), leaving the workspace (|X| or |Y| > 50 m), or a wheel
+faster than 3× its no-load speed. Ctrl-C stops it too (status ``interrupted``).
+"""
+
+from __future__ import annotations
+
+import collections
+import copy
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+from dm_control.rl.control import PhysicsError
+
+from omni_mj import plant as plant_mod
+from omni_mj.config import ControllerConfig, ExperimentConfig
+from omni_mj.controllers import Measurement, Reference, make_controller
+from omni_mj.dynamics import NominalModel, make_nominal
+from omni_mj.errors import ConfigError
+from omni_mj.feasibility import Feasibility, check_reference
+from omni_mj.motor import max_wheel_speed
+from omni_mj.params import Params
+from omni_mj.results import RunResult
+from omni_mj.task import TrackingTask, make_environment
+
+TILT_LIMIT = math.radians(30.0)
+"""Runaway: the robot has tipped over [rad]."""
+LIFT_LIMIT = 0.05
+"""Runaway: the axle is this far above its rest height [m]: the robot left the floor."""
+WORKSPACE = 50.0
+"""Runaway: |X| or |Y| beyond this [m]."""
+SPEED_FACTOR = 3.0
+"""Runaway: a wheel spins faster than this multiple of its no-load speed."""
+
+
+@dataclasses.dataclass
+class ExperimentResult:
+    """All runs of one experiment, plus what they were run with."""
+
+    config: ExperimentConfig
+    runs: list[RunResult]
+    feasibility: Feasibility
+    plant_params: Params
+    nominal_params: Params
+    model: mujoco.MjModel
+
+
+def nominal_params(cfg: ExperimentConfig, plant_model: mujoco.MjModel) -> Params:
+    """The controllers' parameters: Table I, the nominal MJCF, or the experiment's exact plant."""
+    if cfg.nominal.params == "table1":
+        return Params.table1()
+    if cfg.nominal.params == "plant":
+        return Params.from_model(plant_model)
+    return Params.from_model(plant_mod.load_model("nominal"))
+
+
+def build_nominal(cfg: ExperimentConfig, plant_model: mujoco.MjModel) -> NominalModel:
+    """The nominal model the controllers use (DESIGN §3)."""
+    return make_nominal(
+        cfg.nominal.model, nominal_params(cfg, plant_model), back_emf=cfg.nominal.back_emf
+    )
+
+
+class _Recorder:
+    """Preallocated per-step storage (memory is fixed before the loop starts)."""
+
+    def __init__(self, n: int, nq: int, frame_stride: int) -> None:
+        self.n, self.k = n, 0
+        self.arrays = {
+            "t": np.zeros(n),
+            **{key: np.zeros((n, 3)) for key in ("q", "qdot", "q_ref", "qdot_ref", "qddot_ref")},
+            **{key: np.zeros((n, 4)) for key in ("wheel_speed", "voltage", "torque", "current", "slip")},
+            "compute_us": np.zeros(n),
+        }
+        self.frame_stride = frame_stride
+        self.qpos = np.zeros((n // frame_stride + 1, nq))
+        self.qpos_t = np.zeros(n // frame_stride + 1)
+        self.n_frames = 0
+        self.diagnostics: dict[str, np.ndarray] = {}
+
+    def add(self, row: dict[str, np.ndarray | float], diagnostics: dict, qpos: np.ndarray) -> None:
+        k = self.k
+        for key, value in row.items():
+            self.arrays[key][k] = value
+        if not self.diagnostics:
+            for key, value in diagnostics.items():
+                arr = np.asarray(value)
+                self.diagnostics[key] = np.zeros((self.n, *arr.shape), dtype=arr.dtype)
+        for key, value in diagnostics.items():
+            self.diagnostics[key][k] = value
+        if k % self.frame_stride == 0:
+            self.qpos[self.n_frames] = qpos
+            self.qpos_t[self.n_frames] = row["t"]
+            self.n_frames += 1
+        self.k += 1
+
+    def result(self, label: str, control_period: float) -> RunResult:
+        k = self.k
+        return RunResult(
+            controller=label,
+            **{key: arr[:k].copy() for key, arr in self.arrays.items()},
+            qpos=self.qpos[: self.n_frames].copy(),
+            qpos_t=self.qpos_t[: self.n_frames].copy(),
+            diagnostics={key: arr[:k].copy() for key, arr in self.diagnostics.items()},
+            control_period=control_period,
+        )
+
+
+def _runaway(physics, rest_height: float, speed_limit: float, values: list[np.ndarray]) -> str:
+    """Why the state is beyond recovery, or "" if it is not."""
+    for value in values:
+        if not np.all(np.isfinite(value)):
+            return "non-finite state or input (NaN/Inf)"
+    if physics.tilt() > TILT_LIMIT:
+        return f"robot tipped over (tilt {math.degrees(physics.tilt()):.0f}° > 30°)"
+    if physics.height() > rest_height + LIFT_LIMIT:
+        return f"robot left the floor (axle {physics.height() - rest_height:.3f} m above rest)"
+    x, y = physics.data.qpos[0:2]
+    if max(abs(x), abs(y)) > WORKSPACE:
+        return f"robot left the workspace (|X|, |Y| ≤ {WORKSPACE:g} m)"
+    if np.abs(physics.wheel_speeds()).max() > speed_limit:
+        return f"wheel speed beyond {SPEED_FACTOR:g}× the no-load speed ({speed_limit:.1f} rad/s)"
+    return ""
+
+
+def run_controller(
+    cfg: ExperimentConfig,
+    model: mujoco.MjModel,
+    nominal: NominalModel,
+    ctrl_cfg: ControllerConfig,
+    *,
+    progress: Callable[[float], None] | None = None,
+) -> RunResult:
+    """Run one controller of the experiment on a private copy of the plant.
+
+    Every controller sees the same noise realisation (its generator is seeded with the
+    experiment seed alone), so that comparisons are paired.
+    """
+    timing = cfg.timing
+    model = copy.deepcopy(model)
+    model.opt.timestep = timing.physics_step
+    dist = cfg.disturbances
+    for force in dist.forces:
+        if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
+            raise ConfigError(
+                f"disturbances.forces: impulse width {force.width} s must be ≥ "
+                f"timing.control_period ({timing.control_period} s): wrenches change once per period"
+            )
+    reference = cfg.reference.build()
+    env = make_environment(model, TrackingTask(reference, cfg.q0, dist), timing.control_period)
+    physics = env.physics
+    controller = make_controller(ctrl_cfg.type, nominal, timing.control_period, ctrl_cfg.gains)
+    controller.reset()
+    rng = np.random.default_rng(cfg.seed)
+    n_steps = int(round(timing.duration / timing.control_period))
+    stride = max(1, int(round(1.0 / (cfg.frame_rate * timing.control_period))))
+    rec = _Recorder(n_steps, model.nq, stride)
+    delay: collections.deque[np.ndarray] = collections.deque(
+        [np.zeros(4)] * dist.delay_steps, maxlen=dist.delay_steps + 1
+    )
+    rest_height = float(model.key("home").qpos[2])
+    speed_limit = SPEED_FACTOR * max_wheel_speed(Params.from_model(model))
+    nq_std, nqd_std = np.asarray(dist.noise_q), np.asarray(dist.noise_qdot)
+    nw_std = dist.noise_wheel_speed
+    status, reason = "completed", ""
+    timestep = env.reset()
+    theta_prev, theta_unwrapped = None, 0.0
+    wall0 = time.perf_counter()
+    try:
+        for k in range(n_steps):
+            obs = timestep.observation
+            t = physics.data.time
+            theta = obs["q"][2]
+            if theta_prev is None:
+                theta_unwrapped = theta
+            else:
+                theta_unwrapped += math.remainder(theta - theta_prev, 2 * math.pi)
+            theta_prev = theta
+            q_true = np.array([obs["q"][0], obs["q"][1], theta_unwrapped])
+            meas = Measurement(
+                q=q_true + nq_std * rng.standard_normal(3),
+                qdot=obs["qdot"] + nqd_std * rng.standard_normal(3),
+                wheel_speed=obs["wheel_speed"] + nw_std * rng.standard_normal(4),
+            )
+            ref = Reference(q=obs["q_ref"], qdot=obs["qdot_ref"], qddot=obs["qddot_ref"])
+            c0 = time.perf_counter()
+            out = controller.compute(t, meas, ref)
+            compute_us = (time.perf_counter() - c0) * 1e6
+            delay.append(out.voltage)
+            applied = delay.popleft() if dist.delay_steps else out.voltage
+            try:
+                timestep = env.step(applied)
+                physics_error = ""
+            except PhysicsError as exc:
+                physics_error = f"MuJoCo warning: {exc}"
+            row = {
+                "t": t,
+                "q": q_true,
+                "qdot": obs["qdot"],
+                "q_ref": ref.q,
+                "qdot_ref": ref.qdot,
+                "qddot_ref": ref.qddot,
+                "wheel_speed": obs["wheel_speed"],
+                "voltage": physics.voltages(),
+                "torque": physics.motor_torques(),
+                "current": physics.currents(),
+                "slip": physics.wheel_slip(),
+                "compute_us": compute_us,
+            }
+            rec.add(row, out.diagnostics, physics.data.qpos)
+            why = physics_error or _runaway(
+                physics, rest_height, speed_limit, [physics.data.qpos, physics.data.qvel, out.voltage]
+            )
+            if why:
+                status, reason = "diverged", f"{why} at t = {physics.data.time:.3f} s"
+                break
+            if progress is not None and k % 100 == 0:
+                progress((k + 1) / n_steps)
+    except KeyboardInterrupt:
+        status, reason = "interrupted", f"interrupted by the user at t = {physics.data.time:.3f} s"
+    result = rec.result(ctrl_cfg.label, timing.control_period)
+    result.status, result.reason = status, reason  # type: ignore[assignment]
+    result.wall_time = time.perf_counter() - wall0
+    if progress is not None:
+        progress(1.0)
+    return result
+
+
+def prepare(cfg: ExperimentConfig) -> tuple[mujoco.MjModel, NominalModel, Feasibility, Params]:
+    """Compile the plant, build the nominal model, and check the reference's feasibility.
+
+    Raises:
+        ConfigError: The reference is infeasible and the file does not say ``run_anyway``.
+    """
+    model = plant_mod.load_model(cfg.plant)
+    model.opt.timestep = cfg.timing.physics_step
+    plant_params = Params.from_model(model)
+    nominal = build_nominal(cfg, model)
+    feas = check_reference(
+        cfg.reference.build(), plant_params, cfg.timing.duration, cfg.plant.floor_friction
+    )
+    if not feas.feasible and not cfg.run_anyway:
+        raise ConfigError(
+            f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
+            "or set [feasibility] run_anyway = true"
+        )
+    return model, nominal, feas, plant_params
+
+
+def run_experiment(
+    cfg: ExperimentConfig,
+    *,
+    only: str | None = None,
+    progress: Callable[[str, float], None] | None = None,
+    on_run: Callable[[RunResult], None] | None = None,
+) -> ExperimentResult:
+    """Run every controller of the experiment (or only the one labelled ``only``).
+
+    Args:
+        cfg: The experiment.
+        only: A controller label or type to run alone.
+        progress: Called with (label, fraction done).
+        on_run: Called with each finished run (the CLI saves it at once).
+    """
+    ctrl_cfgs = list(cfg.controllers)
+    if only is not None:
+        ctrl_cfgs = [c for c in ctrl_cfgs if only in (c.label, c.type)]
+        if not ctrl_cfgs:
+            labels = [c.label for c in cfg.controllers]
+            raise ConfigError(f"--controller must be one of {labels}, got {only!r}")
+    model, nominal, feas, plant_params = prepare(cfg)
+    runs = []
+    for c in ctrl_cfgs:
+        def report(fraction: float, label: str = c.label) -> None:
+            if progress is not None:
+                progress(label, fraction)
+
+        run = run_controller(cfg, model, nominal, c, progress=report)
+        runs.append(run)
+        if on_run is not None:
+            on_run(run)
+        if run.status == "interrupted":
+            break
+    return ExperimentResult(cfg, runs, feas, plant_params, nominal.params, model)

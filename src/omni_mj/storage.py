@@ -1,0 +1,179 @@
+"""Run folders: atomic writes, the time series, and reading a run back.
+
+Layout of a run folder::
+
+    status.json        {"status": "running" | "complete" | "incomplete", "runs": {label: ...}}
+    config.json        the experiment as parsed
+    meta.json          git commit, package versions, command line, start time
+    feasibility.json   the reference's demands against the robot's limits
+    metrics.json       per controller, deterministic (same file + seed ⇒ same bytes)
+    timing.json        per controller, wall-clock numbers (vary between runs)
+    timeseries/<label>.npz   every signal of the RunResult
+    figures/*.png      paper-style figures
+    recording.rrd      the Rerun recording
+
+Every file is written to a temporary name in the same folder and renamed onto its final name,
+so a crash never leaves a half-written file under a final name. ``status.json`` says
+``running`` from the start and becomes ``complete`` only when everything else is written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from omni_mj.results import SAMPLED_FIELDS, RunResult
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write ``data`` as indented JSON, atomically (NaN/Inf become null)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(_jsonable(data), indent=2, sort_keys=True) + "\n", encoding="utf-8")
+
+
+def read_json(path: Path) -> Any:
+    """Read a JSON file."""
+    return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
+def save_timeseries(path: Path, run: RunResult) -> None:
+    """Write every signal of a run to one ``.npz`` (diagnostics prefixed ``diag_``)."""
+    arrays = {name: getattr(run, name) for name in SAMPLED_FIELDS}
+    arrays.update(qpos=run.qpos, qpos_t=run.qpos_t)
+    arrays.update({f"diag_{k}": np.asarray(v) for k, v in run.diagnostics.items()})
+    scalars = {
+        "controller": run.controller,
+        "control_period": run.control_period,
+        "status": run.status,
+        "reason": run.reason,
+        "wall_time": run.wall_time,
+    }
+    arrays["meta_json"] = np.array(json.dumps(scalars))
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+
+
+def load_timeseries(path: Path) -> RunResult:
+    """Read a run written by :func:`save_timeseries`."""
+    with np.load(path, allow_pickle=False) as data:
+        scalars = json.loads(str(data["meta_json"]))
+        fields = {name: data[name] for name in SAMPLED_FIELDS}
+        diagnostics = {k[5:]: data[k] for k in data.files if k.startswith("diag_")}
+        return RunResult(
+            **fields,
+            qpos=data["qpos"],
+            qpos_t=data["qpos_t"],
+            diagnostics=diagnostics,
+            **scalars,
+        )
+
+
+def load_runs(run_dir: Path) -> list[RunResult]:
+    """Every run saved in a run folder, in the order of the experiment."""
+    run_dir = Path(run_dir)
+    status = read_json(run_dir / "status.json")
+    return [load_timeseries(run_dir / "timeseries" / f"{label}.npz") for label in status["runs"]]
+
+
+def _git_commit() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        )
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance() -> dict[str, Any]:
+    """Git commit, Python and package versions, command line."""
+    versions = {}
+    for pkg in ("omni_mj", "mujoco", "dm-control", "numpy", "rerun-sdk", "rerun-loader-mjcf", "matplotlib"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {
+        "git_commit": _git_commit(),
+        "python": sys.version.split()[0],
+        "packages": versions,
+        "argv": sys.argv,
+    }
+
+
+@dataclasses.dataclass
+class RunFolder:
+    """A run folder being written (see the module docstring for the layout)."""
+
+    path: Path
+
+    def __post_init__(self) -> None:
+        self.path = Path(self.path)
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.runs: dict[str, str] = {}
+
+    def set_status(self, status: str, **extra: Any) -> None:
+        """Write ``status.json`` (``running``, ``complete`` or ``incomplete``)."""
+        write_json(self.path / "status.json", {"status": status, "runs": self.runs, **extra})
+
+    def add_run(self, run: RunResult) -> None:
+        """Save one controller's time series and list it in ``status.json``."""
+        save_timeseries(self.path / "timeseries" / f"{run.controller}.npz", run)
+        self.runs[run.controller] = run.status
+        self.set_status("running")

@@ -1,0 +1,123 @@
+"""A dm_control ``Task`` for trajectory tracking, and the ``control.Environment`` over the plant.
+
+Any dm_env agent can drive the testbed through :func:`make_environment`: observations are the
+measurable state (``q``, ``qdot``, ``wheel_speed``; plus the reference), the action is the four
+terminal voltages [V], and the control period is a whole multiple of the physics step
+(dm_control checks the ratio; :mod:`omni_mj.config` checks it first with a clearer message).
+"""
+
+from __future__ import annotations
+
+import collections
+
+import mujoco
+import numpy as np
+from dm_control.rl import control
+from dm_env import specs
+
+from omni_mj.config import DisturbanceConfig, ForceConfig
+from omni_mj.physics import OmniPhysics
+from omni_mj.references import Trajectory
+
+
+def force_at(force: ForceConfig, t: float) -> np.ndarray:
+    """Wrench [Fx, Fy, Mz] of one disturbance at time t, shape (3,)."""
+    value = np.asarray(force.value, dtype=float)
+    if force.kind == "constant":
+        return value
+    if t < force.start:
+        return np.zeros(3)
+    if force.kind == "step":
+        return value
+    if force.kind == "impulse":
+        return value if t < force.start + force.width else np.zeros(3)
+    return value * np.sin(2.0 * np.pi * force.frequency * (t - force.start))
+
+
+class TrackingTask(control.Task):
+    """Track ``reference`` from the initial pose ``q0``, with external disturbances.
+
+    Args:
+        reference: The trajectory q_d(t).
+        q0: Initial pose [X, Y, θ].
+        disturbances: External wrenches and supply-voltage changes (noise and delay are the
+            runner's: they belong to the sensing and actuation chain, not to the plant).
+    """
+
+    def __init__(
+        self,
+        reference: Trajectory,
+        q0: tuple[float, float, float],
+        disturbances: DisturbanceConfig | None = None,
+    ) -> None:
+        super().__init__()
+        self.reference = reference
+        self.q0 = np.asarray(q0, dtype=float)
+        self.disturbances = disturbances or DisturbanceConfig()
+        self._base = -1
+
+    def initialize_episode(self, physics: OmniPhysics) -> None:
+        """Home keyframe, then the base moved and turned to q0 (wheels at rest)."""
+        m, d = physics.model.ptr, physics.data.ptr
+        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
+        x, y, th = self.q0
+        d.qpos[0:2] = (x, y)
+        d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
+        self._base = m.body("base").id
+        self._vs0 = m.actuator_ctrlrange[:, 1].copy()
+
+    def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
+        """Apply the voltages, the external wrench and the battery voltage of this period."""
+        t = physics.data.time
+        m, d = physics.model.ptr, physics.data.ptr
+        vs = self._vs0
+        for t_change, value in self.disturbances.supply_voltage_changes:
+            if t >= t_change:
+                vs = np.full(4, value)
+        m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1] = -vs, vs
+        d.ctrl[:] = np.clip(action, -vs, vs)
+        wrench = np.zeros(3)
+        for force in self.disturbances.forces:
+            wrench += force_at(force, t)
+        d.xfrc_applied[self._base, 0:2] = wrench[0:2]
+        d.xfrc_applied[self._base, 5] = wrench[2]
+
+    def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
+        """The measurable state and the reference at the current time."""
+        q_d, qdot_d, qddot_d = self.reference(physics.data.time)
+        return collections.OrderedDict(
+            q=physics.pose(),
+            qdot=physics.velocity(),
+            wheel_speed=physics.wheel_speeds(),
+            q_ref=q_d,
+            qdot_ref=qdot_d,
+            qddot_ref=qddot_d,
+        )
+
+    def get_reward(self, physics: OmniPhysics) -> float:
+        """Negative position-tracking error norm [m] (for RL agents; not used by the runner)."""
+        q_d, _, _ = self.reference(physics.data.time)
+        return -float(np.linalg.norm(q_d[:2] - physics.pose()[:2]))
+
+    def action_spec(self, physics: OmniPhysics) -> specs.BoundedArray:
+        """Four terminal voltages within the actuators' control range."""
+        lo, hi = physics.model.actuator_ctrlrange[:, 0], physics.model.actuator_ctrlrange[:, 1]
+        return specs.BoundedArray((4,), np.float64, lo, hi, name="voltage")
+
+
+def make_environment(
+    model: mujoco.MjModel,
+    task: TrackingTask,
+    control_period: float,
+    duration: float = float("inf"),
+) -> control.Environment:
+    """A dm_env environment over ``model`` stepping ``control_period`` per action.
+
+    Raises:
+        ValueError: From dm_control if ``control_period`` is not a whole multiple of the
+            model's timestep.
+    """
+    physics = OmniPhysics.from_mj_model(model)
+    return control.Environment(
+        physics, task, time_limit=duration, control_timestep=control_period
+    )
