@@ -1,0 +1,150 @@
+"""Runner reliability: determinism, divergence stops, interrupts, run-folder integrity."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omni_mj import config, pipeline, storage
+from omni_mj.runner import run_experiment
+
+SHORT = """
+name = "short"
+seed = {seed}
+[reference]
+kind = "circle"
+radius = 1.0
+rate = 0.5
+[initial]
+q = [1.0, 0.0, 0.0]
+[timing]
+physics_step = 0.001
+control_period = 0.002
+duration = {duration}
+[metrics]
+settle_time = {settle}
+[disturbances.noise]
+q = [0.001, 0.001, 0.002]
+qdot = [0.01, 0.01, 0.02]
+wheel_speed = 0.05
+[[controllers]]
+type = "{controller}"
+{extra}
+"""
+
+
+def short_cfg(tmp_path: Path, *, seed=0, duration=1.0, controller="spac", extra="", name="e.toml"):
+    path = tmp_path / name
+    text = SHORT.format(
+        seed=seed, duration=duration, controller=controller, extra=extra, settle=min(0.5, duration / 2)
+    )
+    path.write_text(text, encoding="utf-8")
+    return config.load(path)
+
+
+def test_same_seed_same_bytes_different_seed_differs(tmp_path):
+    files = []
+    for i, seed in enumerate((7, 7, 8)):
+        cfg = short_cfg(tmp_path, seed=seed)
+        _, folder = pipeline.run_and_save(cfg, tmp_path / f"run{i}", record=False, figures=False)
+        files.append((folder / "metrics.json").read_bytes())
+        assert "wall_time_s" in json.loads((folder / "timing.json").read_text())["spac"]
+    assert files[0] == files[1]
+    assert files[0] != files[2]
+
+
+def test_noise_is_paired_across_controllers(tmp_path):
+    """Every controller sees the same noise draws: the first measurement noise is identical."""
+    cfg = short_cfg(tmp_path, duration=0.1, extra='[[controllers]]\ntype = "ctc"\n')
+    result = run_experiment(cfg)
+    e0 = [run.diagnostics["e"][0] for run in result.runs]
+    np.testing.assert_array_equal(e0[0], e0[1])
+
+
+def test_divergence_stops_within_one_period_and_saves(tmp_path):
+    """A 20 kN shove for 10 ms throws the 23 kg robot off: stopped, marked, data kept."""
+    extra = (
+        '[[disturbances.forces]]\nkind = "impulse"\nstart = 0.3\nwidth = 0.01\n'
+        "value = [20000.0, 0.0, 0.0]\n"
+    )
+    cfg = short_cfg(tmp_path, duration=3.0, extra=extra)
+    _, folder = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False)
+    metrics = storage.read_json(folder / "metrics.json")["spac"]
+    assert metrics["status"] == "diverged"
+    assert "at t = " in metrics["reason"]
+    run = storage.load_runs(folder)[0]
+    assert run.status == "diverged"
+    assert 0.3 < run.t[-1] < 3.0 - 0.01
+    t_stop = float(metrics["reason"].rsplit("at t = ", 1)[1].split()[0])
+    assert t_stop - run.t[-1] <= cfg.timing.control_period + 1e-9  # within one control period
+    assert storage.read_json(folder / "status.json")["status"] == "complete"
+
+
+def test_runaway_reason_is_specific(tmp_path):
+    extra = (
+        '[[disturbances.forces]]\nkind = "step"\nstart = 0.1\n'
+        "value = [0.0, 0.0, 5000.0]\n"  # a 5 kN·m yaw torque spins the wheels far past no-load
+    )
+    cfg = short_cfg(tmp_path, duration=2.0, extra=extra)
+    run = run_experiment(cfg).runs[0]
+    assert run.status == "diverged"
+    assert any(word in run.reason for word in ("wheel speed", "tipped", "left the floor", "MuJoCo"))
+
+
+def test_sigint_leaves_a_readable_incomplete_run_folder(tmp_path):
+    cfg_path = tmp_path / "long.toml"
+    cfg_path.write_text(SHORT.format(seed=0, duration=60.0, controller="spac", extra="", settle=0.5))
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "omni_mj.cli", "run", str(cfg_path), "--out", str(out), "--no-record"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+    assert proc.stderr is not None
+    for line in proc.stderr:  # wait for the loop to start: the progress line "spac   0%"
+        if line.strip().startswith(b"spac"):
+            break
+    time.sleep(2.0)  # well into the run
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1  # a run that did not complete
+    assert b"Traceback" not in err, err.decode()
+    status = storage.read_json(out / "status.json")
+    assert status["status"] == "incomplete"
+    assert status["runs"] == {"spac": "interrupted"}
+    run = storage.load_runs(out)[0]
+    assert run.status == "interrupted"
+    assert 0 < run.n_steps < 30000
+    metrics = storage.read_json(out / "metrics.json")["spac"]
+    assert metrics["status"] == "interrupted"
+    leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert not leftovers
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    target = tmp_path / "x.json"
+    with pytest.raises(RuntimeError), storage.atomic_path(target) as tmp:
+        tmp.write_text("half")
+        raise RuntimeError("crash")
+    assert not target.exists()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_timeseries_round_trip(tmp_path):
+    cfg = short_cfg(tmp_path, duration=0.2)
+    run = run_experiment(cfg).runs[0]
+    storage.save_timeseries(tmp_path / "r.npz", run)
+    back = storage.load_timeseries(tmp_path / "r.npz")
+    for name in ("t", "q", "voltage", "slip", "qpos", "qpos_t"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(run, name))
+    np.testing.assert_array_equal(back.diagnostics["phi_hat"], run.diagnostics["phi_hat"])
+    assert back.status == run.status and back.controller == "spac"

@@ -1,0 +1,97 @@
+"""Steady-state tracking-error bounds on the paper's scenarios A (exact model) and B (1.5F).
+
+Each controller runs the shipped experiment file unchanged (20 s circle, q(0) = [0.5, 0.5, 0.5]).
+"Steady state" is t ≥ 10 s: by then every transient that ends has ended (TSMC's integral wind-up
+from the 0.7 m initial error lasts until t ≈ 8 s). Bounds are on max ‖e_xy‖ there.
+
+Where the bound comes from:
+* theory: CTC and TSMC with an exact model (scenario A) drive e → 0 exponentially once out of
+  saturation; what is left is what no analytic model has (rollers, contact compliance, the sampled
+  loop). A 5 mm bound is 5 % of the wheel radius: far above that residual (≈ 2 mm CTC, 0.1 mm
+  TSMC), far below any tracking failure.
+* regression: everything else. The bound is the measured value (commit of this file) with a
+  margin of about 2×, labelled REGRESSION; a change of physics or controller that breaks one is
+  a change of results to be explained, not a bound to move.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from omni_mj import cli, config, pipeline
+from omni_mj.metrics import sliding_bound
+
+STEADY = 10.0
+
+
+@pytest.fixture(scope="module")
+def scenario_runs(tmp_path_factory):
+    out = {}
+    for name in ("paper_a_exact", "paper_b_uncertain"):
+        cfg = config.load(cli.EXPERIMENTS_DIR / f"{name}.toml")
+        result, _ = pipeline.run_and_save(
+            cfg, tmp_path_factory.mktemp(name), record=False, figures=False
+        )
+        out[name] = {run.controller: run for run in result.runs}
+    return out
+
+
+def steady_max_error(run) -> float:
+    assert run.status == "completed", run.reason
+    w = run.t >= STEADY
+    return float(np.linalg.norm(run.e[w, :2], axis=1).max())
+
+
+BOUNDS = [
+    # scenario, controller, bound [m], kind (measured at commit time in the comment)
+    ("paper_a_exact", "ctc", 0.005, "theory"),  # 2.0 mm
+    ("paper_a_exact", "tsmc", 0.005, "theory"),  # 0.1 mm
+    ("paper_a_exact", "spac", 0.15, "REGRESSION"),  # 84 mm (motors saturated 85 % of the time)
+    ("paper_a_exact", "rbf_smc", 0.07, "REGRESSION"),  # 35 mm
+    ("paper_b_uncertain", "ctc", 0.10, "REGRESSION"),  # 47 mm (model error, no adaptation)
+    ("paper_b_uncertain", "spac", 0.15, "REGRESSION"),  # 72 mm
+    ("paper_b_uncertain", "rbf_smc", 0.10, "REGRESSION"),  # 52 mm
+]
+
+
+@pytest.mark.parametrize(("scenario", "label", "bound", "kind"), BOUNDS)
+def test_steady_state_error_bound(scenario_runs, scenario, label, bound, kind):
+    error = steady_max_error(scenario_runs[scenario][label])
+    assert error < bound, f"{kind} bound {bound} m exceeded: {error:.4f} m"
+
+
+def test_tsmc_loses_the_path_under_1p5f(scenario_runs):
+    """Paper §IV.B's claim, and what holds here: TSMC does not track under 1.5F (measured 2.6 m)."""
+    assert steady_max_error(scenario_runs["paper_b_uncertain"]["tsmc"]) > 0.5
+
+
+@pytest.mark.parametrize("scenario", ["paper_a_exact", "paper_b_uncertain"])
+def test_spac_sliding_bound_of_the_proof(scenario_runs, scenario):
+    """Eq. (31) claims ‖s‖ ≤ √(n/(2K_min)) = 0.122 ultimately. In the physics it does not hold.
+
+    What holds instead, asserted here: the proof assumes T is applied; with Table I motors the
+    SPAC voltage request is clipped most of the time (≥ 50 % of wheel-steps after 10 s), φ̂ only
+    grows (eq. 21 has no leakage), and ‖s‖ stays bounded, but an order of magnitude above the
+    bound (REGRESSION bound 8 on max ‖s‖; measured 3.8 and 3.3). See README, "Findings".
+    """
+    run = scenario_runs[scenario]["spac"]
+    w = run.t >= STEADY
+    s_norm = np.linalg.norm(run.diagnostics["s"][w], axis=1)
+    bound = sliding_bound((100.0, 100.0, 100.0))
+    assert bound == pytest.approx(math.sqrt(3 / 200))
+    assert np.mean(s_norm <= bound) < 0.05  # the proof's bound is violated almost always
+    assert s_norm.max() < 8.0  # but s is bounded
+    assert run.diagnostics["saturated"][w].mean() > 0.5  # because the motors saturate
+    phi = run.diagnostics["phi_hat"]
+    assert np.all(np.diff(phi) >= 0.0)  # eq. (21): φ̂ never decreases
+
+
+def test_exact_model_baselines_meet_the_sliding_bound(scenario_runs):
+    """With an exact model and unsaturated motors, ‖s‖ ≤ √(n/(2K)) does hold for TSMC and CTC."""
+    for label in ("tsmc", "ctc"):
+        run = scenario_runs["paper_a_exact"][label]
+        w = run.t >= STEADY
+        assert np.linalg.norm(run.diagnostics["s"][w], axis=1).max() < sliding_bound(100.0)
