@@ -120,9 +120,8 @@ class _Recorder:
 
 def _runaway(physics, rest_height: float, speed_limit: float, values: list[np.ndarray]) -> str:
     """Why the state is beyond recovery, or "" if it is not."""
-    for value in values:
-        if not np.all(np.isfinite(value)):
-            return "non-finite state or input (NaN/Inf)"
+    if not all(math.isfinite(float(np.sum(value))) for value in values):  # NaN/Inf propagate
+        return "non-finite state or input (NaN/Inf)"
     if physics.tilt() > TILT_LIMIT:
         return f"robot tipped over (tilt {math.degrees(physics.tilt()):.0f}° > 30°)"
     if physics.height() > rest_height + LIFT_LIMIT:

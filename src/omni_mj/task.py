@@ -55,6 +55,14 @@ class TrackingTask(control.Task):
         self.q0 = np.asarray(q0, dtype=float)
         self.disturbances = disturbances or DisturbanceConfig()
         self._base = -1
+        self._ref_time = float("nan")
+        self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def reference_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, q̇_d, q̈_d at time t (evaluated once per time: reward and observation share it)."""
+        if t != self._ref_time or self._ref is None:
+            self._ref_time, self._ref = t, self.reference(t)
+        return self._ref
 
     def initialize_episode(self, physics: OmniPhysics) -> None:
         """Home keyframe, then the base moved and turned to q0 (wheels at rest)."""
@@ -84,7 +92,7 @@ class TrackingTask(control.Task):
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
         """The measurable state and the reference at the current time."""
-        q_d, qdot_d, qddot_d = self.reference(physics.data.time)
+        q_d, qdot_d, qddot_d = self.reference_at(physics.data.time)
         return collections.OrderedDict(
             q=physics.pose(),
             qdot=physics.velocity(),
@@ -96,8 +104,9 @@ class TrackingTask(control.Task):
 
     def get_reward(self, physics: OmniPhysics) -> float:
         """Negative position-tracking error norm [m] (for RL agents; not used by the runner)."""
-        q_d, _, _ = self.reference(physics.data.time)
-        return -float(np.linalg.norm(q_d[:2] - physics.pose()[:2]))
+        q_d, _, _ = self.reference_at(physics.data.time)
+        dx, dy = q_d[0] - physics.data.qpos[0], q_d[1] - physics.data.qpos[1]
+        return -float(np.hypot(dx, dy))
 
     def action_spec(self, physics: OmniPhysics) -> specs.BoundedArray:
         """Four terminal voltages within the actuators' control range."""
