@@ -17,7 +17,6 @@ from omni_mj import storage
 from omni_mj.config import ExperimentConfig
 from omni_mj.controllers import make_gains
 from omni_mj.metrics import compute_metrics, timing_metrics
-from omni_mj.plant import SCENE_PATH
 from omni_mj.results import RunResult
 from omni_mj.runner import ExperimentResult, run_experiment
 
@@ -83,7 +82,7 @@ def run_and_save(
         if record:
             from omni_mj import recording
 
-            recording.write_recording(folder.path / "recording.rrd", SCENE_PATH, result.runs, model=result.model)
+            recording.write_recording(folder.path / "recording.rrd", result.model, result.runs)
     except BaseException:
         folder.set_status("incomplete", reason="stopped while writing the run folder")
         raise
