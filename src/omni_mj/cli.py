@@ -118,7 +118,8 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     from omni_mj.storage import read_json
 
     metrics = read_json(folder / "metrics.json")
-    for label, m in metrics.items():
+    for label in (r.controller for r in result.runs):
+        m = metrics[label]
         print(
             f"  {label:<10} {m['status']:<11} {m['position_rmse'] or float('nan'):>9.4f}m "
             f"{m['position_rmse_after_settle'] or float('nan'):>12.4f}m {100 * m['saturation_fraction']:>5.1f}"

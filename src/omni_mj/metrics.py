@@ -23,6 +23,19 @@ def _max(x: np.ndarray) -> float:
     return float(np.max(x)) if x.size else float("nan")
 
 
+CONVERGENCE_BAND = 0.05
+"""‖e_xy‖ band [m] for the convergence time: 5 cm, half the wheel radius."""
+
+
+def convergence_time(t: np.ndarray, pos_error: np.ndarray, band: float = CONVERGENCE_BAND) -> float:
+    """First time after which ‖e_xy‖ stays below ``band`` to the end of the run (NaN if never)."""
+    outside = np.nonzero(pos_error >= band)[0]
+    if outside.size == 0:
+        return float(t[0]) if t.size else float("nan")
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < t.size else float("nan")
+
+
 def sliding_bound(K: Any, n: int = 3) -> float:
     """The paper's ultimate bound ‖s‖ ≤ √(n / (2 K_min)) (eq. 31; DESIGN §4)."""
     return math.sqrt(n / (2.0 * float(np.min(K))))
@@ -71,6 +84,8 @@ def compute_metrics(
         "heading_rmse_after_settle": _rms(head[after]),
         "position_max_error_after_settle": _max(pos[after]),
         "heading_max_error_after_settle": _max(head[after]),
+        "convergence_time": convergence_time(run.t, pos),
+        "convergence_band": CONVERGENCE_BAND,
         "iae": float(np.sum(pos) * dt),
         "ise": float(np.sum(pos**2) * dt),
         "itae": float(np.sum(run.t * pos) * dt),
