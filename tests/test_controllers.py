@@ -258,6 +258,84 @@ def test_tsmc_law_and_integral_by_hand() -> None:
         integ = [integ[i] + DT * e[i] for i in range(3)]
 
 
+def test_tsmc_options_default_off_and_validated_as_bools() -> None:
+    g = TSMCGains()
+    assert g.reaching_free is False and g.anti_windup is False
+    for name in ("reaching_free", "anti_windup"):
+        for bad in (1, 0, "yes", None):
+            message = f"TSMCGains.{name} must be a bool, got {bad!r}"
+            with pytest.raises(ValueError, match="^" + __import__("re").escape(message) + "$"):
+                TSMCGains(**{name: bad})
+        assert getattr(TSMCGains(**{name: True}), name) is True
+        assert getattr(TSMCGains(**{name: np.bool_(True)}), name) is True
+    with pytest.raises(ValueError, match=r"TSMCGains.anti_windup must be a bool, got 'true'"):
+        make_controller("tsmc", NOM, DT, {"anti_windup": "true"})
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_tsmc_reaching_free_starts_on_the_surface_by_hand(seed: int) -> None:
+    """Utkin & Shi: I_0 = −(ė_0 + Λe_0)/Λ_I per axis ⇒ σ_0 = 0; then I_1 = I_0 + dt·e_0."""
+    lam, lam_i = [45.0, 30.0, 20.0], [506.25, 200.0, 90.0]
+    ctl = TSMC(NOM, DT, TSMCGains(Lambda=lam, Lambda_I=lam_i, reaching_free=True))
+    rng = np.random.default_rng(seed)
+    (m0, r0), (m1, r1) = random_inputs(rng, 2)
+    q, qd = list(m0.q), list(m0.qdot)
+    qr, qdr, qddr = list(r0.q), list(r0.qdot), list(r0.qddot)
+    e, edot = hand_e_edot(q=q, qd=qd, qr=qr, qdr=qdr)
+    i0 = [-(edot[i] + lam[i] * e[i]) / lam_i[i] for i in range(3)]
+    d = ctl.compute(0.0, m0, r0).diagnostics
+    np.testing.assert_allclose(d["e_int"], i0, rtol=1e-12)
+    np.testing.assert_allclose(d["s"], [0.0, 0.0, 0.0], atol=1e-12)
+    # T = D̂a + Ĉq̇ + Kσ + k_sw sgn(σ) with σ ≈ 0: sgn of the round-off residual is 0 or ±1
+    a = [qddr[i] + lam[i] * edot[i] + lam_i[i] * e[i] for i in range(3)]
+    Da, Cq = matvec(FakeNominal.Dm, a), matvec(FakeNominal.Cm, qd)
+    sw = [(d["T"][i] - Da[i] - Cq[i] - 100.0 * d["s"][i]) / 0.7 for i in range(3)]
+    np.testing.assert_allclose(np.abs(sw) * (1 - np.abs(sw)), 0.0, atol=1e-9)  # sw ∈ {−1,0,1}
+    # the next step integrates from I_0 (forward Euler, no re-initialisation)
+    i1 = [i0[i] + DT * e[i] for i in range(3)]
+    np.testing.assert_allclose(ctl.e_int, i1, rtol=1e-12)
+    e1, edot1 = hand_e_edot(q=list(m1.q), qd=list(m1.qdot), qr=list(r1.q), qdr=list(r1.qdot))
+    sigma1 = [edot1[i] + lam[i] * e1[i] + lam_i[i] * i1[i] for i in range(3)]
+    np.testing.assert_allclose(ctl.compute(DT, m1, r1).diagnostics["s"], sigma1, rtol=1e-9)
+    # reset re-arms the initialisation
+    ctl.reset()
+    np.testing.assert_array_equal(ctl.e_int, np.zeros(3))
+    np.testing.assert_allclose(ctl.compute(0.0, m0, r0).diagnostics["e_int"], i0, rtol=1e-12)
+
+
+def test_tsmc_default_has_a_reaching_phase() -> None:
+    d = TSMC(NOM, DT).compute(0.0, meas(), ref()).diagnostics
+    e, edot = hand_e_edot()
+    np.testing.assert_array_equal(d["e_int"], np.zeros(3))
+    np.testing.assert_allclose(d["s"], [edot[i] + 45.0 * e[i] for i in range(3)], rtol=1e-12)
+
+
+def test_tsmc_anti_windup_freezes_the_integral_on_saturated_steps() -> None:
+    """Conditional integration: I_{k+1} = I_k if a wheel saturated at step k, else I_k + e_k dt."""
+    ctl = TSMC(NOM, DT, TSMCGains(anti_windup=True))
+    free = TSMC(NOM, DT)  # default: integrates every step
+    zero = [0.0, 0.0, 0.0]
+    small = [Q[0] + 1e-3, Q[1] - 2e-3, Q[2] + 1e-3]  # e ≈ mm: request well inside ±Vs
+    large = [Q[0] + 0.5, Q[1] - 0.5, Q[2]]  # e = 0.5 m: request far beyond ±Vs
+    integ = [0.0, 0.0, 0.0]
+    for step, (qr, expect_sat) in enumerate([(small, False), (large, True), (small, False)]):
+        m, r = meas(qd=zero, ws=[0.0] * 4), ref(q=qr, qd=zero, qdd=zero)
+        e, _ = hand_e_edot(q=Q, qd=zero, qr=qr, qdr=zero)
+        d = ctl.compute(step * DT, m, r).diagnostics
+        free_before = free.e_int
+        free.compute(step * DT, m, r)
+        np.testing.assert_allclose(d["e_int"], integ, rtol=1e-12, atol=1e-18)
+        assert bool(np.any(d["saturated"])) is expect_sat
+        assert bool(np.any(np.abs(d["voltage_request"]) > P.Vs)) is expect_sat
+        if expect_sat:
+            np.testing.assert_array_equal(ctl.e_int, d["e_int"])  # unchanged
+        else:
+            integ = [integ[i] + DT * e[i] for i in range(3)]
+            np.testing.assert_allclose(ctl.e_int, integ, rtol=1e-12)
+        # the default law advances by e·dt whatever the saturation
+        np.testing.assert_allclose(free.e_int, free_before + DT * np.array(e), rtol=1e-12)
+
+
 # --- RBF-SMC --------------------------------------------------------------------------------
 
 

@@ -2,6 +2,11 @@
 
 The paper does not print this law (DESIGN §4); the standard integral-sliding-mode form on the
 nominal inverse dynamics is used, with the same K and Λ as SPAC so the comparison is fair.
+
+Two named options, both off by default, separate the sliding-mode law from its integrator:
+``reaching_free`` (Utkin & Shi's initialisation of the integral, σ(0) = 0) and ``anti_windup``
+(conditional integration while the motors saturate). With both off the law is exactly the
+standard one above.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from omni_mj.controllers.base import (
     ControlOutput,
     Measurement,
     Reference,
+    boolean,
     nonnegative,
     positive_diag,
     switching,
@@ -40,6 +46,16 @@ class TSMCGains:
             controllers carry the same discontinuous amplitude (the chattering comparison of
             §IV is then about the laws, not about a larger switching gain).
         boundary_layer: Φ ≥ 0; 0 ⇒ sgn(σ) (default), > 0 ⇒ sat(σ/Φ).
+        reaching_free: bool, default ``False`` (the standard law: I_0 = 0, with a reaching
+            phase). ``True`` ⇒ integral sliding mode of Utkin & Shi: at the first step after
+            construction or :meth:`TSMC.reset` the integral is initialised, per axis, to
+            I_0 = −(ė(0) + Λ e(0)) / Λ_I, so σ(0) = 0 and there is no reaching phase.
+        anti_windup: bool, default ``False`` (the standard law: integrate every step).
+            ``True`` ⇒ conditional integration (clamping): the step's error is not added to
+            the integral when the voltage request of that same step saturated any wheel
+            (``|v_request| > Vs`` for at least one of the four motors).
+
+    Both options off (the defaults) give exactly the standard law documented in :class:`TSMC`.
     """
 
     K: float | Sequence[float] = (100.0, 100.0, 100.0)
@@ -47,6 +63,8 @@ class TSMCGains:
     Lambda_I: float | Sequence[float] | None = None
     k_sw: float = 0.7
     boundary_layer: float = 0.0
+    reaching_free: bool = False
+    anti_windup: bool = False
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -57,25 +75,39 @@ class TSMCGains:
         set_(self, "Lambda_I", positive_diag(_OWNER, "Lambda_I", lam_i))
         set_(self, "k_sw", nonnegative(_OWNER, "k_sw", self.k_sw))
         set_(self, "boundary_layer", nonnegative(_OWNER, "boundary_layer", self.boundary_layer))
+        set_(self, "reaching_free", boolean(_OWNER, "reaching_free", self.reaching_free))
+        set_(self, "anti_windup", boolean(_OWNER, "anti_windup", self.anti_windup))
 
 
 class TSMC(Controller):
     """Integral sliding-mode controller on the nominal model (baseline, paper ref. [10]).
 
-    Law::
+    Law (per axis i, k = step index, I = the integral state)::
 
-        e = q_d − q,   σ = ė + Λ e + Λ_I ∫₀ᵗ e dτ
-        T = D̂(q) (q̈_d + Λ ė + Λ_I e) + Ĉ(q, q̇) q̇ + K σ + k_sw sgn(σ)
+        e = q_d − q,   σ_k = ė_k + Λ e_k + Λ_I I_k
+        T_k = D̂(q) (q̈_d + Λ ė_k + Λ_I e_k) + Ĉ(q, q̇) q̇ + K σ_k + k_sw sgn(σ_k)
 
     With a perfect model (D̂ = D, Ĉ = C) the closed loop is D σ̇ = −K σ − k_sw sgn(σ) + T_d, and on
     σ = 0 the error obeys ë + Λė + Λ_I e = 0. The term D̂(·) + Ĉ q̇ is ``nominal.inverse``.
 
-    Integral: forward Euler, updated after T is computed: T at step k uses
-    ``I_k = Σ_{j<k} e_j dt`` (I_0 = 0, so σ(0) = ė(0) + Λ e(0): there is a reaching phase).
-    No anti-windup (the standard law has none). sgn(0) = 0.
+    Integral: forward Euler, updated after T_k is computed (and allocated), so T_k uses I_k::
+
+        I_0     = 0                                   (default, reaching_free=False)
+        I_0     = −(ė_0 + Λ e_0) / Λ_I                 (reaching_free=True ⇒ σ_0 = 0)
+        I_{k+1} = I_k + e_k dt                        (default, anti_windup=False)
+        I_{k+1} = I_k + e_k dt   if no wheel saturated at step k,
+                  I_k            otherwise            (anti_windup=True)
+
+    "Saturated at step k" is the allocation's ``saturated`` flag of step k (``|v_request| > Vs``
+    for any of the four wheels, computed from T_k), so the clamping is causal. The clamping
+    freezes all three axes together. The reaching-free initialisation is not an integration
+    step: it is applied at step 0 whatever the saturation, and step 0's e_0 dt is then added
+    (or not, under anti_windup) like any other step's. Default (both off): I_0 = 0, so σ(0) =
+    ė(0) + Λ e(0) (a reaching phase), and no anti-windup (the standard law has none).
+    sgn(0) = 0.
 
     Diagnostics: the common ones (``s`` is σ, the sliding variable used), plus ``e_int`` (3,)
-    = I_k.
+    = I_k (the integral used at step k).
 
     Args:
         nominal: Nominal model.
@@ -100,13 +132,18 @@ class TSMC(Controller):
         return self._e_int.copy()
 
     def reset(self) -> None:
-        """Restore ∫e dt = 0."""
+        """Restore ∫e dt = 0 (and, with ``reaching_free``, re-arm the step-0 initialisation)."""
         self._e_int = np.zeros(3)
+        self._first = True
 
     def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
         """One control step of the integral sliding-mode law."""
         e = ref.q - meas.q
         edot = ref.qdot - meas.qdot
+        if self._first:
+            self._first = False
+            if self.gains.reaching_free:
+                self._e_int = -(edot + self._Lam * e) / self._LamI
         e_int = self._e_int
         sigma = edot + self._Lam * e + self._LamI * e_int
         a = ref.qddot + self._Lam * edot + self._LamI * e
@@ -115,5 +152,7 @@ class TSMC(Controller):
             + self._K * sigma
             + self.gains.k_sw * switching(sigma, self.gains.boundary_layer)
         )
-        self._e_int = e_int + self.dt * e
-        return self._output(meas, e, edot, sigma, T, {"e_int": e_int})
+        out = self._output(meas, e, edot, sigma, T, {"e_int": e_int})
+        if not (self.gains.anti_windup and np.any(out.diagnostics["saturated"])):
+            self._e_int = e_int + self.dt * e
+        return out
