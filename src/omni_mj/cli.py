@@ -97,6 +97,11 @@ def build_parser() -> argparse.ArgumentParser:
     val.add_argument("--duration", type=_positive_float, default=20.0, help="seconds of excitation")
     val.add_argument("--physics-step", type=_positive_float, default=0.001, help="MuJoCo timestep [s]")
 
+    repro = sub.add_parser("reproduce", help="check every claim of the paper; write docs/reproduction")
+    repro.add_argument("--out", type=Path, help="report folder (default: docs/reproduction)")
+    repro.add_argument("--check", action="store_true", help="recompute and compare with the committed numbers")
+    repro.add_argument("--fast", action="store_true", help="with --check: only scenario A's SPAC and TSMC")
+
     rep = sub.add_parser("replay", help="open a run's recording in the Rerun viewer")
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
     rep.add_argument("--web", action="store_true", help="serve the web viewer instead")
@@ -153,6 +158,25 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from omni_mj import reproduce
+
+    out = args.out or reproduce.REPORT_DIR
+    if args.fast and not args.check:
+        raise ConfigError("--fast goes with --check (the committed report is always the full one)")
+    if args.check:
+        diffs = reproduce.check(out, fast=args.fast)
+        for line in diffs:
+            print(f"  differs: {line}")
+        print(f"{len(diffs)} numbers differ beyond the tolerances" if diffs else "report numbers reproduced")
+        return 1 if diffs else 0
+    numbers = reproduce.reproduce(out)
+    for row in numbers["claims"]:
+        print(f"  {row['verdict']:<10} {row['claim']}")
+    print(f"report: {out / 'REPORT.md'}")
+    return 0
+
+
 def _cmd_replay(run_dir: Path, web: bool) -> int:
     from omni_mj import recording
 
@@ -175,6 +199,8 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_check(args.file)
         if args.command == "validate-model":
             return _cmd_validate(args)
+        if args.command == "reproduce":
+            return _cmd_reproduce(args)
         return _cmd_replay(args.run_dir, args.web)
     except ConfigError as exc:
         print(f"omni-mj: error: {exc}", file=sys.stderr)

@@ -1,0 +1,200 @@
+"""``omni-mj reproduce``: every claim of the paper checked by one command.
+
+Runs the paper's two scenarios (all controllers, plus named variants), the nominal-model
+validation, a long parameter-drift run and the controller cost benchmark; derives a verdict per
+claim from the numbers; writes ``docs/reproduction/REPORT.md``, its figures, and ``claims.json``
+(the numbers). ``--check`` recomputes the numbers and compares them with the committed
+``claims.json`` within :data:`TOLERANCES`; ``--fast`` restricts that to scenario A's SPAC and
+TSMC (what the test suite runs).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from omni_mj import config, pipeline, storage
+from omni_mj.cli import EXPERIMENTS_DIR
+from omni_mj.errors import ConfigError
+
+REPORT_DIR = EXPERIMENTS_DIR.parent / "docs" / "reproduction"
+SCENARIOS = {"A": "paper_a_exact.toml", "B": "paper_b_uncertain.toml"}
+VARIANTS = {
+    # Named improvements, reported beside the paper's controllers (never replacing them).
+    "spac_bl_leak": ("spac", {"boundary_layer": 0.05, "leakage": 0.01}),
+    "tsmc_aw": ("tsmc", {"anti_windup": True}),
+}
+FAST = {"A": ("spac", "tsmc")}
+TOLERANCES = {"rel": 0.02, "abs": 1e-4, "timing_rel": 1.0}
+"""``--check``: deterministic numbers must agree within 2 % (or 1e-4 absolute); wall-clock
+numbers (compute cost) within 100 %, since they depend on the machine."""
+KEYS = (
+    "position_rmse_after_settle",
+    "position_max_error_after_settle",
+    "heading_rmse_after_settle",
+    "convergence_time",
+    "chattering_v_per_s",
+    "saturation_fraction_after_settle",
+    "s_norm_max_after_settle",
+    "s_bound_fraction_after_settle",
+    "control_effort_v2s",
+    "phi_hat_final",
+    "status",
+)
+
+
+def _with_variants(cfg: config.ExperimentConfig, labels: tuple[str, ...] | None) -> config.ExperimentConfig:
+    ctrls = list(cfg.controllers)
+    for label, (kind, gains) in VARIANTS.items():
+        ctrls.append(config.ControllerConfig(kind, label, gains))
+    if labels is not None:
+        ctrls = [c for c in ctrls if c.label in labels]
+    return dataclasses.replace(cfg, controllers=tuple(ctrls), record=False)
+
+
+def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
+    """Run scenarios A and B (or the fast subset); figures go to ``out/figures_<scenario>``."""
+    numbers: dict[str, Any] = {}
+    for key, file in SCENARIOS.items():
+        if fast and key not in FAST:
+            continue
+        cfg = _with_variants(config.load(EXPERIMENTS_DIR / file), FAST[key] if fast else None)
+        with tempfile.TemporaryDirectory() as tmp:
+            result, folder = pipeline.run_and_save(cfg, Path(tmp), record=False, figures=not fast)
+            metrics = storage.read_json(folder / "metrics.json")
+            if not fast:
+                dest = out / f"figures_{key}"
+                shutil.rmtree(dest, ignore_errors=True)
+                shutil.copytree(folder / "figures", dest)
+        numbers[key] = {label: {k: m.get(k) for k in KEYS} for label, m in metrics.items()}
+        numbers[key]["_cost_us"] = {
+            r.controller: float(np.median(r.compute_us)) for r in result.runs  # type: ignore[union-attr]
+        }
+    return numbers
+
+
+def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
+    """SPAC's φ̂ over a long noisy run, with and without leakage (eq. 21 has none)."""
+    cfg = config.load(EXPERIMENTS_DIR / "paper_a_exact.toml")
+    dist = dataclasses.replace(
+        cfg.disturbances, noise_q=(0.002, 0.002, 0.005), noise_qdot=(0.02, 0.02, 0.05)
+    )
+    ctrls = (
+        config.ControllerConfig("spac", "spac", {}),
+        config.ControllerConfig("spac", "spac_leak", {"leakage": 0.01}),
+    )
+    cfg = dataclasses.replace(
+        cfg,
+        name="drift",
+        controllers=ctrls,
+        disturbances=dist,
+        timing=dataclasses.replace(cfg.timing, duration=duration, control_period=0.002),
+        record=False,
+        figures=False,
+    )
+    from omni_mj.runner import run_experiment
+
+    result = run_experiment(cfg)
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8, 3.5), dpi=110)
+    ax = fig.add_subplot()
+    drift = {}
+    for run in result.runs:
+        phi = run.diagnostics["phi_hat"]
+        ax.plot(run.t, phi, label=run.controller)
+        half = len(phi) // 2
+        drift[run.controller] = {
+            "phi_hat_at_60s": float(phi[half]),
+            "phi_hat_final": float(phi[-1]),
+            "growth_last_half": float(phi[-1] - phi[half]),
+            "position_rmse_after_settle": pipeline.experiment_metrics(cfg, [run])[run.controller][
+                "position_rmse_after_settle"
+            ],
+        }
+    ax.set(xlabel="time [s]", ylabel="φ̂", title="Parameter drift: φ̂ with measurement noise")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    out.mkdir(parents=True, exist_ok=True)
+    with storage.atomic_path(out / "drift.png") as tmp:
+        fig.savefig(tmp, format="png")
+    return drift
+
+
+def run_validation(out: Path) -> dict[str, Any]:
+    """Nominal models against MuJoCo (see :mod:`omni_mj.validation`)."""
+    from omni_mj import validation
+
+    with tempfile.TemporaryDirectory() as tmp:
+        report = validation.run_validation(out=Path(tmp))
+        if (Path(tmp) / "validation.png").is_file():
+            shutil.copy(Path(tmp) / "validation.png", out / "validation.png")
+    return report
+
+
+def _is_num(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[str]:
+    """Differences between two number trees beyond :data:`TOLERANCES`."""
+    timing = timing or path.endswith("_cost_us") or "cost" in path
+    if isinstance(old, dict) and isinstance(new, dict):
+        diffs = []
+        for k in old:
+            if k not in new:
+                diffs.append(f"{path}/{k}: missing in the new numbers")
+            else:
+                diffs += compare(old[k], new[k], f"{path}/{k}", timing)
+        return diffs
+    if _is_num(old) and _is_num(new):
+        rel = TOLERANCES["timing_rel"] if timing else TOLERANCES["rel"]
+        if abs(new - old) > max(TOLERANCES["abs"], rel * abs(old)):
+            return [f"{path}: committed {old:.6g}, now {new:.6g}"]
+        return []
+    if old != new and not (old is None and new is None):
+        return [f"{path}: committed {old!r}, now {new!r}"]
+    return []
+
+
+def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
+    """Run everything and write the report, its figures and ``claims.json`` into ``out``."""
+    from omni_mj import report
+
+    out.mkdir(parents=True, exist_ok=True)
+    numbers = {
+        "scenarios": run_scenarios(out),
+        "drift": run_drift(out),
+        "validation": run_validation(out),
+    }
+    numbers["claims"] = report.verdicts(numbers)
+    storage.write_json(out / "claims.json", numbers)
+    with storage.atomic_path(out / "REPORT.md") as tmp:
+        tmp.write_text(report.render(numbers), encoding="utf-8")
+    return numbers
+
+
+def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
+    """Recompute and compare with the committed ``claims.json``; returns the differences."""
+    committed_path = out / "claims.json"
+    if not committed_path.is_file():
+        raise ConfigError(f"no committed report numbers at {committed_path}; run 'omni-mj reproduce'")
+    committed = storage.read_json(committed_path)
+    with tempfile.TemporaryDirectory() as tmp:
+        new = {"scenarios": run_scenarios(Path(tmp), fast=fast)}
+        if not fast:
+            new["drift"] = run_drift(Path(tmp))
+            new["validation"] = run_validation(Path(tmp))
+    old = committed if not fast else {"scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}}
+    if fast:
+        new = {"scenarios": {k: {c: new["scenarios"][k][c] for c in v} for k, v in FAST.items()}}
+    else:
+        old = {k: committed[k] for k in ("scenarios", "drift", "validation")}
+    return compare(storage._jsonable(old), storage._jsonable(new))
