@@ -226,7 +226,6 @@ def test_from_model_falls_back_to_table1_motor() -> None:
     assert (p.Kt, p.n, p.Ra, p.Vs) == (c.MOTOR_KT, c.GEAR_RATIO, c.MOTOR_RA, c.SUPPLY_VOLTAGE)
 
 
-@pytest.mark.skipif(not SCENE.exists(), reason="models/omni4/scene.xml not present")
 def test_from_model_real_scene() -> None:
     model = mujoco.MjModel.from_xml_path(str(SCENE))
     with warnings.catch_warnings():
