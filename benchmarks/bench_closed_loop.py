@@ -74,15 +74,18 @@ def main() -> dict[str, float]:
     loop_rec = closed_loop_us(record=True)
     print(f"bare mj_step:                      {step:8.1f} µs")
     print(f"closed loop, SPAC, no recording:   {loop:8.1f} µs/step  ratio {loop / step:5.2f}")
-    print(f"closed loop, SPAC, with recording: {loop_rec:8.1f} µs/step  ratio {loop_rec / step:5.2f}")
+    print(
+        f"closed loop, SPAC, with recording: {loop_rec:8.1f} µs/step  ratio {loop_rec / step:5.2f}"
+    )
     if "--quick" in sys.argv:
         return {"mj_step_us": step, "loop_us": loop, "loop_rec_us": loop_rec}
     mem = long_run_memory()
+    leak = mem["rss_end_mb"] - mem["rss_10pct_mb"] - 0.9 * mem["result_arrays_mb"]
     print(
         f"10-min simulated run (5 ms control): {mem['wall_s']:.0f} s wall, peak RSS "
         f"{mem['peak_rss_mb']:.0f} MB; RSS at 10 % {mem['rss_10pct_mb']:.0f} MB -> end "
         f"{mem['rss_end_mb']:.0f} MB, result arrays {mem['result_arrays_mb']:.0f} MB "
-        f"(growth beyond the arrays = leak: {mem['rss_end_mb'] - mem['rss_10pct_mb'] - 0.9 * mem['result_arrays_mb']:.0f} MB)"
+        f"(growth beyond filling the arrays, i.e. a leak: {leak:.0f} MB)"
     )
     return {"mj_step_us": step, "loop_us": loop, "loop_rec_us": loop_rec, **mem}
 

@@ -39,43 +39,169 @@ def edit(old: str, new: str) -> str:
 
 CASES = [
     # (id, file text, expected fragment of the message)
-    ("unknown-root-key", edit("seed = 0", 'seed = 0\ncolour = "red"'), "experiment: unknown key 'colour'"),
-    ("unknown-timing-key", edit("duration = 1.0", "duration = 1.0\nstep = 3"), "timing: unknown key 'step'"),
-    ("duration-string", edit("duration = 1.0", 'duration = "long"'), "timing.duration must be a finite number > 0, got 'long'"),
-    ("duration-negative", edit("duration = 1.0", "duration = -1.0"), "timing.duration must be a finite number > 0, got -1.0"),
-    ("duration-zero", edit("duration = 1.0", "duration = 0"), "timing.duration must be a finite number > 0, got 0"),
-    ("physics-step-zero", edit("physics_step = 0.001", "physics_step = 0.0"), "timing.physics_step must be a finite number > 0"),
-    ("period-not-multiple", edit("control_period = 0.002", "control_period = 0.0015"), "timing.control_period must be a whole multiple"),
-    ("period-smaller", edit("control_period = 0.002", "control_period = 0.0005"), "timing.control_period must be a whole multiple"),
-    ("duration-nan", edit("duration = 1.0", "duration = nan"), "timing.duration must be a finite number > 0, got nan"),
-    ("radius-inf", edit("radius = 1.0", "radius = inf"), "reference.radius must be a finite number > 0, got inf"),
-    ("unknown-reference", edit('kind = "circle"', 'kind = "spiral"'), "reference.kind must be one of ['circle', 'figure8', 'line']"),
-    ("unknown-heading-mode", edit('kind = "circle"', 'kind = "circle"\nheading_mode = "north"'), "reference.heading_mode must be one of"),
+    (
+        "unknown-root-key",
+        edit("seed = 0", 'seed = 0\ncolour = "red"'),
+        "experiment: unknown key 'colour'",
+    ),
+    (
+        "unknown-timing-key",
+        edit("duration = 1.0", "duration = 1.0\nstep = 3"),
+        "timing: unknown key 'step'",
+    ),
+    (
+        "duration-string",
+        edit("duration = 1.0", 'duration = "long"'),
+        "timing.duration must be a finite number > 0, got 'long'",
+    ),
+    (
+        "duration-negative",
+        edit("duration = 1.0", "duration = -1.0"),
+        "timing.duration must be a finite number > 0, got -1.0",
+    ),
+    (
+        "duration-zero",
+        edit("duration = 1.0", "duration = 0"),
+        "timing.duration must be a finite number > 0, got 0",
+    ),
+    (
+        "physics-step-zero",
+        edit("physics_step = 0.001", "physics_step = 0.0"),
+        "timing.physics_step must be a finite number > 0",
+    ),
+    (
+        "period-not-multiple",
+        edit("control_period = 0.002", "control_period = 0.0015"),
+        "timing.control_period must be a whole multiple",
+    ),
+    (
+        "period-smaller",
+        edit("control_period = 0.002", "control_period = 0.0005"),
+        "timing.control_period must be a whole multiple",
+    ),
+    (
+        "duration-nan",
+        edit("duration = 1.0", "duration = nan"),
+        "timing.duration must be a finite number > 0, got nan",
+    ),
+    (
+        "radius-inf",
+        edit("radius = 1.0", "radius = inf"),
+        "reference.radius must be a finite number > 0, got inf",
+    ),
+    (
+        "unknown-reference",
+        edit('kind = "circle"', 'kind = "spiral"'),
+        "reference.kind must be one of ['circle', 'figure8', 'line']",
+    ),
+    (
+        "unknown-heading-mode",
+        edit('kind = "circle"', 'kind = "circle"\nheading_mode = "north"'),
+        "reference.heading_mode must be one of",
+    ),
     ("rate-zero", edit("rate = 0.5", "rate = 0.0"), "reference.rate must be non-zero for a circle"),
-    ("unknown-controller", edit('type = "spac"', 'type = "pid"'), "controllers[0].type must be one of ['ctc', 'rbf_smc', 'spac', 'tsmc']"),
-    ("empty-controllers", edit("seed = 0", "seed = 0\ncontrollers = []").replace('[[controllers]]\ntype = "spac"\n', ""), "controllers must be a non-empty list"),
-    ("no-controllers", BASE.replace('[[controllers]]\ntype = "spac"\n', ""), "controllers must be a non-empty list"),
-    ("duplicate-label", BASE + '[[controllers]]\ntype = "spac"\n', "controllers[1].label 'spac' is used twice"),
+    (
+        "unknown-controller",
+        edit('type = "spac"', 'type = "pid"'),
+        "controllers[0].type must be one of ['ctc', 'rbf_smc', 'spac', 'tsmc']",
+    ),
+    (
+        "empty-controllers",
+        edit("seed = 0", "seed = 0\ncontrollers = []").replace(
+            '[[controllers]]\ntype = "spac"\n', ""
+        ),
+        "controllers must be a non-empty list",
+    ),
+    (
+        "no-controllers",
+        BASE.replace('[[controllers]]\ntype = "spac"\n', ""),
+        "controllers must be a non-empty list",
+    ),
+    (
+        "duplicate-label",
+        BASE + '[[controllers]]\ntype = "spac"\n',
+        "controllers[1].label 'spac' is used twice",
+    ),
     ("unknown-gain", BASE + "[controllers.gains]\ngama = 3.0\n", "unknown gain 'gama'"),
-    ("negative-gain", BASE + "[controllers.gains]\ngamma = -3.0\n", "SPACGains.gamma must be a finite number > 0"),
+    (
+        "negative-gain",
+        BASE + "[controllers.gains]\ngamma = -3.0\n",
+        "SPACGains.gamma must be a finite number > 0",
+    ),
     ("zero-K", BASE + "[controllers.gains]\nK = 0.0\n", "SPACGains.K"),
     ("gain-wrong-type", BASE + '[controllers.gains]\nLambda = "big"\n', "SPACGains.Lambda"),
-    ("unknown-variant", edit('variant = "nominal"', 'variant = "2F"'), "plant.variant must be one of ['1.5F', 'nominal']"),
-    ("unknown-plant-field", edit('variant = "nominal"', 'variant = "nominal"\nmass = 3'), "unknown plant field 'mass'"),
-    ("bad-plant-scale", edit('variant = "nominal"', 'variant = "nominal"\nbase_mass_scale = 0'), "plant.base_mass_scale must be a finite number > 0, got 0"),
-    ("bad-friction", edit('variant = "nominal"', 'variant = "nominal"\nfloor_friction = -1'), "plant.floor_friction must be a finite number > 0"),
-    ("unknown-nominal-model", edit('model = "derived"', 'model = "exact"'), "nominal.model must be one of ['derived', 'paper']"),
-    ("unknown-param-source", edit('params = "mjcf"', 'params = "guess"'), "nominal.params must be one of ['mjcf', 'plant', 'table1']"),
-    ("bad-initial", BASE + "[initial]\nq = [0.5, 0.5]\n", "initial.q must be a list of 3 finite numbers"),
+    (
+        "unknown-variant",
+        edit('variant = "nominal"', 'variant = "2F"'),
+        "plant.variant must be one of ['1.5F', 'nominal']",
+    ),
+    (
+        "unknown-plant-field",
+        edit('variant = "nominal"', 'variant = "nominal"\nmass = 3'),
+        "unknown plant field 'mass'",
+    ),
+    (
+        "bad-plant-scale",
+        edit('variant = "nominal"', 'variant = "nominal"\nbase_mass_scale = 0'),
+        "plant.base_mass_scale must be a finite number > 0, got 0",
+    ),
+    (
+        "bad-friction",
+        edit('variant = "nominal"', 'variant = "nominal"\nfloor_friction = -1'),
+        "plant.floor_friction must be a finite number > 0",
+    ),
+    (
+        "unknown-nominal-model",
+        edit('model = "derived"', 'model = "exact"'),
+        "nominal.model must be one of ['derived', 'paper']",
+    ),
+    (
+        "unknown-param-source",
+        edit('params = "mjcf"', 'params = "guess"'),
+        "nominal.params must be one of ['mjcf', 'plant', 'table1']",
+    ),
+    (
+        "bad-initial",
+        BASE + "[initial]\nq = [0.5, 0.5]\n",
+        "initial.q must be a list of 3 finite numbers",
+    ),
     ("bad-seed", edit("seed = 0", "seed = -4"), "seed must be a whole number ≥ 0, got -4"),
     ("seed-float", edit("seed = 0", "seed = 1.5"), "seed must be a whole number ≥ 0, got 1.5"),
-    ("settle-after-end", edit("settle_time = 0.5", "settle_time = 3.0"), "metrics.settle_time must be < timing.duration"),
-    ("bad-delay", BASE + "[disturbances]\ndelay_steps = -1\n", "disturbances.delay_steps must be a whole number ≥ 0, got -1"),
-    ("bad-noise", BASE + "[disturbances.noise]\nq = [0.1, -0.1, 0.0]\n", "disturbances.noise.q standard deviations must be ≥ 0"),
-    ("bad-force-kind", BASE + '[[disturbances.forces]]\nkind = "kick"\nvalue = [1, 0, 0]\n', "disturbances.forces[0].kind must be one of ['constant', 'step', 'impulse', 'sinusoid']"),
-    ("bad-force-value", BASE + '[[disturbances.forces]]\nkind = "step"\nvalue = [1, 0]\n', "disturbances.forces[0].value must be a list of 3 finite numbers"),
-    ("bool-for-number", edit("radius = 1.0", "radius = true"), "reference.radius must be a finite number > 0, got True"),
-    ("record-not-bool", BASE + '[outputs]\nrecord = "yes"\n', "outputs.record must be true or false, got 'yes'"),
+    (
+        "settle-after-end",
+        edit("settle_time = 0.5", "settle_time = 3.0"),
+        "metrics.settle_time must be < timing.duration",
+    ),
+    (
+        "bad-delay",
+        BASE + "[disturbances]\ndelay_steps = -1\n",
+        "disturbances.delay_steps must be a whole number ≥ 0, got -1",
+    ),
+    (
+        "bad-noise",
+        BASE + "[disturbances.noise]\nq = [0.1, -0.1, 0.0]\n",
+        "disturbances.noise.q standard deviations must be ≥ 0",
+    ),
+    (
+        "bad-force-kind",
+        BASE + '[[disturbances.forces]]\nkind = "kick"\nvalue = [1, 0, 0]\n',
+        "disturbances.forces[0].kind must be one of ['constant', 'step', 'impulse', 'sinusoid']",
+    ),
+    (
+        "bad-force-value",
+        BASE + '[[disturbances.forces]]\nkind = "step"\nvalue = [1, 0]\n',
+        "disturbances.forces[0].value must be a list of 3 finite numbers",
+    ),
+    (
+        "bool-for-number",
+        edit("radius = 1.0", "radius = true"),
+        "reference.radius must be a finite number > 0, got True",
+    ),
+    (
+        "record-not-bool",
+        BASE + '[outputs]\nrecord = "yes"\n',
+        "outputs.record must be true or false, got 'yes'",
+    ),
     ("not-toml", "name = \n[[[", "is not valid TOML"),
     (
         "infeasible-reference",
@@ -141,7 +267,13 @@ def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
 
 def test_unknown_controller_flag(capsys):
     code, _, err = run_cli(
-        ["run", str(cli.EXPERIMENTS_DIR / "paper_a_exact.toml"), "--controller", "pid", "--no-record"],
+        [
+            "run",
+            str(cli.EXPERIMENTS_DIR / "paper_a_exact.toml"),
+            "--controller",
+            "pid",
+            "--no-record",
+        ],
         capsys,
     )
     assert code == 2

@@ -25,7 +25,9 @@ def test_mjcf_params_of_1p5f_are_1p5x_nominal():
 
 def test_a_dm_env_agent_can_drive_the_plant():
     ref = config.ReferenceConfig().build()
-    env = make_environment(plant.load_model(), TrackingTask(ref, (0.0, 0.0, 0.0)), 0.004, duration=0.2)
+    env = make_environment(
+        plant.load_model(), TrackingTask(ref, (0.0, 0.0, 0.0)), 0.004, duration=0.2
+    )
     spec = env.action_spec()
     assert spec.shape == (4,) and np.all(spec.maximum == 24.0)
     assert set(env.observation_spec()) >= {"q", "qdot", "wheel_speed", "q_ref"}
@@ -92,7 +94,9 @@ def test_actuation_delay_shifts_the_applied_voltages(tmp_path):
     np.testing.assert_array_equal(run3.voltage[:3], 0.0)
     request = np.clip(run3.diagnostics["voltage_request"], -24, 24)
     np.testing.assert_allclose(run3.voltage[3:], request[:-3], atol=1e-12)
-    np.testing.assert_allclose(run0.voltage, np.clip(run0.diagnostics["voltage_request"], -24, 24), atol=1e-12)
+    np.testing.assert_allclose(
+        run0.voltage, np.clip(run0.diagnostics["voltage_request"], -24, 24), atol=1e-12
+    )
 
 
 def test_supply_voltage_drop_clips_the_motors(tmp_path):

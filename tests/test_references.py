@@ -11,10 +11,16 @@ from omni_mj.params import Params
 
 REFS = [
     config.ReferenceConfig(kind="circle", radius=1.0, rate=0.5),
-    config.ReferenceConfig(kind="circle", radius=0.7, rate=-0.3, center=(0.2, -0.1), heading_mode="tangent"),
+    config.ReferenceConfig(
+        kind="circle", radius=0.7, rate=-0.3, center=(0.2, -0.1), heading_mode="tangent"
+    ),
     config.ReferenceConfig(kind="figure8", size=1.2, rate=0.4),
-    config.ReferenceConfig(kind="figure8", size=1.0, rate=0.3, heading_mode="spin", spin_rate=0.2, heading=0.3),
-    config.ReferenceConfig(kind="line", start=(0.1, 0.2), velocity=(0.3, -0.1), heading_mode="tangent"),
+    config.ReferenceConfig(
+        kind="figure8", size=1.0, rate=0.3, heading_mode="spin", spin_rate=0.2, heading=0.3
+    ),
+    config.ReferenceConfig(
+        kind="line", start=(0.1, 0.2), velocity=(0.3, -0.1), heading_mode="tangent"
+    ),
 ]
 
 
@@ -23,7 +29,7 @@ def test_derivatives_match_finite_differences(ref_cfg):
     ref = ref_cfg.build()
     h = 1e-5
     for t in np.linspace(0.3, 9.7, 7):
-        q, qd, qdd = ref(t)
+        _, qd, qdd = ref(t)
         qp, qdp, _ = ref(t + h)
         qm, qdm, _ = ref(t - h)
         dq = qp - qm

@@ -44,7 +44,11 @@ type = "{controller}"
 def short_cfg(tmp_path: Path, *, seed=0, duration=1.0, controller="spac", extra="", name="e.toml"):
     path = tmp_path / name
     text = SHORT.format(
-        seed=seed, duration=duration, controller=controller, extra=extra, settle=min(0.5, duration / 2)
+        seed=seed,
+        duration=duration,
+        controller=controller,
+        extra=extra,
+        settle=min(0.5, duration / 2),
     )
     path.write_text(text, encoding="utf-8")
     return config.load(path)
@@ -101,10 +105,21 @@ def test_runaway_reason_is_specific(tmp_path):
 
 def test_sigint_leaves_a_readable_incomplete_run_folder(tmp_path):
     cfg_path = tmp_path / "long.toml"
-    cfg_path.write_text(SHORT.format(seed=0, duration=60.0, controller="spac", extra="", settle=0.5))
+    cfg_path.write_text(
+        SHORT.format(seed=0, duration=60.0, controller="spac", extra="", settle=0.5)
+    )
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "omni_mj.cli", "run", str(cfg_path), "--out", str(out), "--no-record"],
+        [
+            sys.executable,
+            "-m",
+            "omni_mj.cli",
+            "run",
+            str(cfg_path),
+            "--out",
+            str(out),
+            "--no-record",
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},

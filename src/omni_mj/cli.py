@@ -74,7 +74,8 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests)."""
     parser = argparse.ArgumentParser(
         prog="omni-mj",
-        description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot (SPAC and baselines).",
+        description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot "
+        "(SPAC and baselines).",
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -88,19 +89,29 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="run the headline experiment (paper §IV.A)")
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="run folder")
 
-    check = sub.add_parser("check", help="validate an experiment file and its reference's feasibility")
+    check = sub.add_parser(
+        "check", help="validate an experiment file and its reference's feasibility"
+    )
     check.add_argument("file", type=_existing_file)
 
     val = sub.add_parser("validate-model", help="nominal models against the MuJoCo plant")
     val.add_argument("--out", type=Path, default=Path("runs/validate-model"))
     val.add_argument("--seed", type=_seed, default=0)
     val.add_argument("--duration", type=_positive_float, default=20.0, help="seconds of excitation")
-    val.add_argument("--physics-step", type=_positive_float, default=0.001, help="MuJoCo timestep [s]")
+    val.add_argument(
+        "--physics-step", type=_positive_float, default=0.001, help="MuJoCo timestep [s]"
+    )
 
-    repro = sub.add_parser("reproduce", help="check every claim of the paper; write docs/reproduction")
+    repro = sub.add_parser(
+        "reproduce", help="check every claim of the paper; write docs/reproduction"
+    )
     repro.add_argument("--out", type=Path, help="report folder (default: docs/reproduction)")
-    repro.add_argument("--check", action="store_true", help="recompute and compare with the committed numbers")
-    repro.add_argument("--fast", action="store_true", help="with --check: only scenario A's SPAC and TSMC")
+    repro.add_argument(
+        "--check", action="store_true", help="recompute and compare with the committed numbers"
+    )
+    repro.add_argument(
+        "--fast", action="store_true", help="with --check: only scenario A's SPAC and TSMC"
+    )
 
     rep = sub.add_parser("replay", help="open a run's recording in the Rerun viewer")
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
@@ -115,7 +126,12 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     out = out or Path("runs") / cfg.name
     print(f"omni-mj: running {cfg.name} ({file}) -> {out}", file=sys.stderr)
     result, folder = pipeline.run_and_save(
-        cfg, out, only=only, record=record and cfg.record, figures=figures and cfg.figures, progress=_Progress()
+        cfg,
+        out,
+        only=only,
+        record=record and cfg.record,
+        figures=figures and cfg.figures,
+        progress=_Progress(),
     )
     assert result is not None
     print(f"\nrun folder: {folder}")
@@ -125,10 +141,10 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     metrics = read_json(folder / "metrics.json")
     for label in (r.controller for r in result.runs):
         m = metrics[label]
-        print(
-            f"  {label:<10} {m['status']:<11} {m['position_rmse'] or float('nan'):>9.4f}m "
-            f"{m['position_rmse_after_settle'] or float('nan'):>12.4f}m {100 * m['saturation_fraction']:>5.1f}"
-        )
+        rmse = m["position_rmse"] or float("nan")
+        rmse_after = m["position_rmse_after_settle"] or float("nan")
+        sat = 100 * m["saturation_fraction"]
+        print(f"  {label:<10} {m['status']:<11} {rmse:>9.4f}m {rmse_after:>12.4f}m {sat:>5.1f}")
         if m["reason"]:
             print(f"    stopped: {m['reason']}")
     if (folder / "figures").is_dir():
@@ -168,7 +184,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         diffs = reproduce.check(out, fast=args.fast)
         for line in diffs:
             print(f"  differs: {line}")
-        print(f"{len(diffs)} numbers differ beyond the tolerances" if diffs else "report numbers reproduced")
+        print(
+            f"{len(diffs)} numbers differ beyond the tolerances"
+            if diffs
+            else "report numbers reproduced"
+        )
         return 1 if diffs else 0
     numbers = reproduce.reproduce(out)
     for row in numbers["claims"]:
@@ -192,7 +212,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         if args.command == "run":
-            return _cmd_run(args.file, args.out, args.controller, not args.no_record, not args.no_figures)
+            return _cmd_run(
+                args.file, args.out, args.controller, not args.no_record, not args.no_figures
+            )
         if args.command == "demo":
             return _cmd_run(DEMO_FILE, args.out, None, True, True)
         if args.command == "check":

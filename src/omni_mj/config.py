@@ -66,7 +66,9 @@ class _Table:
     def vector(self, key: str, default: Any, n: int) -> tuple[float, ...]:
         value = self.get(key, default)
         if not isinstance(value, (list, tuple)) or len(value) != n:
-            raise ConfigError(f"{self.path}.{key} must be a list of {n} finite numbers, got {value!r}")
+            raise ConfigError(
+                f"{self.path}.{key} must be a list of {n} finite numbers, got {value!r}"
+            )
         return tuple(check_finite(f"{self.path}.{key}[{i}]", v) for i, v in enumerate(value))
 
 
@@ -229,7 +231,9 @@ def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
         if not isinstance(label, str) or not label.isidentifier():
             raise ConfigError(f"controllers[{i}].label must be an identifier string, got {label!r}")
         if label in labels:
-            raise ConfigError(f"controllers[{i}].label {label!r} is used twice; labels must be unique")
+            raise ConfigError(
+                f"controllers[{i}].label {label!r} is used twice; labels must be unique"
+            )
         labels.add(label)
         gains = t.get("gains", {})
         if not isinstance(gains, Mapping):
@@ -264,7 +268,9 @@ def _disturbances(t: _Table) -> DisturbanceConfig:
     nqd = noise.vector("qdot", (0.0, 0.0, 0.0), 3)
     for field, vec in (("q", nq), ("qdot", nqd)):
         if min(vec) < 0:
-            raise ConfigError(f"disturbances.noise.{field} standard deviations must be ≥ 0, got {list(vec)}")
+            raise ConfigError(
+                f"disturbances.noise.{field} standard deviations must be ≥ 0, got {list(vec)}"
+            )
     nw = noise.positive("wheel_speed", 0.0, allow_zero=True)
     noise.finish()
     delay = t.get("delay_steps", 0)
@@ -301,7 +307,9 @@ def _timing(t: _Table) -> TimingConfig:
             f"{cfg.control_period} / {cfg.physics_step} = {ratio:.6g}"
         )
     if cfg.physics_step > 0.005:
-        raise ConfigError(f"timing.physics_step must be ≤ 0.005 s for stable contacts, got {cfg.physics_step}")
+        raise ConfigError(
+            f"timing.physics_step must be ≤ 0.005 s for stable contacts, got {cfg.physics_step}"
+        )
     return cfg
 
 
@@ -340,6 +348,13 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
         raise ConfigError(
             f"metrics.settle_time must be < timing.duration ({timing.duration}), got {settle}"
         )
+    disturbances = _disturbances(_Table(root.get("disturbances", {}), "disturbances"))
+    for i, force in enumerate(disturbances.forces):
+        if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
+            raise ConfigError(
+                f"disturbances.forces[{i}].width must be ≥ timing.control_period "
+                f"({timing.control_period} s): wrenches change once per period; got {force.width}"
+            )
     cfg = ExperimentConfig(
         name=name,
         description=description,
@@ -348,7 +363,7 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
         nominal=_nominal(_Table(root.get("nominal", {}), "nominal")),
         reference=_reference(_Table(root.get("reference", {}), "reference")),
         controllers=_controllers(root.get("controllers")),
-        disturbances=_disturbances(_Table(root.get("disturbances", {}), "disturbances")),
+        disturbances=disturbances,
         timing=timing,
         q0=q0,  # type: ignore[arg-type]
         settle_time=settle,

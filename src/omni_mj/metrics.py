@@ -69,7 +69,9 @@ def compute_metrics(
     span = float(t_after[-1] - t_after[0] + dt) if t_after.size else float("nan")
     volts = run.voltage
     chatter = (
-        float(np.abs(np.diff(volts[after], axis=0)).sum() / span) if t_after.size > 1 else float("nan")
+        float(np.abs(np.diff(volts[after], axis=0)).sum() / span)
+        if t_after.size > 1
+        else float("nan")
     )
     saturated = np.asarray(run.diagnostics.get("saturated", np.zeros_like(volts, dtype=bool)))
     s_norm = np.linalg.norm(run.diagnostics["s"], axis=1) if "s" in run.diagnostics else None
@@ -93,11 +95,14 @@ def compute_metrics(
         "electrical_energy_j": float(np.sum(volts * run.current) * dt),
         "chattering_v_per_s": chatter,
         "saturation_fraction": float(saturated.mean()) if saturated.size else 0.0,
-        "saturation_fraction_after_settle": float(saturated[after].mean()) if t_after.size else float("nan"),
+        "saturation_fraction_after_settle": float(saturated[after].mean())
+        if t_after.size
+        else float("nan"),
         "slip_threshold": slip_threshold,
         "slip_rms_per_wheel": [_rms(run.slip[:, k]) for k in range(run.slip.shape[1])],
         "slip_fraction_per_wheel": [
-            float(np.mean(np.abs(run.slip[:, k]) > slip_threshold)) for k in range(run.slip.shape[1])
+            float(np.mean(np.abs(run.slip[:, k]) > slip_threshold))
+            for k in range(run.slip.shape[1])
         ],
     }
     if s_norm is not None:
@@ -119,8 +124,12 @@ def timing_metrics(run: RunResult) -> dict[str, float]:
     """Wall-clock metrics (they vary from run to run; kept out of ``metrics.json``)."""
     sim = float(run.n_steps * run.control_period)
     return {
-        "controller_compute_us_mean": float(np.mean(run.compute_us)) if run.n_steps else float("nan"),
-        "controller_compute_us_median": float(np.median(run.compute_us)) if run.n_steps else float("nan"),
+        "controller_compute_us_mean": float(np.mean(run.compute_us))
+        if run.n_steps
+        else float("nan"),
+        "controller_compute_us_median": float(np.median(run.compute_us))
+        if run.n_steps
+        else float("nan"),
         "wall_time_s": run.wall_time,
         "sim_time_s": sim,
         "sim_to_wall_ratio": sim / run.wall_time if run.wall_time > 0 else float("nan"),

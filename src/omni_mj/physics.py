@@ -15,12 +15,12 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # headless: never try to open an X display
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from dm_control import mujoco as dm_mujoco  # noqa: E402
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
 
-from omni_mj.constants import WHEEL_RADIUS  # noqa: E402
-from omni_mj.plant import WHEEL_NAMES  # noqa: E402
+from omni_mj.constants import WHEEL_RADIUS
+from omni_mj.plant import WHEEL_NAMES
 
 
 class OmniPhysics(dm_mujoco.Physics):
@@ -40,7 +40,9 @@ class OmniPhysics(dm_mujoco.Physics):
     def _ids(self) -> dict[str, np.ndarray]:
         if self._ids_cache is None:
             m = self.model.ptr
-            joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{w}_joint") for w in WHEEL_NAMES]
+            joints = [
+                mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{w}_joint") for w in WHEEL_NAMES
+            ]
             self._ids_cache = {
                 "base": np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "base")]),
                 "wheel_body": np.array(
@@ -85,9 +87,7 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def velocity(self) -> np.ndarray:
         """q̇ = [Ẋ, Ẏ, θ̇] in the world frame [m/s, m/s, rad/s], shape (3,)."""
-        return np.array(
-            [self.data.qvel[0], self.data.qvel[1], self.angular_velocity_world()[2]]
-        )
+        return np.array([self.data.qvel[0], self.data.qvel[1], self.angular_velocity_world()[2]])
 
     # --- wheels and motors ------------------------------------------------------------------
     def wheel_angles(self) -> np.ndarray:

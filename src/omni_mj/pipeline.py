@@ -78,7 +78,9 @@ def run_and_save(
             from omni_mj import figures as fig
 
             bounds = _s_bounds(cfg)
-            fig.make_all(result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds)
+            fig.make_all(
+                result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds
+            )
         if record:
             from omni_mj import recording
 

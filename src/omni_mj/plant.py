@@ -76,9 +76,7 @@ class PlantVariant:
             object.__setattr__(self, name, value)
         offset = self.payload_offset
         if isinstance(offset, (str, bytes)) or not hasattr(offset, "__len__") or len(offset) != 3:
-            raise ConfigError(
-                f"plant.payload_offset must be 3 finite numbers [m], got {offset!r}"
-            )
+            raise ConfigError(f"plant.payload_offset must be 3 finite numbers [m], got {offset!r}")
         values = tuple(check_finite(f"plant.payload_offset[{i}]", v) for i, v in enumerate(offset))
         object.__setattr__(self, "payload_offset", values)
 
@@ -199,7 +197,9 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
     return spec
 
 
-def load_model(plant: PlantVariant | str | None = None, scene: Path | str = SCENE_PATH) -> mujoco.MjModel:
+def load_model(
+    plant: PlantVariant | str | None = None, scene: Path | str = SCENE_PATH
+) -> mujoco.MjModel:
     """Compile the scene with a variant (a :class:`PlantVariant` or a preset name)."""
     if isinstance(plant, str):
         plant = variant(plant)

@@ -70,7 +70,9 @@ class Trajectory:
         return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
 
 
-def circle(radius: float, rate: float, center: tuple[float, float] = (0.0, 0.0), phase: float = 0.0):
+def circle(
+    radius: float, rate: float, center: tuple[float, float] = (0.0, 0.0), phase: float = 0.0
+):
     """p(t) = c + R [cos(ωt + φ), sin(ωt + φ)] (DESIGN §6: R = 1 m, ω = 0.5 rad/s)."""
     cx, cy = center
 

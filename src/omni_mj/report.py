@@ -44,91 +44,120 @@ def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
     spac_e = _num(A["spac"]["position_rmse_after_settle"])
     tsmc_e = _num(A["tsmc"]["position_rmse_after_settle"])
     faster, smaller = _lt(spac_t, tsmc_t), spac_e < tsmc_e
-    rows.append({
-        "claim": "§IV.A: with the model known exactly, SPAC tracks faster and with smaller error than TSMC",
-        "metric": f"A: time to stay within {CONVERGENCE_BAND * 100:.0f} cm; position RMSE for t ≥ 5 s",
-        "measured": f"SPAC {_fmt(spac_t, 's')}, {_fmt(spac_e, 'm')}; TSMC {_fmt(tsmc_t, 's')}, {_fmt(tsmc_e, 'm')}",
-        "verdict": "confirmed" if faster and smaller else ("refuted" if not (faster or smaller) else "partly"),
-        "why": (
-            ("SPAC is faster" if faster else "SPAC never settles within the band (it chatters at the voltage limits), TSMC does")
-            + "; "
-            + ("its RMSE after 5 s is smaller, because TSMC is still recovering from integrator wind-up." if smaller else "TSMC's error is smaller.")
-        ),
-    })
+    rows.append(
+        {
+            "claim": "§IV.A: with the model known exactly, SPAC tracks faster and with smaller error than TSMC",
+            "metric": f"A: time to stay within {CONVERGENCE_BAND * 100:.0f} cm; position RMSE for t ≥ 5 s",
+            "measured": f"SPAC {_fmt(spac_t, 's')}, {_fmt(spac_e, 'm')}; TSMC {_fmt(tsmc_t, 's')}, {_fmt(tsmc_e, 'm')}",
+            "verdict": "confirmed"
+            if faster and smaller
+            else ("refuted" if not (faster or smaller) else "partly"),
+            "why": (
+                (
+                    "SPAC is faster"
+                    if faster
+                    else "SPAC never settles within the band (it chatters at the voltage limits), TSMC does"
+                )
+                + "; "
+                + (
+                    "its RMSE after 5 s is smaller, because TSMC is still recovering from integrator wind-up."
+                    if smaller
+                    else "TSMC's error is smaller."
+                )
+            ),
+        }
+    )
 
     spac_c, tsmc_c = _num(A["spac"]["chattering_v_per_s"]), _num(A["tsmc"]["chattering_v_per_s"])
-    rows.append({
-        "claim": "§IV.A: TSMC's control inputs chatter after t = 5 s; SPAC's are smoother",
-        "metric": "A: total variation of the wheel voltages per second for t ≥ 5 s",
-        "measured": f"SPAC {_fmt(spac_c, 'V/s')}; TSMC {_fmt(tsmc_c, 'V/s')}",
-        "verdict": "confirmed" if spac_c < tsmc_c else "refuted",
-        "why": (
-            "SPAC's voltages vary less." if spac_c < tsmc_c else
-            f"SPAC's voltages chatter {spac_c / max(tsmc_c, 1e-12):.0f}× more: its gain ½φ̂‖h‖² keeps growing, "
-            "and against the ±24 V limits the sampled law becomes bang-bang."
-        ),
-    })
+    rows.append(
+        {
+            "claim": "§IV.A: TSMC's control inputs chatter after t = 5 s; SPAC's are smoother",
+            "metric": "A: total variation of the wheel voltages per second for t ≥ 5 s",
+            "measured": f"SPAC {_fmt(spac_c, 'V/s')}; TSMC {_fmt(tsmc_c, 'V/s')}",
+            "verdict": "confirmed" if spac_c < tsmc_c else "refuted",
+            "why": (
+                "SPAC's voltages vary less."
+                if spac_c < tsmc_c
+                else f"SPAC's voltages chatter {spac_c / max(tsmc_c, 1e-12):.0f}× more: its gain ½φ̂‖h‖² keeps growing, "
+                "and against the ±24 V limits the sampled law becomes bang-bang."
+            ),
+        }
+    )
 
     spac_b = _num(B["spac"]["position_max_error_after_settle"])
     tsmc_b = _num(B["tsmc"]["position_max_error_after_settle"])
     aw_b = _num(B.get("tsmc_aw", {}).get("position_max_error_after_settle"))
     literal = tsmc_b > LOST and spac_b < TRACKS
-    rows.append({
-        "claim": "§IV.B: under F → 1.5F, TSMC loses the path and SPAC does not",
-        "metric": "B: max ‖e_xy‖ for t ≥ 5 s",
-        "measured": f"SPAC {_fmt(spac_b, 'm')}; TSMC {_fmt(tsmc_b, 'm')}; TSMC with anti-windup {_fmt(aw_b, 'm')}",
-        "verdict": ("partly" if aw_b < TRACKS else "confirmed") if literal else "refuted",
-        "why": (
-            "TSMC as specified loses the path, SPAC stays on it; but the loss is integrator wind-up while the motors "
-            "saturate: the same TSMC with conditional integration tracks to millimetres."
-            if literal and aw_b < TRACKS else
-            ("TSMC loses the path and SPAC does not." if literal else "The measured errors do not show it.")
-        ),
-    })
+    rows.append(
+        {
+            "claim": "§IV.B: under F → 1.5F, TSMC loses the path and SPAC does not",
+            "metric": "B: max ‖e_xy‖ for t ≥ 5 s",
+            "measured": f"SPAC {_fmt(spac_b, 'm')}; TSMC {_fmt(tsmc_b, 'm')}; TSMC with anti-windup {_fmt(aw_b, 'm')}",
+            "verdict": ("partly" if aw_b < TRACKS else "confirmed") if literal else "refuted",
+            "why": (
+                "TSMC as specified loses the path, SPAC stays on it; but the loss is integrator wind-up while the motors "
+                "saturate: the same TSMC with conditional integration tracks to millimetres."
+                if literal and aw_b < TRACKS
+                else (
+                    "TSMC loses the path and SPAC does not."
+                    if literal
+                    else "The measured errors do not show it."
+                )
+            ),
+        }
+    )
 
     bound = sliding_bound(100.0)
     fa = _num(A["spac"]["s_bound_fraction_after_settle"])
     fb = _num(B["spac"]["s_bound_fraction_after_settle"])
     worst = min(fa, fb)
-    rows.append({
-        "claim": f"§III.C, eq. (31): ultimately ‖s‖ ≤ √(n/(2K)) = {bound:.3f} (and e → 0)",
-        "metric": "fraction of control steps with ‖s‖ within the bound for t ≥ 5 s; max ‖s‖",
-        "measured": (
-            f"A {100 * fa:.0f} % (max {_fmt(A['spac']['s_norm_max_after_settle'])}); "
-            f"B {100 * fb:.0f} % (max {_fmt(B['spac']['s_norm_max_after_settle'])})"
-        ),
-        "verdict": "confirmed" if worst >= 0.99 else ("refuted" if worst <= 0.05 else "partly"),
-        "why": (
-            "The proof assumes the commanded T is applied; with Table I motors the request is clipped "
-            f"{100 * _num(A['spac']['saturation_fraction_after_settle']):.0f} % of the time, and its step "
-            "sᵀ(Ḋ−2C)s ≤ 0 does not hold for the paper's C. ‖s‖ stays bounded, an order of magnitude above the bound."
-        ),
-    })
+    rows.append(
+        {
+            "claim": f"§III.C, eq. (31): ultimately ‖s‖ ≤ √(n/(2K)) = {bound:.3f} (and e → 0)",
+            "metric": "fraction of control steps with ‖s‖ within the bound for t ≥ 5 s; max ‖s‖",
+            "measured": (
+                f"A {100 * fa:.0f} % (max {_fmt(A['spac']['s_norm_max_after_settle'])}); "
+                f"B {100 * fb:.0f} % (max {_fmt(B['spac']['s_norm_max_after_settle'])})"
+            ),
+            "verdict": "confirmed" if worst >= 0.99 else ("refuted" if worst <= 0.05 else "partly"),
+            "why": (
+                "The proof assumes the commanded T is applied; with Table I motors the request is clipped "
+                f"{100 * _num(A['spac']['saturation_fraction_after_settle']):.0f} % of the time, and its step "
+                "sᵀ(Ḋ−2C)s ≤ 0 does not hold for the paper's C. ‖s‖ stays bounded, an order of magnitude above the bound."
+            ),
+        }
+    )
 
     cost = A.get("_cost_us", {})
     ratio = _num(cost.get("rbf_smc")) / _num(cost.get("spac")) if cost.get("spac") else math.nan
-    rows.append({
-        "claim": "§III.B: single-parameter adaptation is cheap enough for real time; full RBF weights are not",
-        "metric": "median controller compute time per step (this machine), ratio RBF-SMC / SPAC",
-        "measured": f"SPAC {_fmt(cost.get('spac'), 'µs')}; RBF-SMC {_fmt(cost.get('rbf_smc'), 'µs')}; ratio {_fmt(ratio)}",
-        "verdict": "confirmed" if ratio > 2 else ("partly" if ratio > 1 else "refuted"),
-        "why": (
-            "With 7 centres × 3 axes the full-weight law costs about as much as SPAC; both are far inside the "
-            "1 ms control period, so the real-time argument does not discriminate here."
-        ),
-    })
+    rows.append(
+        {
+            "claim": "§III.B: single-parameter adaptation is cheap enough for real time; full RBF weights are not",
+            "metric": "median controller compute time per step (this machine), ratio RBF-SMC / SPAC",
+            "measured": f"SPAC {_fmt(cost.get('spac'), 'µs')}; RBF-SMC {_fmt(cost.get('rbf_smc'), 'µs')}; ratio {_fmt(ratio)}",
+            "verdict": "confirmed" if ratio > 2 else ("partly" if ratio > 1 else "refuted"),
+            "why": (
+                "With 7 centres × 3 axes the full-weight law costs about as much as SPAC; both are far inside the "
+                "1 ms control period, so the real-time argument does not discriminate here."
+            ),
+        }
+    )
 
     drift = numbers.get("drift", {})
     if drift:
         g0 = _num(drift["spac"]["growth_last_half"])
         g1 = _num(drift["spac_leak"]["growth_last_half"])
-        rows.append({
-            "claim": "§III.C: the adapting process converges",
-            "metric": "growth of φ̂ over the second half of a 120 s run with measurement noise",
-            "measured": f"SPAC +{_fmt(g0)}; SPAC with σ-leakage {_fmt(g1)}",
-            "verdict": "refuted" if g0 > 0.01 * max(_num(drift["spac"]["phi_hat_at_60s"]), 1.0) else "confirmed",
-            "why": "Eq. (21) has no leakage: φ̂ only grows (parameter drift); σ-modification stops it.",
-        })
+        rows.append(
+            {
+                "claim": "§III.C: the adapting process converges",
+                "metric": "growth of φ̂ over the second half of a 120 s run with measurement noise",
+                "measured": f"SPAC +{_fmt(g0)}; SPAC with σ-leakage {_fmt(g1)}",
+                "verdict": "refuted"
+                if g0 > 0.01 * max(_num(drift["spac"]["phi_hat_at_60s"]), 1.0)
+                else "confirmed",
+                "why": "Eq. (21) has no leakage: φ̂ only grows (parameter drift); σ-modification stops it.",
+            }
+        )
     return rows
 
 
@@ -171,7 +200,9 @@ def render(numbers: dict[str, Any]) -> str:
         "|---|---|---|---|---|",
     ]
     for row in numbers["claims"]:
-        out.append(f"| {row['claim']} | {row['metric']} | {row['measured']} | **{row['verdict']}** | {row['why']} |")
+        out.append(
+            f"| {row['claim']} | {row['metric']} | {row['measured']} | **{row['verdict']}** | {row['why']} |"
+        )
     for key, title in (("A", "Scenario A — model known exactly"), ("B", "Scenario B — F → 1.5F")):
         out += ["", f"## {title}", "", *_metrics_table(numbers["scenarios"][key]), ""]
         out += [

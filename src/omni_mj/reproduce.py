@@ -49,7 +49,9 @@ KEYS = (
 )
 
 
-def _with_variants(cfg: config.ExperimentConfig, labels: tuple[str, ...] | None) -> config.ExperimentConfig:
+def _with_variants(
+    cfg: config.ExperimentConfig, labels: tuple[str, ...] | None
+) -> config.ExperimentConfig:
     ctrls = list(cfg.controllers)
     for label, (kind, gains) in VARIANTS.items():
         ctrls.append(config.ControllerConfig(kind, label, gains))
@@ -74,7 +76,8 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
                 shutil.copytree(folder / "figures", dest)
         numbers[key] = {label: {k: m.get(k) for k in KEYS} for label, m in metrics.items()}
         numbers[key]["_cost_us"] = {
-            r.controller: float(np.median(r.compute_us)) for r in result.runs  # type: ignore[union-attr]
+            r.controller: float(np.median(r.compute_us))
+            for r in result.runs  # type: ignore[union-attr]
         }
     return numbers
 
@@ -185,14 +188,22 @@ def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
     """Recompute and compare with the committed ``claims.json``; returns the differences."""
     committed_path = out / "claims.json"
     if not committed_path.is_file():
-        raise ConfigError(f"no committed report numbers at {committed_path}; run 'omni-mj reproduce'")
+        raise ConfigError(
+            f"no committed report numbers at {committed_path}; run 'omni-mj reproduce'"
+        )
     committed = storage.read_json(committed_path)
     with tempfile.TemporaryDirectory() as tmp:
         new = {"scenarios": run_scenarios(Path(tmp), fast=fast)}
         if not fast:
             new["drift"] = run_drift(Path(tmp))
             new["validation"] = run_validation(Path(tmp))
-    old = committed if not fast else {"scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}}
+    old = (
+        committed
+        if not fast
+        else {
+            "scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}
+        }
+    )
     if fast:
         new = {"scenarios": {k: {c: new["scenarios"][k][c] for c in v} for k, v in FAST.items()}}
     else:

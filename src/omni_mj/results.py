@@ -86,10 +86,7 @@ class RunResult:
         keep = self.qpos_t <= (self.t[n - 1] if n else -1.0)
         return dataclasses.replace(
             self,
-            **{
-                name: getattr(self, name)[:n]
-                for name in SAMPLED_FIELDS
-            },
+            **{name: getattr(self, name)[:n] for name in SAMPLED_FIELDS},
             qpos=self.qpos[keep],
             qpos_t=self.qpos_t[keep],
             diagnostics={k: v[:n] for k, v in self.diagnostics.items()},

@@ -81,7 +81,10 @@ class _Recorder:
         self.arrays = {
             "t": np.zeros(n),
             **{key: np.zeros((n, 3)) for key in ("q", "qdot", "q_ref", "qdot_ref", "qddot_ref")},
-            **{key: np.zeros((n, 4)) for key in ("wheel_speed", "voltage", "torque", "current", "slip")},
+            **{
+                key: np.zeros((n, 4))
+                for key in ("wheel_speed", "voltage", "torque", "current", "slip")
+            },
             "compute_us": np.zeros(n),
         }
         self.frame_stride = frame_stride
@@ -151,20 +154,14 @@ def run_controller(
     model = copy.deepcopy(model)
     model.opt.timestep = timing.physics_step
     dist = cfg.disturbances
-    for force in dist.forces:
-        if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
-            raise ConfigError(
-                f"disturbances.forces: impulse width {force.width} s must be ≥ "
-                f"timing.control_period ({timing.control_period} s): wrenches change once per period"
-            )
     reference = cfg.reference.build()
     env = make_environment(model, TrackingTask(reference, cfg.q0, dist), timing.control_period)
     physics = env.physics
     controller = make_controller(ctrl_cfg.type, nominal, timing.control_period, ctrl_cfg.gains)
     controller.reset()
     rng = np.random.default_rng(cfg.seed)
-    n_steps = int(round(timing.duration / timing.control_period))
-    stride = max(1, int(round(1.0 / (cfg.frame_rate * timing.control_period))))
+    n_steps = round(timing.duration / timing.control_period)
+    stride = max(1, round(1.0 / (cfg.frame_rate * timing.control_period)))
     rec = _Recorder(n_steps, model.nq, stride)
     delay: collections.deque[np.ndarray] = collections.deque(
         [np.zeros(4)] * dist.delay_steps, maxlen=dist.delay_steps + 1
@@ -220,7 +217,10 @@ def run_controller(
             }
             rec.add(row, out.diagnostics, physics.data.qpos)
             why = physics_error or _runaway(
-                physics, rest_height, speed_limit, [physics.data.qpos, physics.data.qvel, out.voltage]
+                physics,
+                rest_height,
+                speed_limit,
+                [physics.data.qpos, physics.data.qvel, out.voltage],
             )
             if why:
                 status, reason = "diverged", f"{why} at t = {physics.data.time:.3f} s"
@@ -282,6 +282,7 @@ def run_experiment(
     model, nominal, feas, plant_params = prepare(cfg)
     runs = []
     for c in ctrl_cfgs:
+
         def report(fraction: float, label: str = c.label) -> None:
             if progress is not None:
                 progress(label, fraction)

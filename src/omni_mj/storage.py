@@ -72,7 +72,9 @@ def _jsonable(value: Any) -> Any:
 def write_json(path: Path, data: Any) -> None:
     """Write ``data`` as indented JSON, atomically (NaN/Inf become null)."""
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(_jsonable(data), indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        tmp.write_text(
+            json.dumps(_jsonable(data), indent=2, sort_keys=True) + "\n", encoding="utf-8"
+        )
 
 
 def read_json(path: Path) -> Any:
@@ -144,7 +146,15 @@ def _git_commit() -> str:
 def provenance() -> dict[str, Any]:
     """Git commit, Python and package versions, command line."""
     versions = {}
-    for pkg in ("omni_mj", "mujoco", "dm-control", "numpy", "rerun-sdk", "rerun-loader-mjcf", "matplotlib"):
+    for pkg in (
+        "omni_mj",
+        "mujoco",
+        "dm-control",
+        "numpy",
+        "rerun-sdk",
+        "rerun-loader-mjcf",
+        "matplotlib",
+    ):
         try:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:

@@ -127,6 +127,4 @@ def make_environment(
             model's timestep.
     """
     physics = OmniPhysics.from_mj_model(model)
-    return control.Environment(
-        physics, task, time_limit=duration, control_timestep=control_period
-    )
+    return control.Environment(physics, task, time_limit=duration, control_timestep=control_period)
