@@ -116,6 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser("replay", help="open a run's recording in the Rerun viewer")
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
     rep.add_argument("--web", action="store_true", help="serve the web viewer instead")
+
+    from omni_mj.sweep import add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 
@@ -223,6 +227,10 @@ def main(argv: list[str] | None = None) -> int:
             return _cmd_validate(args)
         if args.command == "reproduce":
             return _cmd_reproduce(args)
+        if args.command == "sweep":
+            from omni_mj import sweep
+
+            return sweep.main_cli(args)
         return _cmd_replay(args.run_dir, args.web)
     except ConfigError as exc:
         print(f"omni-mj: error: {exc}", file=sys.stderr)

@@ -10,7 +10,6 @@ labels and explained in the figure title, and their last sample is marked with a
 from __future__ import annotations
 
 import os
-import tempfile
 import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -20,6 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from omni_mj.results import RunResult
+from omni_mj.storage import atomic_path
 
 DPI = 120
 _AXES = ("x", "y", "θ")
@@ -74,14 +74,8 @@ def _save(fig: Figure, out: str | os.PathLike[str], name: str) -> Path:
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / name
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".png.tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=DPI)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=DPI)
     return path
 
 

@@ -34,6 +34,7 @@ import rerun.blueprint as rrb
 import rerun_loader_mjcf
 
 from omni_mj.results import RunResult
+from omni_mj.storage import atomic_path
 
 TIMELINE = "sim_time"
 POSE_RATE_HZ = 30.0
@@ -268,12 +269,11 @@ def write_recording(
         if isinstance(model_path_or_model, mujoco.MjModel)
         else mujoco.MjModel.from_xml_path(str(model_path_or_model))
     )
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
     rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
     rec.set_log_tick_enabled(False)
     rec.set_log_time_enabled(False)
     groups = {plan[0] for r in results for plan in _series_plan(r)}
-    try:
+    with atomic_path(path) as tmp:
         with rec:  # exiting flushes and finalizes the file sink (footer)
             rec.save(tmp, default_blueprint=_blueprint(results, groups))
             for i, r in enumerate(results):
@@ -281,9 +281,6 @@ def write_recording(
                 _log_series(rec, r, color)
                 _log_result_3d(rec, model, r, color, frame_stride)
         rec.disconnect()
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 

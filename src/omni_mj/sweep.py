@@ -1,0 +1,252 @@
+"""Parameter sweeps: a grid of experiments × seeds, run in parallel, resumable, tabulated.
+
+The sweep file format is described in :mod:`omni_mj.sweep_spec`; the backends (local process
+pool, Ray) in :mod:`omni_mj.sweep_backends`. Layout of the output folder::
+
+    sweep.json              the grid: axes, seeds, controllers, every cell's id and values
+    cells/<cell_id>.json    one per cell, written (atomically) as soon as it finishes
+    table.csv               one row per cell × controller: axes, seed, controller, metrics, status
+    figures/<metric>__vs__<axis>.png   median and 5–95 % band per controller along each axis
+
+A cell id hashes the cell's axis values and seed. On a rerun, a cell whose file exists and
+was computed from the same experiment document (its ``fingerprint``) is skipped; an interrupted
+sweep loses only the cells in flight. Cells compute metrics only: no recording, no figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import re
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from omni_mj.sweep_backends import BACKENDS, Record, check_options, execute
+from omni_mj.sweep_spec import TABLE_METRICS, Axis, Cell, Sweep, load_sweep, parse_sweep
+
+__all__ = [
+    "TABLE_METRICS",
+    "Axis",
+    "Cell",
+    "Sweep",
+    "SweepResult",
+    "add_sweep_parser",
+    "load_sweep",
+    "main_cli",
+    "parse_sweep",
+    "plot_sweep",
+    "run_sweep",
+    "write_table",
+]
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepResult:
+    """What :func:`run_sweep` did: counts, output paths and the cell records."""
+
+    out: Path
+    table: Path
+    figures: tuple[Path, ...]
+    computed: int
+    skipped: int
+    wall_time_s: float
+    records: tuple[Record, ...]
+
+
+def _cell_file(out: Path, cell: Cell) -> Path:
+    return out / "cells" / f"{cell.cell_id}.json"
+
+
+def _done(out: Path, cell: Cell) -> Record | None:
+    try:
+        record = json.loads(_cell_file(out, cell).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return record if record.get("fingerprint") == cell.fingerprint else None  # stale: rerun
+
+
+def run_sweep(
+    sweep: Sweep,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    backend: str = "process",
+    address: str | None = None,
+    progress: Callable[[int, int, Record], None] | None = None,
+) -> SweepResult:
+    """Run the cells not already in ``out/cells``, then write ``table.csv`` and the figures.
+
+    Args:
+        sweep: The parsed sweep.
+        out: Output folder.
+        workers: Parallel workers (default: all local cores).
+        backend: One of :data:`omni_mj.sweep_backends.BACKENDS`.
+        address: Ray cluster address (``ray`` only; default: a local instance).
+        progress: Called with (cells done, cells to do, record) after each computed cell.
+    """
+    from omni_mj import storage
+
+    check_options(backend, workers, address)
+    out, t0 = Path(out), time.perf_counter()
+    todo = [c for c in sweep.cells if _done(out, c) is None]
+    storage.write_json(out / "sweep.json", _grid(sweep))
+    by_id = {c.cell_id: c for c in sweep.cells}
+    count = iter(range(1, len(todo) + 1))
+
+    def save(record: Record) -> None:
+        storage.write_json(_cell_file(out, by_id[record["cell_id"]]), record)
+        if progress is not None:
+            progress(next(count), len(todo), record)
+
+    execute(sweep.tasks(todo), save, backend=backend, workers=workers, address=address)
+    records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
+    if len(records) != len(sweep.cells):
+        raise RuntimeError(f"a finished cell's file under {out / 'cells'} is missing or stale")
+    table = write_table(sweep, records, out / "table.csv")
+    figures = plot_sweep(sweep, records, out / "figures")
+    n, wall = len(todo), time.perf_counter() - t0
+    return SweepResult(out, table, tuple(figures), n, len(sweep.cells) - n, wall, tuple(records))
+
+
+def _grid(sweep: Sweep) -> dict[str, Any]:
+    """``sweep.json``: the grid as run."""
+    return {
+        "name": sweep.name,
+        "source": sweep.source,
+        "base": str(sweep.base),
+        "seeds": sweep.seeds,
+        "controllers": sweep.controllers,
+        "axes": [dataclasses.asdict(a) for a in sweep.axes],
+        "cells": [{"cell_id": c.cell_id, "seed": c.seed, "axes": c.axes} for c in sweep.cells],
+    }
+
+
+def _cell_text(value: Any) -> Any:
+    return "" if value is None else json.dumps(value) if isinstance(value, (list, dict)) else value
+
+
+def write_table(sweep: Sweep, records: list[Record], path: Path) -> Path:
+    """``table.csv``: one row per cell × controller (axes, seed, controller, metrics, status)."""
+    from omni_mj.storage import atomic_path
+
+    header = [a.name for a in sweep.axes] + [
+        "seed",
+        "controller",
+        *TABLE_METRICS,
+        "status",
+        "cell_id",
+    ]
+    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        for cell, record in zip(sweep.cells, records, strict=True):
+            for label in sweep.controllers:
+                m = record["runs"][label]
+                row = [*cell.axes.values(), cell.seed, label, *(m.get(k) for k in TABLE_METRICS)]
+                writer.writerow([_cell_text(v) for v in (*row, m["status"], cell.cell_id)])
+    return path
+
+
+def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
+    """One PNG per axis × figure metric: median and 5–95 % band per controller.
+
+    The band at an axis value pools every cell with that value (all seeds, all other axes'
+    values); runs without the metric (NaN, or a controller that has none) are left out.
+    """
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from omni_mj.storage import atomic_path
+
+    paths, pairs = [], list(zip(sweep.cells, records, strict=True))
+    for i, axis in enumerate(sweep.axes):
+        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in axis.values)
+        x = np.array(axis.values if numeric else range(len(axis.values)), dtype=float)
+        for metric in sweep.figure_metrics:
+            fig = Figure(figsize=(6.4, 4.2), dpi=120, layout="constrained")
+            ax = fig.add_subplot()
+            for label in sweep.controllers:
+                band = np.full((len(x), 3), np.nan)
+                for j in range(len(x)):
+                    got = [r["runs"][label].get(metric) for c, r in pairs if c.index[i] == j]
+                    got = [v for v in got if isinstance(v, (int, float)) and np.isfinite(v)]
+                    if got:
+                        band[j] = np.percentile(got, [5, 50, 95])
+                (line,) = ax.plot(x, band[:, 1], "o-", label=label)
+                ax.fill_between(x, band[:, 0], band[:, 2], color=line.get_color(), alpha=0.2, lw=0)
+            medians = np.array([line.get_ydata() for line in ax.get_lines()], dtype=float)
+            finite = medians[np.isfinite(medians)]
+            if finite.size and finite.min() > 0 and finite.max() > 30 * finite.min():
+                ax.set_yscale("log")  # e.g. one controller 10× worse than the others
+            if not numeric:
+                ax.set_xticks(x, [json.dumps(v) for v in axis.values], rotation=20)
+            ax.set(xlabel=axis.name, ylabel=metric)
+            ax.set_title(
+                f"{sweep.name}: median, 5–95 % band over {len(sweep.seeds)} seed(s)", fontsize=10
+            )
+            ax.grid(alpha=0.3)
+            ax.legend()
+            safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{metric}__vs__{axis.name}")
+            path = folder / f"{safe}.png"
+            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+                fig.savefig(fh, format="png")
+            paths.append(path)
+    return paths
+
+
+def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add ``omni-mj sweep FILE [--out DIR] [--workers N] [--backend B] [--address A]``."""
+    p = subparsers.add_parser(
+        "sweep", help="run a sweep file: a grid of experiments × seeds, in parallel"
+    )
+    p.add_argument(
+        "file", type=Path, help="sweep file (TOML), e.g. experiments/sweeps/uncertainty.toml"
+    )
+    p.add_argument("--out", type=Path, help="output folder (default: runs/sweeps/<sweep name>)")
+    p.add_argument("--workers", type=int, help="parallel workers (default: all local cores)")
+    p.add_argument(
+        "--backend", default="process", help=f"one of {', '.join(BACKENDS)} (default: process)"
+    )
+    p.add_argument(
+        "--address", help="Ray cluster address (default: start a local, loopback-only instance)"
+    )
+    return p
+
+
+def main_cli(args: argparse.Namespace) -> int:
+    """Run ``omni-mj sweep``; 0 if every run completed, 1 otherwise (ConfigError propagates)."""
+    sweep = load_sweep(args.file)
+    check_options(args.backend, args.workers, args.address)
+    out = args.out or Path("runs") / "sweeps" / sweep.name
+    print(
+        f"omni-mj: sweep {sweep.name}: {len(sweep.cells)} cells ({args.file}) -> {out}",
+        file=sys.stderr,
+    )
+
+    def report(done: int, total: int, record: Record) -> None:
+        cell = f"{record['cell_id']} {record['axes']} seed {record['seed']}"
+        print(
+            f"  [{done}/{total}] {cell}: {record['status']} ({record['wall_time_s']:.1f} s)",
+            file=sys.stderr,
+        )
+
+    result = run_sweep(
+        sweep,
+        out,
+        workers=args.workers,
+        backend=args.backend,
+        address=args.address,
+        progress=report,
+    )
+    statuses = [m["status"] for r in result.records for m in r["runs"].values()]
+    done = f"{result.computed} cells computed, {result.skipped} already done"
+    print(f"sweep {sweep.name}: {done}, {result.wall_time_s:.1f} s")
+    print("  runs: " + ", ".join(f"{s} {statuses.count(s)}" for s in sorted(set(statuses))))
+    print(f"table:   {result.table}")
+    print(f"figures: {out / 'figures'} ({len(result.figures)} PNG)")
+    return 0 if all(s == "completed" for s in statuses) else 1

@@ -1,0 +1,231 @@
+"""Sweeps: the process pool and Ray give the same table; reruns resume; bad input is one message.
+
+The Ray test needs the optional dependency ``ray`` (``pip install 'omni_mj[ray]'``); it fails,
+not skips, when ray is missing, so that CI always exercises the Ray backend.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+from pathlib import Path
+
+import pytest
+
+from omni_mj import sweep_backends
+from omni_mj.errors import ConfigError
+from omni_mj.sweep import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SMOKE = ROOT / "experiments" / "sweeps" / "smoke.toml"
+BASE = str(ROOT / "experiments" / "paper_b_uncertain.toml")
+
+
+@pytest.fixture(scope="module")
+def pool_run(tmp_path_factory: pytest.TempPathFactory):
+    """The smoke sweep (2 cells × 2 controllers × 2 s) on a process pool of 2 workers."""
+    out = tmp_path_factory.mktemp("sweep") / "pool"
+    sweep = load_sweep(SMOKE)
+    return sweep, run_sweep(sweep, out, workers=2, backend="process")
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_pool_writes_table_cells_and_figures(pool_run) -> None:
+    sweep, result = pool_run
+    assert (result.computed, result.skipped) == (2, 0)
+    rows = _rows(result.table)
+    assert len(rows) == len(sweep.cells) * len(sweep.controllers) == 4
+    assert list(rows[0]) == [
+        "uncertainty",
+        "seed",
+        "controller",
+        *TABLE_METRICS,
+        "status",
+        "cell_id",
+    ]
+    assert {(r["uncertainty"], r["controller"]) for r in rows} == {
+        (u, c) for u in ("1.0", "1.5") for c in ("spac", "ctc")
+    }
+    assert all(r["status"] == "completed" for r in rows)
+    assert all(float(r["position_rmse_after_settle"]) < 0.5 for r in rows)
+    assert rows[0]["phi_hat_final"] != "" and rows[1]["phi_hat_final"] == ""  # spac has φ̂, ctc not
+    assert sorted(p.name for p in (result.out / "cells").iterdir()) == sorted(
+        f"{c.cell_id}.json" for c in sweep.cells
+    )
+    assert [p.name for p in result.figures] == ["position_rmse_after_settle__vs__uncertainty.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in result.figures)
+    assert not list(result.out.rglob("*.tmp"))
+
+
+def test_rerun_recomputes_only_the_missing_cell(pool_run, tmp_path: Path) -> None:
+    sweep, first = pool_run
+    out = tmp_path / "resumed"
+    shutil.copytree(first.out, out)
+    gone, kept = (out / "cells" / f"{c.cell_id}.json" for c in sweep.cells)
+    gone.unlink()
+    kept_mtime = kept.stat().st_mtime_ns
+    computed: list[str] = []
+    result = run_sweep(
+        sweep, out, workers=1, progress=lambda i, n, rec: computed.append(rec["cell_id"])
+    )
+    assert computed == [sweep.cells[0].cell_id]
+    assert (result.computed, result.skipped) == (1, 1)
+    assert kept.stat().st_mtime_ns == kept_mtime
+    assert gone.is_file()
+    # Same config + seed ⇒ same metrics: the recomputed cell reproduces the table exactly.
+    assert result.table.read_text() == first.table.read_text()
+
+
+def test_stale_cell_file_is_recomputed(pool_run, tmp_path: Path, monkeypatch) -> None:
+    """A cell file computed from another document (e.g. another duration) is not reused."""
+    sweep, first = pool_run
+    out = tmp_path / "stale"
+    shutil.copytree(first.out, out)
+    stale = out / "cells" / f"{sweep.cells[1].cell_id}.json"
+    stale.write_text(stale.read_text().replace(sweep.cells[1].fingerprint, "0" * 16))
+    calls: list[str] = []
+    real = sweep_backends.run_cell
+    monkeypatch.setattr(
+        sweep_backends, "run_cell", lambda task: calls.append(task["cell_id"]) or real(task)
+    )
+    run_sweep(sweep, out, workers=1)
+    assert calls == [sweep.cells[1].cell_id]
+    assert (out / "table.csv").read_text() == first.table.read_text()
+
+
+def test_ray_backend_gives_the_process_pool_table(pool_run, tmp_path: Path) -> None:
+    import ray  # a missing ray fails this test on purpose (CI must have the 'ray' extra)
+
+    sweep, pool = pool_run
+    nodes: list[str] = []
+    result = run_sweep(
+        sweep, tmp_path / "ray", workers=2, backend="ray",
+        progress=lambda i, n, rec: nodes.append(ray.util.get_node_ip_address()),
+    )  # fmt: skip
+    assert result.computed == 2
+    assert nodes and set(nodes) <= {"127.0.0.1", "::1"}  # the local instance is loopback-only
+    assert not ray.is_initialized()  # the instance the sweep started is stopped again
+    assert result.table.read_text() == pool.table.read_text()
+
+
+def _sweep_text(
+    extra: str = "", axes: str = '[[axes]]\nfield = "uncertainty"\nvalues = [1.0]\n'
+) -> str:
+    """A sweep file on the paper_b experiment: top-level ``extra`` keys, then tables, then axes."""
+    head = f'base = "{BASE}"\n{extra}' + ("" if "duration" in extra else "duration = 2.0\n")
+    return head + "[override.metrics]\nsettle_time = 1.0\n" + axes
+
+
+def _axis(field: str, values: str = "[1.0]", extra: str = "") -> str:
+    return f'[[axes]]\nfield = "{field}"\nvalues = {values}\n{extra}'
+
+
+@pytest.mark.parametrize(
+    ("axes", "match"),
+    [
+        (_axis("plant.nonexistent"), r"axes\[0\]\.field 'plant\.nonexistent'.*unknown plant field"),
+        (_axis("nothing.here"), r"axes\[0\]\.field 'nothing\.here' = 1\.0: .*unknown key"),
+        (
+            _axis("plant.payload_mass", "[1.0, -2.0]"),
+            r"axes\[0\]\.field .* = -2\.0: plant\.payload",
+        ),
+        (_axis("uncertainty", "[]"), r"axes\[0\]\.values must be a non-empty list"),
+        (_axis("uncertainty", extra='mode = "scale"\n'), r"axes\[0\]\.mode must be 'set'"),
+        (_axis("plant.payload_mass", "[-1.0]", 'mode = "scale"'), r"axes\[0\]\.values\[0\]"),
+        (_axis("disturbances.noise.q", extra='mode = "scale"'), r"axes\[0\].*mode 'scale' needs"),
+        (_axis("plant..x"), r"axes\[0\]\.field: .*dotted path"),
+        (_axis("seed", "[1]"), r"axes\[0\]\.field 'seed' cannot be swept"),
+        (_axis("uncertainty", extra="step = 2\n"), r"axes\[0\]: unknown key 'step'"),
+        (_axis("uncertainty") + _axis("plant.armature_scale"), r"axes\[1\] .* overlaps axes\[0\]"),
+        ("", r"axes must be a non-empty list"),
+    ],
+)
+def test_bad_axes_name_the_field(tmp_path: Path, axes: str, match: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(_sweep_text(axes=axes))
+    with pytest.raises(ConfigError, match=match):
+        load_sweep(path)
+
+
+@pytest.mark.parametrize(
+    ("extra", "match"),
+    [
+        ("seeds = 0\n", r"seeds must be a count ≥ 1"),
+        ("seeds = -3\n", r"seeds must be a count ≥ 1"),
+        ('seeds = "3"\n', r"seeds must be a count ≥ 1"),
+        ("seeds = [1, 1]\n", r"seeds .* distinct"),
+        (
+            'controllers = ["spac", "lqr"]\n',
+            r"controllers must be a non-empty list of distinct labels",
+        ),
+        ("duration = -1.0\n", r"duration must be a finite number > 0"),
+        ("colour = 1\n", r"sweep: unknown key 'colour'"),
+        ('figure_metrics = ["speed"]\n', r"figure_metrics must be a list from"),
+    ],
+)
+def test_bad_sweep_keys_name_the_field(tmp_path: Path, extra: str, match: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(_sweep_text(extra=extra))
+    with pytest.raises(ConfigError, match=match):
+        load_sweep(path)
+
+
+def test_bad_base_and_settings() -> None:
+    with pytest.raises(ConfigError, match=r"base: cannot read experiment file"):
+        parse_sweep({"base": "missing.toml", "axes": []}, "x.toml", ROOT)
+    with pytest.raises(
+        ConfigError, match=r"base experiment with the sweep's settings: metrics\.settle_time"
+    ):
+        parse_sweep({"base": BASE, "duration": 2.0, "axes": []}, "x.toml", ROOT)
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"backend": "dask"}, r"--backend must be one of \['process', 'ray'\], got 'dask'"),
+        ({"workers": 0}, r"--workers must be a whole number ≥ 1"),
+        ({"address": "127.0.0.1:6379"}, r"--address is only used with --backend ray"),
+    ],
+)
+def test_bad_run_options_name_the_flag(tmp_path: Path, options: dict, match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        run_sweep(load_sweep(SMOKE), tmp_path, **options)
+    assert not (tmp_path / "cells").exists()  # rejected before anything ran
+
+
+def test_missing_ray_is_one_message(monkeypatch) -> None:
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_ray(name, *args, **kwargs):
+        if name == "ray":
+            raise ImportError("No module named 'ray'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_ray)
+    with pytest.raises(
+        ConfigError,
+        match=r"^backend 'ray' needs the optional dependency: pip install 'omni_mj\[ray\]'$",
+    ):
+        sweep_backends.execute([{"cell_id": "x"}], print, backend="ray")
+
+
+def test_cell_ids_are_stable_and_documents_complete() -> None:
+    sweep = load_sweep(SMOKE)
+    again = load_sweep(SMOKE)
+    assert [c.cell_id for c in sweep.cells] == [c.cell_id for c in again.cells]
+    assert len({c.cell_id for c in sweep.cells}) == len(sweep.cells)
+    doc = sweep.cells[1].document
+    assert {
+        doc["plant"][k]
+        for k in ("base_mass_scale", "wheel_mass_scale", "armature_scale", "axle_friction_scale")
+    } == {1.5}
+    assert doc["timing"]["duration"] == 2.0 and doc["outputs"]["record"] is False
+    assert [c["type"] for c in doc["controllers"]] == ["spac", "ctc"]
+    shipped = load_sweep(ROOT / "experiments" / "sweeps" / "uncertainty.toml")
+    assert len(shipped.cells) == 15 and shipped.controllers == ("spac", "tsmc")
