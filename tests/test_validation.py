@@ -72,8 +72,8 @@ def test_kinetic_energy_of_the_validation_drive(run: tuple[dict, Path]) -> None:
         ((0.2, 0.2, 0.5), 0.02),
         ((0.0, 0.3, 0.0), 0.02),
         ((0.0, 0.0, 1.0), 0.02),
-        # along x every wheel moves sideways (|cos α| ≥ 0.71): the roller spin is 2.2 % of the KE
-        pytest.param((0.3, 0.0, 0.0), 0.025, id="x-most-roller-spin"),
+        # along x every wheel moves sideways (|cos α| ≥ 0.71): the most roller spin
+        pytest.param((0.3, 0.0, 0.0), 0.02, id="x-most-roller-spin"),
     ],
 )
 def test_kinetic_energy_while_driving(
@@ -81,9 +81,10 @@ def test_kinetic_energy_while_driving(
 ) -> None:
     """½ q̇ᵀ D q̇ (mjcf parameters) against MuJoCo's energy[1] at constant velocity.
 
-    The deficit is the rollers' spin (they turn when a wheel moves sideways; their armature,
-    1e-5 kg m², is 12× a roller's own inertia), which the 3-DOF model has no place for:
-    without it the two agree to 0.5 %.
+    The deficit is the rollers' spin (they turn when a wheel moves sideways), which the 3-DOF
+    model has no place for: without it the two agree to 0.5 %. (With the roller armature once
+    at 1e-5 kg m², 12× a roller's own inertia, the spin was 2.2 % of the KE along x; the MJCF
+    now uses 1e-6.)
     """
     model = plant.load_model("nominal")
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY

@@ -21,12 +21,13 @@
         <dcmotor gear="22" motorconst="0.0259 0.0259" resistance="0.611" ctrlrange="-24 24"/>
       </default>
       <default class="roller">
-        <joint type="hinge" axis="0 1 0" damping="1e-4" armature="1e-5"/>
+        <joint type="hinge" axis="0 1 0" damping="1e-4" armature="1e-6"/>
         <!-- Rollers are the only parts that touch the floor: contype 0 / conaffinity 1 collides with
              the floor (contype 1) and with nothing on the robot. -->
         <!-- Stiffer than MuJoCo's default contact (solref 0.02): the default lets a roller sink
-             0.6 mm, which is more than the 0.4 mm by which the next roller clears the floor, so
-             both rows would carry load and the ride height would ripple by 0.25 mm. -->
+             0.6 mm, more than the 0.4 mm by which the next roller clears the floor, so both rows
+             carried load most of the time and the ride height rippled by 0.25 mm. Both rows
+             still touch during each hand-over. -->
         <geom type="ellipsoid" size="0.01 0.033 0.01" mass="0.02" contype="0" conaffinity="1"
               condim="3" friction="1 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
               group="3" rgba="0.15 0.15 0.15 1"/>
