@@ -143,6 +143,26 @@ def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
         }
     )
 
+    val = numbers.get("validation", {}).get("models", {})
+    if val:
+        dm, pm = val["derived/mjcf"], val["paper/mjcf"]
+        rows.append(
+            {
+                "claim": "§II/§III.C: the model (7) with the printed D and C, and sᵀ(Ḋ − 2C)s ≤ 0",
+                "metric": "q̈ prediction NRMSE against MuJoCo (mjcf parameters); max sᵀ(Ḋ−2C)s/(‖s‖²‖D‖) over the recorded states",
+                "measured": (
+                    f"paper model NRMSE {_fmt(pm['nrmse']['overall'])}, skew max {_fmt(pm['skew']['max_positive'])} 1/s; "
+                    f"derived model NRMSE {_fmt(dm['nrmse']['overall'])}, skew max {_fmt(dm['skew']['max_positive'])} 1/s"
+                ),
+                "verdict": "refuted" if _num(pm["skew"]["max_positive"]) > 0 else "confirmed",
+                "why": (
+                    "The printed C lacks the axle friction Fv/r², has sign errors, and its symmetric θ̇(m + 4Jw/r²) terms "
+                    "make sᵀ(Ḋ−2C)s positive once the robot turns; the consistently derived model predicts MuJoCo to a few per cent "
+                    "and satisfies the inequality."
+                ),
+            }
+        )
+
     drift = numbers.get("drift", {})
     if drift:
         g0 = _num(drift["spac"]["growth_last_half"])
