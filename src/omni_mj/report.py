@@ -176,9 +176,9 @@ def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
                 if g0 > 0.01 * max(_num(drift["spac"]["phi_hat_at_60s"]), 1.0)
                 else "confirmed",
                 "why": (
-                "Eq. (21) has no leakage: φ̂ only grows (parameter drift), and tracking degrades with it; "
-                f"σ-modification keeps φ̂ {_num(drift['spac']['phi_hat_final']) / max(_num(drift['spac_leak']['phi_hat_final']), 1e-12):.0f}× smaller."
-            ),
+                    "Eq. (21) has no leakage: φ̂ only grows (parameter drift), and tracking degrades with it; "
+                    f"σ-modification keeps φ̂ {_num(drift['spac']['phi_hat_final']) / max(_num(drift['spac_leak']['phi_hat_final']), 1e-12):.0f}× smaller."
+                ),
             }
         )
     return rows

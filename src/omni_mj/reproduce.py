@@ -193,19 +193,14 @@ def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
         )
     committed = storage.read_json(committed_path)
     with tempfile.TemporaryDirectory() as tmp:
-        new = {"scenarios": run_scenarios(Path(tmp), fast=fast)}
+        new: dict[str, Any] = {"scenarios": run_scenarios(Path(tmp), fast=fast)}
         if not fast:
             new["drift"] = run_drift(Path(tmp))
             new["validation"] = run_validation(Path(tmp))
-    old = (
-        committed
-        if not fast
-        else {
+    if fast:  # only what was recomputed: scenario A's SPAC and TSMC
+        committed = {
             "scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}
         }
-    )
-    if fast:
-        new = {"scenarios": {k: {c: new["scenarios"][k][c] for c in v} for k, v in FAST.items()}}
-    else:
-        old = {k: committed[k] for k in ("scenarios", "drift", "validation")}
-    return compare(storage._jsonable(old), storage._jsonable(new))
+        new["scenarios"] = {k: {c: new["scenarios"][k][c] for c in v} for k, v in FAST.items()}
+    old = {k: committed[k] for k in new}
+    return compare(storage.jsonable(old), storage.jsonable(new))

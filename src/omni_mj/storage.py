@@ -55,13 +55,14 @@ def atomic_path(path: Path) -> Iterator[Path]:
             os.unlink(tmp)
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """``value`` with numpy types made plain and NaN/Inf made ``None`` (JSON-safe)."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, (np.floating, float)):
         v = float(value)
         return v if math.isfinite(v) else None
@@ -76,7 +77,7 @@ def write_json(path: Path, data: Any) -> None:
     """Write ``data`` as indented JSON, atomically (NaN/Inf become null)."""
     with atomic_path(path) as tmp:
         tmp.write_text(
-            json.dumps(_jsonable(data), indent=2, sort_keys=True) + "\n", encoding="utf-8"
+            json.dumps(jsonable(data), indent=2, sort_keys=True) + "\n", encoding="utf-8"
         )
 
 
