@@ -7,7 +7,7 @@ from the 0.7 m initial error lasts until t ≈ 8 s). Bounds are on max ‖e_xy�
 Where the bound comes from:
 * theory: CTC and TSMC with an exact model (scenario A) drive e → 0 exponentially once out of
   saturation; what is left is what no analytic model has (rollers, contact compliance, the sampled
-  loop). A 5 mm bound is 5 % of the wheel radius: far above that residual (≈ 2 mm CTC, 0.1 mm
+  loop). A 5 mm bound is 5 % of the wheel radius: far above that residual (≈ 1.5 mm CTC, 0.1 mm
   TSMC), far below any tracking failure.
 * regression: everything else. The bound is the measured value (commit of this file) with a
   margin of about 2×, labelled REGRESSION; a change of physics or controller that breaks one is
@@ -47,11 +47,11 @@ def steady_max_error(run) -> float:
 
 BOUNDS = [
     # scenario, controller, bound [m], kind (measured at commit time in the comment)
-    ("paper_a_exact", "ctc", 0.005, "theory"),  # 2.0 mm
+    ("paper_a_exact", "ctc", 0.005, "theory"),  # 1.5 mm
     ("paper_a_exact", "tsmc", 0.005, "theory"),  # 0.1 mm
-    ("paper_a_exact", "spac", 0.15, "REGRESSION"),  # 84 mm (motors saturated 85 % of the time)
+    ("paper_a_exact", "spac", 0.15, "REGRESSION"),  # 79 mm (motors saturated 85 % of the time)
     ("paper_a_exact", "rbf_smc", 0.07, "REGRESSION"),  # 35 mm
-    ("paper_b_uncertain", "ctc", 0.10, "REGRESSION"),  # 47 mm (model error, no adaptation)
+    ("paper_b_uncertain", "ctc", 0.10, "REGRESSION"),  # 46 mm (model error, no adaptation)
     ("paper_b_uncertain", "spac", 0.15, "REGRESSION"),  # 72 mm
     ("paper_b_uncertain", "rbf_smc", 0.10, "REGRESSION"),  # 52 mm
 ]
@@ -64,7 +64,7 @@ def test_steady_state_error_bound(scenario_runs, scenario, label, bound, kind):
 
 
 def test_tsmc_loses_the_path_under_1p5f(scenario_runs):
-    """Paper §IV.B's claim, and what holds here: TSMC does not track under 1.5F (measured 2.6 m)."""
+    """Paper §IV.B's claim, and what holds here: TSMC does not track under 1.5F (measured 1.7 m)."""
     assert steady_max_error(scenario_runs["paper_b_uncertain"]["tsmc"]) > 0.5
 
 
@@ -75,7 +75,7 @@ def test_spac_sliding_bound_of_the_proof(scenario_runs, scenario):
     What holds instead, asserted here: the proof assumes T is applied; with Table I motors the
     SPAC voltage request is clipped most of the time (≥ 50 % of wheel-steps after 10 s), φ̂ only
     grows (eq. 21 has no leakage), and ‖s‖ stays bounded, but an order of magnitude above the
-    bound (REGRESSION bound 8 on max ‖s‖; measured 3.8 and 3.3). See README, "Findings".
+    bound (REGRESSION bound 8 on max ‖s‖; measured 3.6 and 3.2). See README, "Findings".
     """
     run = scenario_runs[scenario]["spac"]
     w = run.t >= STEADY
