@@ -73,23 +73,29 @@ def build_nominal(cfg: ExperimentConfig, plant_model: mujoco.MjModel) -> Nominal
     )
 
 
+def _committed(shape: int | tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
+    """Zeros whose pages are written now (``np.zeros`` maps them lazily): memory use is then
+    fixed before the loop starts instead of creeping up while it runs."""
+    return np.full(shape, 0, dtype=dtype)
+
+
 class _Recorder:
     """Preallocated per-step storage (memory is fixed before the loop starts)."""
 
     def __init__(self, n: int, nq: int, frame_stride: int) -> None:
         self.n, self.k = n, 0
         self.arrays = {
-            "t": np.zeros(n),
-            **{key: np.zeros((n, 3)) for key in ("q", "qdot", "q_ref", "qdot_ref", "qddot_ref")},
+            "t": _committed(n),
+            **{key: _committed((n, 3)) for key in ("q", "qdot", "q_ref", "qdot_ref", "qddot_ref")},
             **{
-                key: np.zeros((n, 4))
+                key: _committed((n, 4))
                 for key in ("wheel_speed", "voltage", "torque", "current", "slip")
             },
-            "compute_us": np.zeros(n),
+            "compute_us": _committed(n),
         }
         self.frame_stride = frame_stride
-        self.qpos = np.zeros((n // frame_stride + 1, nq))
-        self.qpos_t = np.zeros(n // frame_stride + 1)
+        self.qpos = _committed((n // frame_stride + 1, nq))
+        self.qpos_t = _committed(n // frame_stride + 1)
         self.n_frames = 0
         self.diagnostics: dict[str, np.ndarray] = {}
 
@@ -100,7 +106,7 @@ class _Recorder:
         if not self.diagnostics:
             for key, value in diagnostics.items():
                 arr = np.asarray(value)
-                self.diagnostics[key] = np.zeros((self.n, *arr.shape), dtype=arr.dtype)
+                self.diagnostics[key] = _committed((self.n, *arr.shape), dtype=arr.dtype)
         for key, value in diagnostics.items():
             self.diagnostics[key][k] = value
         if k % self.frame_stride == 0:
