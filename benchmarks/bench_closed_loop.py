@@ -3,8 +3,9 @@
 Reports, from one process each:
 * closed-loop wall time per control step with SPAC (1 kHz, physics 1 ms) / bare ``mj_step``;
 * the same with the Rerun recording written (recording time spread over the steps);
-* peak RSS and RSS growth of a 10-minute simulated run (control period 5 ms), against the size
-  of the preallocated result arrays: growth beyond them would be a leak.
+* peak RSS of a 10-minute simulated run (control period 5 ms) and its RSS growth from 10 % of
+  the run to 90 % of it: the result arrays are allocated (and their pages written) before the
+  loop, so any growth is a leak.
 """
 
 from __future__ import annotations
@@ -61,7 +62,7 @@ def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
         "wall_s": wall,
         "rss_start_mb": rss0,
         "rss_10pct_mb": samples.get(1, float("nan")),
-        "rss_end_mb": _rss_mb(),
+        "rss_end_mb": samples.get(9, float("nan")),
         "peak_rss_mb": peak,
         "result_arrays_mb": stored / 2**20,
         "status": run.status,
@@ -80,12 +81,12 @@ def main() -> dict[str, float]:
     if "--quick" in sys.argv:
         return {"mj_step_us": step, "loop_us": loop, "loop_rec_us": loop_rec}
     mem = long_run_memory()
-    leak = mem["rss_end_mb"] - mem["rss_10pct_mb"] - 0.9 * mem["result_arrays_mb"]
+    growth = mem["rss_end_mb"] - mem["rss_10pct_mb"]
     print(
         f"10-min simulated run (5 ms control): {mem['wall_s']:.0f} s wall, peak RSS "
-        f"{mem['peak_rss_mb']:.0f} MB; RSS at 10 % {mem['rss_10pct_mb']:.0f} MB -> end "
-        f"{mem['rss_end_mb']:.0f} MB, result arrays {mem['result_arrays_mb']:.0f} MB "
-        f"(growth beyond filling the arrays, i.e. a leak: {leak:.0f} MB)"
+        f"{mem['peak_rss_mb']:.0f} MB (of which result arrays {mem['result_arrays_mb']:.0f} MB, "
+        f"allocated up front); RSS at 10 % of the run {mem['rss_10pct_mb']:.0f} MB -> at 90 % "
+        f"{mem['rss_end_mb']:.0f} MB: growth {growth:+.1f} MB (flat memory: ≈ 0)"
     )
     return {"mj_step_us": step, "loop_us": loop, "loop_rec_us": loop_rec, **mem}
 

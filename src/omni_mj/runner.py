@@ -116,13 +116,14 @@ class _Recorder:
         self.k += 1
 
     def result(self, label: str, control_period: float) -> RunResult:
+        """The recorded rows as a RunResult (views of the storage: no second copy in memory)."""
         k = self.k
         return RunResult(
             controller=label,
-            **{key: arr[:k].copy() for key, arr in self.arrays.items()},
-            qpos=self.qpos[: self.n_frames].copy(),
-            qpos_t=self.qpos_t[: self.n_frames].copy(),
-            diagnostics={key: arr[:k].copy() for key, arr in self.diagnostics.items()},
+            **{key: arr[:k] for key, arr in self.arrays.items()},
+            qpos=self.qpos[: self.n_frames],
+            qpos_t=self.qpos_t[: self.n_frames],
+            diagnostics={key: arr[:k] for key, arr in self.diagnostics.items()},
             control_period=control_period,
         )
 
