@@ -37,6 +37,7 @@ from omni_mj.task import TrackingTask, make_environment
 
 TILT_LIMIT = math.radians(30.0)
 """Runaway: the robot has tipped over [rad]."""
+COS_TILT_LIMIT = math.cos(TILT_LIMIT)
 LIFT_LIMIT = 0.05
 """Runaway: the axle is this far above its rest height [m]: the robot left the floor."""
 WORKSPACE = 50.0
@@ -128,15 +129,16 @@ class _Recorder:
         )
 
 
-def _runaway(physics, rest_height: float, speed_limit: float, values: list[np.ndarray]) -> str:
-    """Why the state is beyond recovery, or "" if it is not."""
-    if not all(math.isfinite(float(np.sum(value))) for value in values):  # NaN/Inf propagate
+def _runaway(physics, rest_height: float, speed_limit: float, voltage: np.ndarray) -> str:
+    """Why the state is beyond recovery, or "" if it is not (cheap: runs every control step)."""
+    d = physics.data
+    if not math.isfinite(float(d.qpos.sum() + d.qvel.sum() + voltage.sum())):  # NaN/Inf propagate
         return "non-finite state or input (NaN/Inf)"
-    if physics.tilt() > TILT_LIMIT:
+    x, y, z, _, qx, qy, _ = d.qpos[0:7].tolist()
+    if 1.0 - 2.0 * (qx * qx + qy * qy) < COS_TILT_LIMIT:  # cos of the base z axis' tilt
         return f"robot tipped over (tilt {math.degrees(physics.tilt()):.0f}° > 30°)"
-    if physics.height() > rest_height + LIFT_LIMIT:
-        return f"robot left the floor (axle {physics.height() - rest_height:.3f} m above rest)"
-    x, y = physics.data.qpos[0:2]
+    if z > rest_height + LIFT_LIMIT:
+        return f"robot left the floor (axle {z - rest_height:.3f} m above rest)"
     if max(abs(x), abs(y)) > WORKSPACE:
         return f"robot left the workspace (|X|, |Y| ≤ {WORKSPACE:g} m)"
     if np.abs(physics.wheel_speeds()).max() > speed_limit:
@@ -223,12 +225,7 @@ def run_controller(
                 "compute_us": compute_us,
             }
             rec.add(row, out.diagnostics, physics.data.qpos)
-            why = physics_error or _runaway(
-                physics,
-                rest_height,
-                speed_limit,
-                [physics.data.qpos, physics.data.qvel, out.voltage],
-            )
+            why = physics_error or _runaway(physics, rest_height, speed_limit, out.voltage)
             if why:
                 status, reason = "diverged", f"{why} at t = {physics.data.time:.3f} s"
                 break
