@@ -154,7 +154,9 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     if (folder / "figures").is_dir():
         print(f"figures:   {folder / 'figures'}")
     if (folder / "recording.rrd").is_file():
-        print(f"recording: {folder / 'recording.rrd'}  (open: omni-mj replay {folder}  [--web])")
+        prog = sys.argv[0] if sys.argv[0].endswith("omni-mj") else "omni-mj"
+        print(f"recording: {folder / 'recording.rrd'}")
+        print(f"  open it: {prog} replay {folder}    (or --web for the browser viewer)")
     return 0 if all(r.status == "completed" for r in result.runs) else 1
 
 
