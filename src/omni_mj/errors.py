@@ -11,6 +11,10 @@ class ConfigError(ValueError):
     """
 
 
+class InfeasibleReference(ConfigError):
+    """The reference demands more than the robot's motors or traction can give."""
+
+
 def check_positive(field: str, value: object, *, allow_zero: bool = False) -> float:
     """Return ``value`` as a float if it is finite and > 0 (or ≥ 0), else raise ConfigError.
 

@@ -3,6 +3,11 @@
 Deterministic metrics (same config + seed ⇒ identical numbers) are kept apart from timing
 metrics (wall-clock), which go to ``timing.json``. Integrals use the rectangle rule over the
 logged control steps (the inputs are piecewise constant over each period).
+
+Definitions: IAE, ISE, ITAE integrate the position error ‖e_xy‖ [m]; ``chattering_v_per_s`` is
+the total variation of the four wheel voltages, summed over the wheels, per second after the
+settling time [V/s]; ``chattering_T_per_s`` the same per axis of the generalized force T
+[N/s, N/s, N m/s] (the paper's Figs. 3 and 5 show T).
 """
 
 from __future__ import annotations
@@ -73,6 +78,12 @@ def compute_metrics(
         if t_after.size > 1
         else float("nan")
     )
+    T = run.diagnostics.get("T")
+    t_chatter = (
+        [float(np.abs(np.diff(T[after][:, i])).sum() / span) for i in range(3)]
+        if T is not None and t_after.size > 1
+        else [float("nan")] * 3
+    )
     saturated = np.asarray(run.diagnostics.get("saturated", np.zeros_like(volts, dtype=bool)))
     s_norm = np.linalg.norm(run.diagnostics["s"], axis=1) if "s" in run.diagnostics else None
     m: dict[str, Any] = {
@@ -94,6 +105,7 @@ def compute_metrics(
         "control_effort_v2s": float(np.sum(volts**2) * dt),
         "electrical_energy_j": float(np.sum(volts * run.current) * dt),
         "chattering_v_per_s": chatter,
+        "chattering_T_per_s": t_chatter,
         "saturation_fraction": float(saturated.mean()) if saturated.size else 0.0,
         "saturation_fraction_after_settle": float(saturated[after].mean())
         if t_after.size

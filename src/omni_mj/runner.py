@@ -28,7 +28,7 @@ from omni_mj import plant as plant_mod
 from omni_mj.config import ControllerConfig, ExperimentConfig
 from omni_mj.controllers import Measurement, Reference, make_controller
 from omni_mj.dynamics import NominalModel, make_nominal
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ConfigError, InfeasibleReference
 from omni_mj.feasibility import Feasibility, check_reference
 from omni_mj.motor import max_wheel_speed
 from omni_mj.params import Params
@@ -255,7 +255,7 @@ def prepare(cfg: ExperimentConfig) -> tuple[mujoco.MjModel, NominalModel, Feasib
         cfg.reference.build(), plant_params, cfg.timing.duration, cfg.plant.floor_friction
     )
     if not feas.feasible and not cfg.run_anyway:
-        raise ConfigError(
+        raise InfeasibleReference(
             f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
             "or set [feasibility] run_anyway = true"
         )
