@@ -280,6 +280,18 @@ def test_unknown_controller_flag(capsys):
     assert "--controller must be one of ['spac', 'tsmc', 'rbf_smc', 'ctc'], got 'pid'" in err
 
 
+def test_missing_sweep_file(capsys):
+    code, _, err = run_cli(["sweep", "/no/such/sweep.toml"], capsys)
+    assert code == 2
+    assert "cannot read sweep file /no/such/sweep.toml" in err
+
+
+def test_validate_model_step_limit(capsys):
+    code, _, err = run_cli(["validate-model", "--physics-step", "0.01"], capsys)
+    assert code == 2
+    assert "--physics-step must be ≤ 0.005 s" in err
+
+
 def test_replay_without_recording(tmp_path: Path, capsys):
     code, _, err = run_cli(["replay", str(tmp_path)], capsys)
     assert code == 2

@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
-from omni_mj import config
-from omni_mj.feasibility import check_reference
+from omni_mj import config, plant
+from omni_mj.feasibility import check_reference, static_wheel_loads
 from omni_mj.params import Params
 
 REFS = [
@@ -52,7 +53,7 @@ def test_feasibility_of_the_paper_circle_by_hand():
     feas = check_reference(ref, params, duration=4 * np.pi, friction=1.0, dt=0.01)
     assert feas.peak_wheel_speed == pytest.approx(5.0, rel=1e-3)
     assert feas.wheel_speed_limit == pytest.approx(9.36, abs=0.01)
-    assert feas.traction_limit == pytest.approx(23 * 9.81 / 4)
+    assert np.isclose(feas.traction_limit, static_wheel_loads(params)).any()
     # With Table I's negligible inertias, V ≈ (Ra/(Kt n)) Fv φ̇ + Kb n φ̇ at 5 rad/s:
     v = (0.611 / (0.0259 * 22)) * 1.86 * 5.0 + 0.0259 * 22 * 5.0
     assert feas.peak_voltage == pytest.approx(v, rel=0.05)
@@ -65,3 +66,28 @@ def test_too_fast_circle_is_infeasible():
     assert not feas.feasible
     assert feas.peak_wheel_speed == pytest.approx(12.0, rel=1e-3)
     assert "peak wheel speed 12.00 rad/s" in feas.describe()
+
+
+def test_static_wheel_loads_by_hand_and_in_mujoco():
+    """N1 = N4, N2 = N3 (symmetry about x), N1 + N2 = mg/2, N1 x1 + N2 x2 = 0 (moment about y)."""
+    params = Params.table1()
+    mg = params.m * 9.81
+    x1, x2 = params.l * np.cos(np.deg2rad(45)), params.l * np.cos(np.deg2rad(150))
+    n1 = 0.5 * mg * -x2 / (x1 - x2)
+    np.testing.assert_allclose(static_wheel_loads(params), [n1, mg / 2 - n1, mg / 2 - n1, n1])
+    assert n1 / mg == pytest.approx(0.2753, abs=1e-4)
+    # MuJoCo at rest: the contact normal forces on each wheel's rollers (robot of 23 kg).
+    model = plant.load_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_step(model, data, nstep=2000)
+    loads = np.zeros(4)
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        body = model.geom_bodyid[data.contact[i].geom2]
+        wheel = model.body_parentid[body]
+        k = [model.body(f"wheel{j}").id for j in range(1, 5)].index(wheel)
+        mujoco.mj_contactForce(model, data, i, force)
+        loads[k] += force[0]
+    measured = Params.from_model(model)
+    np.testing.assert_allclose(loads, static_wheel_loads(measured), rtol=0.01)

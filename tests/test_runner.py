@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 import os
 import signal
 import subprocess
@@ -88,7 +90,9 @@ def test_divergence_stops_within_one_period_and_saves(tmp_path):
     assert run.status == "diverged"
     assert 0.3 < run.t[-1] < 3.0 - 0.01
     t_stop = float(metrics["reason"].rsplit("at t = ", 1)[1].split()[0])
-    assert t_stop - run.t[-1] <= cfg.timing.control_period + 1e-9  # within one control period
+    # Detected at the end of the period in which it happened: within one control period.
+    assert 0.0 <= t_stop - run.t[-1] <= cfg.timing.control_period + 1e-9
+    assert t_stop > 0.3  # after the impulse started
     assert storage.read_json(folder / "status.json")["status"] == "complete"
 
 
@@ -100,7 +104,7 @@ def test_runaway_reason_is_specific(tmp_path):
     cfg = short_cfg(tmp_path, duration=2.0, extra=extra)
     run = run_experiment(cfg).runs[0]
     assert run.status == "diverged"
-    assert any(word in run.reason for word in ("wheel speed", "tipped", "left the floor", "MuJoCo"))
+    assert run.reason.startswith("wheel speed beyond 3× the no-load speed"), run.reason
 
 
 def test_sigint_leaves_a_readable_incomplete_run_folder(tmp_path):
@@ -131,7 +135,7 @@ def test_sigint_leaves_a_readable_incomplete_run_folder(tmp_path):
     time.sleep(2.0)  # well into the run
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 1  # a run that did not complete
+    assert proc.returncode == 130  # interrupted, as for Ctrl-C anywhere
     assert b"Traceback" not in err, err.decode()
     status = storage.read_json(out / "status.json")
     assert status["status"] == "incomplete"
@@ -163,3 +167,52 @@ def test_timeseries_round_trip(tmp_path):
         np.testing.assert_array_equal(getattr(back, name), getattr(run, name))
     np.testing.assert_array_equal(back.diagnostics["phi_hat"], run.diagnostics["phi_hat"])
     assert back.status == run.status and back.controller == "spac"
+
+
+def test_rerun_into_a_run_folder_leaves_nothing_stale(tmp_path):
+    cfg = short_cfg(tmp_path, duration=0.2)
+    out = tmp_path / "run"
+    pipeline.run_and_save(cfg, out, record=True, figures=False)
+    assert (out / "recording.rrd").is_file()
+    pipeline.run_and_save(cfg, out, record=False, figures=False)
+    assert not (out / "recording.rrd").exists()
+    assert storage.read_json(out / "status.json")["status"] == "complete"
+
+
+def test_mujoco_warning_stops_with_the_right_time_and_no_garbage(tmp_path):
+    """A 1e12 N shove makes MuJoCo's accelerations non-finite: it warns and resets mjData.
+
+    The stop time must be that of the period (not MuJoCo's reset clock), and the last row must
+    not carry post-reset values as if they were measurements.
+    """
+    extra = (
+        '[[disturbances.forces]]\nkind = "impulse"\nstart = 0.2\nwidth = 0.002\n'
+        "value = [1e12, 0.0, 0.0]\n"
+    )
+    run = run_experiment(short_cfg(tmp_path, duration=1.0, extra=extra)).runs[0]
+    assert run.status == "diverged"
+    t_stop = float(run.reason.rsplit("at t = ", 1)[1].split()[0])
+    assert 0.2 <= t_stop <= 0.2 + 2 * 0.002 + 1e-9
+    assert 0.0 <= t_stop - run.t[-1] <= 0.002 + 1e-9
+    assert "MuJoCo warning" in run.reason and "BADQACC" in run.reason
+    assert np.all(np.isnan(run.torque[-1])) and np.all(np.isnan(run.current[-1]))
+    assert np.all(np.isfinite(run.voltage))  # what was applied is known
+
+
+def test_tangent_heading_is_continuous_over_laps(tmp_path):
+    """θ_d = path direction wraps at ±π each lap; the loop must see it continuous."""
+    cfg = short_cfg(tmp_path, duration=8.0, controller="ctc")
+    ref = dataclasses.replace(cfg.reference, heading_mode="tangent", rate=1.0, radius=0.5)
+    cfg = dataclasses.replace(cfg, reference=ref, q0=(0.5, 0.0, math.pi / 2))
+    run = run_experiment(cfg).runs[0]
+    assert np.abs(np.diff(run.q_ref[:, 2])).max() < 0.01  # no 2π jumps
+    assert run.q_ref[-1, 2] - run.q_ref[0, 2] > 7.0  # more than a lap of heading
+    assert np.abs(run.e[run.t > 2.0, 2]).max() < 0.05  # tracked, no needless full turn
+
+
+def test_initial_heading_on_the_branch_of_the_reference(tmp_path):
+    cfg = short_cfg(tmp_path, duration=0.2, controller="ctc")
+    ref = dataclasses.replace(cfg.reference, heading=4.0)
+    cfg = dataclasses.replace(cfg, reference=ref, q0=(1.0, 0.0, 4.0))
+    run = run_experiment(cfg).runs[0]
+    assert abs(run.e[0, 2]) < 1e-6  # yaw reads 4 − 2π; the loop puts it at 4

@@ -157,6 +157,8 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         prog = sys.argv[0] if sys.argv[0].endswith("omni-mj") else "omni-mj"
         print(f"recording: {folder / 'recording.rrd'}")
         print(f"  open it: {prog} replay {folder}    (or --web for the browser viewer)")
+    if any(r.status == "interrupted" for r in result.runs):
+        return 130  # as for a Ctrl-C anywhere else
     return 0 if all(r.status == "completed" for r in result.runs) else 1
 
 
@@ -171,12 +173,25 @@ def _cmd_check(file: Path) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from omni_mj import validation
+    from omni_mj.config import MAX_PHYSICS_STEP
 
+    if args.physics_step > MAX_PHYSICS_STEP:
+        raise ConfigError(
+            f"--physics-step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts, "
+            f"got {args.physics_step}"
+        )
     report = validation.run_validation(
         out=args.out, seed=args.seed, duration=args.duration, physics_step=args.physics_step
     )
     print(validation.summary(report))
     print(f"report: {args.out / 'validation.json'}")
+    if not report["slip"]["ok"]:
+        print(
+            "omni-mj: warning: the wheels slipped during the excitation, so the no-slip models "
+            "do not apply and the errors above are not a validation",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,6 +23,10 @@ REFERENCE_KINDS = ("circle", "figure8", "line")
 NOMINAL_MODELS = ("derived", "paper")
 PARAM_SOURCES = ("mjcf", "plant", "table1")
 FORCE_KINDS = ("constant", "step", "impulse", "sinusoid")
+MAX_PHYSICS_STEP = 0.005
+"""Largest MuJoCo timestep [s] accepted: the roller contacts (solref 0.004) need ≤ 0.002 to be
+accurate and become unstable beyond ~0.005."""
+NAME_PATTERN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
 
 
 class _Table:
@@ -118,7 +123,7 @@ class ControllerConfig:
 
 @dataclasses.dataclass(frozen=True)
 class ForceConfig:
-    """External wrench [Fx, Fy, Mz] (world frame, N and N m) on the base.
+    """External wrench [Fx, Fy, Mz] (world frame, N and N m) at the robot's centre of mass.
 
     ``constant``: always; ``step``: from ``start`` on; ``impulse``: during ``[start, start +
     width)``; ``sinusoid``: value·sin(2π·frequency·(t − start)) from ``start`` on.
@@ -277,7 +282,13 @@ def _disturbances(t: _Table) -> DisturbanceConfig:
     if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
         raise ConfigError(f"disturbances.delay_steps must be a whole number ≥ 0, got {delay!r}")
     changes = []
-    for i, item in enumerate(t.get("supply_voltage", [])):
+    events = t.get("supply_voltage", [])
+    if not isinstance(events, list):
+        raise ConfigError(
+            "disturbances.supply_voltage must be a list of [[disturbances.supply_voltage]] tables "
+            f"with time and value, got {events!r}"
+        )
+    for i, item in enumerate(events):
         c = _Table(item, f"disturbances.supply_voltage[{i}]")
         changes.append((c.positive("time", None, allow_zero=True), c.positive("value", None)))
         c.finish()
@@ -306,9 +317,10 @@ def _timing(t: _Table) -> TimingConfig:
             "timing.control_period must be a whole multiple (≥ 1) of timing.physics_step, got "
             f"{cfg.control_period} / {cfg.physics_step} = {ratio:.6g}"
         )
-    if cfg.physics_step > 0.005:
+    if cfg.physics_step > MAX_PHYSICS_STEP:
         raise ConfigError(
-            f"timing.physics_step must be ≤ 0.005 s for stable contacts, got {cfg.physics_step}"
+            f"timing.physics_step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts, "
+            f"got {cfg.physics_step}"
         )
     return cfg
 
@@ -317,8 +329,11 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
     """Validate a parsed TOML document. Raises ConfigError naming the bad field."""
     root = _Table(data, "experiment")
     name = root.get("name", Path(source).stem if source else "experiment")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"name must be a non-empty string, got {name!r}")
+    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
+        raise ConfigError(
+            "name must be letters, digits, '_', '-' or '.' (not starting with '.'): it names the "
+            f"run folder; got {name!r}"
+        )
     description = root.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"description must be a string, got {description!r}")

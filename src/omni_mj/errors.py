@@ -11,7 +11,7 @@ class ConfigError(ValueError):
     """
 
 
-class InfeasibleReference(ConfigError):
+class InfeasibleReferenceError(ConfigError):
     """The reference demands more than the robot's motors or traction can give."""
 
 

@@ -4,7 +4,8 @@ Along q_d(t) (no tracking error), the exact no-slip model gives the generalized 
 ``T = D q̈_d + C q̇_d``, the wheel torques ``τ = B⁺T``, the wheel speeds ``φ̇ = g q̇_d / r``, the
 voltages of eq. (5) ``V = (Ra/(Kt n)) τ + Kb n φ̇`` and the traction force each wheel must pass
 to the floor ``f = (τ − Jw φ̈ − Fv φ̇)/r`` (eq. 6). The limits: ``|V| ≤ Vs``, and
-``|f| ≤ μ N`` with the static normal load ``N = m g / 4`` per wheel.
+``|f_k| ≤ μ N_k`` with the static normal load ``N_k`` of each wheel (:func:`static_wheel_loads`:
+not m g / 4, because the wheels are not placed symmetrically about the centre of mass).
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ class Feasibility:
     Attributes:
         peak_voltage: max |V| [V]; limit ``voltage_limit`` (= Vs).
         peak_wheel_speed: max |φ̇| [rad/s]; limit ``wheel_speed_limit`` (no-load speed at Vs).
-        peak_traction: max |f| [N]; limit ``traction_limit`` (= μ m g / 4).
+        peak_traction: max |f_k| [N] of the wheel closest to slipping; limit ``traction_limit``
+            (μ N_k of that wheel).
     """
 
     peak_voltage: float
@@ -57,6 +59,18 @@ class Feasibility:
         )
 
 
+def static_wheel_loads(params: Params) -> np.ndarray:
+    """Static normal load of each wheel [N], shape (4,): force and moment balance.
+
+    ``Σ N_k = m g``, ``Σ N_k x_k = 0``, ``Σ N_k y_k = 0`` with the wheel contact points
+    ``(l cos α_k, l sin α_k)`` and the centre of mass at the origin; of the solutions of these three
+    equations for four wheels, the minimum-norm one (exact for a layout symmetric about the x axis,
+    as this one: N = [0.2753, 0.2247, 0.2247, 0.2753] m g).
+    """
+    A = np.vstack([np.ones(4), params.l * np.cos(params.alpha), params.l * np.sin(params.alpha)])
+    return np.linalg.pinv(A) @ np.array([params.m * GRAVITY, 0.0, 0.0])
+
+
 def check_reference(
     reference: Trajectory,
     params: Params,
@@ -77,6 +91,7 @@ def check_reference(
     times = np.arange(0.0, duration + dt / 2, dt)
     q, qd, qdd = reference.sample(times)
     volts, speeds, forces = [], [], []
+    grip = friction * static_wheel_loads(params)
     prev_speed = None
     for k in range(len(times)):
         T = model.inverse(q[k], qd[k], qdd[k])
@@ -87,12 +102,14 @@ def check_reference(
         prev_speed = phid
         volts.append(np.abs(motor_voltage(tau, phid, params)).max())
         speeds.append(np.abs(phid).max())
-        forces.append(np.abs((tau - params.Jw * phidd - params.Fv * phid) / params.r).max())
+        forces.append(np.abs((tau - params.Jw * phidd - params.Fv * phid) / params.r))
+    forces = np.array(forces[1:] or forces)  # the first sample has no φ̈
+    worst = int(np.argmax(forces.max(axis=0) / grip))
     return Feasibility(
         peak_voltage=float(max(volts)),
         voltage_limit=float(params.Vs),
         peak_wheel_speed=float(max(speeds)),
         wheel_speed_limit=float(max_wheel_speed(params)),
-        peak_traction=float(max(forces[1:] or forces)),
-        traction_limit=float(friction * params.m * GRAVITY / 4.0),
+        peak_traction=float(forces[:, worst].max()),
+        traction_limit=float(grip[worst]),
     )

@@ -84,7 +84,11 @@ def compute_metrics(
         if T is not None and t_after.size > 1
         else [float("nan")] * 3
     )
-    saturated = np.asarray(run.diagnostics.get("saturated", np.zeros_like(volts, dtype=bool)))
+    vs = np.asarray(run.supply_voltage, dtype=float)
+    if run.n_steps and np.all(np.isfinite(vs)):  # clipped by the battery during the period
+        saturated = np.abs(volts) >= vs[:, None] * (1.0 - 1e-12)
+    else:  # a run made by hand without the battery voltage: the controller's own flags
+        saturated = np.asarray(run.diagnostics.get("saturated", np.zeros_like(volts, dtype=bool)))
     s_norm = np.linalg.norm(run.diagnostics["s"], axis=1) if "s" in run.diagnostics else None
     m: dict[str, Any] = {
         "status": run.status,

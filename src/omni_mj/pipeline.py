@@ -16,9 +16,10 @@ from typing import Any
 from omni_mj import storage
 from omni_mj.config import ExperimentConfig
 from omni_mj.controllers import make_gains
+from omni_mj.errors import ConfigError
 from omni_mj.metrics import compute_metrics, timing_metrics
 from omni_mj.results import RunResult
-from omni_mj.runner import ExperimentResult, run_experiment
+from omni_mj.runner import ExperimentResult, prepare, run_experiment
 
 
 def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, Any]:
@@ -55,6 +56,10 @@ def run_and_save(
     """
     record = cfg.record if record is None else record
     figures = cfg.figures if figures is None else figures
+    prepared = prepare(cfg)  # every refusal (infeasible reference, ...) before touching `out`
+    if only is not None and not any(only in (c.label, c.type) for c in cfg.controllers):
+        labels = [c.label for c in cfg.controllers]
+        raise ConfigError(f"--controller must be one of {labels}, got {only!r}")
     folder = storage.RunFolder(out)
     folder.set_status("running")
     storage.write_json(folder.path / "config.json", cfg.as_dict())
@@ -64,7 +69,9 @@ def run_and_save(
     )
     result: ExperimentResult | None = None
     try:
-        result = run_experiment(cfg, only=only, progress=progress, on_run=folder.add_run)
+        result = run_experiment(
+            cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
+        )
         storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
         storage.write_json(folder.path / "metrics.json", experiment_metrics(cfg, result.runs))
         storage.write_json(
@@ -74,21 +81,21 @@ def run_and_save(
             folder.path / "params.json",
             {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
         )
-        if figures:
+        interrupted = any(r.status == "interrupted" for r in result.runs)
+        if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
             from omni_mj import figures as fig
 
             bounds = _s_bounds(cfg)
             fig.make_all(
                 result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds
             )
-        if record:
+        if record and not interrupted:
             from omni_mj import recording
 
             recording.write_recording(folder.path / "recording.rrd", result.model, result.runs)
     except BaseException:
         folder.set_status("incomplete", reason="stopped while writing the run folder")
         raise
-    interrupted = any(r.status == "interrupted" for r in result.runs)
     folder.set_status(
         "incomplete" if interrupted else "complete",
         **({"reason": "interrupted by the user"} if interrupted else {}),

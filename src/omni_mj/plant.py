@@ -9,7 +9,6 @@ strings: :func:`build_spec` loads the scene into an :class:`mujoco.MjSpec`, edit
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -204,11 +203,3 @@ def load_model(
     if isinstance(plant, str):
         plant = variant(plant)
     return build_spec(plant, scene).compile()
-
-
-def ensure_finite_model(model: mujoco.MjModel) -> None:
-    """Raise if a variant produced a model with non-finite or non-positive masses."""
-    if not np.all(np.isfinite(model.body_mass)) or model.body_mass[1:].min() <= 0:
-        raise ConfigError("plant variant produced a body with non-positive or non-finite mass")
-    if math.isclose(mujoco.mj_getTotalmass(model), 0.0):
-        raise ConfigError("plant variant produced a massless robot")

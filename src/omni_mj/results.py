@@ -22,6 +22,7 @@ SAMPLED_FIELDS = (
     "current",
     "slip",
     "compute_us",
+    "supply_voltage",
 )
 """Fields of :class:`RunResult` sampled once per logged control step (first axis N)."""
 
@@ -31,8 +32,11 @@ class RunResult:
     """Everything one controller's run produced, sampled once per control period.
 
     All arrays share the first axis ``N`` (number of control steps taken). Row ``k`` holds the
-    state measured at ``t[k]`` (noise-free truth), the reference at ``t[k]``, and the inputs the
-    controller computed from it and applied during ``[t[k], t[k] + control_period)``.
+    state at ``t[k]`` (noise-free truth: q, q̇, φ̇, slip, the playback qpos), the reference at
+    ``t[k]``, the controller's internals computed from the (noisy) measurement at ``t[k]``, the
+    voltage the plant applied during ``[t[k], t[k] + control_period)`` (after any actuation
+    delay and clipping to the battery), and the motor torque and current at the end of that
+    period (the last physics substep; NaN if MuJoCo reset the state there).
 
     Attributes:
         controller: Controller label (unique within one experiment), e.g. ``"spac"``.
@@ -43,7 +47,8 @@ class RunResult:
         qdot_ref: Reference velocity, shape (N, 3).
         qddot_ref: Reference acceleration, shape (N, 3).
         wheel_speed: True wheel speeds φ̇ [rad/s], shape (N, 4).
-        voltage: Terminal voltages applied [V], shape (N, 4) (after clipping and delay).
+        voltage: Terminal voltages applied [V], shape (N, 4) (after delay and clipping).
+        supply_voltage: Battery voltage Vs during the period [V], shape (N,).
         torque: Wheel-axle torques produced by the motors [N m], shape (N, 4).
         current: Armature currents [A], shape (N, 4).
         slip: Wheel slip speed [m/s] (rim speed minus ground speed of the contact point along
@@ -80,9 +85,14 @@ class RunResult:
     status: Status = "completed"
     reason: str = ""
     wall_time: float = 0.0
+    supply_voltage: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.supply_voltage is None:  # runs made by hand (tests, other tools): unknown Vs
+            self.supply_voltage = np.full(len(self.t), np.nan)
 
     def truncated(self, n: int) -> RunResult:
-        """The first ``n`` samples (used when a run stops early)."""
+        """The first ``n`` samples (a run as it would be had it stopped after n steps)."""
         keep = self.qpos_t <= (self.t[n - 1] if n else -1.0)
         return dataclasses.replace(
             self,

@@ -28,7 +28,7 @@ from omni_mj import plant as plant_mod
 from omni_mj.config import ControllerConfig, ExperimentConfig
 from omni_mj.controllers import Measurement, Reference, make_controller
 from omni_mj.dynamics import NominalModel, make_nominal
-from omni_mj.errors import ConfigError, InfeasibleReference
+from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.feasibility import Feasibility, check_reference
 from omni_mj.motor import max_wheel_speed
 from omni_mj.params import Params
@@ -93,6 +93,7 @@ class _Recorder:
                 for key in ("wheel_speed", "voltage", "torque", "current", "slip")
             },
             "compute_us": _committed(n),
+            "supply_voltage": _committed(n),
         }
         self.frame_stride = frame_stride
         self.qpos = _committed((n // frame_stride + 1, nq))
@@ -100,7 +101,9 @@ class _Recorder:
         self.n_frames = 0
         self.diagnostics: dict[str, np.ndarray] = {}
 
-    def add(self, row: dict[str, np.ndarray | float], diagnostics: dict, qpos: np.ndarray) -> None:
+    def add(
+        self, row: dict[str, np.ndarray | float], diagnostics: dict, qpos: np.ndarray | None
+    ) -> None:
         k = self.k
         for key, value in row.items():
             self.arrays[key][k] = value
@@ -110,21 +113,27 @@ class _Recorder:
                 self.diagnostics[key] = _committed((self.n, *arr.shape), dtype=arr.dtype)
         for key, value in diagnostics.items():
             self.diagnostics[key][k] = value
-        if k % self.frame_stride == 0:
+        if qpos is not None:
             self.qpos[self.n_frames] = qpos
             self.qpos_t[self.n_frames] = row["t"]
             self.n_frames += 1
         self.k += 1
 
     def result(self, label: str, control_period: float) -> RunResult:
-        """The recorded rows as a RunResult (views of the storage: no second copy in memory)."""
-        k = self.k
+        """The recorded rows as a RunResult: views of the storage when the run is complete (no
+        second copy in memory), copies of the filled part when it stopped early (so that the
+        unused rest of the storage is freed)."""
+        k, f = self.k, self.n_frames
+
+        def take(arr: np.ndarray, m: int) -> np.ndarray:
+            return arr[:m] if m == len(arr) else arr[:m].copy()
+
         return RunResult(
             controller=label,
-            **{key: arr[:k] for key, arr in self.arrays.items()},
-            qpos=self.qpos[: self.n_frames],
-            qpos_t=self.qpos_t[: self.n_frames],
-            diagnostics={key: arr[:k] for key, arr in self.diagnostics.items()},
+            **{key: take(arr, k) for key, arr in self.arrays.items()},
+            qpos=take(self.qpos, f) if k == self.n else self.qpos[:f].copy(),
+            qpos_t=take(self.qpos_t, f) if k == self.n else self.qpos_t[:f].copy(),
+            diagnostics={key: take(arr, k) for key, arr in self.diagnostics.items()},
             control_period=control_period,
         )
 
@@ -181,36 +190,39 @@ def run_controller(
     nw_std = dist.noise_wheel_speed
     status, reason = "completed", ""
     timestep = env.reset()
-    theta_prev, theta_unwrapped = None, 0.0
+    theta_prev = ref_prev = math.nan
+    theta_unwrapped = ref_unwrapped = 0.0
+    nan4 = np.full(4, np.nan)
     wall0 = time.perf_counter()
+    t = 0.0
     try:
         for k in range(n_steps):
             obs = timestep.observation
-            t = physics.data.time
-            theta = obs["q"][2]
-            if theta_prev is None:
-                theta_unwrapped = theta
+            t = k * timing.control_period
+            # Continuous headings: the measured yaw and a tangent reference are in (-π, π].
+            # The first measured θ is put on the 2π-branch nearest the reference.
+            theta, theta_ref = float(obs["q"][2]), float(obs["q_ref"][2])
+            if k == 0:
+                ref_unwrapped = theta_ref
+                theta_unwrapped = theta + 2 * math.pi * round((theta_ref - theta) / (2 * math.pi))
             else:
+                ref_unwrapped += math.remainder(theta_ref - ref_prev, 2 * math.pi)
                 theta_unwrapped += math.remainder(theta - theta_prev, 2 * math.pi)
-            theta_prev = theta
+            theta_prev, ref_prev = theta, theta_ref
             q_true = np.array([obs["q"][0], obs["q"][1], theta_unwrapped])
+            q_ref = np.array([obs["q_ref"][0], obs["q_ref"][1], ref_unwrapped])
             meas = Measurement(
                 q=q_true + nq_std * rng.standard_normal(3),
                 qdot=obs["qdot"] + nqd_std * rng.standard_normal(3),
                 wheel_speed=obs["wheel_speed"] + nw_std * rng.standard_normal(4),
             )
-            ref = Reference(q=obs["q_ref"], qdot=obs["qdot_ref"], qddot=obs["qddot_ref"])
+            ref = Reference(q=q_ref, qdot=obs["qdot_ref"], qddot=obs["qddot_ref"])
             c0 = time.perf_counter()
             out = controller.compute(t, meas, ref)
             compute_us = (time.perf_counter() - c0) * 1e6
             delay.append(out.voltage)
             applied = delay.popleft() if dist.delay_steps else out.voltage
-            try:
-                timestep = env.step(applied)
-                physics_error = ""
-            except PhysicsError as exc:
-                physics_error = f"MuJoCo warning: {exc}"
-            row = {
+            row = {  # everything at t_k, before the step ...
                 "t": t,
                 "q": q_true,
                 "qdot": obs["qdot"],
@@ -218,21 +230,35 @@ def run_controller(
                 "qdot_ref": ref.qdot,
                 "qddot_ref": ref.qddot,
                 "wheel_speed": obs["wheel_speed"],
-                "voltage": physics.voltages(),
-                "torque": physics.motor_torques(),
-                "current": physics.currents(),
                 "slip": physics.wheel_slip(),
                 "compute_us": compute_us,
             }
-            rec.add(row, out.diagnostics, physics.data.qpos)
+            qpos = physics.data.qpos.copy() if k % stride == 0 else None
+            physics_error = ""
+            try:
+                timestep = env.step(applied)
+            except PhysicsError as exc:
+                physics_error = f"MuJoCo warning: {exc}"
+            # ... except what the plant did during [t_k, t_k + T): the voltage it applied (the
+            # task clips to the battery's range at t_k) and the motors' torque and current at
+            # the end of the period (the last physics substep).
+            lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
+            row["voltage"] = np.clip(applied, lo, hi)
+            row["supply_voltage"] = float(hi.min())
+            if physics_error:  # MuJoCo reset mjData: nothing after the step is meaningful
+                row["torque"] = row["current"] = nan4
+            else:
+                row["torque"], row["current"] = physics.motor_torques(), physics.currents()
+            rec.add(row, out.diagnostics, qpos)
             why = physics_error or _runaway(physics, rest_height, speed_limit, out.voltage)
             if why:
-                status, reason = "diverged", f"{why} at t = {physics.data.time:.3f} s"
+                t_stop = t + timing.control_period
+                status, reason = "diverged", f"{why} at t = {t_stop:.3f} s"
                 break
             if progress is not None and k % 100 == 0:
                 progress((k + 1) / n_steps)
     except KeyboardInterrupt:
-        status, reason = "interrupted", f"interrupted by the user at t = {physics.data.time:.3f} s"
+        status, reason = "interrupted", f"interrupted by the user at t = {t:.3f} s"
     result = rec.result(ctrl_cfg.label, timing.control_period)
     result.status, result.reason = status, reason  # type: ignore[assignment]
     result.wall_time = time.perf_counter() - wall0
@@ -255,7 +281,7 @@ def prepare(cfg: ExperimentConfig) -> tuple[mujoco.MjModel, NominalModel, Feasib
         cfg.reference.build(), plant_params, cfg.timing.duration, cfg.plant.floor_friction
     )
     if not feas.feasible and not cfg.run_anyway:
-        raise InfeasibleReference(
+        raise InfeasibleReferenceError(
             f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
             "or set [feasibility] run_anyway = true"
         )
@@ -268,6 +294,7 @@ def run_experiment(
     only: str | None = None,
     progress: Callable[[str, float], None] | None = None,
     on_run: Callable[[RunResult], None] | None = None,
+    prepared: tuple[mujoco.MjModel, NominalModel, Feasibility, Params] | None = None,
 ) -> ExperimentResult:
     """Run every controller of the experiment (or only the one labelled ``only``).
 
@@ -276,6 +303,7 @@ def run_experiment(
         only: A controller label or type to run alone.
         progress: Called with (label, fraction done).
         on_run: Called with each finished run (the CLI saves it at once).
+        prepared: The result of :func:`prepare`, if the caller has it already.
     """
     ctrl_cfgs = list(cfg.controllers)
     if only is not None:
@@ -283,7 +311,7 @@ def run_experiment(
         if not ctrl_cfgs:
             labels = [c.label for c in cfg.controllers]
             raise ConfigError(f"--controller must be one of {labels}, got {only!r}")
-    model, nominal, feas, plant_params = prepare(cfg)
+    model, nominal, feas, plant_params = prepared or prepare(cfg)
     runs = []
     for c in ctrl_cfgs:
 

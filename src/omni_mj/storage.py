@@ -24,6 +24,7 @@ import dataclasses
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -34,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from omni_mj.errors import ConfigError
 from omni_mj.results import SAMPLED_FIELDS, RunResult
 
 
@@ -171,6 +173,21 @@ def provenance() -> dict[str, Any]:
     }
 
 
+OUTPUTS = (
+    "timeseries",
+    "figures",
+    "recording.rrd",
+    "config.json",
+    "meta.json",
+    "feasibility.json",
+    "metrics.json",
+    "timing.json",
+    "params.json",
+    "status.json",
+)
+"""Everything a run writes into its folder (an earlier run's are removed first)."""
+
+
 @dataclasses.dataclass
 class RunFolder:
     """A run folder being written (see the module docstring for the layout)."""
@@ -179,8 +196,28 @@ class RunFolder:
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
-        self.path.mkdir(parents=True, exist_ok=True)
+        if self.path.exists() and not self.path.is_dir():
+            raise ConfigError(f"--out {self.path} is a file, not a folder")
+        if self.path.is_dir() and any(self.path.iterdir()):
+            if not (self.path / "status.json").is_file():
+                raise ConfigError(
+                    f"--out {self.path} is a non-empty folder that is not a run folder; "
+                    "choose a new or empty folder"
+                )
+            self._clear()  # an earlier run's folder: nothing stale may survive the new run
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"--out {self.path}: cannot create the folder ({exc})") from None
         self.runs: dict[str, str] = {}
+
+    def _clear(self) -> None:
+        for name in OUTPUTS:
+            target = self.path / name
+            if target.is_dir():
+                shutil.rmtree(target)
+            elif target.exists():
+                target.unlink()
 
     def set_status(self, status: str, **extra: Any) -> None:
         """Write ``status.json`` (``running``, ``complete`` or ``incomplete``)."""

@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.sweep_spec import Task
 
 BACKENDS = ("process", "ray")
@@ -63,7 +63,7 @@ def run_cell(task: Task) -> Record:
     try:
         result = runner.run_experiment(cfg)
     except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
-        status = "infeasible" if "infeasible" in str(exc) else "rejected"
+        status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
         runs = {
             c.label: {"type": c.type, "status": status, "reason": str(exc)} for c in cfg.controllers
         }

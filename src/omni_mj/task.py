@@ -55,6 +55,7 @@ class TrackingTask(control.Task):
         self.q0 = np.asarray(q0, dtype=float)
         self.disturbances = disturbances or DisturbanceConfig()
         self._base = -1
+        self._vs0: np.ndarray | None = None
         self._ref_time = float("nan")
         self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -72,7 +73,8 @@ class TrackingTask(control.Task):
         d.qpos[0:2] = (x, y)
         d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         self._base = m.body("base").id
-        self._vs0 = m.actuator_ctrlrange[:, 1].copy()
+        if self._vs0 is None:  # the battery of the model as built (changes are per episode)
+            self._vs0 = m.actuator_ctrlrange[:, 1].copy()
 
     def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
         """Apply the voltages, the external wrench and the battery voltage of this period."""
@@ -87,8 +89,11 @@ class TrackingTask(control.Task):
         wrench = np.zeros(3)
         for force in self.disturbances.forces:
             wrench += force_at(force, t)
+        # xfrc_applied acts at the base body's centre of mass; the wrench is meant at the whole
+        # robot's (the wheels shift it by a few mm), so add the moment of that offset.
+        dx, dy = d.subtree_com[self._base, 0:2] - d.xipos[self._base, 0:2]
         d.xfrc_applied[self._base, 0:2] = wrench[0:2]
-        d.xfrc_applied[self._base, 5] = wrench[2]
+        d.xfrc_applied[self._base, 5] = wrench[2] + dx * wrench[1] - dy * wrench[0]
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
         """The measurable state and the reference at the current time."""

@@ -18,11 +18,12 @@ Excitation. ``duration`` is split into episodes of ≈ :data:`EPISODE` s, each s
 stratified random heading (θ covers [−π, π) without a steady yaw rate, see below) with a 0.25 s
 raised-cosine fade-in. Every wheel gets band-limited Gaussian noise in :data:`HF_BAND` whose peak
 voltage ``V_hf`` puts the stall torque ``Kt n V_hf / Ra`` at :data:`TRACTION_FRACTION` of
-``r μ m g / 4`` (the axle torque at which a wheel carrying a quarter of the weight slips), plus a
+``r μ N_min`` (the axle torque at which the least-loaded wheel slips; N from force and moment
+balance, :func:`omni_mj.feasibility.static_wheel_loads`), plus a
 :data:`LF_BAND` part of zero common mode (translation only) and peak :data:`LF_PEAK` for speed.
 That no wheel slips is *verified*: the report gives RMS and maximum of ``physics.wheel_slip()``
 over every physics step (soft-contact creep is a few mm/s, gross slip > 0.1 m/s; the claim is
-``max < SLIP_LIMIT``) and the largest rim force ``(τ − Fv φ̇ − Jw φ̈)/r`` over ``μ m g / 4``.
+``max < SLIP_LIMIT``) and the largest rim force ``(τ − Fv φ̇ − Jw φ̈)/r`` over ``μ N_min``.
 
 Why no steady yaw: the plant's wheels carry two roller rows at ``l ± 12 mm``. When the robot
 turns, both rows touch during each roller hand-over and slide against each other: a ≈ 0.6–0.8
@@ -50,6 +51,7 @@ from omni_mj import dynamics
 from omni_mj import kinematics as kin
 from omni_mj import plant as plant_mod
 from omni_mj.errors import ConfigError
+from omni_mj.feasibility import static_wheel_loads
 from omni_mj.motor import motor_voltage
 from omni_mj.params import Params
 from omni_mj.physics import OmniPhysics
@@ -61,7 +63,7 @@ AXES = ("x", "y", "theta")
 EPISODE = 4.0
 """Target episode length [s]; each episode starts at rest at a new heading."""
 TRACTION_FRACTION = 0.5
-"""Peak stall torque of the high-band noise as a fraction of ``r μ m g / 4``."""
+"""Peak stall torque of the high-band noise as a fraction of ``r μ N_min``."""
 HF_BAND = (0.5, 40.0)
 """Band of the per-wheel noise [Hz] (the yaw corner is ≈ 10 Hz, the translation's ≈ 2 Hz)."""
 LF_BAND = (0.2, 1.0)
@@ -248,7 +250,8 @@ def run_validation(
     model.opt.timestep = physics_step
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     rng, pp = np.random.default_rng(seed), Params.from_model(model)
-    grip = model.geom("floor").friction[0] * pp.m * -model.opt.gravity[2] / 4.0  # [N] per wheel
+    # [N]: the least-loaded wheel's friction limit (static loads by force and moment balance)
+    grip = model.geom("floor").friction[0] * float(static_wheel_loads(pp).min())
     v_hf = TRACTION_FRACTION * grip * pp.r * pp.Ra / (pp.Kt * pp.n)
     w_c = pp.l * yaw_rate / pp.r
     n_ep = max(1, round(duration / EPISODE))
