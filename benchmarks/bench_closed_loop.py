@@ -20,7 +20,11 @@ from pathlib import Path
 from bench_step import bench_mj_step
 
 from omni_mj import cli, config, pipeline
+from omni_mj.results import SAMPLED_FIELDS
 from omni_mj.runner import run_experiment
+
+LEAK_LIMIT_MB = 5.0
+"""RSS growth during the long run above which `make bench` fails: allocator noise is < 1 MB."""
 
 
 def _rss_mb() -> float:
@@ -55,8 +59,8 @@ def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
     result = run_experiment(cfg, progress=progress)
     wall = time.perf_counter() - t0
     run = result.runs[0]
-    stored = sum(getattr(run, f).nbytes for f in ("t", "q", "qdot", "q_ref", "voltage", "slip"))
-    stored += sum(v.nbytes for v in run.diagnostics.values()) + run.qpos.nbytes
+    stored = sum(getattr(run, f).nbytes for f in SAMPLED_FIELDS)
+    stored += sum(v.nbytes for v in run.diagnostics.values()) + run.qpos.nbytes + run.qpos_t.nbytes
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {
         "wall_s": wall,
@@ -88,6 +92,9 @@ def main() -> dict[str, float]:
         f"allocated up front); RSS at 10 % of the run {mem['rss_10pct_mb']:.0f} MB -> at 90 % "
         f"{mem['rss_end_mb']:.0f} MB: growth {growth:+.1f} MB (flat memory: ≈ 0)"
     )
+    if growth > LEAK_LIMIT_MB:
+        print(f"FAIL: memory grew {growth:.1f} MB during the run (limit {LEAK_LIMIT_MB} MB)")
+        sys.exit(1)
     return {"mj_step_us": step, "loop_us": loop, "loop_rec_us": loop_rec, **mem}
 
 

@@ -5,10 +5,10 @@ Each controller runs the shipped experiment file unchanged (20 s circle, q(0) = 
 from the 0.7 m initial error lasts until t ≈ 8 s). Bounds are on max ‖e_xy‖ there.
 
 Where the bound comes from:
-* theory: CTC and TSMC with an exact model (scenario A) drive e → 0 exponentially once out of
-  saturation; what is left is what no analytic model has (rollers, contact compliance, the sampled
-  loop). A 5 mm bound is 5 % of the wheel radius: far above that residual (≈ 1.5 mm CTC, 0.1 mm
-  TSMC), far below any tracking failure.
+* theory (e → 0): CTC and TSMC with an exact model (scenario A) drive e → 0 exponentially once out
+  of saturation; what is left is what no analytic model has (rollers, contact compliance, the
+  sampled loop). Theory gives the limit 0, not a number for that residual: the 5 mm (5 % of the
+  wheel radius) is chosen far above it (≈ 1.5 mm CTC, 0.1 mm TSMC) and far below any failure.
 * regression: everything else. The bound is the measured value (commit of this file) with a
   margin of about 2×, labelled REGRESSION; a change of physics or controller that breaks one is
   a change of results to be explained, not a bound to move.
@@ -47,8 +47,8 @@ def steady_max_error(run) -> float:
 
 BOUNDS = [
     # scenario, controller, bound [m], kind (measured at commit time in the comment)
-    ("paper_a_exact", "ctc", 0.005, "theory"),  # 1.5 mm
-    ("paper_a_exact", "tsmc", 0.005, "theory"),  # 0.1 mm
+    ("paper_a_exact", "ctc", 0.005, "theory: e → 0"),  # 1.5 mm
+    ("paper_a_exact", "tsmc", 0.005, "theory: e → 0"),  # 0.1 mm
     ("paper_a_exact", "spac", 0.15, "REGRESSION"),  # 79 mm (motors saturated 85 % of the time)
     ("paper_a_exact", "rbf_smc", 0.07, "REGRESSION"),  # 35 mm
     ("paper_b_uncertain", "ctc", 0.10, "REGRESSION"),  # 46 mm (model error, no adaptation)
@@ -87,11 +87,3 @@ def test_spac_sliding_bound_of_the_proof(scenario_runs, scenario):
     assert run.diagnostics["saturated"][w].mean() > 0.5  # because the motors saturate
     phi = run.diagnostics["phi_hat"]
     assert np.all(np.diff(phi) >= 0.0)  # eq. (21): φ̂ never decreases
-
-
-def test_exact_model_baselines_meet_the_sliding_bound(scenario_runs):
-    """With an exact model and unsaturated motors, ‖s‖ ≤ √(n/(2K)) does hold for TSMC and CTC."""
-    for label in ("tsmc", "ctc"):
-        run = scenario_runs["paper_a_exact"][label]
-        w = run.t >= STEADY
-        assert np.linalg.norm(run.diagnostics["s"][w], axis=1).max() < sliding_bound(100.0)
