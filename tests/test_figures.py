@@ -1,4 +1,10 @@
-"""Tests of the static figures: synthetic runs (one diverged early) rendered to PNG."""
+"""Tests of the static figures: synthetic runs (one diverged early) rendered to PNG.
+
+These are smoke tests, not checks of the plotted content: they assert that the expected figures
+are written as valid PNG files (PNG signature) of non-trivial size (> 10 kB), atomically, and
+that missing diagnostics, empty or diverged runs and failed saves are handled. Nothing here
+checks what the figures show (curves, axes, values).
+"""
 
 from __future__ import annotations
 

@@ -179,7 +179,37 @@ def test_other_variants_apply():
     assert m.geom_friction[m.geom("floor").id, 0] == 0.5
     assert np.all(m.actuator_ctrlrange == [-12.0, 12.0])
     assert m.na == 4  # one current state per motor: eq. (4) with La
-    assert m.actuator_dynprm[0, 0] == pytest.approx(1e-3 / c.MOTOR_RA)
+
+
+def test_inductance_current_step_response():
+    """Eq. (4) with La on a blocked wheel: a 24 V step gives i(t) = (V/Ra)(1 − e^{−t/τ}), τ = La/Ra.
+
+    Wheel 1 is held still by an enormous armature (1e6 kg m²): by t = τ its speed is at most
+    stall torque·τ/armature ≈ 4e-8 rad/s, so the back-EMF Kb n φ̇ ≈ 2e-8 V (1e-9 of V) is
+    negligible and the circuit is a pure RL step. The timestep is τ/32 (≈ 0.05 ms) so that t = τ
+    falls on a step. Tolerance: a first-order integration of di/dt = (V − Ra i)/La is off at
+    t = τ by (h/2τ)·e⁻¹·V/Ra to leading order (0.6 % of V/Ra here); an exact integrator does better,
+    and a τ wrong by 2 % would already move i(τ) by 0.7 % of V/Ra.
+    """
+    inductance = 1e-3
+    tau = inductance / c.MOTOR_RA  # ≈ 1.64 ms
+    spec = plant.build_spec(plant.variant(inductance=inductance))
+    spec.delete(spec.joint("base_joint"))
+    spec.body("base").pos = [0, 0, 0.5]
+    spec.joint("wheel1_joint").armature = 1e6
+    steps = 32
+    spec.option.timestep = tau / steps
+    physics = OmniPhysics.from_mj_model(spec.compile())
+    physics.data.ctrl[:] = [c.SUPPLY_VOLTAGE, 0, 0, 0]
+    for _ in range(steps):
+        physics.step()
+    assert physics.data.time == pytest.approx(tau, rel=1e-12)
+    back_emf = c.MOTOR_KB * c.GEAR_RATIO * abs(physics.wheel_speeds()[0])
+    assert back_emf < 1e-6 * c.SUPPLY_VOLTAGE  # the wheel is blocked
+    final = c.SUPPLY_VOLTAGE / c.MOTOR_RA
+    tolerance = 0.5 / steps * np.exp(-1.0) * final
+    assert physics.currents()[0] == pytest.approx(final * (1 - np.exp(-1.0)), abs=tolerance)
+    assert physics.currents()[1:] == pytest.approx(0.0, abs=1e-9)  # 0 V, wheels at rest
 
 
 @pytest.mark.parametrize(

@@ -146,40 +146,40 @@ L_S, RHO = 0.2, 0.05  # stand-in geometry: wheel distance, roller offset from th
 ALPHA_S = np.deg2rad([40.0, 140.0, 220.0, 320.0])
 
 
+def _set_inertial(body: mujoco.MjsBody, mass: float, **inertia: object) -> None:
+    """Explicit inertial at the body origin: ``inertia=`` (diagonal) or ``fullinertia=``."""
+    body.explicitinertial, body.ipos, body.mass = True, [0, 0, 0], mass
+    for name, value in inertia.items():
+        setattr(body, name, value)
+
+
 def _stand_in(axis_sign: float = 1.0, dcmotor: bool = True) -> mujoco.MjModel:
     """Base 20 kg + 4 wheels (0.5 kg, axial 1.5e-3, transverse 1e-3) with 2 rollers each
     (0.05 kg, isotropic 1e-5) at ±RHO above/below the axle; explicit inertias."""
-    wheels, acts = [], []
+    spec = mujoco.MjSpec()
+    spec.add_numeric(name="wheel_radius", data=[0.08])
+    base = spec.worldbody.add_body(name="base", pos=[0, 0, 0.1])
+    base.add_freejoint()
+    _set_inertial(base, 20.0, inertia=[0.3, 0.3, 0.5])
+    hinge = mujoco.mjtJoint.mjJNT_HINGE
     for k, a in enumerate(ALPHA_S, start=1):
         er = np.array([math.cos(a), math.sin(a), 0.0])
         full = 1.5e-3 * np.outer(er, er) + 1e-3 * (np.eye(3) - np.outer(er, er))
-        fi = " ".join(f"{x:.17g}" for x in full[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
-        ax = " ".join(f"{x:.17g}" for x in -axis_sign * er)
-        rollers = "".join(
-            f'<body name="w{k}r{j}" pos="0 0 {z}"><joint type="hinge" axis="{-er[1]} {er[0]} 0"/>'
-            f'<inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/></body>'
-            for j, z in enumerate((RHO, -RHO))
+        wheel = base.add_body(name=f"wheel{k}", pos=L_S * er)
+        wheel.add_joint(
+            name=f"wheel{k}_joint", type=hinge, axis=-axis_sign * er, damping=1.5, armature=0.004
         )
-        wheels.append(
-            f'<body name="wheel{k}" pos="{L_S * er[0]:.17g} {L_S * er[1]:.17g} 0">'
-            f'<joint name="wheel{k}_joint" type="hinge" axis="{ax}" damping="1.5" '
-            f'armature="0.004"/><inertial pos="0 0 0" mass="0.5" fullinertia="{fi}"/>'
-            f"{rollers}</body>"
-        )
-        kind = 'dcmotor motorconst="0.03 0.03" resistance="0.5"' if dcmotor else "motor"
-        acts.append(
-            f'<{kind} name="wheel{k}" joint="wheel{k}_joint" gear="15" ctrlrange="-12 12"/>'
-        )
-    xml = (
-        '<mujoco><custom><numeric name="wheel_radius" data="0.08"/></custom><worldbody>'
-        '<body name="base" pos="0 0 0.1"><freejoint/>'
-        '<inertial pos="0 0 0" mass="20" diaginertia="0.3 0.3 0.5"/>'
-        + "".join(wheels)
-        + "</body></worldbody><actuator>"
-        + "".join(acts)
-        + "</actuator></mujoco>"
-    )
-    return mujoco.MjModel.from_xml_string(xml)
+        _set_inertial(wheel, 0.5, fullinertia=full[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]])
+        for j, z in enumerate((RHO, -RHO)):
+            roller = wheel.add_body(name=f"w{k}r{j}", pos=[0, 0, z])
+            roller.add_joint(type=hinge, axis=[-er[1], er[0], 0])
+            _set_inertial(roller, 0.05, inertia=[1e-5, 1e-5, 1e-5])
+        act = spec.add_actuator(name=f"wheel{k}", target=f"wheel{k}_joint", ctrlrange=[-12, 12])
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.gear[0] = 15.0
+        if dcmotor:
+            act.set_to_dcmotor(motorconst=[0.03, 0.03], resistance=0.5)
+    return spec.compile()
 
 
 def _mass_matrix(model: mujoco.MjModel) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Rerun recording of an experiment (several controllers, one plant) and its read-back.
+"""Rerun recording of an experiment (several controllers, one plant).
 
 Entity layout, for each controller ``c`` (see ``controller_root``):
 
@@ -12,6 +12,8 @@ Entity layout, for each controller ``c`` (see ``controller_root``):
   wheel) and any other diagnostic under ``diag/<key>``.
 
 Everything lives on the ``sim_time`` (duration) timeline. Each controller has its own 3D view.
+The read-back (``read_scalar_series``, ``read_error_series``, ``recorded_entity_paths``) is in
+:mod:`omni_mj.recording_read` and re-exported here.
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
-import re
 import subprocess
 import sys
 import uuid
@@ -28,40 +29,46 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 import rerun_loader_mjcf
 
+from omni_mj.recording_read import (  # the layout names, and the readers re-exported
+    AXES,
+    TIMELINE,
+    _path_part,
+    controller_root,
+    read_error_series,
+    read_scalar_series,
+    recorded_entity_paths,
+)
 from omni_mj.results import RunResult
 from omni_mj.storage import atomic_path
 
-TIMELINE = "sim_time"
+__all__ = [
+    "AXES",
+    "MAX_TRAIL_FRAMES",
+    "POSE_RATE_HZ",
+    "TIMELINE",
+    "controller_root",
+    "open_viewer",
+    "read_error_series",
+    "read_scalar_series",
+    "recorded_entity_paths",
+    "viewer_command",
+    "write_recording",
+]
+
 POSE_RATE_HZ = 30.0
 """Target rate of the decimated 3D poses [Hz]."""
 MAX_TRAIL_FRAMES = 600
 """Cap on the number of trail updates (the trail costs O(frames²) points)."""
-AXES = ("x", "y", "theta")
 _AXIS_UNITS = {"e": ("m", "m", "rad")}
 _WHEEL_SERIES = {"voltage": "V [V]", "saturated": "saturated", "slip": "slip [m/s]"}
 _PALETTE = [0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
             0x8C564BFF, 0xE377C2FF, 0x7F7F7FFF, 0xBCBD22FF, 0x17BECFFF]  # fmt: skip
 """Controller colours (RGBA, matplotlib tab10)."""
 _PATH_Z = 0.003  # lift of the path lines above the floor [m]
-
-
-def controller_root(controller: str) -> str:
-    """Entity path of a controller's subtree, e.g. ``"pid baseline"`` -> ``"/pid_baseline"``.
-
-    Characters other than ``[A-Za-z0-9_-]`` become ``_``: plain names keep the loader's
-    ``tf#/<entity path>`` frame ids free of escaping.
-    """
-    return "/" + _path_part(controller)
-
-
-def _path_part(name: str) -> str:
-    """``name`` made a plain entity-path part (no escaping needed)."""
-    return re.sub(r"[^A-Za-z0-9_\-]", "_", name) or "_"
 
 
 def _series_plan(r: RunResult) -> list[tuple[str, str, np.ndarray, list[str], bool]]:
@@ -282,71 +289,6 @@ def write_recording(
                 _log_result_3d(rec, model, r, color, frame_stride)
         rec.disconnect()
     return path
-
-
-def read_scalar_series(
-    path: str | os.PathLike[str], entity_path: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """Read back the ``Scalars`` logged at one entity of a recording.
-
-    Args:
-        path: The ``.rrd`` file.
-        entity_path: e.g. ``"/spac/series/e/x"`` (leading slash optional).
-
-    Returns:
-        ``(t, values)``: times [s] (n,) in increasing order and values (n,) for one scalar per
-        step or (n, k) for k.
-
-    Raises:
-        KeyError: The recording has no scalars at ``entity_path``.
-    """
-    return _read_scalars(path, [entity_path])[0]
-
-
-def read_error_series(
-    path: str | os.PathLike[str], controller: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """Read back the tracking error ``e = q_ref − q`` of one controller: ``(t (n,), e (n, 3))``."""
-    base = f"{controller_root(controller)}/series/e"
-    series = _read_scalars(path, [f"{base}/{axis}" for axis in AXES])
-    return series[0][0], np.column_stack([values for _, values in series])
-
-
-def _read_scalars(
-    path: str | os.PathLike[str], entity_paths: Sequence[str]
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``(t, values)`` of several Scalars entities, read through one local catalog server.
-
-    ``rr.server.Server(datasets={name: [rrd]})``, then
-    ``dataset.filter_contents(entities).reader(index="sim_time").to_arrow_table()``.
-    """
-    entities = ["/" + e.lstrip("/") for e in entity_paths]
-    with rr.server.Server(host="127.0.0.1", datasets={"recording": [Path(path).resolve()]}) as srv:
-        dataset = srv.client().get_dataset("recording").filter_contents(entities)
-        table = dataset.reader(index=TIMELINE).to_arrow_table()
-    t_all = table.column(TIMELINE).cast(pa.int64()).to_numpy()
-    out = []
-    for entity in entities:
-        column = f"{entity}:Scalars:scalars"
-        if column not in table.column_names:
-            raise KeyError(f"no Scalars at {entity!r} in {path}")
-        cells = table.column(column).combine_chunks()
-        valid = cells.is_valid().to_numpy(zero_copy_only=False)
-        cells, t_ns = cells.filter(pa.array(valid)), t_all[valid]
-        widths = set(cells.value_lengths().to_numpy().tolist())
-        if len(widths) > 1:
-            raise ValueError(f"{entity!r}: the number of scalars per step varies: {widths}")
-        order = np.argsort(t_ns, kind="stable")
-        values = cells.flatten().to_numpy().reshape(len(t_ns), -1)[order]
-        out.append((t_ns[order] * 1e-9, values[:, 0] if values.shape[1] == 1 else values))
-    return out
-
-
-def recorded_entity_paths(path: str | os.PathLike[str]) -> list[str]:
-    """Entity paths that hold data in a recording (sorted, unique)."""
-    with rr.server.Server(host="127.0.0.1", datasets={"recording": [Path(path).resolve()]}) as srv:
-        schema = srv.client().get_dataset("recording").schema()
-        return sorted({c.entity_path for c in schema.component_columns()})
 
 
 def _rerun_cli() -> list[str]:
