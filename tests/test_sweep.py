@@ -229,3 +229,20 @@ def test_cell_ids_are_stable_and_documents_complete() -> None:
     assert [c["type"] for c in doc["controllers"]] == ["spac", "ctc"]
     shipped = load_sweep(ROOT / "experiments" / "sweeps" / "uncertainty.toml")
     assert len(shipped.cells) == 15 and shipped.controllers == ("spac", "tsmc")
+
+
+def test_seeds_without_noise_warn(tmp_path, capsys):
+    """Seeds drive only the measurement noise: with none, several seeds are the same run."""
+    from omni_mj import cli
+
+    sweep_file = tmp_path / "quiet.toml"
+    sweep_file.write_text(
+        f'base = "{(cli.EXPERIMENTS_DIR / "paper_a_exact.toml").as_posix()}"\n'
+        'seeds = 2\nduration = 0.2\ncontrollers = ["ctc"]\n'
+        "[override.metrics]\nsettle_time = 0.1\n"
+        '[[axes]]\nfield = "plant.payload_mass"\nvalues = [0.0]\n'
+    )
+    code = cli.main(["sweep", str(sweep_file), "--out", str(tmp_path / "out"), "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert "every seed gives the same numbers" in err

@@ -218,6 +218,15 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     return p
 
 
+def _has_randomness(document: dict) -> bool:
+    """True when an experiment document has measurement noise (what its seed drives)."""
+    noise = document.get("disturbances", {}).get("noise", {})
+    return any(
+        (v if isinstance(v, (int, float)) else max(map(abs, v), default=0)) > 0
+        for v in noise.values()
+    )
+
+
 def main_cli(args: argparse.Namespace) -> int:
     """Run ``omni-mj sweep``; 0 if every run completed, 1 otherwise (ConfigError propagates)."""
     sweep = load_sweep(args.file)
@@ -227,6 +236,13 @@ def main_cli(args: argparse.Namespace) -> int:
         f"omni-mj: sweep {sweep.name}: {len(sweep.cells)} cells ({args.file}) -> {out}",
         file=sys.stderr,
     )
+    if len(sweep.seeds) > 1 and not any(_has_randomness(c.document) for c in sweep.cells):
+        print(
+            "omni-mj: warning: the seeds only drive measurement noise, and no cell has any: "
+            "every seed gives the same numbers (the 5-95 % bands are degenerate); add "
+            "[override.disturbances.noise] or use seeds = 1",
+            file=sys.stderr,
+        )
 
     def report(done: int, total: int, record: Record) -> None:
         cell = f"{record['cell_id']} {record['axes']} seed {record['seed']}"
