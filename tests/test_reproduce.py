@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from omni_mj import cli, reproduce, storage
-from omni_mj.report import verdicts
+from omni_mj.claims import verdicts
+from omni_mj.params import Params
+from omni_mj.report import render
 
 
 def test_committed_report_exists_and_names_every_claim():
@@ -34,29 +38,275 @@ def test_check_detects_a_disagreement():
     assert "committed 0.034, now 0.04" in diffs[0]
 
 
-def test_verdict_rules_follow_the_numbers():
-    def m(**kw):
-        base = dict.fromkeys(reproduce.KEYS, 0.0)
-        base.update(status="completed", convergence_time=math.nan)
-        base.update(kw)
-        return base
+def _m(**kw):
+    base = dict.fromkeys(reproduce.KEYS, 0.0)
+    base.update(status="completed", convergence_time=math.nan, chattering_T_per_s=[0.0] * 3,
+                s_norm_bound=math.sqrt(3 / 200))  # fmt: skip
+    base.update(kw)
+    return base
 
-    good = {
-        "A": {
-            "spac": m(convergence_time=1.0, position_rmse_after_settle=0.01, chattering_v_per_s=1.0,
-                      s_bound_fraction_after_settle=1.0),
-            "tsmc": m(convergence_time=2.0, position_rmse_after_settle=0.02,
-                      chattering_v_per_s=5.0),
-            "_cost_us": {"spac": 10.0, "rbf_smc": 50.0},
+
+def _all_confirmed():
+    """Synthetic numbers for which every claim's rule says "confirmed"."""
+    setup = {"settle_time": 5.0, "timing": {"control_period": 0.001}}
+    return {
+        "scenarios": {
+            "A": {
+                "spac": _m(convergence_time=1.0, position_rmse_after_settle=0.01,
+                           chattering_v_per_s=1.0, chattering_T_per_s=[1.0, 2.0, 3.0],
+                           s_bound_fraction_after_settle=1.0, s_norm_max_after_settle=0.1),
+                "tsmc": _m(convergence_time=2.0, position_rmse_after_settle=0.02,
+                           chattering_v_per_s=5.0, chattering_T_per_s=[5.0, 6.0, 7.0]),
+                "_cost_us": {"spac": 10.0, "rbf_smc": 50.0},
+                "_setup": setup,
+            },
+            "B": {
+                "spac": _m(position_max_error_after_settle=0.02, s_bound_fraction_after_settle=1.0),
+                "tsmc": _m(position_max_error_after_settle=2.0),
+                "tsmc_aw": _m(position_max_error_after_settle=1.0),
+                "_setup": setup,
+            },
         },
-        "B": {
-            "spac": m(position_max_error_after_settle=0.02, s_bound_fraction_after_settle=1.0),
-            "tsmc": m(position_max_error_after_settle=2.0),
-            "tsmc_aw": m(position_max_error_after_settle=1.0),
+        "validation": {"models": {
+            "paper/mjcf": {"nrmse": {"overall": 0.05}, "skew": {"max_positive": -0.1}},
+            "derived/mjcf": {"nrmse": {"overall": 0.04}, "skew": {"max_positive": -2.0}},
+        }},
+        "drift": {
+            "spac": {"phi_hat_at_60s": 100.0, "phi_hat_final": 100.5, "growth_last_half": 0.5,
+                     "position_rmse_after_settle": 0.03},
+            "spac_leak": {"phi_hat_at_60s": 10.0, "phi_hat_final": 10.01,
+                          "growth_last_half": 0.01, "position_rmse_after_settle": 0.02},
         },
     }  # fmt: skip
-    rows = verdicts({"scenarios": good})
-    assert [r["verdict"] for r in rows] == ["confirmed"] * 5
+
+
+def _set(numbers, path, value):
+    *keys, last = path.split(".")
+    d = numbers
+    for k in keys:
+        d = d[k]
+    d[last] = value
+
+
+def test_verdict_rules_follow_the_numbers():
+    rows = verdicts(_all_confirmed())
+    assert [r["verdict"] for r in rows] == ["confirmed"] * 7
+    why = [r["why"] for r in rows]
+    assert "SPAC stays within 5 cm from 1 s, TSMC from 2 s" in why[0] and "2× smaller" in why[0]
+    assert "5× less in x and 3× less in y" in why[1] and "voltages vary 5× less" in why[1]
+    assert "loses it too (max 1 m)" in why[2]
+    assert "stays within the bound 100 % (A) and 100 % (B)" in why[3]
+    assert "5× as much as SPAC" in why[4] and "at most 5 % of the 1 ms" in why[4]
+    assert "stays ≤ 0" in why[5] and "within 0.2" in why[5]
+    assert "grows only 0 %" in why[6] and "levels off" in why[6]
+    # Without T's total variation the chattering claim is not judged (older claims.json).
+    old = _all_confirmed()
+    del old["scenarios"]["A"]["spac"]["chattering_T_per_s"]
+    assert verdicts(old)[1]["verdict"] == "not measured"
+
+
+CASES = [
+    # (claim index, changes, verdict, phrases its "why" must contain, phrases it must not)
+    (
+        0,
+        {
+            "scenarios.A.spac.convergence_time": 3.0,
+            "scenarios.A.spac.position_rmse_after_settle": 0.04,
+        },
+        "refuted",
+        [
+            "TSMC stays within 5 cm first (2 s against SPAC's 3 s)",
+            "TSMC's RMSE for t ≥ 5 s is smaller",
+        ],
+        ["SPAC's RMSE"],
+    ),
+    (
+        0,
+        {
+            "scenarios.A.spac.convergence_time": math.nan,
+            "scenarios.A.spac.saturation_fraction_after_settle": 0.8,
+        },
+        "partly",
+        ["SPAC never stays within 5 cm, TSMC does from 2 s", "clipped 80 %", "2× smaller"],
+        ["TSMC's RMSE"],
+    ),
+    (
+        0,
+        {"scenarios.A.spac.position_rmse_after_settle": 0.03},
+        "partly",
+        [
+            "SPAC stays within 5 cm from 1 s",
+            "TSMC's RMSE for t ≥ 5 s is smaller (0.02 m against SPAC's 0.03 m)",
+        ],
+        [],
+    ),
+    (
+        1,
+        {
+            "scenarios.A.spac.chattering_T_per_s": [50.0, 60.0, 1.0],
+            "scenarios.A.spac.chattering_v_per_s": 50.0,
+        },
+        "refuted",
+        ["10× more in x and 10× more in y", "voltages vary 10× more"],
+        ["less"],
+    ),
+    (
+        1,
+        {"scenarios.A.spac.chattering_T_per_s": [1.0, 60.0, 1.0]},
+        "partly",
+        ["5× less than TSMC's in x but 10× more in y", "voltages vary 5× less"],
+        [],
+    ),
+    (
+        1,
+        {
+            "scenarios.A.spac.chattering_T_per_s": [50.0, 60.0, 1.0],
+            "scenarios.A.spac.saturation_fraction_after_settle": 0.9,
+            "scenarios.A.spac.phi_hat_final": 5000.0,
+        },
+        "refuted",
+        ["more in x", "φ̂ (final 5e+03)", "clipped 90 %"],
+        [],
+    ),
+    (
+        2,
+        {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.001},
+        "partly",
+        ["loses the path (max 2 m > 0.5 m)", "anti-windup) stays within 0.001 m", "wind"],
+        [],
+    ),
+    (
+        2,
+        {"scenarios.B.tsmc.position_max_error_after_settle": 0.3},
+        "refuted",
+        ["TSMC does not lose the path (max 0.3 m ≤ 0.5 m)"],
+        ["SPAC does not"],
+    ),
+    (
+        2,
+        {"scenarios.B.spac.position_max_error_after_settle": 0.2},
+        "refuted",
+        ["SPAC does not stay on it (max 0.2 m ≥ 0.1 m)"],
+        ["TSMC does not"],
+    ),
+    (
+        3,
+        {"scenarios.A.spac.s_bound_fraction_after_settle": 0.5},
+        "partly",
+        ["within the bound only 50 % (A) and 100 % (B)"],
+        ["stays within the bound"],
+    ),
+    (
+        3,
+        {
+            "scenarios.A.spac.s_bound_fraction_after_settle": 0.0,
+            "scenarios.B.spac.s_bound_fraction_after_settle": 0.0,
+            "scenarios.A.spac.s_norm_max_after_settle": 1.224744871391589,
+            "scenarios.A.spac.saturation_fraction_after_settle": 0.8,
+            "validation.models.paper/mjcf.skew.max_positive": 0.1,
+        },
+        "refuted",
+        [
+            "only 0 % (A) and 0 % (B)",
+            "10× the bound",
+            "clipped 80 %",
+            "fails for the paper's C (max +0.1",
+        ],
+        [],
+    ),
+    (4, {"scenarios.A._cost_us.rbf_smc": 15.0}, "partly", ["only 1.5× as much"], []),
+    (4, {"scenarios.A._cost_us.rbf_smc": 8.0}, "refuted", ["no more than SPAC (0.8×"], ["only"]),
+    (
+        4,
+        {"scenarios.A._cost_us.rbf_smc": 5000.0},
+        "confirmed",
+        ["500× as much", "RBF-SMC exceeds the 1 ms"],
+        [],
+    ),
+    (
+        5,
+        {"validation.models.paper/mjcf.skew.max_positive": 0.1},
+        "partly",
+        ["reaches +0.1 1/s", "NRMSE 0.05 (within 0.2)"],
+        ["stays ≤ 0"],
+    ),
+    (
+        5,
+        {"validation.models.paper/mjcf.nrmse.overall": 0.7},
+        "partly",
+        ["stays ≤ 0", "NRMSE 0.7 (above 0.2)"],
+        [],
+    ),
+    (
+        5,
+        {
+            "validation.models.paper/mjcf.skew.max_positive": 0.1,
+            "validation.models.paper/mjcf.nrmse.overall": 0.7,
+            "validation.models.derived/mjcf.skew.max_positive": 0.2,
+        },
+        "refuted",
+        ["reaches +0.1", "above 0.2", "violates the inequality too"],
+        ["satisfies"],
+    ),
+    (
+        6,
+        {"drift.spac.growth_last_half": 5.0, "drift.spac.phi_hat_final": 105.0},
+        "partly",
+        ["still grows 5 % over the last 60 s (100 → 105)", "levels off (0 %"],
+        ["still growing"],
+    ),
+    (
+        6,
+        {
+            "drift.spac.growth_last_half": 100.0,
+            "drift.spac.phi_hat_final": 200.0,
+            "drift.spac_leak.growth_last_half": 10.0,
+            "drift.spac_leak.phi_hat_final": 20.0,
+        },
+        "refuted",
+        ["grows 100 % over the last 60 s (100 → 200)", "still growing (100 %", "ends 10× smaller"],
+        ["levels off"],
+    ),
+]
+
+
+@pytest.mark.parametrize(("index", "changes", "verdict", "says", "not_says"), CASES)
+def test_each_branch_has_a_true_sentence(index, changes, verdict, says, not_says):
+    numbers = _all_confirmed()
+    for path, value in changes.items():
+        _set(numbers, path, value)
+    row = verdicts(numbers)[index]
+    assert row["verdict"] == verdict, row
+    for phrase in says:
+        assert phrase in row["why"], (phrase, row["why"])
+    for phrase in not_says:
+        assert phrase not in row["why"], (phrase, row["why"])
+
+
+def test_report_prose_quotes_the_numbers():
+    """The testbed section takes the plant's parameters and the friction limit from the numbers."""
+    numbers = _all_confirmed()
+    del numbers["validation"]
+    plant = Params.table1().replace(J=0.7, Jw=0.02).to_dict()
+    numbers["scenarios"]["A"]["_params"] = {"plant": plant, "table1": Params.table1().to_dict()}
+    numbers["scenarios"]["A"]["_feasibility"] = {"traction_limit": 61.5, "peak_traction": 3.0}
+    numbers["claims"] = verdicts(numbers)
+    text = render(numbers)
+    assert "J = 0.7 kg·m², Jw = 0.02 kg·m²" in text
+    assert "can pass 61.5 N" in text and "56 N" not in text
+    assert "±24 V, stall 22.4 N·m" in text
+
+
+def test_compare_skips_keys_new_since_the_commit():
+    old = {"spac": {"a": 1.0, "T": [1.0, 2.0]}}
+    assert reproduce.compare(old, {"spac": {"a": 1.0, "T": [1.0, 2.0], "added": 5.0}}) == []
+    assert reproduce.compare(old, {"spac": {"T": [1.0, 2.0]}}) == [
+        "/spac/a: missing in the new numbers"
+    ]
+    assert reproduce.compare(old, {"spac": {"a": 1.0, "T": [1.0, 2.01]}}) == []
+    assert reproduce.compare(old, {"spac": {"a": 1.0, "T": [1.0, 3.0]}}) == [
+        "/spac/T/1: committed 2, now 3"
+    ]
 
 
 def test_fast_needs_check(capsys):

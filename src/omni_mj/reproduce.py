@@ -22,6 +22,7 @@ import numpy as np
 from omni_mj import config, pipeline, storage
 from omni_mj.cli import EXPERIMENTS_DIR
 from omni_mj.errors import ConfigError
+from omni_mj.params import Params
 
 REPORT_DIR = EXPERIMENTS_DIR.parent / "docs" / "reproduction"
 SCENARIOS = {"A": "paper_a_exact.toml", "B": "paper_b_uncertain.toml"}
@@ -40,13 +41,18 @@ KEYS = (
     "heading_rmse_after_settle",
     "convergence_time",
     "chattering_v_per_s",
+    "chattering_T_per_s",
     "saturation_fraction_after_settle",
     "s_norm_max_after_settle",
     "s_bound_fraction_after_settle",
+    "s_norm_bound",
     "control_effort_v2s",
     "phi_hat_final",
     "status",
 )
+SETUP = ("reference", "q0", "timing", "settle_time", "plant")
+"""Sections of the experiment config kept with each scenario's numbers (``_setup``), so the
+report's prose can quote them."""
 
 
 def _with_variants(
@@ -70,6 +76,8 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
         with tempfile.TemporaryDirectory() as tmp:
             result, folder = pipeline.run_and_save(cfg, Path(tmp), record=False, figures=not fast)
             metrics = storage.read_json(folder / "metrics.json")
+            params = storage.read_json(folder / "params.json")
+            feasibility = storage.read_json(folder / "feasibility.json")
             if not fast:
                 dest = out / f"figures_{key}"
                 shutil.rmtree(dest, ignore_errors=True)
@@ -79,6 +87,12 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
             r.controller: float(np.median(r.compute_us))
             for r in result.runs  # type: ignore[union-attr]
         }
+        # What the report's prose quotes besides the metrics: the plant's and the nominal
+        # model's parameters (params.json), Table I for comparison, the reference's demands
+        # against the limits (feasibility.json) and the setup.
+        numbers[key]["_params"] = {**params, "table1": Params.table1().to_dict()}
+        numbers[key]["_feasibility"] = feasibility
+        numbers[key]["_setup"] = {k: v for k, v in cfg.as_dict().items() if k in SETUP}
     return numbers
 
 
@@ -114,6 +128,8 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
         ax.plot(run.t, phi, label=run.controller)
         half = len(phi) // 2
         drift[run.controller] = {
+            "t_half": float(run.t[half]),
+            "t_end": float(run.t[-1] + run.control_period),
             "phi_hat_at_60s": float(phi[half]),
             "phi_hat_final": float(phi[-1]),
             "growth_last_half": float(phi[-1] - phi[half]),
@@ -147,16 +163,27 @@ def _is_num(x: Any) -> bool:
 
 
 def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[str]:
-    """Differences between two number trees beyond :data:`TOLERANCES`."""
+    """Differences between two number trees beyond :data:`TOLERANCES`.
+
+    ``old`` is the committed tree, ``new`` the recomputed one. A key missing in ``new`` is a
+    difference; a key missing in ``old`` (a number added since the report was committed) is
+    not compared. Lists of equal length are compared element by element.
+    """
     timing = timing or path.endswith("_cost_us") or "cost" in path
     if isinstance(old, dict) and isinstance(new, dict):
         diffs = []
-        for k in old:
+        for k in old:  # keys only in ``new`` are not compared
             if k not in new:
                 diffs.append(f"{path}/{k}: missing in the new numbers")
             else:
                 diffs += compare(old[k], new[k], f"{path}/{k}", timing)
         return diffs
+    if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
+        return [
+            d
+            for i, (a, b) in enumerate(zip(old, new, strict=True))
+            for d in compare(a, b, f"{path}/{i}", timing)
+        ]
     if _is_num(old) and _is_num(new):
         rel = TOLERANCES["timing_rel"] if timing else TOLERANCES["rel"]
         if abs(new - old) > max(TOLERANCES["abs"], rel * abs(old)):
@@ -169,7 +196,7 @@ def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[st
 
 def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
     """Run everything and write the report, its figures and ``claims.json`` into ``out``."""
-    from omni_mj import report
+    from omni_mj import claims, report
 
     out.mkdir(parents=True, exist_ok=True)
     numbers = {
@@ -177,7 +204,7 @@ def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
         "drift": run_drift(out),
         "validation": run_validation(out),
     }
-    numbers["claims"] = report.verdicts(numbers)
+    numbers["claims"] = claims.verdicts(numbers)
     storage.write_json(out / "claims.json", numbers)
     with storage.atomic_path(out / "REPORT.md") as tmp:
         tmp.write_text(report.render(numbers), encoding="utf-8")
