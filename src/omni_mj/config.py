@@ -15,9 +15,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from omni_mj.errors import ConfigError, check_finite, check_positive
+from omni_mj.errors import ConfigError
 from omni_mj.plant import PlantVariant, variant_from_mapping
 from omni_mj.references import HEADING_MODES, Trajectory, circle, figure8, line
+from omni_mj.tables import Table
 
 REFERENCE_KINDS = ("circle", "figure8", "line")
 NOMINAL_MODELS = ("derived", "paper")
@@ -27,54 +28,6 @@ MAX_PHYSICS_STEP = 0.005
 """Largest MuJoCo timestep [s] accepted: the roller contacts (solref 0.004) need ≤ 0.002 to be
 accurate and become unstable beyond ~0.005."""
 NAME_PATTERN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
-
-
-class _Table:
-    """A TOML table being read: tracks the keys used so that leftovers are reported."""
-
-    def __init__(self, data: Any, path: str) -> None:
-        if not isinstance(data, Mapping):
-            raise ConfigError(f"{path} must be a table, got {type(data).__name__}")
-        self.data, self.path, self.used = dict(data), path, set()
-
-    def get(self, key: str, default: Any = None) -> Any:
-        self.used.add(key)
-        return self.data.get(key, default)
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def finish(self, allowed: list[str] | None = None) -> None:
-        unknown = sorted(set(self.data) - self.used)
-        if unknown:
-            keys = sorted(allowed or self.used)
-            raise ConfigError(f"{self.path}: unknown key {unknown[0]!r}; allowed keys: {keys}")
-
-    def positive(self, key: str, default: Any, *, allow_zero: bool = False) -> float:
-        return check_positive(f"{self.path}.{key}", self.get(key, default), allow_zero=allow_zero)
-
-    def number(self, key: str, default: Any) -> float:
-        return check_finite(f"{self.path}.{key}", self.get(key, default))
-
-    def choice(self, key: str, default: str, allowed: tuple[str, ...]) -> str:
-        value = self.get(key, default)
-        if value not in allowed:
-            raise ConfigError(f"{self.path}.{key} must be one of {list(allowed)}, got {value!r}")
-        return value
-
-    def boolean(self, key: str, default: bool) -> bool:
-        value = self.get(key, default)
-        if not isinstance(value, bool):
-            raise ConfigError(f"{self.path}.{key} must be true or false, got {value!r}")
-        return value
-
-    def vector(self, key: str, default: Any, n: int) -> tuple[float, ...]:
-        value = self.get(key, default)
-        if not isinstance(value, (list, tuple)) or len(value) != n:
-            raise ConfigError(
-                f"{self.path}.{key} must be a list of {n} finite numbers, got {value!r}"
-            )
-        return tuple(check_finite(f"{self.path}.{key}[{i}]", v) for i, v in enumerate(value))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -189,7 +142,7 @@ class ExperimentConfig:
         return dataclasses.asdict(self)
 
 
-def _nominal(t: _Table) -> NominalConfig:
+def _nominal(t: Table) -> NominalConfig:
     cfg = NominalConfig(
         t.choice("model", "derived", NOMINAL_MODELS),
         t.choice("params", "mjcf", PARAM_SOURCES),
@@ -199,7 +152,7 @@ def _nominal(t: _Table) -> NominalConfig:
     return cfg
 
 
-def _reference(t: _Table) -> ReferenceConfig:
+def _reference(t: Table) -> ReferenceConfig:
     kind = t.choice("kind", "circle", REFERENCE_KINDS)
     d = ReferenceConfig()
     cfg = ReferenceConfig(
@@ -230,7 +183,7 @@ def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
         )
     out, labels = [], set()
     for i, item in enumerate(value):
-        t = _Table(item, f"controllers[{i}]")
+        t = Table(item, f"controllers[{i}]")
         kind = t.choice("type", "", tuple(sorted(CONTROLLERS)))
         label = t.get("label", kind)
         if not isinstance(label, str) or not label.isidentifier():
@@ -252,7 +205,7 @@ def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
     return tuple(out)
 
 
-def _force(t: _Table) -> ForceConfig:
+def _force(t: Table) -> ForceConfig:
     cfg = ForceConfig(
         kind=t.choice("kind", "step", FORCE_KINDS),
         value=t.vector("value", None, 3),  # type: ignore[arg-type]
@@ -264,11 +217,11 @@ def _force(t: _Table) -> ForceConfig:
     return cfg
 
 
-def _disturbances(t: _Table) -> DisturbanceConfig:
+def _disturbances(t: Table) -> DisturbanceConfig:
     forces = t.get("forces", [])
     if not isinstance(forces, list):
         raise ConfigError(f"disturbances.forces must be a list of tables, got {forces!r}")
-    noise = _Table(t.get("noise", {}), "disturbances.noise")
+    noise = Table(t.get("noise", {}), "disturbances.noise")
     nq = noise.vector("q", (0.0, 0.0, 0.0), 3)
     nqd = noise.vector("qdot", (0.0, 0.0, 0.0), 3)
     for field, vec in (("q", nq), ("qdot", nqd)):
@@ -289,11 +242,11 @@ def _disturbances(t: _Table) -> DisturbanceConfig:
             f"with time and value, got {events!r}"
         )
     for i, item in enumerate(events):
-        c = _Table(item, f"disturbances.supply_voltage[{i}]")
+        c = Table(item, f"disturbances.supply_voltage[{i}]")
         changes.append((c.positive("time", None, allow_zero=True), c.positive("value", None)))
         c.finish()
     cfg = DisturbanceConfig(
-        forces=tuple(_force(_Table(f, f"disturbances.forces[{i}]")) for i, f in enumerate(forces)),
+        forces=tuple(_force(Table(f, f"disturbances.forces[{i}]")) for i, f in enumerate(forces)),
         noise_q=nq,  # type: ignore[arg-type]
         noise_qdot=nqd,  # type: ignore[arg-type]
         noise_wheel_speed=nw,
@@ -304,7 +257,7 @@ def _disturbances(t: _Table) -> DisturbanceConfig:
     return cfg
 
 
-def _timing(t: _Table) -> TimingConfig:
+def _timing(t: Table) -> TimingConfig:
     cfg = TimingConfig(
         physics_step=t.positive("physics_step", 0.001),
         control_period=t.positive("control_period", 0.001),
@@ -327,7 +280,7 @@ def _timing(t: _Table) -> TimingConfig:
 
 def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
     """Validate a parsed TOML document. Raises ConfigError naming the bad field."""
-    root = _Table(data, "experiment")
+    root = Table(data, "experiment")
     name = root.get("name", Path(source).stem if source else "experiment")
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
         raise ConfigError(
@@ -343,27 +296,27 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
     plant_table = root.get("plant", {})
     if not isinstance(plant_table, Mapping):
         raise ConfigError(f"plant must be a table, got {plant_table!r}")
-    initial = _Table(root.get("initial", {}), "initial")
+    initial = Table(root.get("initial", {}), "initial")
     q0 = initial.vector("q", (0.5, 0.5, 0.5), 3)
     initial.finish()
-    metrics = _Table(root.get("metrics", {}), "metrics")
+    metrics = Table(root.get("metrics", {}), "metrics")
     settle = metrics.positive("settle_time", 5.0, allow_zero=True)
     slip = metrics.positive("slip_threshold", 0.02)
     metrics.finish()
-    outputs = _Table(root.get("outputs", {}), "outputs")
+    outputs = Table(root.get("outputs", {}), "outputs")
     record = outputs.boolean("record", True)
     figures = outputs.boolean("figures", True)
     frame_rate = outputs.positive("frame_rate", 30.0)
     outputs.finish()
-    feas = _Table(root.get("feasibility", {}), "feasibility")
+    feas = Table(root.get("feasibility", {}), "feasibility")
     run_anyway = feas.boolean("run_anyway", False)
     feas.finish()
-    timing = _timing(_Table(root.get("timing", {}), "timing"))
+    timing = _timing(Table(root.get("timing", {}), "timing"))
     if settle >= timing.duration:
         raise ConfigError(
             f"metrics.settle_time must be < timing.duration ({timing.duration}), got {settle}"
         )
-    disturbances = _disturbances(_Table(root.get("disturbances", {}), "disturbances"))
+    disturbances = _disturbances(Table(root.get("disturbances", {}), "disturbances"))
     for i, force in enumerate(disturbances.forces):
         if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
             raise ConfigError(
@@ -375,8 +328,8 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
         description=description,
         seed=seed,
         plant=variant_from_mapping({**plant_table}),
-        nominal=_nominal(_Table(root.get("nominal", {}), "nominal")),
-        reference=_reference(_Table(root.get("reference", {}), "reference")),
+        nominal=_nominal(Table(root.get("nominal", {}), "nominal")),
+        reference=_reference(Table(root.get("reference", {}), "reference")),
         controllers=_controllers(root.get("controllers")),
         disturbances=disturbances,
         timing=timing,

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.errors import ConfigError, check_positive
+from omni_mj.tables import Table
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep_backends.run_cell`."""
@@ -177,13 +178,11 @@ def _merge(doc: dict[str, Any], extra: dict[str, Any]) -> None:
 
 
 def _axes(value: Any) -> tuple[Axis, ...]:
-    from omni_mj.config import _Table
-
     if not isinstance(value, list) or not value:
         raise ConfigError("axes must be a non-empty list of [[axes]] tables with field and values")
     out: list[Axis] = []
     for i, item in enumerate(value):
-        t = _Table(item, f"axes[{i}]")
+        t = Table(item, f"axes[{i}]")
         field, values = t.get("field"), t.get("values")
         mode = t.choice("mode", "set", ("set", "scale"))
         name = t.get("name", field)
@@ -239,7 +238,7 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
     from omni_mj import config
 
-    root = config._Table(data, "sweep")
+    root = Table(data, "sweep")
     name = root.get("name", Path(source).stem or "sweep")
     if not isinstance(name, str) or not name:
         raise ConfigError(f"name must be a non-empty string, got {name!r}")
