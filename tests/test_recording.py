@@ -128,6 +128,19 @@ def test_wheel_and_diagnostic_series(recording) -> None:
         read_scalar_series(path, f"{controller_root('pid baseline')}/series/phi_hat")
 
 
+def test_plots_draw_the_min_max_envelope(recording) -> None:
+    """A plot must not average a ±24 V bang-bang voltage into a calm line near 0 V."""
+    path, _ = recording
+    entities = ["/spac/series/voltage", "/spac/series/e/x", "/spac/series/phi_hat"]
+    with rr.server.Server(host="127.0.0.1", datasets={"recording": [path.resolve()]}) as srv:
+        dataset = srv.client().get_dataset("recording").filter_contents(entities)
+        table = dataset.reader(index="sim_time").to_arrow_table()
+    for entity in entities:
+        column = table.column(f"{entity}:SeriesLines:aggregation_policy").combine_chunks()
+        policies = set(column.drop_null().flatten().to_pylist())
+        assert policies == {rr.components.AggregationPolicy.MinMax.value}, (entity, policies)
+
+
 def test_entities_for_both_controllers(recording) -> None:
     path, _ = recording
     entities = recorded_entity_paths(path)

@@ -46,6 +46,7 @@ from omni_mj.results import RunResult
 from omni_mj.storage import atomic_path
 
 __all__ = [
+    "AGGREGATION",
     "AXES",
     "MAX_TRAIL_FRAMES",
     "POSE_RATE_HZ",
@@ -63,6 +64,9 @@ POSE_RATE_HZ = 30.0
 """Target rate of the decimated 3D poses [Hz]."""
 MAX_TRAIL_FRAMES = 600
 """Cap on the number of trail updates (the trail costs O(frames²) points)."""
+AGGREGATION = rr.components.AggregationPolicy.MinMax
+"""How a plot draws the many samples that share one pixel: their min-max envelope. The viewer's
+default, the average, would show SPAC's ±24 V bang-bang voltages as a calm line near 0 V."""
 _AXIS_UNITS = {"e": ("m", "m", "rad")}
 _WHEEL_SERIES = {"voltage": "V [V]", "saturated": "saturated", "slip": "slip [m/s]"}
 _PALETTE = [0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
@@ -102,7 +106,9 @@ def _log_series(rec: rr.RecordingStream, r: RunResult, color: int) -> None:
     index = [rr.TimeColumn(TIMELINE, duration=np.asarray(r.t, dtype=np.float64))]
     for _, entity, values, names, colored in _series_plan(r):
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=values))
-        style = rr.SeriesLines(names=names, colors=[color] if colored else None)
+        style = rr.SeriesLines(
+            names=names, colors=[color] if colored else None, aggregation_policy=AGGREGATION
+        )
         rec.log(entity, style, static=True)
 
 
