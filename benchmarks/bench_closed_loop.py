@@ -51,7 +51,7 @@ def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
     cfg = dataclasses.replace(cfg, timing=timing, controllers=spac)
     samples: dict[int, float] = {}
 
-    def progress(_label: str, fraction: float) -> None:
+    def progress(_label: str, fraction: float, _final: bool) -> None:
         samples.setdefault(int(fraction * 10), _rss_mb())
 
     rss0 = _rss_mb()

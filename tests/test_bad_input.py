@@ -204,6 +204,36 @@ CASES = [
     ),
     ("not-toml", "name = \n[[[", "is not valid TOML"),
     (
+        "duration-below-two-periods",
+        edit("duration = 1.0", "duration = 0.003").replace("settle_time = 0.5", "settle_time = 0"),
+        "timing.duration must cover at least 2 control periods (≥ 0.004 s), got 0.003",
+    ),
+    (
+        "delay-longer-than-run",
+        BASE + "[disturbances]\ndelay_steps = 500\n",
+        "disturbances.delay_steps (500 control periods = 1 s) must be shorter than timing.duration",
+    ),
+    (
+        "spin-without-rate",
+        edit('kind = "circle"', 'kind = "circle"\nheading_mode = "spin"'),
+        "reference.spin_rate must be non-zero with heading_mode = 'spin'",
+    ),
+    (
+        "spin-rate-unused",
+        edit('kind = "circle"', 'kind = "circle"\nspin_rate = 0.3'),
+        "reference.spin_rate is only used with heading_mode = 'spin', got heading_mode 'fixed'",
+    ),
+    (
+        "back-emf-paper-model",
+        edit('model = "derived"', 'model = "paper"\nback_emf = true'),
+        "nominal.back_emf = true needs nominal.model = 'derived'",
+    ),
+    (
+        "sweep-file-given",
+        'base = "a.toml"\nseeds = 2\n[[axes]]\nfield = "plant.mass_scale"\nvalues = [1.0]\n',
+        "is a sweep file (it has base and axes), not an experiment file: run it with omni-mj sweep",
+    ),
+    (
         "infeasible-reference",
         edit("rate = 0.5", "rate = 3.0"),
         "reference is infeasible for this robot: peak wheel voltage",
@@ -296,3 +326,47 @@ def test_replay_without_recording(tmp_path: Path, capsys):
     code, _, err = run_cli(["replay", str(tmp_path)], capsys)
     assert code == 2
     assert "has no recording.rrd" in err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sweep", str(cli.EXPERIMENTS_DIR / "sweeps" / "smoke.toml"), "--out", "{file}"],
+        ["validate-model", "--duration", "1", "--out", "{file}"],
+        ["run", str(cli.EXPERIMENTS_DIR / "paper_a_exact.toml"), "--no-record", "--out", "{file}"],
+    ],
+    ids=["sweep", "validate-model", "run"],
+)
+def test_output_folder_is_a_file(tmp_path: Path, capsys, argv: list[str]):
+    target = tmp_path / "f"
+    target.write_text("mine", encoding="utf-8")
+    code, out, err = run_cli([a.format(file=target) for a in argv], capsys)
+    assert code == 2, (out, err)
+    assert f"--out {target} is a file, not a folder" in err
+    assert "Traceback" not in err + out
+    assert target.read_text(encoding="utf-8") == "mine"
+
+
+@pytest.mark.parametrize(
+    ("argv", "kind", "marker"),
+    [
+        (["sweep", str(cli.EXPERIMENTS_DIR / "sweeps" / "smoke.toml")], "sweep", "sweep.json"),
+        (["validate-model", "--duration", "1"], "model-validation", "validation.json"),
+    ],
+)
+def test_foreign_folder_is_not_written_into(tmp_path: Path, capsys, argv, kind, marker):
+    (tmp_path / "mine.txt").write_text("mine", encoding="utf-8")
+    code, _, err = run_cli([*argv, "--out", str(tmp_path)], capsys)
+    assert code == 2
+    assert f"is a non-empty folder that is not a {kind} folder (it has no {marker})" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.txt"]
+
+
+def test_replay_without_a_display_points_to_the_web_viewer(tmp_path: Path, capsys, monkeypatch):
+    (tmp_path / "recording.rrd").write_bytes(b"")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(cli.sys, "platform", "linux")
+    code, _, err = run_cli(["replay", str(tmp_path)], capsys)
+    assert code == 2
+    assert "no display for the native viewer" in err and f"replay {tmp_path} --web" in err

@@ -167,8 +167,9 @@ def test_viewer_command(tmp_path: Path) -> None:
     rrd = tmp_path / "x.rrd"
     native, web = viewer_command(rrd), viewer_command(rrd, web=True)
     assert Path(native[0]).name.lower().startswith("rerun") or native[0] == sys.executable
-    assert native[-2:] == [str(rrd.resolve()), "--new"]
-    assert web[-4:] == [str(rrd.resolve()), "--serve-web", "--bind", "127.0.0.1"]
+    local = [str(rrd.resolve()), "--bind", "127.0.0.1"]  # never listens on other interfaces
+    assert native[-4:] == [*local, "--new"]
+    assert web[-4:] == [*local, "--serve-web"]
 
 
 SCENE = Path(__file__).resolve().parents[1] / "models" / "omni4" / "scene.xml"

@@ -7,6 +7,7 @@ what is allowed, with exit status 2 and no traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -25,15 +26,19 @@ class _Progress:
         self.last: dict[str, int] = {}
         self.t0 = time.perf_counter()
 
-    def __call__(self, label: str, fraction: float) -> None:
+    def __call__(self, label: str, fraction: float, final: bool = False) -> None:
         pct = int(fraction * 100)
+        stopped = " (stopped)" if final and fraction < 1.0 else ""
         if self.tty:
             bar = "#" * (pct // 4) + "-" * (25 - pct // 4)
-            end = "\n" if fraction >= 1.0 else ""
-            print(f"\r  {label:<10} [{bar}] {pct:3d}%", end=end, file=sys.stderr, flush=True)
-        elif pct // 25 != self.last.get(label, -1):
+            end = "\n" if final else ""
+            line = f"\r  {label:<10} [{bar}] {pct:3d}%{stopped}"
+            print(line, end=end, file=sys.stderr, flush=True)
+        elif final or pct // 25 != self.last.get(label, -1):
+            if final and self.last.get(label) == pct // 25 and not stopped:
+                return  # "100%" was printed already
             self.last[label] = pct // 25
-            print(f"  {label:<10} {pct:3d}%", file=sys.stderr, flush=True)
+            print(f"  {label:<10} {pct:3d}%{stopped}", file=sys.stderr, flush=True)
 
 
 def _existing_file(value: str) -> Path:
@@ -139,7 +144,11 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     )
     assert result is not None
     print(f"\nrun folder: {folder}")
-    print(f"  {'controller':<10} {'status':<11} {'pos RMSE':>10} {'after settle':>13} {'sat %':>6}")
+    after = f"t ≥ {cfg.settle_time:g} s"
+    print(
+        f"  {'controller':<12} {'status':<11} {'pos RMSE':>9} {'RMSE ' + after:>13} "
+        f"{'saturated ' + after:>17}"
+    )
     from omni_mj.storage import read_json
 
     metrics = read_json(folder / "metrics.json")
@@ -147,10 +156,17 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         m = metrics[label]
         rmse = m["position_rmse"] or float("nan")
         rmse_after = m["position_rmse_after_settle"] or float("nan")
-        sat = 100 * m["saturation_fraction"]
-        print(f"  {label:<10} {m['status']:<11} {rmse:>9.4f}m {rmse_after:>12.4f}m {sat:>5.1f}")
+        sat = m["saturation_fraction_after_settle"]
+        sat = 100 * (float("nan") if sat is None else sat)
+        print(f"  {label:<12} {m['status']:<11} {rmse:>8.4f}m {rmse_after:>12.4f}m {sat:>15.1f} %")
         if m["reason"]:
             print(f"    stopped: {m['reason']}")
+    if not result.feasibility.feasible:
+        print(
+            "omni-mj: warning: the reference is infeasible for this robot and ran only because "
+            f"of run_anyway = true: {result.feasibility.describe()}",
+            file=sys.stderr,
+        )
     if (folder / "figures").is_dir():
         print(f"figures:   {folder / 'figures'}")
     if (folder / "recording.rrd").is_file():
@@ -167,7 +183,11 @@ def _cmd_check(file: Path) -> int:
 
     cfg = config.load(file)
     _, _, feas, _ = runner.prepare(cfg)
-    print(f"{file}: valid; {feas.describe()}")
+    if feas.feasible:
+        print(f"{file}: valid; {feas.describe()}")
+    else:  # prepare() refuses an infeasible reference unless the file says run_anyway
+        print(f"{file}: valid, but the reference is infeasible (run_anyway = true): "
+              f"{feas.describe()}")  # fmt: skip
     return 0
 
 
@@ -224,6 +244,12 @@ def _cmd_replay(run_dir: Path, web: bool) -> int:
     rrd = run_dir / "recording.rrd"
     if not rrd.is_file():
         raise ConfigError(f"{run_dir} has no recording.rrd (was it run with --no-record?)")
+    if not web and sys.platform.startswith("linux"):
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ConfigError(
+                "no display for the native viewer (DISPLAY and WAYLAND_DISPLAY are unset); "
+                f"use: omni-mj replay {run_dir} --web, then open http://localhost:9090"
+            )
     proc = recording.open_viewer(rrd, web=web)
     return proc.wait()
 

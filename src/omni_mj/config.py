@@ -149,6 +149,11 @@ def _nominal(t: Table) -> NominalConfig:
         t.boolean("back_emf", False),
     )
     t.finish()
+    if cfg.back_emf and cfg.model != "derived":
+        raise ConfigError(
+            f"nominal.back_emf = true needs nominal.model = 'derived' (the paper's model has no "
+            f"back-EMF term), got model {cfg.model!r}"
+        )
     return cfg
 
 
@@ -170,6 +175,15 @@ def _reference(t: Table) -> ReferenceConfig:
     t.finish()
     if kind in ("circle", "figure8") and cfg.rate == 0.0:
         raise ConfigError(f"reference.rate must be non-zero for a {kind}, got 0")
+    if cfg.heading_mode == "spin" and cfg.spin_rate == 0.0:
+        raise ConfigError(
+            "reference.spin_rate must be non-zero with heading_mode = 'spin' (0 is 'fixed'), got 0"
+        )
+    if cfg.heading_mode != "spin" and t.has("spin_rate"):
+        raise ConfigError(
+            "reference.spin_rate is only used with heading_mode = 'spin', "
+            f"got heading_mode {cfg.heading_mode!r}"
+        )
     return cfg
 
 
@@ -270,6 +284,11 @@ def _timing(t: Table) -> TimingConfig:
             "timing.control_period must be a whole multiple (≥ 1) of timing.physics_step, got "
             f"{cfg.control_period} / {cfg.physics_step} = {ratio:.6g}"
         )
+    if cfg.duration < 2 * cfg.control_period:
+        raise ConfigError(
+            "timing.duration must cover at least 2 control periods "
+            f"(≥ {2 * cfg.control_period:g} s), got {cfg.duration}"
+        )
     if cfg.physics_step > MAX_PHYSICS_STEP:
         raise ConfigError(
             f"timing.physics_step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts, "
@@ -280,6 +299,11 @@ def _timing(t: Table) -> TimingConfig:
 
 def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
     """Validate a parsed TOML document. Raises ConfigError naming the bad field."""
+    if isinstance(data, Mapping) and "base" in data and "axes" in data:
+        raise ConfigError(
+            f"{source or 'this'} is a sweep file (it has base and axes), not an experiment "
+            "file: run it with omni-mj sweep"
+        )
     root = Table(data, "experiment")
     name = root.get("name", Path(source).stem if source else "experiment")
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
@@ -317,6 +341,12 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
             f"metrics.settle_time must be < timing.duration ({timing.duration}), got {settle}"
         )
     disturbances = _disturbances(Table(root.get("disturbances", {}), "disturbances"))
+    if disturbances.delay_steps * timing.control_period >= timing.duration:
+        raise ConfigError(
+            f"disturbances.delay_steps ({disturbances.delay_steps} control periods = "
+            f"{disturbances.delay_steps * timing.control_period:g} s) must be shorter than "
+            f"timing.duration ({timing.duration} s): the controllers would never act"
+        )
     for i, force in enumerate(disturbances.forces):
         if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
             raise ConfigError(

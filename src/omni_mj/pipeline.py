@@ -47,7 +47,7 @@ def run_and_save(
     only: str | None = None,
     record: bool | None = None,
     figures: bool | None = None,
-    progress: Callable[[str, float], None] | None = None,
+    progress: Callable[[str, float, bool], None] | None = None,
 ) -> tuple[ExperimentResult | None, Path]:
     """Run ``cfg`` and write everything to the folder ``out``.
 

@@ -321,12 +321,12 @@ def _rerun_cli() -> list[str]:
 def viewer_command(rrd_path: str | os.PathLike[str], web: bool = False) -> list[str]:
     """Command that opens ``rrd_path`` in a new native viewer or serves it to the web viewer.
 
-    ``rerun FILE --new`` (a new native viewer on a free port) or ``rerun FILE --serve-web
-    --bind 127.0.0.1`` (web viewer on http://localhost:9090, data over gRPC on port 9876, bound
-    to this machine only; forward the ports, e.g. over ssh, to view it from elsewhere).
+    ``rerun FILE --new`` (a new native viewer on a free port) or ``rerun FILE --serve-web``
+    (web viewer on http://localhost:9090, data over gRPC on port 9876); both bind to
+    127.0.0.1, this machine only (forward the ports, e.g. over ssh, to view from elsewhere).
     """
-    cmd = [*_rerun_cli(), str(Path(rrd_path).resolve())]
-    return [*cmd, "--serve-web", "--bind", "127.0.0.1"] if web else [*cmd, "--new"]
+    cmd = [*_rerun_cli(), str(Path(rrd_path).resolve()), "--bind", "127.0.0.1"]
+    return [*cmd, "--serve-web"] if web else [*cmd, "--new"]
 
 
 def open_viewer(rrd_path: str | os.PathLike[str], web: bool = False) -> subprocess.Popen[bytes]:

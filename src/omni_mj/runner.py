@@ -161,12 +161,14 @@ def run_controller(
     nominal: NominalModel,
     ctrl_cfg: ControllerConfig,
     *,
-    progress: Callable[[float], None] | None = None,
+    progress: Callable[[float, bool], None] | None = None,
 ) -> RunResult:
     """Run one controller of the experiment on a private copy of the plant.
 
     Every controller sees the same noise realisation (its generator is seeded with the
-    experiment seed alone), so that comparisons are paired.
+    experiment seed alone), so that comparisons are paired. ``progress(fraction, final)`` is
+    called every 100 control steps with ``final`` False, and once when the run ends with the
+    fraction actually simulated (1.0 only if it completed) and ``final`` True.
     """
     timing = cfg.timing
     model = copy.deepcopy(model)
@@ -256,14 +258,14 @@ def run_controller(
                 status, reason = "diverged", f"{why} at t = {t_stop:.3f} s"
                 break
             if progress is not None and k % 100 == 0:
-                progress((k + 1) / n_steps)
+                progress((k + 1) / n_steps, False)
     except KeyboardInterrupt:
         status, reason = "interrupted", f"interrupted by the user at t = {t:.3f} s"
     result = rec.result(ctrl_cfg.label, timing.control_period)
     result.status, result.reason = status, reason  # type: ignore[assignment]
     result.wall_time = time.perf_counter() - wall0
     if progress is not None:
-        progress(1.0)
+        progress(result.n_steps / n_steps, True)
     return result
 
 
@@ -292,7 +294,7 @@ def run_experiment(
     cfg: ExperimentConfig,
     *,
     only: str | None = None,
-    progress: Callable[[str, float], None] | None = None,
+    progress: Callable[[str, float, bool], None] | None = None,
     on_run: Callable[[RunResult], None] | None = None,
     prepared: tuple[mujoco.MjModel, NominalModel, Feasibility, Params] | None = None,
 ) -> ExperimentResult:
@@ -301,7 +303,7 @@ def run_experiment(
     Args:
         cfg: The experiment.
         only: A controller label or type to run alone.
-        progress: Called with (label, fraction done).
+        progress: Called with (label, fraction simulated, final) as in :func:`run_controller`.
         on_run: Called with each finished run (the CLI saves it at once).
         prepared: The result of :func:`prepare`, if the caller has it already.
     """
@@ -315,9 +317,9 @@ def run_experiment(
     runs = []
     for c in ctrl_cfgs:
 
-        def report(fraction: float, label: str = c.label) -> None:
+        def report(fraction: float, final: bool, label: str = c.label) -> None:
             if progress is not None:
-                progress(label, fraction)
+                progress(label, fraction, final)
 
         run = run_controller(cfg, model, nominal, c, progress=report)
         runs.append(run)

@@ -188,6 +188,36 @@ OUTPUTS = (
 """Everything a run writes into its folder (an earlier run's are removed first)."""
 
 
+def output_folder(path: Path, marker: str, kind: str) -> bool:
+    """Create the output folder ``path`` of a run, sweep or validation, or accept an earlier one.
+
+    Args:
+        path: The folder (``--out``).
+        marker: The file that every folder of this ``kind`` holds (e.g. ``status.json``).
+        kind: What the folder is for, for the message (``"run"``, ``"sweep"``, …).
+
+    Returns:
+        True if ``path`` is an earlier folder of this kind (holding ``marker``).
+
+    Raises:
+        ConfigError: ``path`` is a file, a non-empty folder of something else (never written
+            into), or cannot be created.
+    """
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {path} is a file, not a folder")
+    earlier = path.is_dir() and any(path.iterdir())
+    if earlier and not (path / marker).is_file():
+        raise ConfigError(
+            f"--out {path} is a non-empty folder that is not a {kind} folder (it has no "
+            f"{marker}); choose a new or empty folder"
+        )
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"--out {path}: cannot create the folder ({exc})") from None
+    return earlier
+
+
 @dataclasses.dataclass
 class RunFolder:
     """A run folder being written (see the module docstring for the layout)."""
@@ -196,19 +226,8 @@ class RunFolder:
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
-        if self.path.exists() and not self.path.is_dir():
-            raise ConfigError(f"--out {self.path} is a file, not a folder")
-        if self.path.is_dir() and any(self.path.iterdir()):
-            if not (self.path / "status.json").is_file():
-                raise ConfigError(
-                    f"--out {self.path} is a non-empty folder that is not a run folder; "
-                    "choose a new or empty folder"
-                )
+        if output_folder(self.path, "status.json", "run"):
             self._clear()  # an earlier run's folder: nothing stale may survive the new run
-        try:
-            self.path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise ConfigError(f"--out {self.path}: cannot create the folder ({exc})") from None
         self.runs: dict[str, str] = {}
 
     def _clear(self) -> None:

@@ -88,11 +88,16 @@ def run_sweep(
         backend: One of :data:`omni_mj.sweep_backends.BACKENDS`.
         address: Ray cluster address (``ray`` only; default: a local instance).
         progress: Called with (cells done, cells to do, record) after each computed cell.
+
+    Raises:
+        ConfigError: ``out`` is a file or a non-empty folder without ``sweep.json``, or a bad
+            backend option.
     """
     from omni_mj import storage
 
     check_options(backend, workers, address)
     out, t0 = Path(out), time.perf_counter()
+    storage.output_folder(out, "sweep.json", "sweep")
     todo = [c for c in sweep.cells if _done(out, c) is None]
     storage.write_json(out / "sweep.json", _grid(sweep))
     by_id = {c.cell_id: c for c in sweep.cells}

@@ -55,7 +55,7 @@ from omni_mj.feasibility import static_wheel_loads
 from omni_mj.motor import motor_voltage
 from omni_mj.params import Params
 from omni_mj.physics import OmniPhysics
-from omni_mj.storage import atomic_path, write_json
+from omni_mj.storage import atomic_path, output_folder, write_json
 
 __all__ = ["run_validation", "steady_drive", "summary"]
 
@@ -237,7 +237,8 @@ def run_validation(
         ``config``, ``params``.
 
     Raises:
-        ConfigError: ``duration`` < 1 s, or ``physics_step`` does not divide ``control_period``.
+        ConfigError: ``duration`` < 1 s, ``physics_step`` does not divide ``control_period``,
+            or ``out`` is a file or a non-empty folder without ``validation.json``.
     """
     sub = round(control_period / physics_step)
     if not (duration >= 1.0 and sub >= 1 and abs(sub * physics_step - control_period) < 1e-9):
@@ -246,6 +247,8 @@ def run_validation(
             f"got duration={duration!r}, control_period={control_period!r}, "
             f"physics_step={physics_step!r}"
         )
+    if out is not None:
+        output_folder(Path(out), "validation.json", "model-validation")
     model = plant_mod.load_model(plant)
     model.opt.timestep = physics_step
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
