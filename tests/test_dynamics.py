@@ -222,6 +222,28 @@ def test_paper_c_terms_against_derived() -> None:
     np.testing.assert_allclose((g0.T @ g0)[1, 2], -s32 * p.l, atol=1e-15)  # opposite sign
 
 
+def _worst_skew(model: PaperModel, theta_dot: float) -> float:
+    """max over θ and unit s of sᵀ(Ḋ − 2C)s = −2 sᵀCs (the paper's D is constant)."""
+    worst = -math.inf
+    for t in np.linspace(-math.pi, math.pi, 73):
+        c_mat = model.C([0.0, 0.0, t], [0.0, 0.0, theta_dot])
+        worst = max(worst, float(np.linalg.eigvalsh(-(c_mat + c_mat.T)).max()))
+    return worst
+
+
+@pytest.mark.parametrize("params", PARAM_SETS, ids=["table1", "plausible"])
+def test_paper_c_breaks_the_proofs_inequality_once_it_turns(params: Params) -> None:
+    """The proof's step sᵀ(Ḋ − 2C)s ≤ 0 holds for the paper's C at rest, fails at 0.1 rad/s.
+
+    At θ̇ = 0 the paper's C is the positive-definite gᵀ(0)g(0) (no Fv/r², but positive), so
+    −2 sᵀCs < 0; its θ̇ terms are symmetric (not skew), and at |θ̇| = 0.1 rad/s — a fifth of the
+    paper circle's 0.5 rad/s — they outweigh it for some heading and direction s.
+    """
+    model = PaperModel(params)
+    assert _worst_skew(model, 0.0) < 0.0
+    assert _worst_skew(model, 0.1) > 0.0 and _worst_skew(model, -0.1) > 0.0
+
+
 def test_make_nominal_names() -> None:
     assert isinstance(make_nominal("derived", TABLE1), DerivedModel)
     assert make_nominal("derived", TABLE1, back_emf=True).back_emf

@@ -6,7 +6,7 @@ Everything numeric that more than one module needs lives here. Sources:
   Parameter Approximation for Four-wheel Omnidirectional Mobile Robots* (the paper).
 * "eq. (2)" is the paper's kinematic model; DESIGN §1 shows that its rows correspond to the
   body-frame wheel angles ``ALPHA`` below.
-* "DESIGN" is ``shared/DESIGN.md`` of this project.
+* "DESIGN" is ``docs/DESIGN.md`` of this repository (the project's technical notes).
 """
 
 from __future__ import annotations

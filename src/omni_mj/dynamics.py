@@ -247,7 +247,8 @@ def skew_residual(model: NominalModel, q: ArrayLike, qdot: ArrayLike, s: ArrayLi
     The paper's stability proof (eq. 23–31) needs this to be ≤ 0 (zero for skew ``Ḋ − 2C``).
     For :class:`DerivedModel` it equals ``−2 (Fv/r²) |g s|²`` (analytic Ḋ; ``Fv`` plus
     ``Kt Kb n²/Ra`` with ``back_emf=True``), so it is never positive; for :class:`PaperModel`
-    ``Ḋ = 0`` and it is ``−2 sᵀ C s``, which is indefinite once ``|θ̇|`` exceeds ≈ 0.08 rad/s.
+    ``Ḋ = 0`` and it is ``−2 sᵀ C s``, which is indefinite once ``|θ̇|`` exceeds ≈ 0.07 rad/s
+    (mjcf parameters; 0.084 with Table I's).
     """
     s = _q(s, "s", c.N_DOF)
     return float(s @ (model.D_dot(q, qdot) - 2.0 * model.C(q, qdot)) @ s)
