@@ -98,7 +98,7 @@ def test_verdict_rules_follow_the_numbers():
     assert "stays within the bound 100 % (A) and 100 % (B)" in why[3]
     assert "5× as much as SPAC" in why[4] and "at most 5 % of the 1 ms" in why[4]
     assert "stays ≤ 0" in why[5] and "within 0.2" in why[5]
-    assert "grows only 0 %" in why[6] and "levels off" in why[6]
+    assert "grows only 0.5 %" in why[6] and "levels off" in why[6]
     # Without T's total variation the chattering claim is not judged (older claims.json).
     old = _all_confirmed()
     del old["scenarios"]["A"]["spac"]["chattering_T_per_s"]
@@ -107,6 +107,42 @@ def test_verdict_rules_follow_the_numbers():
 
 CASES = [
     # (claim index, changes, verdict, phrases its "why" must contain, phrases it must not)
+    (
+        0,
+        {
+            "scenarios.A.spac.convergence_time": 3.0,
+            "scenarios.A.spac.position_rmse_last_half": 0.03,
+            "scenarios.A.tsmc.position_rmse_last_half": 0.0001,
+            "scenarios.A._setup.timing.duration": 20.0,
+        },
+        "refuted",
+        [
+            "SPAC's RMSE for t ≥ 5 s is 2× smaller (0.01 m against 0.02 m), but only through "
+            "TSMC's transient: for t ≥ 10 s TSMC's RMSE is 300× smaller",
+        ],
+        ["smaller too"],
+    ),
+    (
+        0,
+        {
+            "scenarios.A.spac.position_rmse_last_half": 0.001,
+            "scenarios.A.tsmc.position_rmse_last_half": 0.002,
+            "scenarios.A._setup.timing.duration": 20.0,
+        },
+        "confirmed",
+        ["and for t ≥ 10 s SPAC's is smaller too (0.001 m against TSMC's 0.002 m)"],
+        ["transient"],
+    ),
+    (
+        0,
+        {
+            "scenarios.A.spac.position_rmse_last_half": 0.003,
+            "scenarios.A.tsmc.position_rmse_last_half": 0.002,
+        },
+        "partly",
+        ["but only through TSMC's transient: in the last half of the run TSMC's RMSE is 1.5×"],
+        [],
+    ),
     (
         0,
         {
@@ -127,7 +163,7 @@ CASES = [
             "scenarios.A.spac.saturation_fraction_after_settle": 0.8,
         },
         "partly",
-        ["SPAC never stays within 5 cm, TSMC does from 2 s", "clipped 80 %", "2× smaller"],
+        ["SPAC never stays within 5 cm, TSMC does from 2 s", "clipped in 80 % of the wheel-steps", "2× smaller"],
         ["TSMC's RMSE"],
     ),
     (
@@ -165,7 +201,7 @@ CASES = [
             "scenarios.A.spac.phi_hat_final": 5000.0,
         },
         "refuted",
-        ["more in x", "φ̂ (final 5e+03)", "clipped 90 %"],
+        ["more in x", "φ̂ (final 5e+03)", "clipped in 90 % of the wheel-steps"],
         [],
     ),
     (
@@ -209,7 +245,7 @@ CASES = [
         [
             "only 0 % (A) and 0 % (B)",
             "10× the bound",
-            "clipped 80 %",
+            "clipped in 80 % of the wheel-steps",
             "fails for the paper's C (max +0.1",
         ],
         [],
@@ -252,7 +288,7 @@ CASES = [
         6,
         {"drift.spac.growth_last_half": 5.0, "drift.spac.phi_hat_final": 105.0},
         "partly",
-        ["still grows 5 % over the last 60 s (100 → 105)", "levels off (0 %"],
+        ["still grows 5 % over the last 60 s (100 → 105)", "levels off (0.1 %"],
         ["still growing"],
     ),
     (

@@ -58,8 +58,11 @@ def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
 
 
 def _pct(x: Any) -> str:
+    """``"84 %"``; below 1 % with two significant digits (``"0.14 %"``), so that it is not "0 %"."""
     v = _num(x)
-    return "—" if math.isnan(v) else f"{100 * v:.0f} %"
+    if math.isnan(v):
+        return "—"
+    return f"{100 * v:.2g} %" if 0 < abs(v) < 0.01 else f"{100 * v:.0f} %"
 
 
 def _lt(a: float, b: float) -> bool:
@@ -100,11 +103,19 @@ def _supply(scenario: dict[str, Any]) -> float:
 
 
 def _clipped(scenario: dict[str, Any], label: str) -> str:
-    """``"its voltage request is clipped (at ±24 V) 84 % of the time for t ≥ 5 s"``."""
+    """``"its voltage request is clipped (at ±24 V) in 84 % of the wheel-steps for t ≥ 5 s"``."""
     vs = _supply(scenario)
     at = "" if math.isnan(vs) else f" at ±{vs:g} V"
     sat = _get(scenario, label, "saturation_fraction_after_settle")
-    return f"its voltage request is clipped{at} {_pct(sat)} of the time {_after(scenario)}"
+    return (
+        f"its voltage request is clipped{at} in {_pct(sat)} of the wheel-steps {_after(scenario)}"
+    )
+
+
+def _late(scenario: dict[str, Any]) -> str:
+    """``"for t ≥ 10 s"``: the window of ``position_rmse_last_half``."""
+    t = _num(_get(scenario, "_setup", "timing", "duration")) / 2
+    return "in the last half of the run" if math.isnan(t) else f"for t ≥ {t:g} s"
 
 
 def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
@@ -129,21 +140,46 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
         timing = f"Both stay within {band} from {_fmt(spac_t, 's')}"
     else:
         timing = f"TSMC stays within {band} first ({_fmt(tsmc_t, 's')} against SPAC's {_fmt(spac_t, 's')})"
+    spac_l = _num(_get(A, "spac", "position_rmse_last_half"))
+    tsmc_l = _num(_get(A, "tsmc", "position_rmse_last_half"))
+    late = _late(A)
+    if not _nan(spac_l, tsmc_l):
+        smaller = spac_l < tsmc_l  # the steady state decides; the first window is reported
     if _nan(spac_e, tsmc_e):
         error = "the RMSE is not measured"
-    elif smaller:
-        error = f"SPAC's RMSE {after} is {_times(spac_e, tsmc_e, 'larger', 'smaller')} ({_fmt(spac_e, 'm')} against {_fmt(tsmc_e, 'm')})"
-        if aw_e < spac_e:
-            error += (
-                f"; TSMC with anti-windup reaches {_fmt(aw_e, 'm')}, so TSMC's larger error is its "
-                "integrator wind-up, not its sliding law"
-            )
     else:
-        error = f"TSMC's RMSE {after} is {'the same' if tsmc_e == spac_e else 'smaller'} ({_fmt(tsmc_e, 'm')} against SPAC's {_fmt(spac_e, 'm')})"
+        first = (
+            f"SPAC's RMSE {after} is {_times(spac_e, tsmc_e, 'larger', 'smaller')} "
+            f"({_fmt(spac_e, 'm')} against {_fmt(tsmc_e, 'm')})"
+            if spac_e < tsmc_e
+            else f"TSMC's RMSE {after} is {'the same' if tsmc_e == spac_e else 'smaller'} "
+            f"({_fmt(tsmc_e, 'm')} against SPAC's {_fmt(spac_e, 'm')})"
+        )
+        if _nan(spac_l, tsmc_l):
+            error = first
+        elif (spac_e < tsmc_e) == smaller:
+            who = "SPAC's" if smaller else "TSMC's"
+            error = f"{first}, and {late} {who} is smaller too ({_fmt(spac_l, 'm')} against TSMC's {_fmt(tsmc_l, 'm')})"
+        elif spac_e < tsmc_e:
+            error = (
+                f"{first}, but only through TSMC's transient: {late} TSMC's RMSE is "
+                f"{_times(tsmc_l, spac_l, 'larger', 'smaller')} ({_fmt(tsmc_l, 'm')} against SPAC's {_fmt(spac_l, 'm')})"
+            )
+        else:
+            error = f"{first}, but {late} SPAC's is smaller ({_fmt(spac_l, 'm')} against TSMC's {_fmt(tsmc_l, 'm')})"
+        if spac_e < tsmc_e and aw_e < spac_e:
+            error += (
+                f"; TSMC with anti-windup reaches {_fmt(aw_e, 'm')} {after}, so TSMC's larger "
+                "early error is its integrator wind-up, not its sliding law"
+            )
+    measured_l = (
+        "" if _nan(spac_l, tsmc_l) else f" ({_fmt(spac_l, 'm')} {late})",
+        "" if _nan(spac_l, tsmc_l) else f" ({_fmt(tsmc_l, 'm')} {late})",
+    )
     return {
         "claim": "§IV.A: with the model known exactly, SPAC tracks faster and with smaller error than TSMC",
-        "metric": f"A: time to stay within {band}; position RMSE {after}",
-        "measured": f"SPAC {_fmt(spac_t, 's')}, {_fmt(spac_e, 'm')}; TSMC {_fmt(tsmc_t, 's')}, {_fmt(tsmc_e, 'm')}",
+        "metric": f"A: time to stay within {band}; position RMSE {after} and {late} (the steady state, which decides)",
+        "measured": f"SPAC {_fmt(spac_t, 's')}, {_fmt(spac_e, 'm')}{measured_l[0]}; TSMC {_fmt(tsmc_t, 's')}, {_fmt(tsmc_e, 'm')}{measured_l[1]}",
         "verdict": "confirmed"
         if faster and smaller
         else ("refuted" if not (faster or smaller) else "partly"),

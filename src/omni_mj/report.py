@@ -19,6 +19,7 @@ from omni_mj.claims import (
     _drift_times,
     _fmt,
     _get,
+    _late,
     _nan,
     _num,
     _pct,
@@ -32,11 +33,12 @@ __all__ = ["render", "verdicts"]
 def _metrics_table(scenario: dict[str, Any]) -> list[str]:
     after = _after(scenario).replace("for ", "")
     head = (
-        f"| controller | status | RMSE {after} [m] | max ‖e‖ {after} [m] | settle time [s] "
+        f"| controller | status | RMSE {after} [m] | RMSE {_late(scenario).replace('for ', '')} [m] "
+        f"| max ‖e‖ {after} [m] | settle time [s] "
         "| chattering V [V/s] | chattering T x / y / θ [N/s, N/s, N·m/s] "
         f"| saturated {after} | max ‖s‖ {after} | final φ̂ | compute [µs] |"
     )
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 12]
     cost = scenario.get("_cost_us", {})
     for label, m in scenario.items():
         if label.startswith("_"):
@@ -44,6 +46,7 @@ def _metrics_table(scenario: dict[str, Any]) -> list[str]:
         chat_t = " / ".join(_fmt(_get(m, "chattering_T_per_s", i)) for i in range(3))
         lines.append(
             f"| {label} | {m['status']} | {_fmt(m['position_rmse_after_settle'])} | "
+            f"{_fmt(m.get('position_rmse_last_half'))} | "
             f"{_fmt(m['position_max_error_after_settle'])} | {_fmt(m['convergence_time'], 's')} | "
             f"{_fmt(m['chattering_v_per_s'])} | {chat_t} | {_pct(m['saturation_fraction_after_settle'])} | "
             f"{_fmt(m['s_norm_max_after_settle'])} | {_fmt(m['phi_hat_final'])} | {_fmt(cost.get(label))} |"
