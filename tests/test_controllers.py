@@ -1,8 +1,9 @@
 """Control laws checked against hand arithmetic from the paper's equations (9)–(21).
 
-The laws are tested with a small fake nominal model whose D, C are fixed matrices written out
-here, so the expected T follows from the printed equations alone; one test also runs every
-controller on the project's real nominal model.
+The laws are tested with a small fake nominal model whose D, C are written out here (affine in
+the state: D in q, C in q and q̇, so a law that evaluates them at the reference instead of the
+measured state gets a different T), so the expected T follows from the printed equations alone;
+one test also runs every controller on the project's real nominal model.
 """
 
 from __future__ import annotations
@@ -40,24 +41,30 @@ DT = 1e-3
 
 
 class FakeNominal:
-    """Constant D, C (written out) and the eq. (2) input matrix B(θ) = gᵀ(θ)/r."""
+    """D(q) = Dm + θ·Dθ + X·DX,  C(q, q̇) = Cm + θ·Cθ + θ̇·S (written out), and the eq. (2)
+    input matrix B(θ) = gᵀ(θ)/r. D stays symmetric positive definite for |θ|, |X| ≲ 1; S is
+    skew, like the Coriolis term of a rotating body."""
 
     params = P
     Dm = np.array([[23.0, 0.0, 0.0], [0.0, 23.5, -0.1], [0.0, -0.1, 0.7]])
+    Dth = np.array([[0.8, 0.3, 0.0], [0.3, -0.6, 0.05], [0.0, 0.05, 0.1]])
+    DX = np.array([[0.4, 0.0, 0.1], [0.0, 0.2, 0.0], [0.1, 0.0, 0.05]])
     Cm = np.array([[2.0, 0.3, 0.0], [0.3, 3.0, 0.2], [0.0, 0.2, 1.5]])
+    Cth = np.array([[0.5, 0.0, 0.2], [0.1, -0.4, 0.0], [0.0, 0.3, 0.2]])
+    S = np.array([[0.0, -23.0, 0.0], [23.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
     def D(self, q):  # noqa: N802 (paper symbol)
-        return self.Dm
+        return self.Dm + q[2] * self.Dth + q[0] * self.DX
 
     def C(self, q, qdot):  # noqa: N802
-        return self.Cm
+        return self.Cm + q[2] * self.Cth + qdot[2] * self.S
 
     def B(self, q):  # noqa: N802
         th = q[2]
         return np.array([[-math.sin(a + th), math.cos(a + th), P.l] for a in ALPHA]).T / P.r
 
     def inverse(self, q, qdot, qddot):
-        return self.Dm @ qddot + self.Cm @ qdot
+        return self.D(q) @ qddot + self.C(q, qdot) @ qdot
 
 
 NOM = FakeNominal()
@@ -100,6 +107,22 @@ def hand_h(e, edot, qr=QREF, qdr=QDREF, qddr=QDDREF):
 
 def matvec(M, v):
     return [sum(M[i][k] * v[k] for k in range(3)) for i in range(3)]
+
+
+def hand_D(q):  # noqa: N802 (paper symbol)
+    """D(q) of FakeNominal, entry by entry."""
+    F = FakeNominal
+    return [
+        [F.Dm[i][k] + q[2] * F.Dth[i][k] + q[0] * F.DX[i][k] for k in range(3)] for i in range(3)
+    ]
+
+
+def hand_C(q, qd):  # noqa: N802
+    """C(q, q̇) of FakeNominal, entry by entry."""
+    F = FakeNominal
+    return [
+        [F.Cm[i][k] + q[2] * F.Cth[i][k] + qd[2] * F.S[i][k] for k in range(3)] for i in range(3)
+    ]
 
 
 # --- RBF layer ------------------------------------------------------------------------------
@@ -175,9 +198,11 @@ def test_spac_feedforward_and_boundary_layer_variants_by_hand() -> None:
     ctl = SPAC(NOM, DT, SPACGains(feedforward=True, boundary_layer=Phi))
     e, edot = hand_e_edot()
     s = [edot[i] + lam * e[i] for i in range(3)]
-    # F̂ = D̂(q̈_d + Λė) + Ĉ(q̇_d + Λe)
-    Fd = matvec(FakeNominal.Dm, [QDDREF[i] + lam * edot[i] for i in range(3)])
-    Fc = matvec(FakeNominal.Cm, [QDREF[i] + lam * e[i] for i in range(3)])
+    # F̂ = D̂(q)(q̈_d + Λė) + Ĉ(q, q̇)(q̇_d + Λe), at the measured q, q̇ (SPAC docstring); the
+    # fake D, C change with q and q̇, so D̂(q_d) or Ĉ(q, q̇_d) would give another T
+    assert QREF[2] != Q[2] and QREF[0] != Q[0] and QDREF[2] != QD[2]
+    Fd = matvec(hand_D(Q), [QDDREF[i] + lam * edot[i] for i in range(3)])
+    Fc = matvec(hand_C(Q, QD), [QDREF[i] + lam * e[i] for i in range(3)])
     F = [Fd[i] + Fc[i] for i in range(3)]
     sat = [max(-1.0, min(1.0, s[i] / Phi)) for i in range(3)]
     T = [100.0 * s[i] + 0.7 * sat[i] + F[i] for i in range(3)]  # φ̂ = 0 at step 0
@@ -250,7 +275,8 @@ def test_tsmc_law_and_integral_by_hand() -> None:
         # σ = ė + Λe + Λ_I ∫e; ∫e at step 1 is dt·e_0 (forward Euler)
         sigma = [edot[i] + lam * e[i] + lam_i * integ[i] for i in range(3)]
         a = [QDDREF[i] + lam * edot[i] + lam_i * e[i] for i in range(3)]
-        Da, Cq = matvec(FakeNominal.Dm, a), matvec(FakeNominal.Cm, QD)
+        # D̂(q) a + Ĉ(q, q̇) q̇ at the measured q, q̇ (not at q_d, q̇_d)
+        Da, Cq = matvec(hand_D(q), a), matvec(hand_C(q, QD), QD)
         T = [Da[i] + Cq[i] + 100.0 * sigma[i] + 0.7 * sgn(sigma[i]) for i in range(3)]
         d = ctl.compute(step * DT, meas(q=q), ref()).diagnostics
         np.testing.assert_allclose(d["s"], sigma, rtol=1e-12)
@@ -288,7 +314,7 @@ def test_tsmc_reaching_free_starts_on_the_surface_by_hand(seed: int) -> None:
     np.testing.assert_allclose(d["s"], [0.0, 0.0, 0.0], atol=1e-12)
     # T = D̂a + Ĉq̇ + Kσ + k_sw sgn(σ) with σ ≈ 0: sgn of the round-off residual is 0 or ±1
     a = [qddr[i] + lam[i] * edot[i] + lam_i[i] * e[i] for i in range(3)]
-    Da, Cq = matvec(FakeNominal.Dm, a), matvec(FakeNominal.Cm, qd)
+    Da, Cq = matvec(hand_D(q), a), matvec(hand_C(q, qd), qd)
     sw = [(d["T"][i] - Da[i] - Cq[i] - 100.0 * d["s"][i]) / 0.7 for i in range(3)]
     np.testing.assert_allclose(np.abs(sw) * (1 - np.abs(sw)), 0.0, atol=1e-9)  # sw ∈ {−1,0,1}
     # the next step integrates from I_0 (forward Euler, no re-initialisation)
@@ -369,7 +395,8 @@ def test_ctc_law_by_hand() -> None:
     e, edot = hand_e_edot()
     Kp, Kd = [25.0, 36.0, 49.0], [10.0, 12.0, 14.0]
     a = [QDDREF[i] + Kd[i] * edot[i] + Kp[i] * e[i] for i in range(3)]
-    Da, Cq = matvec(FakeNominal.Dm, a), matvec(FakeNominal.Cm, QD)
+    # T = D̂(q) a + Ĉ(q, q̇) q̇ at the measured q, q̇ (not at q_d, q̇_d)
+    Da, Cq = matvec(hand_D(Q), a), matvec(hand_C(Q, QD), QD)
     d = ctl.compute(0.0, meas(), ref()).diagnostics
     np.testing.assert_allclose(d["T"], [Da[i] + Cq[i] for i in range(3)], rtol=1e-12)
     np.testing.assert_allclose(d["s"], [edot[i] + Kp[i] / Kd[i] * e[i] for i in range(3)])

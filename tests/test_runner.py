@@ -216,3 +216,49 @@ def test_initial_heading_on_the_branch_of_the_reference(tmp_path):
     cfg = dataclasses.replace(cfg, reference=ref, q0=(1.0, 0.0, 4.0))
     run = run_experiment(cfg).runs[0]
     assert abs(run.e[0, 2]) < 1e-6  # yaw reads 4 − 2π; the loop puts it at 4
+
+
+def test_measurement_noise_has_the_configured_size_on_each_channel(tmp_path):
+    """Each sensor channel carries its own configured white noise, independent of the others.
+
+    The run records the true state; the controller's diagnostics are computed from the noisy
+    measurement, so the noise is recovered exactly (up to round-off) from what the run keeps:
+      e_diag − e_true = (q_d − q_meas) − (q_d − q) = −n_q,   likewise ė gives −n_q̇;
+      the allocation (DESIGN §5) V_req = (Ra/(Kt n)) τ + Kb n φ̇_meas gives
+      φ̇_meas − φ̇ = n_φ̇ from V_req, τ and the true φ̇ (CTC does not otherwise read φ̇).
+    Every std is distinct (between channels and between axes), so a swap or a scaling shows.
+    """
+    std_q = (0.001, 0.002, 0.004)
+    std_qdot = (0.03, 0.05, 0.07)
+    std_wheel = 0.11
+    cfg = short_cfg(tmp_path, duration=2.0, controller="ctc")
+    noise = dataclasses.replace(
+        cfg.disturbances, noise_q=std_q, noise_qdot=std_qdot, noise_wheel_speed=std_wheel
+    )
+    cfg = dataclasses.replace(cfg, disturbances=noise)
+    assert not cfg.nominal.back_emf  # the allocation compensates the back-EMF with φ̇_meas
+    result = run_experiment(cfg)
+    run = result.runs[0]
+    assert run.status == "completed", run.reason
+    d, p = run.diagnostics, result.nominal_params
+    n_q = -(d["e"] - run.e)
+    n_qdot = -(d["edot"] - (run.qdot_ref - run.qdot))
+    wheel_meas = (d["voltage_request"] - p.Ra / (p.Kt * p.n) * d["tau"]) / (p.Kb * p.n)
+    n_wheel = wheel_meas - run.wheel_speed
+    samples = np.hstack([n_q, n_qdot, n_wheel])  # (N, 10)
+    expected = np.array([*std_q, *std_qdot, *(std_wheel,) * 4])
+    n = len(samples)
+    assert n == 1000
+    # The sample std of N Gaussian draws has a standard error σ/√(2(N−1)): 5 of those bounds it
+    # (≈ 11 % here, well below the factor 2 between neighbouring stds and the ×10 between
+    # channels, so a swap or mis-scaling cannot pass).
+    np.testing.assert_allclose(
+        samples.std(axis=0, ddof=1), expected, rtol=5 / math.sqrt(2 * (n - 1))
+    )
+    # Zero mean: the sample mean's standard error is σ/√N; 5 of those bound it.
+    assert np.all(np.abs(samples.mean(axis=0)) < 5 * expected / math.sqrt(n))
+    # Independent channels and axes: a sample correlation of independent series has standard
+    # error ≈ 1/√N; 5 of those bound each of the 45 pairs (none shares draws with another).
+    corr = np.corrcoef(samples, rowvar=False)
+    off = corr[~np.eye(10, dtype=bool)]
+    assert np.abs(off).max() < 5 / math.sqrt(n)
