@@ -222,6 +222,29 @@ def test_paper_c_terms_against_derived() -> None:
     np.testing.assert_allclose((g0.T @ g0)[1, 2], -s32 * p.l, atol=1e-15)  # opposite sign
 
 
+def test_paper_c_is_the_printed_matrix() -> None:
+    """C(q̇) under eq. (7), transcribed here entry by entry from the paper (δ1 = 45°, δ2 = 30°)."""
+    p = PLAUSIBLE
+    m, jw, r, arm = p.m, p.Jw, p.r, p.l
+    s32 = math.sqrt(3) - math.sqrt(2)
+    rng = np.random.default_rng(7)
+    for th, thd in rng.uniform([-math.pi, -2.0], [math.pi, 2.0], size=(20, 2)):
+        k = jw * thd / (2 * r**2)
+        printed = np.array(
+            [
+                [1.5 - k * math.sin(2 * th), thd * (m + 4 * jw / r**2), 0.0],
+                [thd * (m + 4 * jw / r**2), 2.5 + k * math.sin(2 * th), s32 * arm],
+                [
+                    jw * thd / r**2 * s32 * arm * math.cos(th),
+                    s32 * arm * (jw * thd / r**2 * math.sin(th) + 1.0),
+                    4 * arm**2,
+                ],
+            ]
+        )
+        np.testing.assert_allclose(PaperModel(p).C([0.3, -0.2, th], [0.1, 0.4, thd]), printed,
+                                   rtol=1e-14, atol=1e-14)  # fmt: skip
+
+
 def _worst_skew(model: PaperModel, theta_dot: float) -> float:
     """max over θ and unit s of sᵀ(Ḋ − 2C)s = −2 sᵀCs (the paper's D is constant)."""
     worst = -math.inf

@@ -163,7 +163,11 @@ CASES = [
             "scenarios.A.spac.saturation_fraction_after_settle": 0.8,
         },
         "partly",
-        ["SPAC never stays within 5 cm, TSMC does from 2 s", "clipped in 80 % of the wheel-steps", "2× smaller"],
+        [
+            "SPAC never stays within 5 cm, TSMC does from 2 s",
+            "clipped in 80 % of the wheel-steps",
+            "2× smaller",
+        ],
         ["TSMC's RMSE"],
     ),
     (

@@ -47,12 +47,12 @@ def steady_max_error(run) -> float:
 
 BOUNDS = [
     # scenario, controller, bound [m], kind (measured at commit time in the comment)
-    ("paper_a_exact", "ctc", 0.005, "theory: e → 0"),  # 1.5 mm
-    ("paper_a_exact", "tsmc", 0.005, "theory: e → 0"),  # 0.1 mm
-    ("paper_a_exact", "spac", 0.15, "REGRESSION"),  # 79 mm (motors saturated 85 % of the time)
+    ("paper_a_exact", "ctc", 0.005, "theory: e → 0"),  # 1.46 mm
+    ("paper_a_exact", "tsmc", 0.005, "theory: e → 0"),  # 0.09 mm
+    ("paper_a_exact", "spac", 0.15, "REGRESSION"),  # 69 mm (motors saturated 84 % of the time)
     ("paper_a_exact", "rbf_smc", 0.07, "REGRESSION"),  # 35 mm
     ("paper_b_uncertain", "ctc", 0.10, "REGRESSION"),  # 46 mm (model error, no adaptation)
-    ("paper_b_uncertain", "spac", 0.15, "REGRESSION"),  # 72 mm
+    ("paper_b_uncertain", "spac", 0.15, "REGRESSION"),  # 67 mm
     ("paper_b_uncertain", "rbf_smc", 0.10, "REGRESSION"),  # 52 mm
 ]
 
@@ -72,10 +72,12 @@ def test_tsmc_loses_the_path_under_1p5f(scenario_runs):
 def test_spac_sliding_bound_of_the_proof(scenario_runs, scenario):
     """Eq. (31) claims ‖s‖ ≤ √(n/(2K_min)) = 0.122 ultimately. In the physics it does not hold.
 
-    What holds instead, asserted here: the proof assumes T is applied; with Table I motors the
-    SPAC voltage request is clipped most of the time (≥ 50 % of wheel-steps after 10 s), φ̂ only
-    grows (eq. 21 has no leakage), and ‖s‖ stays bounded, but an order of magnitude above the
-    bound (REGRESSION bound 8 on max ‖s‖; measured 3.6 and 3.2). See README, "Findings".
+    What holds instead, asserted here: ‖s‖ stays bounded, but an order of magnitude above the
+    bound (REGRESSION bound 8 on max ‖s‖; measured 3.1 and 3.0), φ̂ only grows (eq. 21 has no
+    leakage), and the proof's premise that T is applied fails: the SPAC voltage request is
+    clipped in most wheel-steps (≥ 50 % after 10 s). Saturation is not the root cause, though:
+    :func:`test_spac_sliding_variable_carries_the_plant_force` shows the bound failing without
+    it. See README, "Findings".
     """
     run = scenario_runs[scenario]["spac"]
     w = run.t >= STEADY
@@ -84,6 +86,58 @@ def test_spac_sliding_bound_of_the_proof(scenario_runs, scenario):
     assert bound == pytest.approx(math.sqrt(3 / 200))
     assert np.mean(s_norm <= bound) < 0.05  # the proof's bound is violated almost always
     assert s_norm.max() < 8.0  # but s is bounded
-    assert run.diagnostics["saturated"][w].mean() > 0.5  # because the motors saturate
+    assert run.diagnostics["saturated"][w].mean() > 0.5  # the commanded T is not applied
     phi = run.diagnostics["phi_hat"]
     assert np.all(np.diff(phi) >= 0.0)  # eq. (21): φ̂ never decreases
+
+
+SLOW_CIRCLE = """
+name = "slow"
+[reference]
+kind = "circle"
+radius = 1.0
+rate = 0.2
+[initial]
+q = [1.0, 0.0, 0.0]
+[timing]
+duration = 10.0
+[[controllers]]
+type = "spac"
+"""
+
+
+def test_spac_sliding_variable_carries_the_plant_force(tmp_path):
+    """Why eq. (31)'s bound fails even with no saturation: SPAC as printed has no model term.
+
+    On a slow circle (0.2 rad/s, on the reference from the start) no voltage is clipped, so the
+    commanded T is applied. The plant needs the generalized force F = D q̈_d + C q̇_d (≈ 60 N:
+    mostly axle friction (Fv/r²) gᵀg q̇_d). Eq. (20) can produce it only as
+    (K + ½ φ̂ ‖h_i‖²) s_i + (ε_N + b_d) sgn(s_i), so quasi-statically
+    s_i ≈ F_i / (K + ½ φ̂ ‖h_i‖²): ‖s‖ stays above √(n/(2K)) = 0.122 for as long as φ̂‖h‖² has not
+    grown to ≈ 2‖F‖/0.122, and φ̂ grows slowly (‖h‖² is small along this reference). Tolerance:
+    10 % on 90 % of the steps after 5 s covers what the prediction leaves out — the sgn term
+    (0.7 N against ≈ 60 N), the derived model's error against MuJoCo (q̈ NRMSE ≈ 6 %) and the
+    roller-row ripple (±5 % in the contact lever arm).
+    """
+    from omni_mj import dynamics
+    from omni_mj.params import Params
+
+    path = tmp_path / "slow.toml"
+    path.write_text(SLOW_CIRCLE, encoding="utf-8")
+    cfg = config.load(path)
+    result, _ = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False)
+    run = result.runs[0]
+    assert run.status == "completed", run.reason
+    w = run.t >= 5.0
+    assert not run.diagnostics["saturated"][w].any()  # T is applied: the proof's premise holds
+    nominal = dynamics.make_nominal("derived", Params.from_model(result.model))
+    force = np.array(
+        [nominal.D(q) @ a + nominal.C(q, v) @ v
+         for q, v, a in zip(run.q_ref, run.qdot_ref, run.qddot_ref, strict=True)]
+    )  # fmt: skip
+    gain = 100.0 + 0.5 * run.diagnostics["phi_hat"][:, None] * run.diagnostics["h_norm2"]
+    predicted = np.linalg.norm(force[w] / gain[w], axis=1)
+    s_norm = np.linalg.norm(run.diagnostics["s"][w], axis=1)
+    assert np.mean(np.abs(s_norm / predicted - 1.0) < 0.10) > 0.9
+    bound = sliding_bound((100.0, 100.0, 100.0))
+    assert np.mean(s_norm <= bound) < 0.5  # the bound of eq. (31) fails, unsaturated
