@@ -10,6 +10,8 @@ import pytest
 
 from omni_mj import config, plant
 from omni_mj.config import DisturbanceConfig, ForceConfig
+from omni_mj.controllers.ctc import CTCGains
+from omni_mj.dynamics import DerivedModel
 from omni_mj.params import Params
 from omni_mj.runner import run_experiment
 from omni_mj.task import TrackingTask, force_at, make_environment
@@ -52,13 +54,18 @@ def test_control_period_must_be_a_multiple_of_the_step():
 def test_force_profiles():
     step = ForceConfig("step", (1.0, 2.0, 3.0), start=1.0)
     imp = ForceConfig("impulse", (5.0, 0.0, 0.0), start=1.0, width=0.1)
-    sine = ForceConfig("sinusoid", (2.0, 0.0, 0.0), start=0.5, frequency=2.0)
+    sine = ForceConfig("sinusoid", (2.0, -1.0, 0.5), start=0.3, frequency=2.0)
     const = ForceConfig("constant", (0.0, 1.0, 0.0))
     np.testing.assert_array_equal(force_at(step, 0.99), 0.0)
     np.testing.assert_array_equal(force_at(step, 1.0), [1, 2, 3])
     np.testing.assert_array_equal(force_at(imp, 1.05), [5, 0, 0])
     np.testing.assert_array_equal(force_at(imp, 1.1), 0.0)
-    assert force_at(sine, 0.5 + 0.125)[0] == pytest.approx(2.0)  # quarter period of 2 Hz
+    # value·sin(2πf(t − start)) from start on; exact up to rounding of the phase (1e-12).
+    np.testing.assert_array_equal(force_at(sine, 0.3 - 1e-9), 0.0)  # off before start
+    np.testing.assert_allclose(force_at(sine, 0.3), 0.0, rtol=0, atol=1e-12)  # phase 0 at start
+    quarter, three_quarters = 0.3 + 1 / (4 * 2.0), 0.3 + 3 / (4 * 2.0)
+    np.testing.assert_allclose(force_at(sine, quarter), [2.0, -1.0, 0.5], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(force_at(sine, three_quarters), [-2, 1, -0.5], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(force_at(const, 0.0), [0, 1, 0])
 
 
@@ -108,8 +115,27 @@ def test_supply_voltage_drop_clips_the_motors(tmp_path):
 
 
 def test_external_force_pushes_the_robot(tmp_path):
+    """CTC with an exact model under a constant body force F.
+
+    Plant D q̈ + C q̇ = T + F, law T = D(q̈_d + K_d ė + K_p e) + C q̇ ⇒ ë + K_d ė + K_p e = −D⁻¹F:
+    the error settles at Δe = −D⁻¹F / K_p (per axis, K_p = 100/s²). Compared as pushed minus free
+    so the start-up transient common to both runs cancels. The force's transient has decayed:
+    the critically damped step response leaves (1 + ω_n t) e^{−ω_n t} = 9 e^{−8} ≈ 0.3 % at
+    t = 0.8 s (ω_n = 10 rad/s). Tolerance 10 %: the nominal D is the rigid-body one with no slip;
+    the rollers' contacts (finite stiffness, micro-slip, ripple) are not in it.
+    """
     free = run_experiment(short(tmp_path)).runs[0]
     pushed = run_experiment(
         short(tmp_path, '[[disturbances.forces]]\nkind = "constant"\nvalue = [0.0, 40.0, 0.0]\n')
     ).runs[0]
-    assert pushed.e[-1, 1] < free.e[-1, 1] - 1e-3  # pushed towards +Y: e_y = y_d − y < 0
+    params = Params.from_model(plant.load_model())  # the plant the runs simulate
+    D = DerivedModel(params).D(pushed.q[-1])
+    predicted = -np.linalg.solve(D, [0.0, 40.0, 0.0]) / np.array(CTCGains().Kp)
+    late = pushed.t >= 0.8
+    de = pushed.e[late] - free.e[late]
+    assert de[:, 1].mean() == pytest.approx(predicted[1], rel=0.10)  # pushed +Y ⇒ e_y < 0
+    # Steady: over the last 0.2 s e_y moves by less than the 10 % tolerance.
+    assert np.ptp(de[:, 1]) < 0.10 * abs(predicted[1])
+    # No push along x: D_xy ≈ 1e-3 kg against D_xx ≈ 25 kg, so (D⁻¹F)_x ≈ 0; what remains is
+    # contact ripple.
+    assert np.abs(de[:, 0]).max() < 0.10 * abs(predicted[1])

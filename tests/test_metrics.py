@@ -2,37 +2,63 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from omni_mj.controllers.spac import SPACGains
 from omni_mj.metrics import compute_metrics, convergence_time, sliding_bound
 from omni_mj.results import RunResult
 
+RA = 0.5  # armature resistance [Ω] of the synthetic motors (a round number: I = 2 V exactly)
+KT_N = 0.5698  # Kt·n [N m/A] (Table I: 0.0259 × 22): torque ≠ current, so the two can't mix
+VS = 24.0  # battery voltage [V]
+
 
 def synthetic(n: int = 1000, dt: float = 0.01) -> RunResult:
+    """10 s at 100 Hz; settling at t = 5 s splits it into two halves of 500 steps.
+
+    e_x = −0.1 e^{-t}; e_θ = 0.02 sin(2π t) (10 whole periods, 5 after settling); wheel 1 a ±1 V
+    square wave, wheel 2 at +24 V for t ∈ [7, 7.5) and −24 V for [7.5, 8) (the battery limit);
+    motors at stall (I = V/Ra, τ = Kt n I); T = [t, ±0.5 square wave, 3]; ‖s‖ = 1 before
+    settling, 0.3 for t ∈ [5, 8) and 1 for t ∈ [8, 10).
+    """
     t = np.arange(n) * dt
     q_ref = np.zeros((n, 3))
+    q_ref[:, 2] = 0.02 * np.sin(2 * np.pi * t)
     q = np.zeros((n, 3))
     q[:, 0] = 0.1 * np.exp(-t)  # e_x = -0.1 e^{-t}
     volts = np.zeros((n, 4))
     volts[:, 0] = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)  # ±1 V square wave
-    current = np.full((n, 4), 2.0)
-    sat = np.zeros((n, 4), dtype=bool)
+    volts[700:750, 1] = VS
+    volts[750:800, 1] = -VS
+    current = volts / RA
+    sat = np.zeros((n, 4), dtype=bool)  # the controller's own flags (used when Vs is unknown)
     sat[: n // 4, :] = True
+    T = np.column_stack([t, np.where(np.arange(n) % 2 == 0, 0.5, -0.5), np.full(n, 3.0)])
+    s = np.tile([0.6, 0.8, 0.0], (n, 1))  # ‖s‖ = 1
+    s[500:800] = [0.18, 0.24, 0.0]  # ‖s‖ = 0.3
     z3, z4 = np.zeros((n, 3)), np.zeros((n, 4))
     return RunResult(
         controller="x", t=t, q=q, qdot=z3, q_ref=q_ref, qdot_ref=z3, qddot_ref=z3,
-        wheel_speed=z4, voltage=volts, torque=z4, current=current, slip=z4 + 0.01,
+        wheel_speed=z4, voltage=volts, torque=KT_N * current, current=current, slip=z4 + 0.01,
         qpos=np.zeros((1, 7)), qpos_t=np.zeros(1),
-        diagnostics={"s": np.tile([0.3, 0.4, 0.0], (n, 1)), "saturated": sat,
-                     "phi_hat": np.linspace(0, 5, n)},
-        compute_us=np.ones(n), control_period=dt,
+        diagnostics={"s": s, "T": T, "saturated": sat, "phi_hat": np.linspace(0, 5, n)},
+        compute_us=np.ones(n), control_period=dt, supply_voltage=np.full(n, VS),
     )  # fmt: skip
 
 
 def test_metrics_by_hand():
+    """Every number below follows from the synthetic signals by hand.
+
+    Tolerances: rel=1e-12 where the metric is a finite sum of exactly known samples (only
+    floating-point rounding, ~1e-16 per term over ≤ 4000 terms, separates it from the hand value);
+    the integrals IAE/ISE/ITAE are compared with their continuous values with the rectangle rule's
+    O(dt) error (dt = 0.01 s ⇒ ~1 %).
+    """
     run = synthetic()
-    m = compute_metrics(run, settle_time=5.0, slip_threshold=0.005)
+    m = compute_metrics(run, settle_time=5.0, slip_threshold=0.005, gains=SPACGains(K=(6, 8, 10)))
     pos = 0.1 * np.exp(-run.t)
     assert m["position_rmse"] == pytest.approx(np.sqrt(np.mean(pos**2)), rel=1e-12)
     assert m["position_max_error_after_settle"] == pytest.approx(0.1 * np.exp(-5.0), rel=1e-12)
@@ -40,16 +66,41 @@ def test_metrics_by_hand():
     assert m["iae"] == pytest.approx(0.1, rel=0.01)
     assert m["ise"] == pytest.approx(0.005, rel=0.02)  # ∫0.01 e^{-2t} = 0.005; rectangle rule +1 %
     assert m["itae"] == pytest.approx(0.1, rel=0.02)  # ∫0.1 t e^{-t} dt = 0.1 (1 − 11e^{-10})
-    # Square wave ±1 V on one wheel: |ΔV| = 2 per step, 100 steps per second after settling.
-    assert m["chattering_v_per_s"] == pytest.approx(2.0 * 499 / 5.0, rel=1e-12)
-    assert m["control_effort_v2s"] == pytest.approx(1.0 * 10.0, rel=1e-12)  # ∫1 V² over 10 s
-    assert m["electrical_energy_j"] == pytest.approx(0.0, abs=1e-9)  # ±1 V · 2 A cancels
-    assert m["saturation_fraction"] == pytest.approx(0.25)
-    assert m["saturation_fraction_after_settle"] == 0.0
+    # Heading: mean of sin² over whole periods of N > 2 equally spaced samples is exactly 1/2,
+    # so the RMS of 0.02 sin(2πt) is 0.02/√2, over the whole run and after settling; its peak
+    # |e_θ| = 0.02 is sampled at t = 5.25 s (sin(2π·5.25) = 1 up to rounding).
+    assert m["heading_rmse"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-12)
+    assert m["heading_rmse_after_settle"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-12)
+    assert m["heading_max_error_after_settle"] == pytest.approx(0.02, rel=1e-12)
+    # Voltage total variation after settling (span 5 s): the square wave's 499 jumps of 2 V,
+    # plus wheel 2's 0 → 24 → −24 → 0 (24 + 48 + 24 = 96 V).
+    assert m["chattering_v_per_s"] == pytest.approx((2.0 * 499 + 96.0) / 5.0, rel=1e-12)
+    # T's total variation per axis after settling: the ramp t rises 4.99 over 499 steps, the
+    # ±0.5 square wave jumps 1 per step, the constant never moves.
+    assert m["chattering_T_per_s"] == pytest.approx([4.99 / 5.0, 499 / 5.0, 0.0], rel=1e-12)
+    # ∫V² dt: 1 V² for 10 s on wheel 1, 24² V² for 1 s on wheel 2.
+    assert m["control_effort_v2s"] == pytest.approx(10.0 + 576.0, rel=1e-12)
+    # Electrical energy Σ V I dt with I = V/Ra: the effort above divided by Ra = 0.5 Ω.
+    assert m["electrical_energy_j"] == pytest.approx((10.0 + 576.0) / RA, rel=1e-12)
+    # Saturation from the battery voltage: wheel 2 sits at ±Vs for 100 of the 4000 wheel-steps,
+    # all of them after settling (100 of 2000); the ±1 V wave is far from the limit.
+    assert m["saturation_fraction"] == pytest.approx(100 / 4000, rel=1e-12)
+    assert m["saturation_fraction_after_settle"] == pytest.approx(100 / 2000, rel=1e-12)
+    # Without the battery voltage the controller's own flags count: the first quarter, all wheels.
+    flags = compute_metrics(
+        dataclasses.replace(run, supply_voltage=None), settle_time=5.0, slip_threshold=0.005
+    )
+    assert flags["saturation_fraction"] == pytest.approx(0.25, rel=1e-12)
+    assert flags["saturation_fraction_after_settle"] == 0.0
     assert m["slip_fraction_per_wheel"] == [1.0] * 4
-    assert m["slip_rms_per_wheel"] == pytest.approx([0.01] * 4)
-    assert m["s_norm_max_after_settle"] == pytest.approx(0.5)
-    assert m["phi_hat_final"] == pytest.approx(5.0)
+    assert m["slip_rms_per_wheel"] == pytest.approx([0.01] * 4, rel=1e-12)
+    # Sliding surface: bound √(3/(2·6)) = 0.5 (K_min = 6); after settling ‖s‖ = 0.3 (inside) for
+    # 300 of 500 steps and 1 (outside) for 200; over the whole run only 300 of 1000 are inside.
+    assert m["s_norm_bound"] == pytest.approx(0.5, rel=1e-12)
+    assert m["s_bound_fraction_after_settle"] == pytest.approx(0.6, rel=1e-12)
+    assert m["s_norm_max_after_settle"] == pytest.approx(1.0, rel=1e-12)
+    assert m["s_norm_rms_after_settle"] == pytest.approx(np.sqrt(0.6 * 0.09 + 0.4), rel=1e-12)
+    assert m["phi_hat_final"] == pytest.approx(5.0, rel=1e-12)
     assert m["convergence_time"] == pytest.approx(0.70, abs=0.011)  # 0.1 e^{-t} < 0.05 ⇔ t > ln 2
 
 

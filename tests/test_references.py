@@ -46,17 +46,72 @@ def test_circle_values():
     np.testing.assert_allclose(qdd, [-0.25, 0.0, 0.0])
 
 
+def test_position_and_heading_offsets():
+    """q_d = c + R [cos(ωt + φ0), sin(ωt + φ0)] (the config's circle starts at φ0 = 0), the
+    figure-8 passes through its centre at t = 0, θ_d = heading + spin_rate·t in spin mode and
+    θ_d = heading in fixed mode. Exact closed forms: only rounding (1e-12) separates them."""
+    c, R, w = np.array([0.2, -0.1]), 0.7, -0.3
+    circ = config.ReferenceConfig(kind="circle", radius=R, rate=w, center=tuple(c)).build()
+    np.testing.assert_allclose(
+        circ(0.0)[0], [*(c + R * np.array([1.0, 0.0])), 0.0], rtol=0, atol=1e-12
+    )
+    t = 2.0
+    np.testing.assert_allclose(
+        circ(t)[0][:2], c + R * np.array([np.cos(w * t), np.sin(w * t)]), rtol=0, atol=1e-12
+    )
+    fig8 = config.ReferenceConfig(
+        kind="figure8", size=1.0, rate=0.3, center=(-0.4, 0.6), heading_mode="spin",
+        spin_rate=0.2, heading=0.3,
+    ).build()  # fmt: skip
+    q0, qd0, _ = fig8(0.0)
+    np.testing.assert_allclose(q0, [-0.4, 0.6, 0.3], rtol=0, atol=1e-12)
+    assert qd0[2] == pytest.approx(0.2, abs=1e-12)
+    assert fig8(5.0)[0][2] == pytest.approx(0.3 + 0.2 * 5.0, abs=1e-12)
+    fixed = config.ReferenceConfig(kind="line", heading=-0.7).build()
+    assert fixed(3.0)[0][2] == pytest.approx(-0.7, abs=1e-12)
+
+
 def test_feasibility_of_the_paper_circle_by_hand():
-    """0.5 m/s with a fixed heading: every wheel's rim speed peaks at 0.5 m/s ⇒ 5 rad/s."""
+    """R = 1 m, ω = 0.5 rad/s, fixed heading θ = 0, over one period (4π s).
+
+    Along the reference θ̇ = 0, so C = (Fv/r²) gᵀg and D = M + (Jw/r²) gᵀg; with
+    τ = B⁺T = r g (gᵀg)⁻¹ T and q̈_θ = 0 this is exactly
+    τ = m r H a_d + Fv φ̇ + Jw φ̈, with H = g (gᵀg)⁻¹ and φ̇ = g q̇_d / r,
+    so the traction f = (τ − Jw φ̈ − Fv φ̇)/r = m H a_d and V = (Ra/(Kt n)) τ + Kb n φ̇. With
+    v_d = Rω[−sin ωt, cos ωt], a_d = −Rω²[cos ωt, sin ωt], every wheel's V and f are sinusoids
+    whose amplitudes follow from H by hand.
+
+    Tolerance rel=1e-5: the sampled peak of a sinusoid (dt = 0.01 s) lies within
+    1 − cos(ω dt/2) ≈ (ω dt)²/8 = 3e-6 of the true peak, and the Jw φ̈ term left out of V is
+    Jw/(m r²) ≈ 3.5e-7 of the m r a term (the finite-difference φ̈ cancels it from f to the same
+    order); 1e-5 covers both, while the m·a term moves the voltage peak by 0.6 % (600×).
+    """
     params = Params.table1()
-    ref = config.ReferenceConfig(kind="circle", radius=1.0, rate=0.5).build()
+    R, w = 1.0, 0.5
+    ref = config.ReferenceConfig(kind="circle", radius=R, rate=w).build()
     feas = check_reference(ref, params, duration=4 * np.pi, friction=1.0, dt=0.01)
-    assert feas.peak_wheel_speed == pytest.approx(5.0, rel=1e-3)
+    # Every wheel's rim speed is |g_k q̇_d| = Rω |cos(ωt − α_k)| ⇒ peak Rω/r = 5 rad/s.
+    assert feas.peak_wheel_speed == pytest.approx(R * w / params.r, rel=1e-5)
     assert feas.wheel_speed_limit == pytest.approx(9.36, abs=0.01)
-    assert np.isclose(feas.traction_limit, static_wheel_loads(params)).any()
-    # With Table I's negligible inertias, V ≈ (Ra/(Kt n)) Fv φ̇ + Kb n φ̇ at 5 rad/s:
-    v = (0.611 / (0.0259 * 22)) * 1.86 * 5.0 + 0.0259 * 22 * 5.0
-    assert feas.peak_voltage == pytest.approx(v, rel=0.05)
+    a = params.alpha
+    g = np.column_stack([-np.sin(a), np.cos(a), np.full(4, params.l)])  # g(θ = 0), eq. (2)
+    H = g @ np.linalg.inv(g.T @ g)
+    # Coefficients of cos ωt and sin ωt in φ̇ = g v_d / r and in H a_d.
+    phid_cs = np.column_stack([g[:, 1], -g[:, 0]]) * R * w / params.r
+    acc_cs = -H[:, :2] * R * w**2
+    kv = params.Ra / (params.Kt * params.n)
+    volts = (kv * params.Fv + params.Kb * params.n) * phid_cs + kv * params.m * params.r * acc_cs
+    assert feas.peak_voltage == pytest.approx(np.linalg.norm(volts, axis=1).max(), rel=1e-5)
+    # Traction peaks m Rω² ‖H_k,xy‖ against μ N_k: the wheel closest to slipping is the one
+    # with the largest ratio (wheels 1 and 4, mirror images about the x axis), not the smallest.
+    traction = params.m * np.linalg.norm(acc_cs, axis=1)
+    grip = 1.0 * static_wheel_loads(params)
+    ratio = traction / grip
+    worst = int(np.argmax(ratio))
+    assert worst in (0, 3) and ratio[0] == pytest.approx(ratio[3], rel=1e-12)
+    assert ratio[worst] > ratio.min() * 1.005  # the pairs differ: argmin would pick wheel 2/3
+    assert feas.traction_limit == pytest.approx(grip[worst], rel=1e-12)  # loads: exact algebra
+    assert feas.peak_traction == pytest.approx(traction[worst], rel=1e-5)
     assert feas.feasible
 
 
