@@ -298,6 +298,12 @@ def _claim_bound(
             )
         if reasons:
             why += " The proof assumes " + "; and ".join(reasons) + "."
+        why += (
+            " Neither is the root cause: eq. (20) has no model term, so the force the plant needs"
+            " can only come as (K + ½φ̂‖h‖²)s, and on a slow circle with no voltage clipped ‖s‖"
+            " follows ‖F‖/(K + ½φ̂‖h‖²) within 10 %, above the bound while φ̂ is still small"
+            " (tests/test_tracking_bounds.py::test_spac_sliding_variable_carries_the_plant_force)."
+        )
     return {
         "claim": f"§III.C, eq. (31): ultimately ‖s‖ ≤ √(n/(2K)) = {bound:.3f} (and e → 0)",
         "metric": f"fraction of control steps with ‖s‖ within the bound {_after(A)}; max ‖s‖",
