@@ -352,3 +352,21 @@ def test_compare_skips_keys_new_since_the_commit():
 def test_fast_needs_check(capsys):
     assert cli.main(["reproduce", "--fast"]) == 2
     assert "--fast goes with --check" in capsys.readouterr().err
+
+
+def test_cost_claim_uses_the_separate_timing():
+    """The real-time claim is judged on omni_mj.cost's timing, not on the in-loop medians."""
+    numbers = _all_confirmed()  # in-loop: RBF-SMC 5× SPAC
+    numbers["cost"] = {"spac": {"median_us": 10.0}, "rbf_smc": {"median_us": 12.0}}
+    row = verdicts(numbers)[4]
+    assert row["verdict"] == "partly" and "only 1.2× as much" in row["why"]
+    assert "timed apart from the simulation" in row["metric"]
+
+
+def test_controller_costs_time_every_variant():
+    from omni_mj.cost import controller_costs
+
+    costs = controller_costs(reproduce.COST_VARIANTS, steps=50, repeats=2)
+    assert sorted(costs) == ["rbf_smc", "spac"]
+    for c in costs.values():
+        assert 0 < c["median_us"] <= c["p90_us"] < 1e5  # µs: finite, ordered

@@ -313,9 +313,15 @@ def _claim_bound(
     }
 
 
-def _claim_cost(A: dict[str, Any]) -> dict[str, str]:
-    cost = A.get("_cost_us", {})
-    spac, rbf = _num(cost.get("spac")), _num(cost.get("rbf_smc"))
+def _claim_cost(A: dict[str, Any], timed: dict[str, Any] | None = None) -> dict[str, str]:
+    if timed:  # timed apart from the simulation (omni_mj.cost): what the claim is about
+        spac = _num(_get(timed, "spac", "median_us"))
+        rbf = _num(_get(timed, "rbf_smc", "median_us"))
+        how = "timed apart from the simulation, best of interleaved rounds"
+    else:  # older numbers: the medians inside the closed-loop runs
+        cost = A.get("_cost_us", {})
+        spac, rbf = _num(cost.get("spac")), _num(cost.get("rbf_smc"))
+        how = "inside the scenario-A runs"
     ratio = rbf / spac if spac > 0 else math.nan
     if math.isnan(ratio):
         verdict = NOT_MEASURED
@@ -345,7 +351,7 @@ def _claim_cost(A: dict[str, Any]) -> dict[str, str]:
         why += "."
     return {
         "claim": "§III.B: single-parameter adaptation is cheap enough for real time; full RBF weights are not",
-        "metric": "median controller compute time per step (this machine), ratio RBF-SMC / SPAC",
+        "metric": f"median controller compute time per step ({how}; this machine), ratio RBF-SMC / SPAC",
         "measured": f"SPAC {_fmt(spac, 'µs')}; RBF-SMC {_fmt(rbf, 'µs')}; ratio {_fmt(ratio)}",
         "verdict": verdict,
         "why": why,
@@ -435,7 +441,7 @@ def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
         _claim_chattering(A),
         _claim_uncertain(B),
         _claim_bound(A, B, validation),
-        _claim_cost(A),
+        _claim_cost(A, numbers.get("cost")),
     ]
     if validation.get("models"):
         rows.append(_claim_model(validation["models"]))

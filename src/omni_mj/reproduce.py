@@ -106,6 +106,17 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
     return numbers
 
 
+COST_VARIANTS = (("spac", "spac", {}), ("rbf_smc", "rbf_smc", {}))
+"""Timed for the real-time claim (§III.B): SPAC against the full-weight RBF-NN SMC."""
+
+
+def run_cost() -> dict[str, dict[str, float]]:
+    """Compute cost of SPAC and RBF-SMC per step, timed apart from the simulation [µs]."""
+    from omni_mj.cost import controller_costs
+
+    return controller_costs(COST_VARIANTS, steps=5000, repeats=5)
+
+
 def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
     """SPAC's φ̂ over a long noisy run, with and without leakage (eq. 21 has none)."""
     cfg = config.load(EXPERIMENTS_DIR / "paper_a_exact.toml")
@@ -213,6 +224,7 @@ def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
         "scenarios": run_scenarios(out),
         "drift": run_drift(out),
         "validation": run_validation(out),
+        "cost": run_cost(),
     }
     numbers["claims"] = claims.verdicts(numbers)
     storage.write_json(out / "claims.json", numbers)
@@ -234,6 +246,7 @@ def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
         if not fast:
             new["drift"] = run_drift(Path(tmp))
             new["validation"] = run_validation(Path(tmp))
+            new["cost"] = run_cost()
     if fast:  # only what was recomputed: scenario A's SPAC and TSMC
         committed = {
             "scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}
