@@ -22,7 +22,7 @@ from omni_mj.cost import controller_costs
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dt", type=float, default=1e-3)
     ap.add_argument("--nominal", choices=["derived", "paper"], default="derived")
     args = ap.parse_args()
