@@ -57,7 +57,7 @@ def _all_confirmed():
                            s_bound_fraction_after_settle=1.0, s_norm_max_after_settle=0.1),
                 "tsmc": _m(convergence_time=2.0, position_rmse_after_settle=0.02,
                            chattering_v_per_s=5.0, chattering_T_per_s=[5.0, 6.0, 7.0]),
-                "_cost_us": {"spac": 10.0, "rbf_smc": 50.0},
+                "_cost_us": {"spac": 10.0, "rbf_smc": 5000.0},
                 "_setup": setup,
             },
             "B": {
@@ -96,7 +96,7 @@ def test_verdict_rules_follow_the_numbers():
     assert "5× less in x and 3× less in y" in why[1] and "voltages vary 5× less" in why[1]
     assert "loses it too (max 1 m)" in why[2]
     assert "stays within the bound 100 % (A) and 100 % (B)" in why[3]
-    assert "5× as much as SPAC" in why[4] and "at most 5 % of the 1 ms" in why[4]
+    assert "500× as much as SPAC" in why[4] and "RBF-SMC exceeds the 1 ms" in why[4]
     assert "stays ≤ 0" in why[5] and "within 0.2" in why[5]
     assert "grows only 0.5 %" in why[6] and "levels off" in why[6]
     # Without T's total variation the chattering claim is not judged (older claims.json).
@@ -255,6 +255,34 @@ CASES = [
         [],
     ),
     (4, {"scenarios.A._cost_us.rbf_smc": 15.0}, "partly", ["only 1.5× as much"], []),
+    (
+        4,
+        {"scenarios.A._cost_us.rbf_smc": 50.0},
+        "partly",  # 5× the cost, but both fit in the period: real time does not separate them
+        ["costs 5× as much", "at most 5 % of the 1 ms", "does not separate them"],
+        ["only"],
+    ),
+    (
+        2,
+        {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.3},
+        "confirmed",
+        ["does not lose it but does not track within 0.1 m either (max 0.3 m)"],
+        ["loses it too"],
+    ),
+    (
+        5,
+        {"validation.models.derived/mjcf.skew.max_positive": 0.2},
+        "confirmed",
+        ["violates the inequality (max +0.2"],
+        ["too"],
+    ),
+    (
+        6,
+        {"drift.spac_leak.growth_last_half": -5.0, "drift.spac_leak.phi_hat_final": 5.0},
+        "confirmed",
+        ["φ̂ decreases (-50 %"],
+        ["levels off"],
+    ),
     (4, {"scenarios.A._cost_us.rbf_smc": 8.0}, "refuted", ["no more than SPAC (0.8×"], ["only"]),
     (
         4,

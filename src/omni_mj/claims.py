@@ -62,7 +62,9 @@ def _pct(x: Any) -> str:
     v = _num(x)
     if math.isnan(v):
         return "—"
-    return f"{100 * v:.2g} %" if 0 < abs(v) < 0.01 else f"{100 * v:.0f} %"
+    if 0 < abs(v) < 0.01 or 0.99 < abs(v) < 1:  # not "0 %" or "100 %" unless exact
+        return f"{100 * v:.3g} %" if abs(v) > 0.5 else f"{100 * v:.2g} %"
+    return f"{100 * v:.0f} %"
 
 
 def _lt(a: float, b: float) -> bool:
@@ -243,8 +245,13 @@ def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
             )
             if _num(B["tsmc"]["saturation_fraction_after_settle"]) > 0:
                 why += f" while the motors saturate ({_clipped(B, 'tsmc')})"
-        elif not math.isnan(aw_b):
+        elif aw_b > LOST:
             why += f"; TSMC with anti-windup loses it too (max {_fmt(aw_b, 'm')})"
+        elif not math.isnan(aw_b):
+            why += (
+                f"; TSMC with anti-windup does not lose it but does not track within "
+                f"{TRACKS:g} m either (max {_fmt(aw_b, 'm')})"
+            )
     else:
         parts = []
         if not tsmc_b > LOST:
@@ -298,10 +305,16 @@ def _claim_bound(
             )
         if reasons:
             why += " The proof assumes " + "; and ".join(reasons) + "."
+        lead = {
+            0: " The",
+            1: " That is not the root cause. The",
+            2: " Neither is the root cause. The",
+        }
         why += (
-            " Neither is the root cause: eq. (20) has no model term, so the force the plant needs"
-            " can only come as (K + ½φ̂‖h‖²)s, and on a slow circle with no voltage clipped ‖s‖"
-            " follows ‖F‖/(K + ½φ̂‖h‖²) within 10 %, above the bound while φ̂ is still small"
+            f"{lead[len(reasons)]} cause that needs neither: eq. (20) has no model term, so the"
+            " force the plant needs can only come as (K + ½φ̂‖h‖²)s; on a slow circle with no"
+            " voltage clipped ‖s‖ follows ‖F‖/(K + ½φ̂‖h‖²) within 10 % on ≥ 90 % of the steps,"
+            " above the bound while φ̂ is still small"
             " (tests/test_tracking_bounds.py::test_spac_sliding_variable_carries_the_plant_force)."
         )
     return {
@@ -327,13 +340,18 @@ def _claim_cost(A: dict[str, Any], timed: dict[str, Any] | None = None) -> dict[
         verdict = NOT_MEASURED
         why = "The compute times of SPAC and RBF-SMC are not both in these numbers."
     else:
-        verdict = "confirmed" if ratio > 2 else ("partly" if ratio > 1 else "refuted")
-        why = {
-            "confirmed": f"The full-weight law costs {ratio:.3g}× as much as SPAC per step",
-            "partly": f"The full-weight law costs only {ratio:.3g}× as much as SPAC per step",
-            "refuted": f"The full-weight law costs no more than SPAC ({ratio:.3g}× SPAC's time)",
-        }[verdict]
         period = _num(_get(A, "_setup", "timing", "control_period")) * 1e6
+        # Real time is the claim: confirmed only if SPAC fits in the control period and the
+        # full-weight law does not; partly if the full-weight law merely costs more.
+        separates = not math.isnan(period) and spac < period <= rbf
+        verdict = "confirmed" if separates else ("partly" if ratio > 1 else "refuted")
+        why = (
+            f"The full-weight law costs {ratio:.3g}× as much as SPAC per step"
+            if ratio > 2
+            else f"The full-weight law costs only {ratio:.3g}× as much as SPAC per step"
+            if ratio > 1
+            else f"The full-weight law costs no more than SPAC ({ratio:.3g}× SPAC's time)"
+        )
         if not math.isnan(period):
             p = f"the {_fmt(period / 1000, 'ms')} control period"
             worst = max(spac, rbf)
@@ -380,7 +398,7 @@ def _claim_model(val: dict[str, Any]) -> dict[str, str]:
     why += f"; the consistently derived model predicts it with NRMSE {_fmt(dnrmse)} and " + (
         f"satisfies the inequality (max {_fmt(dskew)} 1/s)."
         if dskew <= 0
-        else f"violates the inequality too (max +{_fmt(dskew)} 1/s)."
+        else f"violates the inequality{' too' if skew > 0 else ''} (max +{_fmt(dskew)} 1/s)."
     )
     return {
         "claim": "§II/§III.C: the model (7) with the printed D and C, and sᵀ(Ḋ − 2C)s ≤ 0",
@@ -417,7 +435,9 @@ def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
     why += f"; position RMSE {_fmt(e0, 'm')}, against {_fmt(e1, 'm')} with σ-leakage. "
     smaller = _times(_num(s1["phi_hat_final"]), _num(s0["phi_hat_final"]), "larger", "smaller")
     lf = f"{_fmt(s1['phi_hat_at_60s'])} → {_fmt(s1['phi_hat_final'])}"
-    if r1 <= SETTLED:
+    if r1 < -SETTLED:
+        why += f"With σ-modification φ̂ decreases ({_pct(r1)} over {last}, {lf}) and ends {smaller}."
+    elif r1 <= SETTLED:
         why += (
             f"With σ-modification φ̂ levels off ({_pct(r1)} over {last}, {lf}) and ends {smaller}."
         )

@@ -162,7 +162,13 @@ def _testbed(numbers: dict[str, Any]) -> list[str]:
     )
     if tsmc_b > LOST and aw_b < TRACKS:
         item += (
-            f", it loses the path because the integral winds up while {_clipped(B, 'tsmc')}; "
+            ", it loses the path because the integral winds up"
+            + (
+                f" while {_clipped(B, 'tsmc')}"
+                if _num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+                else ""
+            )
+            + "; "
             f"with conditional integration it stays within {_fmt(aw_b, 'm')}."
         )
     else:

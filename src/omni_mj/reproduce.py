@@ -252,5 +252,5 @@ def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
             "scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}
         }
         new["scenarios"] = {k: {c: new["scenarios"][k][c] for c in v} for k, v in FAST.items()}
-    old = {k: committed[k] for k in new}
+    old = {k: committed[k] for k in new if k in committed}  # numbers added since: not compared
     return compare(storage.jsonable(old), storage.jsonable(new))
