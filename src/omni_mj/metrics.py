@@ -28,6 +28,18 @@ def _max(x: np.ndarray) -> float:
     return float(np.max(x)) if x.size else float("nan")
 
 
+def position_rmse(t: np.ndarray, e: np.ndarray, t_from: float = -np.inf) -> float:
+    """RMS of the position error ‖e_xy‖ [m] over the samples with ``t ≥ t_from`` (NaN if none).
+
+    Args:
+        t: Sample times [s], shape (N,).
+        e: Tracking errors ``q_d − q``, shape (N, 3).
+        t_from: Start of the window [s].
+    """
+    e = np.asarray(e)
+    return _rms(np.linalg.norm(e[np.asarray(t) >= t_from, :2], axis=1))
+
+
 CONVERGENCE_BAND = 0.05
 """‖e_xy‖ band [m] for the convergence time: 5 cm, half the wheel radius."""
 
@@ -95,8 +107,8 @@ def compute_metrics(
         "reason": run.reason,
         "t_end": float(run.t[-1] + dt) if run.n_steps else 0.0,
         "settle_time": settle_time,
-        "position_rmse": _rms(pos),
-        "position_rmse_after_settle": _rms(pos[after]),
+        "position_rmse": position_rmse(run.t, e),
+        "position_rmse_after_settle": position_rmse(run.t, e, settle_time),
         "heading_rmse": _rms(head),
         "heading_rmse_after_settle": _rms(head[after]),
         "position_max_error_after_settle": _max(pos[after]),

@@ -22,6 +22,7 @@ import numpy as np
 from omni_mj import config, pipeline, storage
 from omni_mj.cli import EXPERIMENTS_DIR
 from omni_mj.errors import ConfigError
+from omni_mj.metrics import position_rmse
 from omni_mj.params import Params
 
 REPORT_DIR = EXPERIMENTS_DIR.parent / "docs" / "reproduction"
@@ -66,12 +67,6 @@ def _with_variants(
     return dataclasses.replace(cfg, controllers=tuple(ctrls), record=False)
 
 
-def _rmse_from(t: np.ndarray, e: np.ndarray, t0: float) -> float:
-    """RMS of ‖e_xy‖ [m] for t ≥ t0: the steady state of the §IV.A claim (NaN if none)."""
-    pos = np.linalg.norm(np.asarray(e)[np.asarray(t) >= t0, :2], axis=1)
-    return float(np.sqrt(np.mean(pos**2))) if pos.size else math.nan
-
-
 def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
     """Run scenarios A and B (or the fast subset); figures go to ``out/figures_<scenario>``."""
     numbers: dict[str, Any] = {}
@@ -89,8 +84,8 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
                 shutil.rmtree(dest, ignore_errors=True)
                 shutil.copytree(folder / "figures", dest)
         numbers[key] = {label: {k: m.get(k) for k in KEYS} for label, m in metrics.items()}
-        for r in result.runs:  # type: ignore[union-attr]
-            numbers[key][r.controller]["position_rmse_last_half"] = _rmse_from(
+        for r in result.runs:  # type: ignore[union-attr]  # the steady state of §IV.A's claim
+            numbers[key][r.controller]["position_rmse_last_half"] = position_rmse(
                 r.t, r.e, cfg.timing.duration / 2
             )
         numbers[key]["_cost_us"] = {
