@@ -131,10 +131,8 @@ def test_spac_sliding_variable_carries_the_plant_force(tmp_path):
     w = run.t >= 5.0
     assert not run.diagnostics["saturated"][w].any()  # T is applied: the proof's premise holds
     nominal = dynamics.make_nominal("derived", Params.from_model(result.model))
-    force = np.array(
-        [nominal.D(q) @ a + nominal.C(q, v) @ v
-         for q, v, a in zip(run.q_ref, run.qdot_ref, run.qddot_ref, strict=True)]
-    )  # fmt: skip
+    ref = zip(run.q_ref, run.qdot_ref, run.qddot_ref, strict=True)
+    force = np.array([nominal.inverse(q, v, a) for q, v, a in ref])  # D q̈_d + C q̇_d
     gain = 100.0 + 0.5 * run.diagnostics["phi_hat"][:, None] * run.diagnostics["h_norm2"]
     predicted = np.linalg.norm(force[w] / gain[w], axis=1)
     s_norm = np.linalg.norm(run.diagnostics["s"][w], axis=1)
