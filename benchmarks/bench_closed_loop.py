@@ -19,9 +19,10 @@ from pathlib import Path
 
 from bench_step import bench_mj_step
 
-from omni_mj import cli, config, pipeline
-from omni_mj.results import SAMPLED_FIELDS
-from omni_mj.runner import run_experiment
+from omni_mj import cli
+from omni_mj.experiment import config, pipeline
+from omni_mj.experiment.results import SAMPLED_FIELDS
+from omni_mj.experiment.runner import run_experiment
 
 LEAK_LIMIT_MB = 5.0
 """RSS growth during the long run above which `make bench` fails: allocator noise is < 1 MB."""

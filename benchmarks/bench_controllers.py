@@ -4,7 +4,7 @@ Usage::
 
     PYTHONPATH=src python benchmarks/bench_controllers.py [--steps 20000] [--nominal derived]
 
-What is timed, and how, is :mod:`omni_mj.cost` (the reproduction report's real-time claim uses
+What is timed, and how, is :mod:`omni_mj.paper.cost` (the reproduction report's real-time claim uses
 the same function). The paper's claim (§III.A) is that the full-weight RBF-NN SMC is too slow
 for real time and SPAC fixes it; the ratio ``rbf_smc / spac`` is printed at the end.
 """
@@ -16,7 +16,7 @@ import platform
 
 import numpy as np
 
-from omni_mj.cost import controller_costs
+from omni_mj.paper.cost import controller_costs
 
 
 def main() -> None:

@@ -7,7 +7,7 @@ import time
 import mujoco
 import numpy as np
 
-from omni_mj import plant
+from omni_mj.sim import plant
 
 
 def bench_mj_step(n_steps: int = 5000, repeats: int = 5) -> float:

@@ -12,8 +12,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from omni_mj.sweep import parse_sweep, run_sweep
-from omni_mj.sweep_backends import cpu_count
+from omni_mj.sweep.backends import cpu_count
+from omni_mj.sweep.run import parse_sweep, run_sweep
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 

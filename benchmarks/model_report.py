@@ -14,9 +14,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from omni_mj import constants as c
-from omni_mj import plant
-from omni_mj.physics import OmniPhysics
+from omni_mj.robot import constants as c
+from omni_mj.sim import plant
+from omni_mj.sim.physics import OmniPhysics
 from test_model import (
     DIRECTIONS,
     RIM_SPEED,

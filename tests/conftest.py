@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from omni_mj import plant
-from omni_mj.physics import OmniPhysics
+from omni_mj.sim import plant
+from omni_mj.sim.physics import OmniPhysics
 
 
 @pytest.fixture(scope="session")

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from omni_mj.controllers.allocation import Allocator, allocate, min_norm_pinv, wheel_torque
-from omni_mj.dynamics import make_nominal
-from omni_mj.params import Params
+from omni_mj.robot.dynamics import make_nominal
+from omni_mj.robot.params import Params
 
 P = Params.table1()
 ALPHA = np.deg2rad([45.0, 150.0, 210.0, 315.0])  # DESIGN §1
@@ -28,7 +28,7 @@ def b_sources() -> list:
     """The hand-written B and, once it exists, the kinematics module's."""
     out = [b_hand]
     try:
-        from omni_mj import kinematics
+        from omni_mj.robot import kinematics
     except ImportError:
         return out
     out.append(lambda th: np.asarray(kinematics.B(th, l=P.l, alpha=P.alpha, r=P.r), dtype=float))

@@ -30,8 +30,8 @@ from omni_mj.controllers import (
     TSMCGains,
     make_controller,
 )
-from omni_mj.dynamics import make_nominal
-from omni_mj.params import Params
+from omni_mj.robot.dynamics import make_nominal
+from omni_mj.robot.params import Params
 
 P = Params.table1()
 ALPHA = np.deg2rad([45.0, 150.0, 210.0, 315.0])

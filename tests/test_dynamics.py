@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj import kinematics as kin
-from omni_mj.dynamics import (
+from omni_mj.robot import kinematics as kin
+from omni_mj.robot.dynamics import (
     DerivedModel,
     NominalModel,
     PaperModel,
     make_nominal,
     skew_residual,
 )
-from omni_mj.motor import motor_torque
-from omni_mj.params import Params
+from omni_mj.robot.motor import motor_torque
+from omni_mj.robot.params import Params
 
 TABLE1 = Params.table1()
 PLAUSIBLE = TABLE1.replace(J=0.6, Jw=0.01)
@@ -302,5 +302,5 @@ def test_bad_inputs_raise(name: str, call, match: str) -> None:
 
 
 def test_params_type_checked() -> None:
-    with pytest.raises(TypeError, match=r"params must be an omni_mj\.params\.Params"):
+    with pytest.raises(TypeError, match=r"params must be an omni_mj\.robot\.params\.Params"):
         DerivedModel({"m": 23})  # type: ignore[arg-type]

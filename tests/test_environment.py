@@ -8,13 +8,14 @@ import dm_env
 import numpy as np
 import pytest
 
-from omni_mj import config, plant
-from omni_mj.config import DisturbanceConfig, ForceConfig
 from omni_mj.controllers.ctc import CTCGains
-from omni_mj.dynamics import DerivedModel
-from omni_mj.params import Params
-from omni_mj.runner import run_experiment
-from omni_mj.task import TrackingTask, force_at, make_environment
+from omni_mj.experiment import config
+from omni_mj.experiment.config import DisturbanceConfig, ForceConfig
+from omni_mj.experiment.runner import run_experiment
+from omni_mj.robot.dynamics import DerivedModel
+from omni_mj.robot.params import Params
+from omni_mj.sim import plant
+from omni_mj.sim.task import TrackingTask, force_at, make_environment
 
 
 def test_mjcf_params_of_1p5f_are_1p5x_nominal():

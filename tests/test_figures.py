@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from omni_mj import figures
-from omni_mj.figures import make_all, plot_sliding
-from omni_mj.results import RunResult
+from omni_mj.experiment.results import RunResult
+from omni_mj.viz import figures
+from omni_mj.viz.figures import make_all, plot_sliding
 
 DT = 0.01
 N = 600

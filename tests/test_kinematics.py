@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj import constants as c
-from omni_mj import kinematics as kin
+from omni_mj.robot import constants as c
+from omni_mj.robot import kinematics as kin
 
 L = c.WHEEL_DISTANCE
 R_WHEEL = c.WHEEL_RADIUS

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from omni_mj.controllers.spac import SPACGains
-from omni_mj.metrics import compute_metrics, convergence_time, sliding_bound
-from omni_mj.results import RunResult
+from omni_mj.experiment.metrics import compute_metrics, convergence_time, sliding_bound
+from omni_mj.experiment.results import RunResult
 
 RA = 0.5  # armature resistance [Ω] of the synthetic motors (a round number: I = 2 V exactly)
 KT_N = 0.5698  # Kt·n [N m/A] (Table I: 0.0259 × 22): torque ≠ current, so the two can't mix

@@ -13,9 +13,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from omni_mj import constants as c
-from omni_mj import plant
-from omni_mj.physics import OmniPhysics
+from omni_mj.robot import constants as c
+from omni_mj.sim import plant
+from omni_mj.sim.physics import OmniPhysics
 
 
 def g_matrix(theta: float) -> np.ndarray:

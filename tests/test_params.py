@@ -10,9 +10,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from omni_mj import constants as c
-from omni_mj import motor
-from omni_mj.params import Params
+from omni_mj.robot import constants as c
+from omni_mj.robot import motor
+from omni_mj.robot.params import Params
 
 SCENE = Path(__file__).resolve().parents[1] / "models" / "omni4" / "scene.xml"
 TABLE1 = Params.table1()

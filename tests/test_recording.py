@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import rerun as rr
 
-from omni_mj.recording import (
+from omni_mj.experiment.results import RunResult
+from omni_mj.viz.recording import (
     controller_root,
     read_error_series,
     read_scalar_series,
@@ -18,7 +19,6 @@ from omni_mj.recording import (
     viewer_command,
     write_recording,
 )
-from omni_mj.results import RunResult
 
 _TINY_MJCF = """
 <mujoco model="tiny">

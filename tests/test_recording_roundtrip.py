@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from omni_mj import config, pipeline, recording, storage
+from omni_mj.experiment import config, pipeline, storage
+from omni_mj.viz import recording
 
 EXPERIMENT = """
 name = "rec"

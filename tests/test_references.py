@@ -6,9 +6,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from omni_mj import config, plant
-from omni_mj.feasibility import check_reference, static_wheel_loads
-from omni_mj.params import Params
+from omni_mj.experiment import config
+from omni_mj.experiment.feasibility import check_reference, static_wheel_loads
+from omni_mj.robot.params import Params
+from omni_mj.sim import plant
 
 REFS = [
     config.ReferenceConfig(kind="circle", radius=1.0, rate=0.5),

@@ -6,10 +6,12 @@ import math
 
 import pytest
 
-from omni_mj import cli, reproduce, storage
-from omni_mj.claims import verdicts
-from omni_mj.params import Params
-from omni_mj.report import render
+from omni_mj import cli
+from omni_mj.experiment import storage
+from omni_mj.paper import reproduce
+from omni_mj.paper.claims import verdicts
+from omni_mj.paper.report import render
+from omni_mj.robot.params import Params
 
 
 def test_committed_report_exists_and_names_every_claim():
@@ -383,7 +385,7 @@ def test_fast_needs_check(capsys):
 
 
 def test_cost_claim_uses_the_separate_timing():
-    """The real-time claim is judged on omni_mj.cost's timing, not on the in-loop medians."""
+    """The real-time claim is judged on omni_mj.paper.cost's timing, not on the in-loop medians."""
     numbers = _all_confirmed()  # in-loop: RBF-SMC 5× SPAC
     numbers["cost"] = {"spac": {"median_us": 10.0}, "rbf_smc": {"median_us": 12.0}}
     row = verdicts(numbers)[4]
@@ -392,7 +394,7 @@ def test_cost_claim_uses_the_separate_timing():
 
 
 def test_controller_costs_time_every_variant():
-    from omni_mj.cost import controller_costs
+    from omni_mj.paper.cost import controller_costs
 
     costs = controller_costs(reproduce.COST_VARIANTS, steps=50, repeats=2)
     assert sorted(costs) == ["rbf_smc", "spac"]

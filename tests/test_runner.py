@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from omni_mj import config, pipeline, storage
-from omni_mj.runner import run_experiment
+from omni_mj.experiment import config, pipeline, storage
+from omni_mj.experiment.runner import run_experiment
 
 SHORT = """
 name = "short"

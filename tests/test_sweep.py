@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from omni_mj import sweep_backends
 from omni_mj.errors import ConfigError
-from omni_mj.sweep import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
+from omni_mj.sweep import backends as sweep_backends
+from omni_mj.sweep.run import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "experiments" / "sweeps" / "smoke.toml"

@@ -21,8 +21,9 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj import cli, config, pipeline
-from omni_mj.metrics import sliding_bound
+from omni_mj import cli
+from omni_mj.experiment import config, pipeline
+from omni_mj.experiment.metrics import sliding_bound
 
 STEADY = 10.0
 
@@ -119,8 +120,8 @@ def test_spac_sliding_variable_carries_the_plant_force(tmp_path):
     (0.7 N against ≈ 60 N), the derived model's error against MuJoCo (q̈ NRMSE ≈ 6 %) and the
     roller-row ripple (±5 % in the contact lever arm).
     """
-    from omni_mj import dynamics
-    from omni_mj.params import Params
+    from omni_mj.robot import dynamics
+    from omni_mj.robot.params import Params
 
     path = tmp_path / "slow.toml"
     path.write_text(SLOW_CIRCLE, encoding="utf-8")

@@ -1,4 +1,4 @@
-"""Model validation against the MuJoCo plant (issue 3, items 3–4): omni_mj.validation."""
+"""Model validation against the MuJoCo plant (issue 3, items 3–4): omni_mj.paper.validation."""
 
 from __future__ import annotations
 
@@ -10,13 +10,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from omni_mj import kinematics as kin
-from omni_mj import plant, validation
-from omni_mj.dynamics import DerivedModel
 from omni_mj.errors import ConfigError
-from omni_mj.motor import motor_voltage
-from omni_mj.params import Params
-from omni_mj.physics import OmniPhysics
+from omni_mj.paper import validation
+from omni_mj.robot import kinematics as kin
+from omni_mj.robot.dynamics import DerivedModel
+from omni_mj.robot.motor import motor_voltage
+from omni_mj.robot.params import Params
+from omni_mj.sim import plant
+from omni_mj.sim.physics import OmniPhysics
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,16 @@
 """omni_mj: a MuJoCo testbed for trajectory-tracking control of a four-omniwheel robot.
 
-Layers (dm_control style): :mod:`omni_mj.plant` (the MJCF and its variants) →
-:mod:`omni_mj.physics` (read-only accessors) → :mod:`omni_mj.task` (dm_control Task/Environment)
-→ :mod:`omni_mj.runner` (the loop) ↔ :mod:`omni_mj.controllers` (never see MuJoCo), with the
-nominal models in :mod:`omni_mj.dynamics`. Results are data (:class:`omni_mj.results.RunResult`)
-consumed by :mod:`omni_mj.metrics`, :mod:`omni_mj.figures` and :mod:`omni_mj.recording`.
+One subpackage per layer; imports run one way, from the top of this list to the bottom
+(import-linter checks it in ``make lint``):
+
+- :mod:`omni_mj.cli`: the ``omni-mj`` command.
+- :mod:`omni_mj.paper`: model validation, controller cost, the paper's claims and the report.
+- :mod:`omni_mj.sweep` and :mod:`omni_mj.viz`: parameter sweeps; figures and Rerun recordings.
+- :mod:`omni_mj.experiment`: experiment files, the closed-loop runner, results, metrics, storage.
+- :mod:`omni_mj.sim` (the MuJoCo domain: plant, accessors, task, references) and
+  :mod:`omni_mj.controllers` (the control laws, which never see MuJoCo), side by side.
+- :mod:`omni_mj.robot`: the robot on paper: parameters, kinematics, motor, nominal dynamics.
+- :mod:`omni_mj.errors`, :mod:`omni_mj.checks`, :mod:`omni_mj.resources`: shared by all.
 """
 
 __version__ = "0.1.0"

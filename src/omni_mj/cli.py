@@ -12,9 +12,10 @@ import sys
 import time
 from pathlib import Path
 
+from omni_mj import resources
 from omni_mj.errors import ConfigError
 
-EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
+EXPERIMENTS_DIR = resources.experiments_dir()
 DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
 
 
@@ -122,14 +123,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
     rep.add_argument("--web", action="store_true", help="serve the web viewer instead")
 
-    from omni_mj.sweep import add_sweep_parser
+    from omni_mj.sweep.run import add_sweep_parser
 
     add_sweep_parser(sub)
     return parser
 
 
 def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figures: bool) -> int:
-    from omni_mj import config, pipeline
+    from omni_mj.experiment import config, pipeline
 
     cfg = config.load(file)
     out = out or Path("runs") / cfg.name
@@ -149,7 +150,7 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         f"  {'controller':<12} {'status':<11} {'pos RMSE':>9} {'RMSE ' + after:>13} "
         f"{'saturated ' + after:>17}"
     )
-    from omni_mj.storage import read_json
+    from omni_mj.experiment.storage import read_json
 
     metrics = read_json(folder / "metrics.json")
     for label in (r.controller for r in result.runs):
@@ -179,7 +180,7 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
 
 
 def _cmd_check(file: Path) -> int:
-    from omni_mj import config, runner
+    from omni_mj.experiment import config, runner
 
     cfg = config.load(file)
     _, _, feas, _ = runner.prepare(cfg)
@@ -192,8 +193,8 @@ def _cmd_check(file: Path) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from omni_mj import validation
-    from omni_mj.config import MAX_PHYSICS_STEP
+    from omni_mj.experiment.config import MAX_PHYSICS_STEP
+    from omni_mj.paper import validation
 
     if args.physics_step > MAX_PHYSICS_STEP:
         raise ConfigError(
@@ -216,7 +217,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from omni_mj import reproduce
+    from omni_mj.paper import reproduce
 
     out = args.out or reproduce.REPORT_DIR
     if args.fast and not args.check:
@@ -239,7 +240,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(run_dir: Path, web: bool) -> int:
-    from omni_mj import recording
+    from omni_mj.viz import recording
 
     rrd = run_dir / "recording.rrd"
     if not rrd.is_file():
@@ -271,7 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "reproduce":
             return _cmd_reproduce(args)
         if args.command == "sweep":
-            from omni_mj import sweep
+            from omni_mj.sweep import run as sweep
 
             return sweep.main_cli(args)
         return _cmd_replay(args.run_dir, args.web)

@@ -82,7 +82,7 @@ def make_controller(
 
     Args:
         name: One of :data:`CONTROLLERS` (``spac``, ``tsmc``, ``rbf_smc``, ``ctc``).
-        nominal: Nominal model (``omni_mj.dynamics.NominalModel``).
+        nominal: Nominal model (``omni_mj.robot.dynamics.NominalModel``).
         dt: Control period [s].
         gains: Gain overrides (see :func:`make_gains`).
 

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.motor import motor_voltage
+from omni_mj.robot.motor import motor_voltage
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ class Allocator:
     At construction it checks (at 8 headings and 2 positions) whether ``nominal.B(q)`` equals
     ``R(θ) B(0)`` to 1e-12 relative; if so it uses ``τ = B⁺(0) (Rᵀ(θ) T)`` with ``B⁺(0)``
     precomputed, else it evaluates ``nominal.B(q)`` and solves every step. The voltage
-    coefficients are read from :func:`omni_mj.motor.motor_voltage` (eq. 5 is affine in τ, φ̇).
+    coefficients are read from :func:`omni_mj.robot.motor.motor_voltage` (eq. 5 is affine in τ, φ̇).
 
     Args:
         nominal: Nominal model (``.params``, ``.B(q)``; optional ``.back_emf``).

@@ -107,7 +107,7 @@ class Controller(abc.ABC):
     (adaptive laws, integrators) advance it by ``dt`` on every call.
 
     Args:
-        nominal: Nominal model (``omni_mj.dynamics.NominalModel``): ``.params``, ``D(q)``,
+        nominal: Nominal model (``omni_mj.robot.dynamics.NominalModel``): ``.params``, ``D(q)``,
             ``C(q, qdot)``, ``B(q)``, ``inverse(q, qdot, qddot)``.
         dt: Control period [s], finite and > 0.
     """

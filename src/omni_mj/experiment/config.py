@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.errors import ConfigError
-from omni_mj.plant import PlantVariant, variant_from_mapping
-from omni_mj.references import HEADING_MODES, Trajectory, circle, figure8, line
-from omni_mj.tables import Table
+from omni_mj.experiment.tables import Table
+from omni_mj.sim.plant import PlantVariant, variant_from_mapping
+from omni_mj.sim.references import HEADING_MODES, Trajectory, circle, figure8, line
 
 REFERENCE_KINDS = ("circle", "figure8", "line")
 NOMINAL_MODELS = ("derived", "paper")
@@ -41,7 +41,7 @@ class NominalConfig:
 
 @dataclasses.dataclass(frozen=True)
 class ReferenceConfig:
-    """Reference path and heading law (see :mod:`omni_mj.references`)."""
+    """Reference path and heading law (see :mod:`omni_mj.sim.references`)."""
 
     kind: str = "circle"
     radius: float = 1.0

@@ -3,7 +3,8 @@
 Any dm_env agent can drive the testbed through :func:`make_environment`: observations are the
 measurable state (``q``, ``qdot``, ``wheel_speed``; plus the reference), the action is the four
 terminal voltages [V], and the control period is a whole multiple of the physics step
-(dm_control checks the ratio; :mod:`omni_mj.config` checks it first with a clearer message).
+(dm_control checks the ratio; :mod:`omni_mj.experiment.config` checks it first with a clearer
+message).
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from omni_mj.config import DisturbanceConfig, ForceConfig
-from omni_mj.physics import OmniPhysics
-from omni_mj.references import Trajectory
+from omni_mj.experiment.config import DisturbanceConfig, ForceConfig
+from omni_mj.sim.physics import OmniPhysics
+from omni_mj.sim.references import Trajectory
 
 
 def force_at(force: ForceConfig, t: float) -> np.ndarray:

@@ -25,7 +25,7 @@ field). The grid is the cartesian product of the axes × the seeds.
 A cell's document is built in this order: the base file, ``[override]`` merged in (tables merge,
 other values replace), ``duration``, the kept ``controllers``, outputs off (cells record
 nothing), then the axis values, then ``seed``. Every cell is validated by
-:func:`omni_mj.config.parse` before anything runs; an error names the sweep field
+:func:`omni_mj.experiment.config.parse` before anything runs; an error names the sweep field
 (``axes[1].field 'plant.payload_mass' = -1.0: plant.payload_mass must be ...``).
 """
 
@@ -42,10 +42,10 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.errors import ConfigError, check_positive
-from omni_mj.tables import Table
+from omni_mj.experiment.tables import Table
 
 Task = dict[str, Any]
-"""A cell as plain data, for :func:`omni_mj.sweep_backends.run_cell`."""
+"""A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
 
 UNCERTAINTY_FIELDS = (
     "base_mass_scale",
@@ -127,7 +127,7 @@ class Sweep:
     cells: tuple[Cell, ...]
 
     def tasks(self, cells: list[Cell] | None = None) -> list[Task]:
-        """Plain-data tasks for :func:`omni_mj.sweep_backends.run_cell`."""
+        """Plain-data tasks for :func:`omni_mj.sweep.backends.run_cell`."""
         return [
             {"cell_id": c.cell_id, "fingerprint": c.fingerprint, "seed": c.seed, "axes": c.axes,
              "document": c.document, "source": f"{self.source} cell {c.cell_id}"}
@@ -236,7 +236,7 @@ def _seeds(value: Any) -> tuple[int, ...]:
 
 def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
-    from omni_mj import config
+    from omni_mj.experiment import config
 
     root = Table(data, "sweep")
     name = root.get("name", Path(source).stem or "sweep")

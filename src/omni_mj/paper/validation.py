@@ -2,7 +2,7 @@
 
 The plant is driven open loop with seeded, band-limited random terminal voltages held constant
 per control period ``T``. Per period the *measured* mean acceleration ``(q̇(t+T) − q̇(t))/T`` is
-compared with each model's :meth:`~omni_mj.dynamics.NominalModel.forward_voltage` prediction
+compared with each model's :meth:`~omni_mj.robot.dynamics.NominalModel.forward_voltage` prediction
 averaged over the *same* window: the model is evaluated on the measured state (q, q̇, measured
 wheel speeds φ̇ for the back-EMF) before every physics step of the period, and these predictions
 are averaged, which is what the integrator sums. Comparing a period mean with a prediction made
@@ -19,7 +19,7 @@ stratified random heading (θ covers [−π, π) without a steady yaw rate, see 
 raised-cosine fade-in. Every wheel gets band-limited Gaussian noise in :data:`HF_BAND` whose peak
 voltage ``V_hf`` puts the stall torque ``Kt n V_hf / Ra`` at :data:`TRACTION_FRACTION` of
 ``r μ N_min`` (the axle torque at which the least-loaded wheel slips; N from force and moment
-balance, :func:`omni_mj.feasibility.static_wheel_loads`), plus a
+balance, :func:`omni_mj.experiment.feasibility.static_wheel_loads`), plus a
 :data:`LF_BAND` part of zero common mode (translation only) and peak :data:`LF_PEAK` for speed.
 That no wheel slips is *verified*: the report gives RMS and maximum of ``physics.wheel_slip()``
 over every physics step (soft-contact creep is a few mm/s, gross slip > 0.1 m/s; the claim is
@@ -47,15 +47,15 @@ import mujoco
 import numpy as np
 from matplotlib.figure import Figure
 
-from omni_mj import dynamics
-from omni_mj import kinematics as kin
-from omni_mj import plant as plant_mod
 from omni_mj.errors import ConfigError
-from omni_mj.feasibility import static_wheel_loads
-from omni_mj.motor import motor_voltage
-from omni_mj.params import Params
-from omni_mj.physics import OmniPhysics
-from omni_mj.storage import atomic_path, output_folder, write_json
+from omni_mj.experiment.feasibility import static_wheel_loads
+from omni_mj.experiment.storage import atomic_path, output_folder, write_json
+from omni_mj.robot import dynamics
+from omni_mj.robot import kinematics as kin
+from omni_mj.robot.motor import motor_voltage
+from omni_mj.robot.params import Params
+from omni_mj.sim import plant as plant_mod
+from omni_mj.sim.physics import OmniPhysics
 
 __all__ = ["run_validation", "steady_drive", "summary"]
 

@@ -3,9 +3,9 @@
 Generalized coordinates ``q = [X, Y, θ]`` (world frame) [m, m, rad]. Wheel k sits at distance
 ``l`` from the centre, at body-frame angle ``α_k``; its rim speed along the rolling direction
 (tangential, counter-clockwise positive) is ``r φ̇_k``. Every function takes the geometry as
-keyword arguments defaulting to :mod:`omni_mj.constants` (``l = 0.225 m``, ``r = 0.1 m``,
+keyword arguments defaulting to :mod:`omni_mj.robot.constants` (``l = 0.225 m``, ``r = 0.1 m``,
 ``α = [45°, 150°, 210°, 315°]``); pass ``l=params.l, alpha=params.alpha, r=params.r`` to use a
-:class:`~omni_mj.params.Params`. ``alpha`` may have any number of wheels (shape (k,)).
+:class:`~omni_mj.robot.params.Params`. ``alpha`` may have any number of wheels (shape (k,)).
 """
 
 # ruff: noqa: E741  (``l`` is the paper's symbol for the wheel distance)
@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_mj import constants as c
+from omni_mj.robot import constants as c
 
 __all__ = [
     "B",

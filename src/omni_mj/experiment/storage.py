@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from omni_mj.errors import ConfigError
-from omni_mj.results import SAMPLED_FIELDS, RunResult
+from omni_mj.experiment.results import SAMPLED_FIELDS, RunResult
 
 
 @contextlib.contextmanager

@@ -24,16 +24,16 @@ import mujoco
 import numpy as np
 from dm_control.rl.control import PhysicsError
 
-from omni_mj import plant as plant_mod
-from omni_mj.config import ControllerConfig, ExperimentConfig
 from omni_mj.controllers import Measurement, Reference, make_controller
-from omni_mj.dynamics import NominalModel, make_nominal
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
-from omni_mj.feasibility import Feasibility, check_reference
-from omni_mj.motor import max_wheel_speed
-from omni_mj.params import Params
-from omni_mj.results import RunResult
-from omni_mj.task import TrackingTask, make_environment
+from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
+from omni_mj.experiment.feasibility import Feasibility, check_reference
+from omni_mj.experiment.results import RunResult
+from omni_mj.robot.dynamics import NominalModel, make_nominal
+from omni_mj.robot.motor import max_wheel_speed
+from omni_mj.robot.params import Params
+from omni_mj.sim import plant as plant_mod
+from omni_mj.sim.task import TrackingTask, make_environment
 
 TILT_LIMIT = math.radians(30.0)
 """Runaway: the robot has tipped over [rad]."""

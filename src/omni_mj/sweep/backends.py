@@ -24,7 +24,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
-from omni_mj.sweep_spec import Task
+from omni_mj.sweep.spec import Task
 
 BACKENDS = ("process", "ray")
 RAY_MISSING = "backend 'ray' needs the optional dependency: pip install 'omni_mj[ray]'"
@@ -47,15 +47,15 @@ def run_cell(task: Task) -> Record:
 
     Args:
         task: ``{"cell_id", "fingerprint", "seed", "axes", "document", "source"}`` as made by
-            :meth:`omni_mj.sweep_spec.Sweep.tasks`.
+            :meth:`omni_mj.sweep.spec.Sweep.tasks`.
 
     Returns:
         The cell record written to ``cells/<cell_id>.json``: the task's ids, ``status``
         (``completed``, ``diverged``, ``infeasible``, ``rejected`` or ``interrupted``),
-        ``reason``, ``runs`` (per controller label, :func:`omni_mj.pipeline.experiment_metrics`)
-        and ``wall_time_s``.
+        ``reason``, ``runs`` (per controller label,
+        :func:`omni_mj.experiment.pipeline.experiment_metrics`) and ``wall_time_s``.
     """
-    from omni_mj import config, pipeline, runner
+    from omni_mj.experiment import config, pipeline, runner
 
     t0 = time.perf_counter()
     cfg = config.parse(task["document"], task["source"])

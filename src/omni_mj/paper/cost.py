@@ -20,10 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj import kinematics as kin
 from omni_mj.controllers import Measurement, Reference, make_controller
-from omni_mj.dynamics import make_nominal
-from omni_mj.params import Params
+from omni_mj.robot import kinematics as kin
+from omni_mj.robot.dynamics import make_nominal
+from omni_mj.robot.params import Params
 
 VARIANTS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("spac", "spac", {}),

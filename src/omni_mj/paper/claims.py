@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from omni_mj.metrics import CONVERGENCE_BAND, sliding_bound
+from omni_mj.experiment.metrics import CONVERGENCE_BAND, sliding_bound
 
 LOST = 0.5
 """‖e_xy‖ after settling above which a controller has lost the path [m]."""
@@ -327,7 +327,7 @@ def _claim_bound(
 
 
 def _claim_cost(A: dict[str, Any], timed: dict[str, Any] | None = None) -> dict[str, str]:
-    if timed:  # timed apart from the simulation (omni_mj.cost): what the claim is about
+    if timed:  # timed apart from the simulation (omni_mj.paper.cost): what the claim is about
         spac = _num(_get(timed, "spac", "median_us"))
         rbf = _num(_get(timed, "rbf_smc", "median_us"))
         how = "timed apart from the simulation, best of interleaved rounds"

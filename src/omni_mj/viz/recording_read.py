@@ -1,8 +1,8 @@
-"""Read-back of the Rerun recordings written by :mod:`omni_mj.recording`.
+"""Read-back of the Rerun recordings written by :mod:`omni_mj.viz.recording`.
 
-The entity layout is described in :mod:`omni_mj.recording`. The few layout names both sides need
+The entity layout is described in :mod:`omni_mj.viz.recording`. The few layout names both sides need
 (``TIMELINE``, ``AXES``, ``controller_root``) are defined here, and the writer imports them, so
-that this module never imports the writer: :mod:`omni_mj.recording` re-exports the readers, and
+that this module never imports the writer: :mod:`omni_mj.viz.recording` re-exports the readers, and
 either module can be imported first. Reading needs neither MuJoCo nor ``rerun_loader_mjcf``.
 """
 

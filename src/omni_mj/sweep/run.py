@@ -1,7 +1,7 @@
 """Parameter sweeps: a grid of experiments × seeds, run in parallel, resumable, tabulated.
 
-The sweep file format is described in :mod:`omni_mj.sweep_spec`; the backends (local process
-pool, Ray) in :mod:`omni_mj.sweep_backends`. Layout of the output folder::
+The sweep file format is described in :mod:`omni_mj.sweep.spec`; the backends (local process
+pool, Ray) in :mod:`omni_mj.sweep.backends`. Layout of the output folder::
 
     sweep.json              the grid: axes, seeds, controllers, every cell's id and values
     cells/<cell_id>.json    one per cell, written (atomically) as soon as it finishes
@@ -26,8 +26,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from omni_mj.sweep_backends import BACKENDS, Record, check_options, execute
-from omni_mj.sweep_spec import TABLE_METRICS, Axis, Cell, Sweep, load_sweep, parse_sweep
+from omni_mj.sweep.backends import BACKENDS, Record, check_options, execute
+from omni_mj.sweep.spec import TABLE_METRICS, Axis, Cell, Sweep, load_sweep, parse_sweep
 
 __all__ = [
     "TABLE_METRICS",
@@ -85,7 +85,7 @@ def run_sweep(
         sweep: The parsed sweep.
         out: Output folder.
         workers: Parallel workers (default: all local cores).
-        backend: One of :data:`omni_mj.sweep_backends.BACKENDS`.
+        backend: One of :data:`omni_mj.sweep.backends.BACKENDS`.
         address: Ray cluster address (``ray`` only; default: a local instance).
         progress: Called with (cells done, cells to do, record) after each computed cell.
 
@@ -93,7 +93,7 @@ def run_sweep(
         ConfigError: ``out`` is a file or a non-empty folder without ``sweep.json``, or a bad
             backend option.
     """
-    from omni_mj import storage
+    from omni_mj.experiment import storage
 
     check_options(backend, workers, address)
     out, t0 = Path(out), time.perf_counter()
@@ -137,7 +137,7 @@ def _cell_text(value: Any) -> Any:
 
 def write_table(sweep: Sweep, records: list[Record], path: Path) -> Path:
     """``table.csv``: one row per cell × controller (axes, seed, controller, metrics, status)."""
-    from omni_mj.storage import atomic_path
+    from omni_mj.experiment.storage import atomic_path
 
     header = [a.name for a in sweep.axes] + [
         "seed",
@@ -166,7 +166,7 @@ def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
     import numpy as np
     from matplotlib.figure import Figure
 
-    from omni_mj.storage import atomic_path
+    from omni_mj.experiment.storage import atomic_path
 
     paths, pairs = [], list(zip(sweep.cells, records, strict=True))
     for i, axis in enumerate(sweep.axes):

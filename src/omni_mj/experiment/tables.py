@@ -1,6 +1,7 @@
 """Reading a TOML table field by field, with one clear error per bad field.
 
-Shared by experiment files (:mod:`omni_mj.config`) and sweep files (:mod:`omni_mj.sweep_spec`).
+Shared by experiment files (:mod:`omni_mj.experiment.config`) and sweep files
+(:mod:`omni_mj.sweep.spec`).
 """
 
 from __future__ import annotations

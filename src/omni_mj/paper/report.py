@@ -1,7 +1,7 @@
 """The Markdown of ``docs/reproduction/REPORT.md``, generated from its numbers.
 
 Every sentence is generated from the numbers (``claims.json``) or chosen by the branch of a
-verdict rule in :mod:`omni_mj.claims`, so the report cannot say more than the numbers do.
+verdict rule in :mod:`omni_mj.paper.claims`, so the report cannot say more than the numbers do.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from omni_mj.claims import (
+from omni_mj.paper.claims import (
     LOST,
     NOT_MEASURED,
     SATURATES,
@@ -80,7 +80,7 @@ _GAIN_PROSE = {
 
 
 def _variants() -> str:
-    from omni_mj.reproduce import VARIANTS
+    from omni_mj.paper.reproduce import VARIANTS
 
     parts = []
     for label, (kind, gains) in VARIANTS.items():
@@ -98,8 +98,8 @@ def _verdict_of(numbers: dict[str, Any], prefix: str) -> str:
 
 def _testbed(numbers: dict[str, Any]) -> list[str]:
     """The items of "What the testbed adds": numbers from ``numbers``, judgements by branch."""
-    from omni_mj.motor import max_wheel_speed, stall_torque
-    from omni_mj.params import Params
+    from omni_mj.robot.motor import max_wheel_speed, stall_torque
+    from omni_mj.robot.params import Params
 
     A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
     plant_d = _get(A, "_params", "plant")
@@ -192,8 +192,8 @@ def _testbed(numbers: dict[str, Any]) -> list[str]:
 
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
-    from omni_mj import validation
-    from omni_mj.reproduce import TOLERANCES
+    from omni_mj.paper import validation
+    from omni_mj.paper.reproduce import TOLERANCES
 
     A = numbers["scenarios"]["A"]
     out = [

@@ -1,9 +1,10 @@
 """Physical parameter sets of the robot: Table I of the paper, or read from a compiled MJCF.
 
 A :class:`Params` is immutable and validated at construction. It feeds the nominal models of
-:mod:`omni_mj.dynamics` (``m``, ``J``, ``Jw``, ``Fv``, ``r``, ``l``, ``alpha``) and the motor
-model of :mod:`omni_mj.motor` (``Kt``, ``Kb``, ``n``, ``Ra``, ``Vs``). DESIGN §3 explains why two
-sets exist: Table I's ``J`` and ``Jw`` are implausibly small, the MJCF's follow from its geometry.
+:mod:`omni_mj.robot.dynamics` (``m``, ``J``, ``Jw``, ``Fv``, ``r``, ``l``, ``alpha``) and the
+motor model of :mod:`omni_mj.robot.motor` (``Kt``, ``Kb``, ``n``, ``Ra``, ``Vs``). DESIGN §3
+explains why two sets exist: Table I's ``J`` and ``Jw`` are implausibly small, the MJCF's follow
+from its geometry.
 """
 
 from __future__ import annotations
@@ -16,9 +17,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from omni_mj import constants as c
 from omni_mj.errors import ConfigError, check_positive
-from omni_mj.motor import read_dcmotor
+from omni_mj.robot import constants as c
+from omni_mj.robot.motor import read_dcmotor
 
 if TYPE_CHECKING:
     import mujoco
@@ -121,7 +122,7 @@ class Params:
         base's vertical axis through the base origin. ``Jw``: inertia of one wheel body and its
         roller subtree about the axle, plus the joint ``armature``. ``Fv``: the wheel joints'
         ``damping``. ``l``, ``alpha``: wheel-body positions in the base frame. Motor constants:
-        :func:`omni_mj.motor.read_dcmotor`, or Table I (with a warning) if the actuators are
+        :func:`omni_mj.robot.motor.read_dcmotor`, or Table I (with a warning) if the actuators are
         not ``<dcmotor>``. Per-wheel values that differ are averaged, with a warning.
 
         Args:

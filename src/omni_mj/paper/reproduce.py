@@ -19,13 +19,15 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj import config, pipeline, storage
-from omni_mj.cli import EXPERIMENTS_DIR
+from omni_mj import resources
 from omni_mj.errors import ConfigError
-from omni_mj.metrics import position_rmse
-from omni_mj.params import Params
+from omni_mj.experiment import config, pipeline, storage
+from omni_mj.experiment.metrics import position_rmse
+from omni_mj.robot.params import Params
 
-REPORT_DIR = EXPERIMENTS_DIR.parent / "docs" / "reproduction"
+EXPERIMENTS_DIR = resources.experiments_dir()
+_ROOT = resources.checkout_root()
+REPORT_DIR = (_ROOT / "docs" if _ROOT else Path.cwd()) / "reproduction"
 SCENARIOS = {"A": "paper_a_exact.toml", "B": "paper_b_uncertain.toml"}
 VARIANTS = {
     # Named improvements, reported beside the paper's controllers (never replacing them).
@@ -107,7 +109,7 @@ COST_VARIANTS = (("spac", "spac", {}), ("rbf_smc", "rbf_smc", {}))
 
 def run_cost() -> dict[str, dict[str, float]]:
     """Compute cost of SPAC and RBF-SMC per step, timed apart from the simulation [µs]."""
-    from omni_mj.cost import controller_costs
+    from omni_mj.paper.cost import controller_costs
 
     return controller_costs(COST_VARIANTS, steps=5000, repeats=5)
 
@@ -131,7 +133,7 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
         record=False,
         figures=False,
     )
-    from omni_mj.runner import run_experiment
+    from omni_mj.experiment.runner import run_experiment
 
     result = run_experiment(cfg)
     from matplotlib.figure import Figure
@@ -164,8 +166,8 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
 
 
 def run_validation(out: Path) -> dict[str, Any]:
-    """Nominal models against MuJoCo (see :mod:`omni_mj.validation`)."""
-    from omni_mj import validation
+    """Nominal models against MuJoCo (see :mod:`omni_mj.paper.validation`)."""
+    from omni_mj.paper import validation
 
     with tempfile.TemporaryDirectory() as tmp:
         report = validation.run_validation(out=Path(tmp))
@@ -212,7 +214,7 @@ def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[st
 
 def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
     """Run everything and write the report, its figures and ``claims.json`` into ``out``."""
-    from omni_mj import claims, report
+    from omni_mj.paper import claims, report
 
     out.mkdir(parents=True, exist_ok=True)
     numbers = {

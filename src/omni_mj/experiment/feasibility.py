@@ -14,12 +14,12 @@ import dataclasses
 
 import numpy as np
 
-from omni_mj import kinematics
-from omni_mj.constants import GRAVITY
-from omni_mj.dynamics import DerivedModel
-from omni_mj.motor import max_wheel_speed, motor_voltage
-from omni_mj.params import Params
-from omni_mj.references import Trajectory
+from omni_mj.robot import kinematics
+from omni_mj.robot.constants import GRAVITY
+from omni_mj.robot.dynamics import DerivedModel
+from omni_mj.robot.motor import max_wheel_speed, motor_voltage
+from omni_mj.robot.params import Params
+from omni_mj.sim.references import Trajectory
 
 
 @dataclasses.dataclass(frozen=True)

@@ -9,7 +9,6 @@ strings: :func:`build_spec` loads the scene into an :class:`mujoco.MjSpec`, edit
 from __future__ import annotations
 
 import dataclasses
-import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -17,15 +16,12 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from omni_mj import resources
 from omni_mj.errors import ConfigError, check_finite, check_positive
 
 __all__ = ["PRESETS", "ConfigError", "PlantVariant", "build_spec", "load_model", "variant"]
 
-_REPO_MODELS = Path(__file__).resolve().parents[2] / "models"
-MODELS_DIR = Path(os.environ.get("OMNI_MJ_MODELS", _REPO_MODELS))
-"""Folder holding the MJCF models (override with the ``OMNI_MJ_MODELS`` environment variable)."""
-
-SCENE_PATH = MODELS_DIR / "omni4" / "scene.xml"
+SCENE_PATH = resources.scene_path()
 """The robot on a floor, with light and the ``home`` keyframe."""
 
 WHEEL_NAMES = ("wheel1", "wheel2", "wheel3", "wheel4")

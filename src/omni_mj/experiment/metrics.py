@@ -1,4 +1,4 @@
-"""Metrics of a run, computed from its :class:`~omni_mj.results.RunResult` alone.
+"""Metrics of a run, computed from its :class:`~omni_mj.experiment.results.RunResult` alone.
 
 Deterministic metrics (same config + seed ⇒ identical numbers) are kept apart from timing
 metrics (wall-clock), which go to ``timing.json``. Integrals use the rectangle rule over the
@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.results import RunResult
+from omni_mj.experiment.results import RunResult
 
 
 def _rms(x: np.ndarray) -> float:

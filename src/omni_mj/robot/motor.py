@@ -26,7 +26,7 @@ from omni_mj.errors import ConfigError
 if TYPE_CHECKING:
     import mujoco
 
-    from omni_mj.params import Params
+    from omni_mj.robot.params import Params
 
 __all__ = [
     "back_emf_damping",

@@ -18,8 +18,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from omni_mj.results import RunResult
-from omni_mj.storage import atomic_path
+from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.storage import atomic_path
 
 DPI = 120
 _AXES = ("x", "y", "θ")

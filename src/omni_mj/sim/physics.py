@@ -19,8 +19,8 @@ import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 
-from omni_mj.constants import WHEEL_RADIUS
-from omni_mj.plant import WHEEL_NAMES
+from omni_mj.robot.constants import WHEEL_RADIUS
+from omni_mj.sim.plant import WHEEL_NAMES
 
 
 class OmniPhysics(dm_mujoco.Physics):

@@ -13,13 +13,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from omni_mj import storage
-from omni_mj.config import ExperimentConfig
 from omni_mj.controllers import make_gains
 from omni_mj.errors import ConfigError
-from omni_mj.metrics import compute_metrics, timing_metrics
-from omni_mj.results import RunResult
-from omni_mj.runner import ExperimentResult, prepare, run_experiment
+from omni_mj.experiment import storage
+from omni_mj.experiment.config import ExperimentConfig
+from omni_mj.experiment.metrics import compute_metrics, timing_metrics
+from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
 
 
 def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, Any]:
@@ -83,14 +83,14 @@ def run_and_save(
         )
         interrupted = any(r.status == "interrupted" for r in result.runs)
         if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
-            from omni_mj import figures as fig
+            from omni_mj.viz import figures as fig
 
             bounds = _s_bounds(cfg)
             fig.make_all(
                 result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds
             )
         if record and not interrupted:
-            from omni_mj import recording
+            from omni_mj.viz import recording
 
             recording.write_recording(folder.path / "recording.rrd", result.model, result.runs)
     except BaseException:
@@ -104,7 +104,7 @@ def run_and_save(
 
 
 def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:
-    from omni_mj.metrics import sliding_bound
+    from omni_mj.experiment.metrics import sliding_bound
 
     bounds = {}
     for c in cfg.controllers:

@@ -19,11 +19,11 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_mj import constants as c
-from omni_mj import kinematics as kin
 from omni_mj.errors import ConfigError
-from omni_mj.motor import back_emf_damping, motor_torque, voltage_drive_torque
-from omni_mj.params import Params
+from omni_mj.robot import constants as c
+from omni_mj.robot import kinematics as kin
+from omni_mj.robot.motor import back_emf_damping, motor_torque, voltage_drive_torque
+from omni_mj.robot.params import Params
 
 __all__ = [
     "MODEL_NAMES",
@@ -55,7 +55,7 @@ class NominalModel(ABC):
 
     def __init__(self, params: Params) -> None:
         if not isinstance(params, Params):
-            raise TypeError(f"params must be an omni_mj.params.Params, got {type(params)!r}")
+            raise TypeError(f"params must be an omni_mj.robot.params.Params, got {type(params)!r}")
         self.params = params
         self._geom = {"l": params.l, "alpha": params.alpha}
 

@@ -13,7 +13,7 @@ Entity layout, for each controller ``c`` (see ``controller_root``):
 
 Everything lives on the ``sim_time`` (duration) timeline. Each controller has its own 3D view.
 The read-back (``read_scalar_series``, ``read_error_series``, ``recorded_entity_paths``) is in
-:mod:`omni_mj.recording_read` and re-exported here.
+:mod:`omni_mj.viz.recording_read` and re-exported here.
 """
 
 from __future__ import annotations
@@ -33,7 +33,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun_loader_mjcf
 
-from omni_mj.recording_read import (  # the layout names, and the readers re-exported
+from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.storage import atomic_path
+from omni_mj.viz.recording_read import (  # the layout names, and the readers re-exported
     AXES,
     TIMELINE,
     _path_part,
@@ -42,8 +44,6 @@ from omni_mj.recording_read import (  # the layout names, and the readers re-exp
     read_scalar_series,
     recorded_entity_paths,
 )
-from omni_mj.results import RunResult
-from omni_mj.storage import atomic_path
 
 __all__ = [
     "AGGREGATION",
