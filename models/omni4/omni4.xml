@@ -1,33 +1,19 @@
-<!--
-  omni4: four-omniwheel mobile robot of Wang, Chen & Ouyang (the paper), for MuJoCo >= 3.12 / 4.x.
-
-  Frames and signs (see README.md):
-    * base frame: origin at the wheel-geometry centre, at wheel-axle height; x forward, z up.
-    * wheel k sits at body-frame angle alpha_k = 45, 150, 210, 315 deg, l = 0.225 m from the centre.
-    * each wheel frame has its z axis along the axle, pointing to the robot centre, so that a positive
-      wheel speed rolls the wheel centre counter-clockwise (tangential direction (-sin a, cos a)):
-      r * wheel_speed = g(theta) * qdot, exactly the paper's eq. (2).
-  Every number is explained in README.md.
--->
+<!-- omni4: the paper's four-omniwheel robot (MuJoCo 4.x). Frames, signs and the source of every
+     number: README.md ("Frames and signs", "Where every number comes from"). -->
 <mujoco model="omni4">
   <compiler angle="degree" autolimits="true"/>
 
   <default>
     <default class="omni4">
       <default class="wheel">
-        <!-- Fv = 1.86 N m s/rad (Table I) as axle damping; armature = gear-reflected rotor inertia. -->
+        <!-- damping = Fv, armature = rotor inertia: README.md, number table. -->
         <joint type="hinge" axis="0 0 1" damping="1.86" armature="0.0065"/>
-        <!-- dcmotor: Table I constants; the control is the terminal voltage Vs*u in [-24, 24] V. -->
+        <!-- Table I motor; control = terminal voltage [V]: README.md, number table. -->
         <dcmotor gear="22" motorconst="0.0259 0.0259" resistance="0.611" ctrlrange="-24 24"/>
       </default>
       <default class="roller">
         <joint type="hinge" axis="0 1 0" damping="1e-4" armature="1e-6"/>
-        <!-- Rollers are the only parts that touch the floor: contype 0 / conaffinity 1 collides with
-             the floor (contype 1) and with nothing on the robot. -->
-        <!-- Stiffer than MuJoCo's default contact (solref 0.02): the default lets a roller sink
-             0.6 mm, more than the 0.4 mm by which the next roller clears the floor, so both rows
-             carried load most of the time and the ride height rippled by 0.25 mm. Both rows
-             still touch during each hand-over. -->
+        <!-- Floor-only collision and the hand-tuned contact: README.md, "Rollers". -->
         <geom type="ellipsoid" size="0.01 0.033 0.01" mass="0.02" contype="0" conaffinity="1"
               condim="3" friction="1 0.005 0.0001" solref="0.004 1" solimp="0.95 0.99 0.001"
               group="3" rgba="0.15 0.15 0.15 1"/>
@@ -36,7 +22,7 @@
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
       <default class="collision">
-        <!-- Chassis collision: touches the floor only if the robot tips over. -->
+        <!-- Touches the floor only if the robot tips: README.md, "Rollers". -->
         <geom contype="0" conaffinity="1" group="3" density="0"/>
       </default>
     </default>
@@ -51,9 +37,7 @@
   <worldbody>
     <body name="base" childclass="omni4" pos="0 0 0.1">
       <freejoint name="base_joint"/>
-      <!-- Chassis: 18.92 kg, a uniform 0.17 m x 0.08 m disc for its inertia, its centre of mass
-           moved +3.855 mm in x so that the robot's total centre of mass lies on the base z axis
-           (the wheels at 150 and 210 deg pull it to -x). -->
+      <!-- Chassis mass, inertia and COM offset: README.md, number table. -->
       <inertial pos="0.003855 0 0.05" mass="18.92" diaginertia="0.1468 0.1468 0.2734"/>
       <geom name="chassis" class="visual" type="cylinder" size="0.17 0.04" pos="0 0 0.05"
             material="chassis"/>
@@ -63,8 +47,7 @@
             material="marker"/>
       <site name="imu" pos="0 0 0" size="0.01"/>
 
-      <!-- Wheel frames: x points down (roller A_0 touches the floor at wheel angle 0, a stable rest
-           position), z = -(cos a, sin a, 0) is the axle pointing to the centre, y = z cross x. -->
+      <!-- Wheel frames (z = axle towards the centre, x down): README.md, "Frames and signs". -->
       <body name="wheel1" pos="0.159099 0.159099 0" xyaxes="0 0 -1 0.707107 -0.707107 0">
         <joint name="wheel1_joint" class="wheel"/>
         <geom name="wheel1_hub" class="visual" type="cylinder" size="0.08 0.022" mass="0.7"

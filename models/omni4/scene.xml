@@ -1,8 +1,7 @@
 <mujoco model="omni4 scene">
   <include file="omni4.xml"/>
 
-  <!-- 1 ms step, implicitfast (stable with the stiff axle damping and back-EMF), elliptic cones
-       (accurate sideways roller friction). See README.md. -->
+  <!-- Solver choices: README.md, number table. -->
   <option timestep="0.001" integrator="implicitfast" cone="elliptic"/>
 
   <statistic center="0 0 0.1" extent="1.5"/>
@@ -27,7 +26,7 @@
   </worldbody>
 
   <keyframe>
-    <!-- At rest on the floor (settled height 99.75 mm: the rollers sink 0.25 mm into the soft contact); only the free joint is given, every other joint is at 0. -->
+    <!-- Settled rest height: README.md, number table; every joint but the free joint at 0. -->
     <key name="home" qpos="0 0 0.09975 1 0 0 0"/>
   </keyframe>
 </mujoco>
