@@ -1,32 +1,48 @@
 # omni_mj: every target creates .venv on first use and reinstalls only when pyproject.toml changes.
+# `make demo` installs only what the demo needs; the other targets install the test extras too.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
-STAMP  := $(VENV)/.installed-stamp
+PIP    := $(PY) -m pip install --quiet --disable-pip-version-check
+BASE   := $(VENV)/.installed-base
+DEV    := $(VENV)/.installed-dev
 
-.PHONY: demo test bench lint format clean
+.PHONY: demo test test-fast fuzz bench lint format clean
 
-$(STAMP): pyproject.toml
+$(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
-	touch $(STAMP)
 
-demo: $(STAMP)
+$(BASE): pyproject.toml | $(VENV)/bin/python
+	$(PIP) -e .
+	touch $(BASE)
+
+$(DEV): pyproject.toml | $(VENV)/bin/python
+	$(PIP) -e '.[dev]'
+	touch $(BASE) $(DEV)
+
+demo: $(BASE)
 	$(VENV)/bin/omni-mj demo
 
-test: $(STAMP)
+test: $(DEV)
 	$(PY) -m pytest
 
-bench: $(STAMP)
+test-fast: $(DEV)
+	$(PY) -m pytest -m "not slow"
+
+fuzz: $(DEV)
+	OMNI_MJ_FUZZ_EXAMPLES=5000 $(PY) -m pytest tests/fuzz -p no:randomly
+
+bench: $(DEV)
 	$(PY) benchmarks/run_all.py
 
-lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests benchmarks
-	$(VENV)/bin/ruff format --check src tests benchmarks
+lint: $(DEV)
+	$(VENV)/bin/ruff check src tests benchmarks examples
+	$(VENV)/bin/ruff format --check src tests benchmarks examples
+	$(VENV)/bin/lint-imports
 
-format: $(STAMP)
-	$(VENV)/bin/ruff format src tests benchmarks
-	$(VENV)/bin/ruff check --fix src tests benchmarks
+format: $(DEV)
+	$(VENV)/bin/ruff format src tests benchmarks examples
+	$(VENV)/bin/ruff check --fix src tests benchmarks examples
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .ruff_cache
