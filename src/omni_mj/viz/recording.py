@@ -38,8 +38,8 @@ from omni_mj.experiment.storage import atomic_path
 from omni_mj.viz.recording_read import (  # the layout names, and the readers re-exported
     AXES,
     TIMELINE,
-    _path_part,
     controller_root,
+    path_part,
     read_error_series,
     read_scalar_series,
     recorded_entity_paths,
@@ -96,7 +96,7 @@ def _series_plan(r: RunResult) -> list[tuple[str, str, np.ndarray, list[str], bo
             plan.append((key, f"{base}/phi_hat", arr[:, 0], [r.controller], True))
         else:
             names = [key] if arr.shape[1] == 1 else [f"{key}[{i}]" for i in range(arr.shape[1])]
-            entity = f"{base}/diag/{_path_part(key)}"
+            entity = f"{base}/diag/{path_part(key)}"
             plan.append(("diag", entity, arr[:, 0] if arr.shape[1] == 1 else arr, names, False))
     return plan
 

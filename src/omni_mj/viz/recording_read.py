@@ -21,6 +21,7 @@ __all__ = [
     "AXES",
     "TIMELINE",
     "controller_root",
+    "path_part",
     "read_error_series",
     "read_scalar_series",
     "recorded_entity_paths",
@@ -38,10 +39,10 @@ def controller_root(controller: str) -> str:
     Characters other than ``[A-Za-z0-9_-]`` become ``_``: plain names keep the loader's
     ``tf#/<entity path>`` frame ids free of escaping.
     """
-    return "/" + _path_part(controller)
+    return "/" + path_part(controller)
 
 
-def _path_part(name: str) -> str:
+def path_part(name: str) -> str:
     """``name`` made a plain entity-path part (no escaping needed)."""
     return re.sub(r"[^A-Za-z0-9_\-]", "_", name) or "_"
 
