@@ -39,6 +39,7 @@ spin), the ride height, and :func:`steady_drive`'s residual forces and rolling r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
@@ -240,6 +241,44 @@ def run_validation(
         ConfigError: ``duration`` < 1 s, ``physics_step`` does not divide ``control_period``,
             or ``out`` is a file or a non-empty folder without ``validation.json``.
     """
+    sub = _substeps(duration, physics_step, control_period)
+    if out is not None:
+        output_folder(Path(out), "validation.json", "model-validation")
+    model = plant_mod.load_model(plant)
+    model.opt.timestep = physics_step
+    model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    rng, pp = np.random.default_rng(seed), Params.from_model(model)
+    exc = _design_excitation(model, pp, rng, duration, control_period, yaw_rate)
+    rec = _simulate(model, exc.volts, exc.headings, sub)
+    qd0 = rec["qd"][:, 0]
+    meas = (rec["qd"][:, -1] - qd0) / control_period
+    params = {"mjcf": pp, "table1": Params.table1()}
+    report, preds = _model_errors(rec, exc.volts, meas, params, seed)
+    report.update(
+        slip=_slip_report(rec, pp, exc.grip, control_period),
+        energy=_energy_report(rec, pp),
+        ride_height=float(rec["extra"][:, 2].mean()),
+        motion={"speed_max": float(np.hypot(qd0[:, 0], qd0[:, 1]).max()),
+                "yaw_rate_rms": float(np.sqrt(np.mean(qd0[:, 2] ** 2))),
+                "measured_std": dict(zip(AXES, meas.std(axis=0).tolist(), strict=True))},
+        steady=steady_drive(model),
+        config={"seed": seed, "duration": len(exc.volts) * control_period,
+                "physics_step": physics_step, "control_period": control_period,
+                "plant": str(plant), "integrator": int(model.opt.integrator),
+                "yaw_rate": yaw_rate, "headings": exc.headings, "hf_peak_voltage": exc.v_hf,
+                "hf_band": HF_BAND, "lf_peak_voltage": LF_PEAK, "lf_band": LF_BAND,
+                "grip_per_wheel": exc.grip,
+                "nrmse": "RMSE / std(measured); overall = RMS of axes"},
+        params={k: v.to_dict() for k, v in params.items()},
+    )  # fmt: skip
+    if out is not None:
+        write_json(Path(out) / "validation.json", report)
+        _figure(Path(out) / "validation.png", meas, preds, control_period)
+    return report
+
+
+def _substeps(duration: float, physics_step: float, control_period: float) -> int:
+    """Physics steps per control period; ConfigError unless it is a whole number and ≥ 1 s."""
     sub = round(control_period / physics_step)
     if not (duration >= 1.0 and sub >= 1 and abs(sub * physics_step - control_period) < 1e-9):
         raise ConfigError(
@@ -247,12 +286,30 @@ def run_validation(
             f"got duration={duration!r}, control_period={control_period!r}, "
             f"physics_step={physics_step!r}"
         )
-    if out is not None:
-        output_folder(Path(out), "validation.json", "model-validation")
-    model = plant_mod.load_model(plant)
-    model.opt.timestep = physics_step
-    model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    rng, pp = np.random.default_rng(seed), Params.from_model(model)
+    return sub
+
+
+@dataclasses.dataclass(frozen=True)
+class _Excitation:
+    volts: np.ndarray
+    """Terminal voltages per control period [V], shape (n, 4)."""
+    headings: np.ndarray
+    """Start heading of each episode [rad], shape (episodes,)."""
+    grip: float
+    """Friction limit of the least-loaded wheel [N]."""
+    v_hf: float
+    """Peak voltage of the high-band noise [V]."""
+
+
+def _design_excitation(
+    model: mujoco.MjModel,
+    pp: Params,
+    rng: np.random.Generator,
+    duration: float,
+    control_period: float,
+    yaw_rate: float,
+) -> _Excitation:
+    """The episodes' headings and voltages, scaled to the grip (see the module docstring)."""
     # [N]: the least-loaded wheel's friction limit (static loads by force and moment balance)
     grip = model.geom("floor").friction[0] * float(static_wheel_loads(pp).min())
     v_hf = TRACTION_FRACTION * grip * pp.r * pp.Ra / (pp.Kt * pp.n)
@@ -262,10 +319,19 @@ def run_validation(
     headings = -math.pi + 2 * math.pi * (np.arange(n_ep) + rng.uniform(size=n_ep)) / n_ep
     v_c = float(motor_voltage(pp.Fv * w_c, w_c, pp))
     volts = np.concatenate([_excitation(rng, per_ep, control_period, v_hf, v_c) for _ in headings])
-    rec = _simulate(model, volts, headings, sub)
+    return _Excitation(volts, headings, grip, v_hf)
+
+
+def _model_errors(
+    rec: dict, volts: np.ndarray, meas: np.ndarray, params: dict[str, Params], seed: int
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Each model's period-mean q̈ against ``meas``: the report's ``models`` and ``comparison``.
+
+    Returns:
+        The report so far (``models``, ``comparison``) and each model's predictions (n, 3).
+    """
     q0, qd0 = rec["q"][:, 0], rec["qd"][:, 0]
-    meas = (rec["qd"][:, -1] - qd0) / control_period
-    params = {"mjcf": pp, "table1": Params.table1()}
+    sub = rec["slip"].shape[1]
     every = max(1, len(q0) // 200)  # skew residual on ≤ 200 states
     report: dict[str, Any] = {"models": {}}
     preds = {}
@@ -286,40 +352,32 @@ def run_validation(
                 "period_start": _nrmse(pr[:, 0], meas),
                 "period_mean": report["models"][name]["nrmse"],
             }
+    return report, preds
+
+
+def _slip_report(rec: dict, pp: Params, grip: float, control_period: float) -> dict[str, Any]:
+    """Wheel slip over every physics step, and the largest torque and rim force against grip."""
+    dw = (rec["w"][:, -1] - rec["w"][:, 0]) / control_period
+    rim = (rec["tau"].mean(1) - pp.Fv * rec["w"][:, :-1].mean(1) - pp.Jw * dw) / pp.r  # [N]
+    slip = rec["slip"]
+    return {"rms": float(np.sqrt(np.mean(slip**2))), "max": float(np.abs(slip).max()),
+            "limit": SLIP_LIMIT, "ok": bool(np.abs(slip).max() < SLIP_LIMIT),
+            "torque_use_max": float(np.abs(rec["tau"]).max() / (grip * pp.r)),
+            "rim_force_use_max": float(np.abs(rim).max() / grip)}  # fmt: skip
+
+
+def _energy_report(rec: dict, pp: Params) -> dict[str, float]:
+    """The derived model's kinetic energy ½ q̇ᵀ D q̇ against MuJoCo's (with and without rollers)."""
+    q0, qd0 = rec["q"][:, 0], rec["qd"][:, 0]
     d_mjcf = dynamics.DerivedModel(pp).D
     e_mod = np.array([0.5 * v @ d_mjcf(q) @ v for q, v in zip(q0, qd0, strict=True)])
     e_mj, e_nr = rec["extra"][:, 0], rec["extra"][:, 1]
     moving = e_mj > 0.01 * e_mj.max()
     rel = np.abs(e_mod[moving] / e_mj[moving] - 1.0)
-    dw = (rec["w"][:, -1] - rec["w"][:, 0]) / control_period
-    rim = (rec["tau"].mean(1) - pp.Fv * rec["w"][:, :-1].mean(1) - pp.Jw * dw) / pp.r  # [N]
-    slip = rec["slip"]
-    report.update(
-        slip={"rms": float(np.sqrt(np.mean(slip**2))), "max": float(np.abs(slip).max()),
-              "limit": SLIP_LIMIT, "ok": bool(np.abs(slip).max() < SLIP_LIMIT),
-              "torque_use_max": float(np.abs(rec["tau"]).max() / (grip * pp.r)),
-              "rim_force_use_max": float(np.abs(rim).max() / grip)},
-        energy={"ratio": float(e_mod[moving].sum() / e_mj[moving].sum()),
-                "ratio_without_roller_spin": float(e_mod[moving].sum() / e_nr[moving].sum()),
-                "rel_err_median": float(np.median(rel)),
-                "rel_err_p95": float(np.percentile(rel, 95))},
-        ride_height=float(rec["extra"][:, 2].mean()),
-        motion={"speed_max": float(np.hypot(qd0[:, 0], qd0[:, 1]).max()),
-                "yaw_rate_rms": float(np.sqrt(np.mean(qd0[:, 2] ** 2))),
-                "measured_std": dict(zip(AXES, meas.std(axis=0).tolist(), strict=True))},
-        steady=steady_drive(model),
-        config={"seed": seed, "duration": per_ep * n_ep * control_period,
-                "physics_step": physics_step, "control_period": control_period,
-                "plant": str(plant), "integrator": int(model.opt.integrator),
-                "yaw_rate": yaw_rate, "headings": headings, "hf_peak_voltage": v_hf,
-                "hf_band": HF_BAND, "lf_peak_voltage": LF_PEAK, "lf_band": LF_BAND,
-                "grip_per_wheel": grip, "nrmse": "RMSE / std(measured); overall = RMS of axes"},
-        params={k: v.to_dict() for k, v in params.items()},
-    )  # fmt: skip
-    if out is not None:
-        write_json(Path(out) / "validation.json", report)
-        _figure(Path(out) / "validation.png", meas, preds, control_period)
-    return report
+    return {"ratio": float(e_mod[moving].sum() / e_mj[moving].sum()),
+            "ratio_without_roller_spin": float(e_mod[moving].sum() / e_nr[moving].sum()),
+            "rel_err_median": float(np.median(rel)),
+            "rel_err_p95": float(np.percentile(rel, 95))}  # fmt: skip
 
 
 def _figure(path: Path, meas: np.ndarray, preds: dict[str, np.ndarray], dt: float) -> None:
