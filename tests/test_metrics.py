@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from omni_mj.controllers.spac import SPACGains
-from omni_mj.experiment.metrics import compute_metrics, convergence_time, sliding_bound
+from omni_mj.errors import ConfigError
+from omni_mj.experiment.metrics import (
+    METRIC_NAMES,
+    compute_metrics,
+    convergence_time,
+    metric_names,
+    sliding_bound,
+)
 from omni_mj.experiment.results import RunResult
 
 RA = 0.5  # armature resistance [Ω] of the synthetic motors (a round number: I = 2 V exactly)
@@ -60,48 +67,48 @@ def test_metrics_by_hand():
     run = synthetic()
     m = compute_metrics(run, settle_time=5.0, slip_threshold=0.005, gains=SPACGains(K=(6, 8, 10)))
     pos = 0.1 * np.exp(-run.t)
-    assert m["position_rmse"] == pytest.approx(np.sqrt(np.mean(pos**2)), rel=1e-12)
-    assert m["position_max_error_after_settle"] == pytest.approx(0.1 * np.exp(-5.0), rel=1e-12)
-    assert m["iae"] == pytest.approx(np.sum(pos) * 0.01, rel=1e-12)  # ≈ ∫0.1e^{-t} = 0.1
-    assert m["iae"] == pytest.approx(0.1, rel=0.01)
-    assert m["ise"] == pytest.approx(0.005, rel=0.02)  # ∫0.01 e^{-2t} = 0.005; rectangle rule +1 %
-    assert m["itae"] == pytest.approx(0.1, rel=0.02)  # ∫0.1 t e^{-t} dt = 0.1 (1 − 11e^{-10})
+    assert m.position_rmse == pytest.approx(np.sqrt(np.mean(pos**2)), rel=1e-12)
+    assert m.position_max_error_after_settle == pytest.approx(0.1 * np.exp(-5.0), rel=1e-12)
+    assert m.iae == pytest.approx(np.sum(pos) * 0.01, rel=1e-12)  # ≈ ∫0.1e^{-t} = 0.1
+    assert m.iae == pytest.approx(0.1, rel=0.01)
+    assert m.ise == pytest.approx(0.005, rel=0.02)  # ∫0.01 e^{-2t} = 0.005; rectangle rule +1 %
+    assert m.itae == pytest.approx(0.1, rel=0.02)  # ∫0.1 t e^{-t} dt = 0.1 (1 − 11e^{-10})
     # Heading: mean of sin² over whole periods of N > 2 equally spaced samples is exactly 1/2,
     # so the RMS of 0.02 sin(2πt) is 0.02/√2, over the whole run and after settling; its peak
     # |e_θ| = 0.02 is sampled at t = 5.25 s (sin(2π·5.25) = 1 up to rounding).
-    assert m["heading_rmse"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-12)
-    assert m["heading_rmse_after_settle"] == pytest.approx(0.02 / np.sqrt(2), rel=1e-12)
-    assert m["heading_max_error_after_settle"] == pytest.approx(0.02, rel=1e-12)
+    assert m.heading_rmse == pytest.approx(0.02 / np.sqrt(2), rel=1e-12)
+    assert m.heading_rmse_after_settle == pytest.approx(0.02 / np.sqrt(2), rel=1e-12)
+    assert m.heading_max_error_after_settle == pytest.approx(0.02, rel=1e-12)
     # Voltage total variation after settling (span 5 s): the square wave's 499 jumps of 2 V,
     # plus wheel 2's 0 → 24 → −24 → 0 (24 + 48 + 24 = 96 V).
-    assert m["chattering_v_per_s"] == pytest.approx((2.0 * 499 + 96.0) / 5.0, rel=1e-12)
+    assert m.chattering_v_per_s == pytest.approx((2.0 * 499 + 96.0) / 5.0, rel=1e-12)
     # T's total variation per axis after settling: the ramp t rises 4.99 over 499 steps, the
     # ±0.5 square wave jumps 1 per step, the constant never moves.
-    assert m["chattering_T_per_s"] == pytest.approx([4.99 / 5.0, 499 / 5.0, 0.0], rel=1e-12)
+    assert m.chattering_T_per_s == pytest.approx([4.99 / 5.0, 499 / 5.0, 0.0], rel=1e-12)
     # ∫V² dt: 1 V² for 10 s on wheel 1, 24² V² for 1 s on wheel 2.
-    assert m["control_effort_v2s"] == pytest.approx(10.0 + 576.0, rel=1e-12)
+    assert m.control_effort_v2s == pytest.approx(10.0 + 576.0, rel=1e-12)
     # Electrical energy Σ V I dt with I = V/Ra: the effort above divided by Ra = 0.5 Ω.
-    assert m["electrical_energy_j"] == pytest.approx((10.0 + 576.0) / RA, rel=1e-12)
+    assert m.electrical_energy_j == pytest.approx((10.0 + 576.0) / RA, rel=1e-12)
     # Saturation from the battery voltage: wheel 2 sits at ±Vs for 100 of the 4000 wheel-steps,
     # all of them after settling (100 of 2000); the ±1 V wave is far from the limit.
-    assert m["saturation_fraction"] == pytest.approx(100 / 4000, rel=1e-12)
-    assert m["saturation_fraction_after_settle"] == pytest.approx(100 / 2000, rel=1e-12)
+    assert m.saturation_fraction == pytest.approx(100 / 4000, rel=1e-12)
+    assert m.saturation_fraction_after_settle == pytest.approx(100 / 2000, rel=1e-12)
     # Without the battery voltage the controller's own flags count: the first quarter, all wheels.
     flags = compute_metrics(
         dataclasses.replace(run, supply_voltage=None), settle_time=5.0, slip_threshold=0.005
     )
-    assert flags["saturation_fraction"] == pytest.approx(0.25, rel=1e-12)
-    assert flags["saturation_fraction_after_settle"] == 0.0
-    assert m["slip_fraction_per_wheel"] == [1.0] * 4
-    assert m["slip_rms_per_wheel"] == pytest.approx([0.01] * 4, rel=1e-12)
+    assert flags.saturation_fraction == pytest.approx(0.25, rel=1e-12)
+    assert flags.saturation_fraction_after_settle == 0.0
+    assert m.slip_fraction_per_wheel == (1.0,) * 4
+    assert m.slip_rms_per_wheel == pytest.approx([0.01] * 4, rel=1e-12)
     # Sliding surface: bound √(3/(2·6)) = 0.5 (K_min = 6); after settling ‖s‖ = 0.3 (inside) for
     # 300 of 500 steps and 1 (outside) for 200; over the whole run only 300 of 1000 are inside.
-    assert m["s_norm_bound"] == pytest.approx(0.5, rel=1e-12)
-    assert m["s_bound_fraction_after_settle"] == pytest.approx(0.6, rel=1e-12)
-    assert m["s_norm_max_after_settle"] == pytest.approx(1.0, rel=1e-12)
-    assert m["s_norm_rms_after_settle"] == pytest.approx(np.sqrt(0.6 * 0.09 + 0.4), rel=1e-12)
-    assert m["phi_hat_final"] == pytest.approx(5.0, rel=1e-12)
-    assert m["convergence_time"] == pytest.approx(0.70, abs=0.011)  # 0.1 e^{-t} < 0.05 ⇔ t > ln 2
+    assert m.s_norm_bound == pytest.approx(0.5, rel=1e-12)
+    assert m.s_bound_fraction_after_settle == pytest.approx(0.6, rel=1e-12)
+    assert m.s_norm_max_after_settle == pytest.approx(1.0, rel=1e-12)
+    assert m.s_norm_rms_after_settle == pytest.approx(np.sqrt(0.6 * 0.09 + 0.4), rel=1e-12)
+    assert m.phi_hat_final == pytest.approx(5.0, rel=1e-12)
+    assert m.convergence_time == pytest.approx(0.70, abs=0.011)  # 0.1 e^{-t} < 0.05 ⇔ t > ln 2
 
 
 def test_convergence_time_never_and_always():
@@ -113,3 +120,25 @@ def test_convergence_time_never_and_always():
 
 def test_sliding_bound_value():
     assert sliding_bound([100.0, 200.0, 300.0]) == pytest.approx(np.sqrt(3 / 200))
+
+
+def test_metrics_serialise_every_defined_field_once():
+    """``as_dict`` holds every field but those a controller lacks (None), lists for tuples."""
+    run = synthetic()
+    full = compute_metrics(run, settle_time=5.0, slip_threshold=0.005, gains=SPACGains())
+    assert set(full.as_dict()) == set(METRIC_NAMES)
+    assert full.as_dict()["chattering_T_per_s"] == list(full.chattering_T_per_s)
+    no_k = compute_metrics(run, settle_time=5.0, slip_threshold=0.005)  # gains without K
+    assert set(METRIC_NAMES) - set(no_k.as_dict()) == {
+        "s_norm_bound",
+        "s_bound_fraction_after_settle",
+    }
+    bare = dataclasses.replace(run, diagnostics={})  # a law with neither s nor φ̂
+    kept = compute_metrics(bare, settle_time=5.0, slip_threshold=0.005).as_dict()
+    assert not any(k.startswith("s_") or k == "phi_hat_final" for k in kept)
+
+
+def test_metric_names_are_checked_against_the_fields():
+    assert metric_names(["iae", "phi_hat_final"], field="f") == ("iae", "phi_hat_final")
+    with pytest.raises(ConfigError, match=r"^f must be names from \['type', .*got \['speed'\]$"):
+        metric_names(["iae", "speed"], field="f")

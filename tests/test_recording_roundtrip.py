@@ -32,7 +32,7 @@ def test_rmse_from_recording_matches_metrics(tmp_path):
     path = tmp_path / "rec.toml"
     path.write_text(EXPERIMENT)
     cfg = config.load(path)
-    _, folder = pipeline.run_and_save(cfg, tmp_path / "run", record=True, figures=True)
+    folder = pipeline.run_and_save(cfg, tmp_path / "run", record=True, figures=True).folder
     rrd = folder / "recording.rrd"
     assert rrd.is_file()
     metrics = storage.read_json(folder / "metrics.json")

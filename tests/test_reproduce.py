@@ -43,14 +43,21 @@ def test_check_detects_a_disagreement():
 def _m(**kw):
     base = dict.fromkeys(reproduce.KEYS, 0.0)
     base.update(status="completed", convergence_time=math.nan, chattering_T_per_s=[0.0] * 3,
-                s_norm_bound=math.sqrt(3 / 200))  # fmt: skip
+                s_norm_bound=math.sqrt(3 / 200), position_rmse_last_half=math.nan)  # fmt: skip
     base.update(kw)
     return base
 
 
 def _all_confirmed():
     """Synthetic numbers for which every claim's rule says "confirmed"."""
-    setup = {"settle_time": 5.0, "timing": {"control_period": 0.001}}
+    setup = {
+        "settle_time": 5.0,
+        "timing": {"control_period": 0.001, "duration": 20.0},
+        "reference": {"kind": "circle", "radius": 1.0, "rate": 0.5},
+        "q0": [0.5, 0.5, 0.5],
+    }
+    params = {"plant": Params.table1().to_dict(), "table1": Params.table1().to_dict()}
+    feasibility = {"traction_limit": 40.0, "peak_traction": 2.0}
     return {
         "scenarios": {
             "A": {
@@ -59,25 +66,30 @@ def _all_confirmed():
                            s_bound_fraction_after_settle=1.0, s_norm_max_after_settle=0.1),
                 "tsmc": _m(convergence_time=2.0, position_rmse_after_settle=0.02,
                            chattering_v_per_s=5.0, chattering_T_per_s=[5.0, 6.0, 7.0]),
-                "_cost_us": {"spac": 10.0, "rbf_smc": 5000.0},
-                "_setup": setup,
+                "tsmc_aw": _m(position_rmse_after_settle=0.015),
+                "_cost_us": {"spac": 10.0, "tsmc": 8.0, "tsmc_aw": 8.0, "rbf_smc": 5000.0},
+                "_setup": setup, "_params": params, "_feasibility": feasibility,
             },
             "B": {
                 "spac": _m(position_max_error_after_settle=0.02, s_bound_fraction_after_settle=1.0),
                 "tsmc": _m(position_max_error_after_settle=2.0),
                 "tsmc_aw": _m(position_max_error_after_settle=1.0),
-                "_setup": setup,
+                "_cost_us": {"spac": 10.0, "tsmc": 8.0, "tsmc_aw": 8.0},
+                "_setup": setup, "_params": params, "_feasibility": feasibility,
             },
         },
         "validation": {"models": {
             "paper/mjcf": {"nrmse": {"overall": 0.05}, "skew": {"max_positive": -0.1}},
             "derived/mjcf": {"nrmse": {"overall": 0.04}, "skew": {"max_positive": -2.0}},
         }},
+        "cost": {"spac": {"median_us": 10.0}, "rbf_smc": {"median_us": 5000.0}},
         "drift": {
-            "spac": {"phi_hat_at_60s": 100.0, "phi_hat_final": 100.5, "growth_last_half": 0.5,
+            "spac": {"t_half": 60.0, "t_end": 120.0, "phi_hat_at_60s": 100.0,
+                     "phi_hat_final": 100.5, "growth_last_half": 0.5,
                      "position_rmse_after_settle": 0.03},
-            "spac_leak": {"phi_hat_at_60s": 10.0, "phi_hat_final": 10.01,
-                          "growth_last_half": 0.01, "position_rmse_after_settle": 0.02},
+            "spac_leak": {"t_half": 60.0, "t_end": 120.0, "phi_hat_at_60s": 10.0,
+                          "phi_hat_final": 10.01, "growth_last_half": 0.01,
+                          "position_rmse_after_settle": 0.02},
         },
     }  # fmt: skip
 
@@ -101,10 +113,10 @@ def test_verdict_rules_follow_the_numbers():
     assert "500× as much as SPAC" in why[4] and "RBF-SMC exceeds the 1 ms" in why[4]
     assert "stays ≤ 0" in why[5] and "within 0.2" in why[5]
     assert "grows only 0.5 %" in why[6] and "levels off" in why[6]
-    # Without T's total variation the chattering claim is not judged (older claims.json).
-    old = _all_confirmed()
-    del old["scenarios"]["A"]["spac"]["chattering_T_per_s"]
-    assert verdicts(old)[1]["verdict"] == "not measured"
+    # Without T's total variation (a law that logs no T: NaN, null in JSON) it is not judged.
+    no_t = _all_confirmed()
+    no_t["scenarios"]["A"]["spac"]["chattering_T_per_s"] = [None] * 3
+    assert verdicts(no_t)[1]["verdict"] == "not measured"
 
 
 CASES = [
@@ -142,7 +154,7 @@ CASES = [
             "scenarios.A.tsmc.position_rmse_last_half": 0.002,
         },
         "partly",
-        ["but only through TSMC's transient: in the last half of the run TSMC's RMSE is 1.5×"],
+        ["but only through TSMC's transient: for t ≥ 10 s TSMC's RMSE is 1.5×"],
         [],
     ),
     (
@@ -167,7 +179,7 @@ CASES = [
         "partly",
         [
             "SPAC never stays within 5 cm, TSMC does from 2 s",
-            "clipped in 80 % of the wheel-steps",
+            "clipped at ±24 V in 80 % of the wheel-steps",
             "2× smaller",
         ],
         ["TSMC's RMSE"],
@@ -207,7 +219,7 @@ CASES = [
             "scenarios.A.spac.phi_hat_final": 5000.0,
         },
         "refuted",
-        ["more in x", "φ̂ (final 5e+03)", "clipped in 90 % of the wheel-steps"],
+        ["more in x", "φ̂ (final 5e+03)", "clipped at ±24 V in 90 % of the wheel-steps"],
         [],
     ),
     (
@@ -251,15 +263,15 @@ CASES = [
         [
             "only 0 % (A) and 0 % (B)",
             "10× the bound",
-            "clipped in 80 % of the wheel-steps",
+            "clipped at ±24 V in 80 % of the wheel-steps",
             "fails for the paper's C (max +0.1",
         ],
         [],
     ),
-    (4, {"scenarios.A._cost_us.rbf_smc": 15.0}, "partly", ["only 1.5× as much"], []),
+    (4, {"cost.rbf_smc.median_us": 15.0}, "partly", ["only 1.5× as much"], []),
     (
         4,
-        {"scenarios.A._cost_us.rbf_smc": 50.0},
+        {"cost.rbf_smc.median_us": 50.0},
         "partly",  # 5× the cost, but both fit in the period: real time does not separate them
         ["costs 5× as much", "at most 5 % of the 1 ms", "does not separate them"],
         ["only"],
@@ -285,10 +297,10 @@ CASES = [
         ["φ̂ decreases (-50 %"],
         ["levels off"],
     ),
-    (4, {"scenarios.A._cost_us.rbf_smc": 8.0}, "refuted", ["no more than SPAC (0.8×"], ["only"]),
+    (4, {"cost.rbf_smc.median_us": 8.0}, "refuted", ["no more than SPAC (0.8×"], ["only"]),
     (
         4,
-        {"scenarios.A._cost_us.rbf_smc": 5000.0},
+        {"cost.rbf_smc.median_us": 5000.0},
         "confirmed",
         ["500× as much", "RBF-SMC exceeds the 1 ms"],
         [],
@@ -356,7 +368,8 @@ def test_each_branch_has_a_true_sentence(index, changes, verdict, says, not_says
 def test_report_prose_quotes_the_numbers():
     """The testbed section takes the plant's parameters and the friction limit from the numbers."""
     numbers = _all_confirmed()
-    del numbers["validation"]
+    committed = storage.read_json(reproduce.REPORT_DIR / "claims.json")
+    numbers["validation"] = committed["validation"]  # the summary table needs a whole report
     plant = Params.table1().replace(J=0.7, Jw=0.02).to_dict()
     numbers["scenarios"]["A"]["_params"] = {"plant": plant, "table1": Params.table1().to_dict()}
     numbers["scenarios"]["A"]["_feasibility"] = {"traction_limit": 61.5, "peak_traction": 3.0}
@@ -367,9 +380,11 @@ def test_report_prose_quotes_the_numbers():
     assert "±24 V, stall 22.4 N·m" in text
 
 
-def test_compare_skips_keys_new_since_the_commit():
+def test_compare_reports_keys_on_either_side():
     old = {"spac": {"a": 1.0, "T": [1.0, 2.0]}}
-    assert reproduce.compare(old, {"spac": {"a": 1.0, "T": [1.0, 2.0], "added": 5.0}}) == []
+    assert reproduce.compare(old, {"spac": {"a": 1.0, "T": [1.0, 2.0], "added": 5.0}}) == [
+        "/spac/added: not in the committed numbers"
+    ]
     assert reproduce.compare(old, {"spac": {"T": [1.0, 2.0]}}) == [
         "/spac/a: missing in the new numbers"
     ]
@@ -386,7 +401,7 @@ def test_fast_needs_check(capsys):
 
 def test_cost_claim_uses_the_separate_timing():
     """The real-time claim is judged on omni_mj.paper.cost's timing, not on the in-loop medians."""
-    numbers = _all_confirmed()  # in-loop: RBF-SMC 5× SPAC
+    numbers = _all_confirmed()  # in-loop: RBF-SMC 500× SPAC
     numbers["cost"] = {"spac": {"median_us": 10.0}, "rbf_smc": {"median_us": 12.0}}
     row = verdicts(numbers)[4]
     assert row["verdict"] == "partly" and "only 1.2× as much" in row["why"]

@@ -60,7 +60,8 @@ def test_same_seed_same_bytes_different_seed_differs(tmp_path):
     files = []
     for i, seed in enumerate((7, 7, 8)):
         cfg = short_cfg(tmp_path, seed=seed)
-        _, folder = pipeline.run_and_save(cfg, tmp_path / f"run{i}", record=False, figures=False)
+        saved = pipeline.run_and_save(cfg, tmp_path / f"run{i}", record=False, figures=False)
+        folder = saved.folder
         files.append((folder / "metrics.json").read_bytes())
         assert "wall_time_s" in json.loads((folder / "timing.json").read_text())["spac"]
     assert files[0] == files[1]
@@ -82,8 +83,10 @@ def test_divergence_stops_within_one_period_and_saves(tmp_path):
         "value = [20000.0, 0.0, 0.0]\n"
     )
     cfg = short_cfg(tmp_path, duration=3.0, extra=extra)
-    _, folder = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False)
+    saved = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False)
+    folder = saved.folder
     metrics = storage.read_json(folder / "metrics.json")["spac"]
+    assert storage.jsonable(saved.metrics["spac"].as_dict()) == metrics  # returns what it wrote
     assert metrics["status"] == "diverged"
     assert "at t = " in metrics["reason"]
     run = storage.load_runs(folder)[0]

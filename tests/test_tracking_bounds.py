@@ -33,9 +33,9 @@ def scenario_runs(tmp_path_factory):
     out = {}
     for name in ("paper_a_exact", "paper_b_uncertain"):
         cfg = config.load(cli.EXPERIMENTS_DIR / f"{name}.toml")
-        result, _ = pipeline.run_and_save(
+        result = pipeline.run_and_save(
             cfg, tmp_path_factory.mktemp(name), record=False, figures=False
-        )
+        ).result
         out[name] = {run.controller: run for run in result.runs}
     return out
 
@@ -126,7 +126,7 @@ def test_spac_sliding_variable_carries_the_plant_force(tmp_path):
     path = tmp_path / "slow.toml"
     path.write_text(SLOW_CIRCLE, encoding="utf-8")
     cfg = config.load(path)
-    result, _ = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False)
+    result = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False).result
     run = result.runs[0]
     assert run.status == "completed", run.reason
     w = run.t >= 5.0

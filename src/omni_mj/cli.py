@@ -135,7 +135,7 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     cfg = config.load(file)
     out = out or Path("runs") / cfg.name
     print(f"omni-mj: running {cfg.name} ({file}) -> {out}", file=sys.stderr)
-    result, folder = pipeline.run_and_save(
+    saved = pipeline.run_and_save(
         cfg,
         out,
         only=only,
@@ -143,6 +143,7 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         figures=figures and cfg.figures,
         progress=_Progress(),
     )
+    result, folder = saved.result, saved.folder
     assert result is not None
     print(f"\nrun folder: {folder}")
     after = f"t ≥ {cfg.settle_time:g} s"
@@ -150,18 +151,14 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         f"  {'controller':<12} {'status':<11} {'pos RMSE':>9} {'RMSE ' + after:>13} "
         f"{'saturated ' + after:>17}"
     )
-    from omni_mj.experiment.storage import read_json
-
-    metrics = read_json(folder / "metrics.json")
-    for label in (r.controller for r in result.runs):
-        m = metrics[label]
-        rmse = m["position_rmse"] or float("nan")
-        rmse_after = m["position_rmse_after_settle"] or float("nan")
-        sat = m["saturation_fraction_after_settle"]
-        sat = 100 * (float("nan") if sat is None else sat)
-        print(f"  {label:<12} {m['status']:<11} {rmse:>8.4f}m {rmse_after:>12.4f}m {sat:>15.1f} %")
-        if m["reason"]:
-            print(f"    stopped: {m['reason']}")
+    for label, m in saved.metrics.items():
+        sat = 100 * m.saturation_fraction_after_settle
+        print(
+            f"  {label:<12} {m.status:<11} {m.position_rmse:>8.4f}m "
+            f"{m.position_rmse_after_settle:>12.4f}m {sat:>15.1f} %"
+        )
+        if m.reason:
+            print(f"    stopped: {m.reason}")
     if not result.feasibility.feasible:
         print(
             "omni-mj: warning: the reference is infeasible for this robot and ran only because "

@@ -1,7 +1,9 @@
 """Metrics of a run, computed from its :class:`~omni_mj.experiment.results.RunResult` alone.
 
-Deterministic metrics (same config + seed ⇒ identical numbers) are kept apart from timing
-metrics (wall-clock), which go to ``timing.json``. Integrals use the rectangle rule over the
+:func:`compute_metrics` returns a :class:`RunMetrics` (units in each field's docstring); its
+:meth:`~RunMetrics.as_dict` is the run's entry of ``metrics.json``, and consumers that pick metrics
+by name check the names with :func:`metric_names`. Deterministic metrics (same config + seed ⇒
+identical numbers) are kept apart from timing metrics (wall-clock), which go to ``timing.json``. Integrals use the rectangle rule over the
 logged control steps (the inputs are piecewise constant over each period).
 
 Definitions: IAE, ISE, ITAE integrate the position error ‖e_xy‖ [m]; ``chattering_v_per_s`` is
@@ -12,11 +14,14 @@ settling time [V/s]; ``chattering_T_per_s`` the same per axis of the generalized
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 
+from omni_mj.errors import ConfigError
 from omni_mj.experiment.results import RunResult
 
 
@@ -58,55 +63,121 @@ def sliding_bound(K: Any, n: int = 3) -> float:
     return math.sqrt(n / (2.0 * float(np.min(K))))
 
 
-def compute_metrics(
-    run: RunResult,
-    *,
-    settle_time: float,
-    slip_threshold: float,
-    gains: Any = None,
-) -> dict[str, Any]:
-    """Tracking, effort, smoothness, saturation, slip and adaptation metrics of one run.
+@dataclasses.dataclass(frozen=True)
+class RunMetrics:
+    """The deterministic metrics of one controller's run: one entry of ``metrics.json``.
 
-    Args:
-        run: The run.
-        settle_time: Metrics "after settling" use t ≥ settle_time [s].
-        slip_threshold: Slip speed counted as slipping [m/s].
-        gains: The controller's gains (for the ‖s‖ bound when it has ``K``).
-
-    Returns:
-        A JSON-serialisable dict (NaN where a quantity is undefined, e.g. a run that stopped
-        before ``settle_time``).
+    NaN where a quantity is undefined (e.g. a run that stopped before the settling time);
+    ``None`` where the controller has no such signal (no sliding variable, no φ̂): those fields
+    are left out of :meth:`as_dict`. "After settling" means t ≥ ``settle_time``.
     """
-    dt = run.control_period
-    e = run.e
-    pos = np.linalg.norm(e[:, :2], axis=1)
-    head = np.abs(e[:, 2])
+
+    type: str
+    """Controller type (its registry name, e.g. ``"spac"``; ``""`` if not given)."""
+    status: str
+    """``"completed"``, ``"diverged"`` or ``"interrupted"``."""
+    reason: str
+    """Why the run stopped early (``""`` when completed)."""
+    t_end: float
+    """End of the last control period run [s]."""
+    settle_time: float
+    """Start of the "after settling" window [s]."""
+    position_rmse: float
+    """RMS of ‖e_xy‖ over the whole run [m]."""
+    position_rmse_after_settle: float
+    """RMS of ‖e_xy‖ after settling [m]."""
+    heading_rmse: float
+    """RMS of |e_θ| over the whole run [rad]."""
+    heading_rmse_after_settle: float
+    """RMS of |e_θ| after settling [rad]."""
+    position_max_error_after_settle: float
+    """Max ‖e_xy‖ after settling [m]."""
+    heading_max_error_after_settle: float
+    """Max |e_θ| after settling [rad]."""
+    convergence_time: float
+    """First time after which ‖e_xy‖ stays below ``convergence_band`` [s] (NaN: never)."""
+    convergence_band: float
+    """‖e_xy‖ band of ``convergence_time`` [m]."""
+    iae: float
+    """∫‖e_xy‖ dt [m s]."""
+    ise: float
+    """∫‖e_xy‖² dt [m² s]."""
+    itae: float
+    """∫t ‖e_xy‖ dt [m s²]."""
+    control_effort_v2s: float
+    """∫Σ_k V_k² dt over the four wheels [V² s]."""
+    electrical_energy_j: float
+    """∫Σ_k V_k I_k dt over the four wheels [J]."""
+    chattering_v_per_s: float
+    """Total variation of the wheel voltages, summed over the wheels, per second after
+    settling [V/s]."""
+    chattering_T_per_s: tuple[float, float, float]  # noqa: N815 - T is the paper's symbol
+    """Total variation per second after settling of each axis of the generalized force T
+    [N/s, N/s, N m/s] (NaN if the controller logs no T)."""
+    saturation_fraction: float
+    """Fraction of wheel-steps whose voltage was clipped to the battery [-]."""
+    saturation_fraction_after_settle: float
+    """The same after settling [-]."""
+    slip_threshold: float
+    """Slip speed counted as slipping [m/s]."""
+    slip_rms_per_wheel: tuple[float, ...]
+    """RMS slip speed per wheel [m/s], shape (4,)."""
+    slip_fraction_per_wheel: tuple[float, ...]
+    """Fraction of steps with |slip| > ``slip_threshold`` per wheel [-], shape (4,)."""
+    s_norm_max_after_settle: float | None = None
+    """Max ‖s‖ of the sliding variable after settling (None: no ``s``)."""
+    s_norm_rms_after_settle: float | None = None
+    """RMS ‖s‖ after settling (None: no ``s``)."""
+    s_norm_bound: float | None = None
+    """The ultimate bound √(n / (2 K_min)) of eq. (31) (None: no ``s`` or no gain ``K``)."""
+    s_bound_fraction_after_settle: float | None = None
+    """Fraction of steps after settling with ‖s‖ within ``s_norm_bound`` [-] (None: no bound)."""
+    phi_hat_final: float | None = None
+    """φ̂ at the end of the run (None: the controller has no φ̂)."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """The ``metrics.json`` entry: every field, without those that are None."""
+        return {
+            f.name: list(v) if isinstance(v, tuple) else v
+            for f in dataclasses.fields(self)
+            if (v := getattr(self, f.name)) is not None
+        }
+
+
+METRIC_NAMES = tuple(f.name for f in dataclasses.fields(RunMetrics))
+"""Names of the :class:`RunMetrics` fields (the keys of a ``metrics.json`` entry)."""
+
+
+def metric_names(names: Iterable[str], *, field: str = "metrics") -> tuple[str, ...]:
+    """``names`` as a tuple, each checked to be a :class:`RunMetrics` field.
+
+    Every consumer that selects metrics by name (sweep tables and figures, the report's numbers)
+    checks them here.
+
+    Raises:
+        ConfigError: A name that is not a metric, naming ``field`` and the allowed names.
+    """
+    names = tuple(names)
+    unknown = [n for n in names if n not in METRIC_NAMES]
+    if unknown:
+        raise ConfigError(f"{field} must be names from {list(METRIC_NAMES)}, got {unknown!r}")
+    return names
+
+
+def _after_settle_window(run: RunResult, settle_time: float) -> tuple[np.ndarray, float]:
+    """Mask of the samples after settling, and the window's span [s] (NaN if empty)."""
     after = run.t >= settle_time
     t_after = run.t[after]
-    span = float(t_after[-1] - t_after[0] + dt) if t_after.size else float("nan")
-    volts = run.voltage
-    chatter = (
-        float(np.abs(np.diff(volts[after], axis=0)).sum() / span)
-        if t_after.size > 1
-        else float("nan")
-    )
-    T = run.diagnostics.get("T")
-    t_chatter = (
-        [float(np.abs(np.diff(T[after][:, i])).sum() / span) for i in range(3)]
-        if T is not None and t_after.size > 1
-        else [float("nan")] * 3
-    )
-    vs = np.asarray(run.supply_voltage, dtype=float)
-    if run.n_steps and np.all(np.isfinite(vs)):  # clipped by the battery during the period
-        saturated = np.abs(volts) >= vs[:, None] * (1.0 - 1e-12)
-    else:  # a run made by hand without the battery voltage: the controller's own flags
-        saturated = np.asarray(run.diagnostics.get("saturated", np.zeros_like(volts, dtype=bool)))
-    s_norm = np.linalg.norm(run.diagnostics["s"], axis=1) if "s" in run.diagnostics else None
-    m: dict[str, Any] = {
-        "status": run.status,
-        "reason": run.reason,
-        "t_end": float(run.t[-1] + dt) if run.n_steps else 0.0,
-        "settle_time": settle_time,
+    span = float(t_after[-1] - t_after[0] + run.control_period) if t_after.size else math.nan
+    return after, span
+
+
+def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> dict[str, float]:
+    """Errors, convergence time and the error integrals (IAE, ISE, ITAE)."""
+    dt, e = run.control_period, run.e
+    pos = np.linalg.norm(e[:, :2], axis=1)
+    head = np.abs(e[:, 2])
+    return {
         "position_rmse": position_rmse(run.t, e),
         "position_rmse_after_settle": position_rmse(run.t, e, settle_time),
         "heading_rmse": _rms(head),
@@ -118,22 +189,60 @@ def compute_metrics(
         "iae": float(np.sum(pos) * dt),
         "ise": float(np.sum(pos**2) * dt),
         "itae": float(np.sum(run.t * pos) * dt),
+    }
+
+
+def _saturated(run: RunResult) -> np.ndarray:
+    """Per wheel-step: was the voltage clipped? Shape (N, 4)."""
+    vs = np.asarray(run.supply_voltage, dtype=float)
+    if run.n_steps and np.all(np.isfinite(vs)):  # clipped by the battery during the period
+        return np.abs(run.voltage) >= vs[:, None] * (1.0 - 1e-12)
+    # a run made by hand without the battery voltage: the controller's own flags
+    return np.asarray(run.diagnostics.get("saturated", np.zeros_like(run.voltage, dtype=bool)))
+
+
+def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
+    """Control effort, energy, chattering (of V and of T) and saturation."""
+    dt, volts = run.control_period, run.voltage
+    several = int(np.count_nonzero(after)) > 1
+    T = run.diagnostics.get("T")
+    saturated = _saturated(run)
+    return {
         "control_effort_v2s": float(np.sum(volts**2) * dt),
         "electrical_energy_j": float(np.sum(volts * run.current) * dt),
-        "chattering_v_per_s": chatter,
-        "chattering_T_per_s": t_chatter,
+        "chattering_v_per_s": float(np.abs(np.diff(volts[after], axis=0)).sum() / span)
+        if several
+        else math.nan,
+        "chattering_T_per_s": tuple(
+            float(np.abs(np.diff(T[after][:, i])).sum() / span)
+            if T is not None and several
+            else math.nan
+            for i in range(3)
+        ),
         "saturation_fraction": float(saturated.mean()) if saturated.size else 0.0,
         "saturation_fraction_after_settle": float(saturated[after].mean())
-        if t_after.size
-        else float("nan"),
-        "slip_threshold": slip_threshold,
-        "slip_rms_per_wheel": [_rms(run.slip[:, k]) for k in range(run.slip.shape[1])],
-        "slip_fraction_per_wheel": [
-            float(np.mean(np.abs(run.slip[:, k]) > slip_threshold))
-            for k in range(run.slip.shape[1])
-        ],
+        if np.any(after)
+        else math.nan,
     }
-    if s_norm is not None:
+
+
+def _slip(run: RunResult, slip_threshold: float) -> dict[str, Any]:
+    """RMS slip speed and the fraction of steps slipping, per wheel."""
+    wheels = range(run.slip.shape[1])
+    return {
+        "slip_threshold": slip_threshold,
+        "slip_rms_per_wheel": tuple(_rms(run.slip[:, k]) for k in wheels),
+        "slip_fraction_per_wheel": tuple(
+            float(np.mean(np.abs(run.slip[:, k]) > slip_threshold)) for k in wheels
+        ),
+    }
+
+
+def _adaptation(run: RunResult, after: np.ndarray, gains: Any) -> dict[str, float]:
+    """‖s‖ after settling against the eq. (31) bound, and the final φ̂ (what the law logs)."""
+    m: dict[str, float] = {}
+    if "s" in run.diagnostics:
+        s_norm = np.linalg.norm(run.diagnostics["s"], axis=1)
         m["s_norm_max_after_settle"] = _max(s_norm[after])
         m["s_norm_rms_after_settle"] = _rms(s_norm[after])
         K = getattr(gains, "K", None)
@@ -141,11 +250,46 @@ def compute_metrics(
             bound = sliding_bound(K)
             m["s_norm_bound"] = bound
             m["s_bound_fraction_after_settle"] = (
-                float(np.mean(s_norm[after] <= bound)) if t_after.size else float("nan")
+                float(np.mean(s_norm[after] <= bound)) if np.any(after) else math.nan
             )
     if "phi_hat" in run.diagnostics:
         m["phi_hat_final"] = float(np.asarray(run.diagnostics["phi_hat"])[-1])
     return m
+
+
+def compute_metrics(
+    run: RunResult,
+    *,
+    settle_time: float,
+    slip_threshold: float,
+    gains: Any = None,
+    controller_type: str = "",
+) -> RunMetrics:
+    """Tracking, effort, smoothness, saturation, slip and adaptation metrics of one run.
+
+    Args:
+        run: The run.
+        settle_time: Metrics "after settling" use t ≥ settle_time [s].
+        slip_threshold: Slip speed counted as slipping [m/s].
+        gains: The controller's gains (for the ‖s‖ bound when it has ``K``).
+        controller_type: The controller's type, kept in :attr:`RunMetrics.type`.
+
+    Returns:
+        The metrics (NaN where a quantity is undefined, e.g. a run that stopped before
+        ``settle_time``).
+    """
+    after, span = _after_settle_window(run, settle_time)
+    return RunMetrics(
+        type=controller_type,
+        status=run.status,
+        reason=run.reason,
+        t_end=float(run.t[-1] + run.control_period) if run.n_steps else 0.0,
+        settle_time=settle_time,
+        **_tracking(run, settle_time, after),
+        **_effort(run, after, span),
+        **_slip(run, slip_threshold),
+        **_adaptation(run, after, gains),
+    )
 
 
 def timing_metrics(run: RunResult) -> dict[str, float]:

@@ -17,27 +17,42 @@ from omni_mj.controllers import make_gains
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
-from omni_mj.experiment.metrics import compute_metrics, timing_metrics
+from omni_mj.experiment.metrics import RunMetrics, compute_metrics, sliding_bound, timing_metrics
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
 
 
-def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, Any]:
-    """``metrics.json`` content: per controller label, deterministic metrics."""
-    out = {}
+def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, RunMetrics]:
+    """Per controller label, the deterministic metrics of its run."""
     by_label = {c.label: c for c in cfg.controllers}
+    out = {}
     for run in runs:
         c = by_label[run.controller]
-        out[run.controller] = {
-            "type": c.type,
-            **compute_metrics(
-                run,
-                settle_time=cfg.settle_time,
-                slip_threshold=cfg.slip_threshold,
-                gains=make_gains(c.type, c.gains),
-            ),
-        }
+        out[run.controller] = compute_metrics(
+            run,
+            settle_time=cfg.settle_time,
+            slip_threshold=cfg.slip_threshold,
+            gains=make_gains(c.type, c.gains),
+            controller_type=c.type,
+        )
     return out
+
+
+def metrics_document(metrics: dict[str, RunMetrics]) -> dict[str, dict[str, Any]]:
+    """``metrics.json`` content (and a sweep cell's ``runs``): per label, its metrics as data."""
+    return {label: m.as_dict() for label, m in metrics.items()}
+
+
+@dataclasses.dataclass(frozen=True)
+class SavedRun:
+    """What :func:`run_and_save` ran and wrote."""
+
+    result: ExperimentResult | None
+    """The experiment result (``None`` if interrupted before any run finished)."""
+    metrics: dict[str, RunMetrics]
+    """Per controller label, the metrics written to ``metrics.json`` (empty if none was)."""
+    folder: Path
+    """The run folder."""
 
 
 def run_and_save(
@@ -48,11 +63,11 @@ def run_and_save(
     record: bool | None = None,
     figures: bool | None = None,
     progress: Callable[[str, float, bool], None] | None = None,
-) -> tuple[ExperimentResult | None, Path]:
+) -> SavedRun:
     """Run ``cfg`` and write everything to the folder ``out``.
 
     Returns:
-        The experiment result (``None`` if interrupted before any run finished) and the folder.
+        The result, the metrics written to ``metrics.json`` and the folder.
     """
     record = cfg.record if record is None else record
     figures = cfg.figures if figures is None else figures
@@ -68,12 +83,14 @@ def run_and_save(
         {**storage.provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
     )
     result: ExperimentResult | None = None
+    metrics: dict[str, RunMetrics] = {}
     try:
         result = run_experiment(
             cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
         )
         storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
-        storage.write_json(folder.path / "metrics.json", experiment_metrics(cfg, result.runs))
+        metrics = experiment_metrics(cfg, result.runs)
+        storage.write_json(folder.path / "metrics.json", metrics_document(metrics))
         storage.write_json(
             folder.path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs}
         )
@@ -100,12 +117,10 @@ def run_and_save(
         "incomplete" if interrupted else "complete",
         **({"reason": "interrupted by the user"} if interrupted else {}),
     )
-    return result, folder.path
+    return SavedRun(result, metrics, folder.path)
 
 
 def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:
-    from omni_mj.experiment.metrics import sliding_bound
-
     bounds = {}
     for c in cfg.controllers:
         K = getattr(make_gains(c.type, c.gains), "K", None)

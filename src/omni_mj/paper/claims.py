@@ -3,7 +3,7 @@
 Every verdict is a rule on the measured numbers (``claims.json``), written next to the claim,
 and every sentence of the report is generated from those numbers or chosen by the branch of
 the rule that fired, so the report cannot say more than the numbers do. A claim whose numbers
-are missing (an older ``claims.json``) gets the verdict ``not measured``.
+are undefined (NaN, e.g. a controller that logs no T) gets the verdict ``not measured``.
 """
 
 from __future__ import annotations
@@ -11,7 +11,19 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from omni_mj.experiment.metrics import CONVERGENCE_BAND, sliding_bound
+from omni_mj.experiment.metrics import CONVERGENCE_BAND
+from omni_mj.paper.prose import (
+    after_settling,
+    any_nan,
+    clipped,
+    drift_times,
+    fmt,
+    last_half,
+    num,
+    pct,
+    rel_growth,
+    times,
+)
 
 LOST = 0.5
 """‖e_xy‖ after settling above which a controller has lost the path [m]."""
@@ -30,43 +42,6 @@ mostly against the voltage limits."""
 NOT_MEASURED = "not measured"
 
 
-def _num(x: Any) -> float:
-    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else math.nan
-
-
-def _nan(*xs: float) -> bool:
-    return any(math.isnan(x) for x in xs)
-
-
-def _get(d: Any, *keys: Any) -> Any:
-    """``d[k0][k1]…``, or None where a level is missing."""
-    for k in keys:
-        if isinstance(d, dict):
-            d = d.get(k)
-        elif isinstance(d, (list, tuple)) and isinstance(k, int) and -len(d) <= k < len(d):
-            d = d[k]
-        else:
-            return None
-    return d
-
-
-def _fmt(x: Any, unit: str = "", digits: int = 3) -> str:
-    v = _num(x)
-    if math.isnan(v):
-        return "never" if unit == "s" else "—"
-    return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
-
-
-def _pct(x: Any) -> str:
-    """``"84 %"``; below 1 % with two significant digits (``"0.14 %"``), so that it is not "0 %"."""
-    v = _num(x)
-    if math.isnan(v):
-        return "—"
-    if 0 < abs(v) < 0.01 or 0.99 < abs(v) < 1:  # not "0 %" or "100 %" unless exact
-        return f"{100 * v:.3g} %" if abs(v) > 0.5 else f"{100 * v:.2g} %"
-    return f"{100 * v:.0f} %"
-
-
 def _lt(a: float, b: float) -> bool:
     """a < b with NaN meaning "never" (+∞)."""
     a = math.inf if math.isnan(a) else a
@@ -74,114 +49,70 @@ def _lt(a: float, b: float) -> bool:
     return a < b
 
 
-def _times(a: float, b: float, more: str = "more", less: str = "less") -> str:
-    """How ``a`` compares with ``b``: ``"3.2× more"``, ``"14× less"`` or ``"as much"``."""
-    if _nan(a, b):
-        return "—"
-    if a > b:
-        return f"{_ratio(a / b)} {more}" if b > 0 else f"{more} (the other is 0)"
-    if a < b:
-        return f"{_ratio(b / a)} {less}" if a > 0 else f"{less} (it is 0)"
-    return "as much"
-
-
-def _ratio(r: float) -> str:
-    """``"3.2×"``, ``"156×"``, ``"1322×"``."""
-    return f"{r:.0f}×" if r >= 100 else f"{r:.3g}×"
-
-
-def _rel_growth(d: dict[str, Any]) -> float:
-    """Growth of φ̂ over the second half of the drift run relative to φ̂ at its middle (≥ 1)."""
-    return _num(d.get("growth_last_half")) / max(_num(d.get("phi_hat_at_60s")), 1.0)
-
-
-def _after(scenario: dict[str, Any]) -> str:
-    t = _num(_get(scenario, "_setup", "settle_time"))
-    return "after settling" if math.isnan(t) else f"for t ≥ {t:g} s"
-
-
-def _supply(scenario: dict[str, Any]) -> float:
-    return _num(_get(scenario, "_params", "plant", "Vs"))
-
-
-def _clipped(scenario: dict[str, Any], label: str) -> str:
-    """``"its voltage request is clipped (at ±24 V) in 84 % of the wheel-steps for t ≥ 5 s"``."""
-    vs = _supply(scenario)
-    at = "" if math.isnan(vs) else f" at ±{vs:g} V"
-    sat = _get(scenario, label, "saturation_fraction_after_settle")
-    return (
-        f"its voltage request is clipped{at} in {_pct(sat)} of the wheel-steps {_after(scenario)}"
-    )
-
-
-def _late(scenario: dict[str, Any]) -> str:
-    """``"for t ≥ 10 s"``: the window of ``position_rmse_last_half``."""
-    t = _num(_get(scenario, "_setup", "timing", "duration")) / 2
-    return "in the last half of the run" if math.isnan(t) else f"for t ≥ {t:g} s"
-
-
 def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
-    spac_t, tsmc_t = _num(A["spac"]["convergence_time"]), _num(A["tsmc"]["convergence_time"])
-    spac_e = _num(A["spac"]["position_rmse_after_settle"])
-    tsmc_e = _num(A["tsmc"]["position_rmse_after_settle"])
-    aw_e = _num(_get(A, "tsmc_aw", "position_rmse_after_settle"))
+    spac_t, tsmc_t = num(A["spac"]["convergence_time"]), num(A["tsmc"]["convergence_time"])
+    spac_e = num(A["spac"]["position_rmse_after_settle"])
+    tsmc_e = num(A["tsmc"]["position_rmse_after_settle"])
+    aw_e = num(A["tsmc_aw"]["position_rmse_after_settle"])
     faster, smaller = _lt(spac_t, tsmc_t), spac_e < tsmc_e
     band = f"{CONVERGENCE_BAND * 100:.0f} cm"
-    after = _after(A)
+    after = after_settling(A)
     if faster:
-        timing = f"SPAC stays within {band} from {_fmt(spac_t, 's')}, " + (
-            "TSMC never does" if math.isnan(tsmc_t) else f"TSMC from {_fmt(tsmc_t, 's')}"
+        timing = f"SPAC stays within {band} from {fmt(spac_t, 's')}, " + (
+            "TSMC never does" if math.isnan(tsmc_t) else f"TSMC from {fmt(tsmc_t, 's')}"
         )
     elif math.isnan(spac_t) and math.isnan(tsmc_t):
         timing = f"Neither stays within {band} to the end of the run"
     elif math.isnan(spac_t):
-        timing = f"SPAC never stays within {band}, TSMC does from {_fmt(tsmc_t, 's')}"
-        if _num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES:
-            timing += f" (SPAC runs against the voltage limits: {_clipped(A, 'spac')})"
+        timing = f"SPAC never stays within {band}, TSMC does from {fmt(tsmc_t, 's')}"
+        if num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES:
+            timing += f" (SPAC runs against the voltage limits: {clipped(A, 'spac')})"
     elif spac_t == tsmc_t:
-        timing = f"Both stay within {band} from {_fmt(spac_t, 's')}"
+        timing = f"Both stay within {band} from {fmt(spac_t, 's')}"
     else:
-        timing = f"TSMC stays within {band} first ({_fmt(tsmc_t, 's')} against SPAC's {_fmt(spac_t, 's')})"
-    spac_l = _num(_get(A, "spac", "position_rmse_last_half"))
-    tsmc_l = _num(_get(A, "tsmc", "position_rmse_last_half"))
-    late = _late(A)
-    if not _nan(spac_l, tsmc_l):
+        timing = (
+            f"TSMC stays within {band} first ({fmt(tsmc_t, 's')} against SPAC's {fmt(spac_t, 's')})"
+        )
+    spac_l = num(A["spac"]["position_rmse_last_half"])
+    tsmc_l = num(A["tsmc"]["position_rmse_last_half"])
+    late = last_half(A)
+    if not any_nan(spac_l, tsmc_l):
         smaller = spac_l < tsmc_l  # the steady state decides; the first window is reported
-    if _nan(spac_e, tsmc_e):
+    if any_nan(spac_e, tsmc_e):
         error = "the RMSE is not measured"
     else:
         first = (
-            f"SPAC's RMSE {after} is {_times(spac_e, tsmc_e, 'larger', 'smaller')} "
-            f"({_fmt(spac_e, 'm')} against {_fmt(tsmc_e, 'm')})"
+            f"SPAC's RMSE {after} is {times(spac_e, tsmc_e, 'larger', 'smaller')} "
+            f"({fmt(spac_e, 'm')} against {fmt(tsmc_e, 'm')})"
             if spac_e < tsmc_e
             else f"TSMC's RMSE {after} is {'the same' if tsmc_e == spac_e else 'smaller'} "
-            f"({_fmt(tsmc_e, 'm')} against SPAC's {_fmt(spac_e, 'm')})"
+            f"({fmt(tsmc_e, 'm')} against SPAC's {fmt(spac_e, 'm')})"
         )
-        if _nan(spac_l, tsmc_l):
+        if any_nan(spac_l, tsmc_l):
             error = first
         elif (spac_e < tsmc_e) == smaller:
             who = "SPAC's" if smaller else "TSMC's"
-            error = f"{first}, and {late} {who} is smaller too ({_fmt(spac_l, 'm')} against TSMC's {_fmt(tsmc_l, 'm')})"
+            error = f"{first}, and {late} {who} is smaller too ({fmt(spac_l, 'm')} against TSMC's {fmt(tsmc_l, 'm')})"
         elif spac_e < tsmc_e:
             error = (
                 f"{first}, but only through TSMC's transient: {late} TSMC's RMSE is "
-                f"{_times(tsmc_l, spac_l, 'larger', 'smaller')} ({_fmt(tsmc_l, 'm')} against SPAC's {_fmt(spac_l, 'm')})"
+                f"{times(tsmc_l, spac_l, 'larger', 'smaller')} ({fmt(tsmc_l, 'm')} against SPAC's {fmt(spac_l, 'm')})"
             )
         else:
-            error = f"{first}, but {late} SPAC's is smaller ({_fmt(spac_l, 'm')} against TSMC's {_fmt(tsmc_l, 'm')})"
+            error = f"{first}, but {late} SPAC's is smaller ({fmt(spac_l, 'm')} against TSMC's {fmt(tsmc_l, 'm')})"
         if spac_e < tsmc_e and aw_e < spac_e:
             error += (
-                f"; TSMC with anti-windup reaches {_fmt(aw_e, 'm')} {after}, so TSMC's larger "
+                f"; TSMC with anti-windup reaches {fmt(aw_e, 'm')} {after}, so TSMC's larger "
                 "early error is its integrator wind-up, not its sliding law"
             )
     measured_l = (
-        "" if _nan(spac_l, tsmc_l) else f" ({_fmt(spac_l, 'm')} {late})",
-        "" if _nan(spac_l, tsmc_l) else f" ({_fmt(tsmc_l, 'm')} {late})",
+        "" if any_nan(spac_l, tsmc_l) else f" ({fmt(spac_l, 'm')} {late})",
+        "" if any_nan(spac_l, tsmc_l) else f" ({fmt(tsmc_l, 'm')} {late})",
     )
     return {
         "claim": "§IV.A: with the model known exactly, SPAC tracks faster and with smaller error than TSMC",
         "metric": f"A: time to stay within {band}; position RMSE {after} and {late} (the steady state, which decides)",
-        "measured": f"SPAC {_fmt(spac_t, 's')}, {_fmt(spac_e, 'm')}{measured_l[0]}; TSMC {_fmt(tsmc_t, 's')}, {_fmt(tsmc_e, 'm')}{measured_l[1]}",
+        "measured": f"SPAC {fmt(spac_t, 's')}, {fmt(spac_e, 'm')}{measured_l[0]}; TSMC {fmt(tsmc_t, 's')}, {fmt(tsmc_e, 'm')}{measured_l[1]}",
         "verdict": "confirmed"
         if faster and smaller
         else ("refuted" if not (faster or smaller) else "partly"),
@@ -190,38 +121,38 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
 
 
 def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
-    spac_c, tsmc_c = _num(A["spac"]["chattering_v_per_s"]), _num(A["tsmc"]["chattering_v_per_s"])
-    sx, sy = (_num(_get(A, "spac", "chattering_T_per_s", i)) for i in (0, 1))
-    tx, ty = (_num(_get(A, "tsmc", "chattering_T_per_s", i)) for i in (0, 1))
-    after = _after(A)
+    spac_c, tsmc_c = num(A["spac"]["chattering_v_per_s"]), num(A["tsmc"]["chattering_v_per_s"])
+    sx, sy = (num(A["spac"]["chattering_T_per_s"][i]) for i in (0, 1))
+    tx, ty = (num(A["tsmc"]["chattering_T_per_s"][i]) for i in (0, 1))
+    after = after_settling(A)
     volts = (
-        f"wheel voltages vary {_times(spac_c, tsmc_c)} than TSMC's "
-        f"({_fmt(spac_c, 'V/s')} against {_fmt(tsmc_c, 'V/s')})"
+        f"wheel voltages vary {times(spac_c, tsmc_c)} than TSMC's "
+        f"({fmt(spac_c, 'V/s')} against {fmt(tsmc_c, 'V/s')})"
     )
-    if _nan(sx, sy, tx, ty):
+    if any_nan(sx, sy, tx, ty):
         verdict = NOT_MEASURED
         why = f"The total variation of T is not in these numbers; SPAC's {volts}."
     else:
         less = (sx < tx, sy < ty)
         verdict = "confirmed" if all(less) else ("refuted" if not any(less) else "partly")
-        x, y = _times(sx, tx), _times(sy, ty)
+        x, y = times(sx, tx), times(sy, ty)
         if verdict == "partly":
             why = f"SPAC's T varies {x} than TSMC's in x but {y} in y"
         else:
             why = f"SPAC's T varies {x} in x and {y} in y than TSMC's"
         why += f" {after}; its {volts}."
-        phi = _num(A["spac"].get("phi_hat_final"))
+        phi = num(A["spac"]["phi_hat_final"])
         if (
             verdict != "confirmed"
-            and _num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES
+            and num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES
         ):
-            why += f" SPAC's gain ½φ̂‖h‖² has grown with φ̂ (final {_fmt(phi)}), and {_clipped(A, 'spac')}."
+            why += f" SPAC's gain ½φ̂‖h‖² has grown with φ̂ (final {fmt(phi)}), and {clipped(A, 'spac')}."
     return {
         "claim": "§IV.A: TSMC's control inputs chatter after t = 5 s; SPAC's are smoother",
         "metric": f"A: total variation per second of the generalized force T (x, y; the paper's Figs. 3, 5) {after}; of the wheel voltages (summed) too",
         "measured": (
-            f"T_x, T_y: SPAC {_fmt(sx)}, {_fmt(sy)} N/s; TSMC {_fmt(tx)}, {_fmt(ty)} N/s. "
-            f"Voltages: SPAC {_fmt(spac_c, 'V/s')}; TSMC {_fmt(tsmc_c, 'V/s')}"
+            f"T_x, T_y: SPAC {fmt(sx)}, {fmt(sy)} N/s; TSMC {fmt(tx)}, {fmt(ty)} N/s. "
+            f"Voltages: SPAC {fmt(spac_c, 'V/s')}; TSMC {fmt(tsmc_c, 'V/s')}"
         ),
         "verdict": verdict,
         "why": why,
@@ -229,40 +160,40 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
 
 
 def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
-    spac_b = _num(B["spac"]["position_max_error_after_settle"])
-    tsmc_b = _num(B["tsmc"]["position_max_error_after_settle"])
-    aw_b = _num(_get(B, "tsmc_aw", "position_max_error_after_settle"))
+    spac_b = num(B["spac"]["position_max_error_after_settle"])
+    tsmc_b = num(B["tsmc"]["position_max_error_after_settle"])
+    aw_b = num(B["tsmc_aw"]["position_max_error_after_settle"])
     literal = tsmc_b > LOST and spac_b < TRACKS
     if literal:
         why = (
-            f"TSMC as specified loses the path (max {_fmt(tsmc_b, 'm')} > {LOST:g} m), "
-            f"SPAC stays on it (max {_fmt(spac_b, 'm')} < {TRACKS:g} m)"
+            f"TSMC as specified loses the path (max {fmt(tsmc_b, 'm')} > {LOST:g} m), "
+            f"SPAC stays on it (max {fmt(spac_b, 'm')} < {TRACKS:g} m)"
         )
         if aw_b < TRACKS:
             why += (
                 f"; but the same TSMC with conditional integration (anti-windup) stays within "
-                f"{_fmt(aw_b, 'm')}, so the loss is TSMC's integrator winding up"
+                f"{fmt(aw_b, 'm')}, so the loss is TSMC's integrator winding up"
             )
-            if _num(B["tsmc"]["saturation_fraction_after_settle"]) > 0:
-                why += f" while the motors saturate ({_clipped(B, 'tsmc')})"
+            if num(B["tsmc"]["saturation_fraction_after_settle"]) > 0:
+                why += f" while the motors saturate ({clipped(B, 'tsmc')})"
         elif aw_b > LOST:
-            why += f"; TSMC with anti-windup loses it too (max {_fmt(aw_b, 'm')})"
+            why += f"; TSMC with anti-windup loses it too (max {fmt(aw_b, 'm')})"
         elif not math.isnan(aw_b):
             why += (
                 f"; TSMC with anti-windup does not lose it but does not track within "
-                f"{TRACKS:g} m either (max {_fmt(aw_b, 'm')})"
+                f"{TRACKS:g} m either (max {fmt(aw_b, 'm')})"
             )
     else:
         parts = []
         if not tsmc_b > LOST:
-            parts.append(f"TSMC does not lose the path (max {_fmt(tsmc_b, 'm')} ≤ {LOST:g} m)")
+            parts.append(f"TSMC does not lose the path (max {fmt(tsmc_b, 'm')} ≤ {LOST:g} m)")
         if not spac_b < TRACKS:
-            parts.append(f"SPAC does not stay on it (max {_fmt(spac_b, 'm')} ≥ {TRACKS:g} m)")
+            parts.append(f"SPAC does not stay on it (max {fmt(spac_b, 'm')} ≥ {TRACKS:g} m)")
         why = "; ".join(parts)
     return {
         "claim": "§IV.B: under F → 1.5F, TSMC loses the path and SPAC does not",
-        "metric": f"B: max ‖e_xy‖ {_after(B)}",
-        "measured": f"SPAC {_fmt(spac_b, 'm')}; TSMC {_fmt(tsmc_b, 'm')}; TSMC with anti-windup {_fmt(aw_b, 'm')}",
+        "metric": f"B: max ‖e_xy‖ {after_settling(B)}",
+        "measured": f"SPAC {fmt(spac_b, 'm')}; TSMC {fmt(tsmc_b, 'm')}; TSMC with anti-windup {fmt(aw_b, 'm')}",
         "verdict": ("partly" if aw_b < TRACKS else "confirmed") if literal else "refuted",
         "why": why + ".",
     }
@@ -271,37 +202,33 @@ def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
 def _claim_bound(
     A: dict[str, Any], B: dict[str, Any], validation: dict[str, Any]
 ) -> dict[str, str]:
-    bound = _num(A["spac"].get("s_norm_bound"))
-    if not bound > 0:  # numbers from before s_norm_bound was kept: the paper's K
-        from omni_mj.controllers.spac import SPACGains
-
-        bound = sliding_bound(SPACGains().K)
-    fa = _num(A["spac"]["s_bound_fraction_after_settle"])
-    fb = _num(B["spac"]["s_bound_fraction_after_settle"])
-    ma, mb = _num(A["spac"]["s_norm_max_after_settle"]), _num(B["spac"]["s_norm_max_after_settle"])
+    bound = num(A["spac"]["s_norm_bound"])
+    fa = num(A["spac"]["s_bound_fraction_after_settle"])
+    fb = num(B["spac"]["s_bound_fraction_after_settle"])
+    ma, mb = num(A["spac"]["s_norm_max_after_settle"]), num(B["spac"]["s_norm_max_after_settle"])
     worst = min(fa, fb)
     verdict = "confirmed" if worst >= 0.99 else ("refuted" if worst <= 0.05 else "partly")
-    if _nan(fa, fb):
+    if any_nan(fa, fb):
         verdict = NOT_MEASURED
-    share = f"{_pct(fa)} (A) and {_pct(fb)} (B) of the control steps {_after(A)}"
+    share = f"{pct(fa)} (A) and {pct(fb)} (B) of the control steps {after_settling(A)}"
     if verdict == "confirmed":
-        why = f"‖s‖ stays within the bound {share} (max {_fmt(ma)}, {_fmt(mb)})."
+        why = f"‖s‖ stays within the bound {share} (max {fmt(ma)}, {fmt(mb)})."
     else:
         over = max(ma, mb) / bound
         why = (
             f"‖s‖ is within the bound only {share}; it stays bounded, but its max "
-            f"({_fmt(ma)} in A, {_fmt(mb)} in B) is {over:.2g}× the bound."
+            f"({fmt(ma)} in A, {fmt(mb)} in B) is {over:.2g}× the bound."
         )
         reasons = []
-        sat = _num(A["spac"]["saturation_fraction_after_settle"])
+        sat = num(A["spac"]["saturation_fraction_after_settle"])
         if sat > 0:
             reasons.append(
-                f"the commanded T is applied, but with the plant's motors {_clipped(A, 'spac')} in A"
+                f"the commanded T is applied, but with the plant's motors {clipped(A, 'spac')} in A"
             )
-        skew = _num(_get(validation, "models", "paper/mjcf", "skew", "max_positive"))
+        skew = num(validation["models"]["paper/mjcf"]["skew"]["max_positive"])
         if skew > 0:
             reasons.append(
-                f"sᵀ(Ḋ−2C)s ≤ 0, which fails for the paper's C (max +{_fmt(skew)} 1/s, see the model row)"
+                f"sᵀ(Ḋ−2C)s ≤ 0, which fails for the paper's C (max +{fmt(skew)} 1/s, see the model row)"
             )
         if reasons:
             why += " The proof assumes " + "; and ".join(reasons) + "."
@@ -319,58 +246,48 @@ def _claim_bound(
         )
     return {
         "claim": f"§III.C, eq. (31): ultimately ‖s‖ ≤ √(n/(2K)) = {bound:.3f} (and e → 0)",
-        "metric": f"fraction of control steps with ‖s‖ within the bound {_after(A)}; max ‖s‖",
-        "measured": f"A {_pct(fa)} (max {_fmt(ma)}); B {_pct(fb)} (max {_fmt(mb)})",
+        "metric": f"fraction of control steps with ‖s‖ within the bound {after_settling(A)}; max ‖s‖",
+        "measured": f"A {pct(fa)} (max {fmt(ma)}); B {pct(fb)} (max {fmt(mb)})",
         "verdict": verdict,
         "why": why,
     }
 
 
-def _claim_cost(A: dict[str, Any], timed: dict[str, Any] | None = None) -> dict[str, str]:
-    if timed:  # timed apart from the simulation (omni_mj.paper.cost): what the claim is about
-        spac = _num(_get(timed, "spac", "median_us"))
-        rbf = _num(_get(timed, "rbf_smc", "median_us"))
-        how = "timed apart from the simulation, best of interleaved rounds"
-    else:  # older numbers: the medians inside the closed-loop runs
-        cost = A.get("_cost_us", {})
-        spac, rbf = _num(cost.get("spac")), _num(cost.get("rbf_smc"))
-        how = "inside the scenario-A runs"
-    ratio = rbf / spac if spac > 0 else math.nan
-    if math.isnan(ratio):
-        verdict = NOT_MEASURED
-        why = "The compute times of SPAC and RBF-SMC are not both in these numbers."
-    else:
-        period = _num(_get(A, "_setup", "timing", "control_period")) * 1e6
-        # Real time is the claim: confirmed only if SPAC fits in the control period and the
-        # full-weight law does not; partly if the full-weight law merely costs more.
-        separates = not math.isnan(period) and spac < period <= rbf
-        verdict = "confirmed" if separates else ("partly" if ratio > 1 else "refuted")
-        why = (
-            f"The full-weight law costs {ratio:.3g}× as much as SPAC per step"
-            if ratio > 2
-            else f"The full-weight law costs only {ratio:.3g}× as much as SPAC per step"
-            if ratio > 1
-            else f"The full-weight law costs no more than SPAC ({ratio:.3g}× SPAC's time)"
+def _claim_cost(A: dict[str, Any], timed: dict[str, Any]) -> dict[str, str]:
+    # timed apart from the simulation (omni_mj.paper.cost): what the claim is about
+    spac, rbf = num(timed["spac"]["median_us"]), num(timed["rbf_smc"]["median_us"])
+    how = "timed apart from the simulation, best of interleaved rounds"
+    ratio = rbf / spac
+    period = num(A["_setup"]["timing"]["control_period"]) * 1e6
+    # Real time is the claim: confirmed only if SPAC fits in the control period and the
+    # full-weight law does not; partly if the full-weight law merely costs more.
+    separates = spac < period <= rbf
+    verdict = "confirmed" if separates else ("partly" if ratio > 1 else "refuted")
+    why = (
+        f"The full-weight law costs {ratio:.3g}× as much as SPAC per step"
+        if ratio > 2
+        else f"The full-weight law costs only {ratio:.3g}× as much as SPAC per step"
+        if ratio > 1
+        else f"The full-weight law costs no more than SPAC ({ratio:.3g}× SPAC's time)"
+    )
+    p = f"the {fmt(period / 1000, 'ms')} control period"
+    worst = max(spac, rbf)
+    if worst < period:
+        why += (
+            f"; both take at most {100 * worst / period:.0f} % of {p}, so on this machine "
+            "the real-time argument does not separate them"
         )
-        if not math.isnan(period):
-            p = f"the {_fmt(period / 1000, 'ms')} control period"
-            worst = max(spac, rbf)
-            if worst < period:
-                why += (
-                    f"; both take at most {100 * worst / period:.0f} % of {p}, so on this machine "
-                    "the real-time argument does not separate them"
-                )
-            elif spac < period:
-                why += f"; RBF-SMC exceeds {p}, SPAC fits in it"
-            elif rbf < period:
-                why += f"; SPAC exceeds {p}, RBF-SMC fits in it"
-            else:
-                why += f"; both exceed {p}"
-        why += "."
+    elif spac < period:
+        why += f"; RBF-SMC exceeds {p}, SPAC fits in it"
+    elif rbf < period:
+        why += f"; SPAC exceeds {p}, RBF-SMC fits in it"
+    else:
+        why += f"; both exceed {p}"
+    why += "."
     return {
         "claim": "§III.B: single-parameter adaptation is cheap enough for real time; full RBF weights are not",
         "metric": f"median controller compute time per step ({how}; this machine), ratio RBF-SMC / SPAC",
-        "measured": f"SPAC {_fmt(spac, 'µs')}; RBF-SMC {_fmt(rbf, 'µs')}; ratio {_fmt(ratio)}",
+        "measured": f"SPAC {fmt(spac, 'µs')}; RBF-SMC {fmt(rbf, 'µs')}; ratio {fmt(ratio)}",
         "verdict": verdict,
         "why": why,
     }
@@ -378,75 +295,67 @@ def _claim_cost(A: dict[str, Any], timed: dict[str, Any] | None = None) -> dict[
 
 def _claim_model(val: dict[str, Any]) -> dict[str, str]:
     dm, pm = val["derived/mjcf"], val["paper/mjcf"]
-    skew, dskew = _num(pm["skew"]["max_positive"]), _num(dm["skew"]["max_positive"])
-    nrmse, dnrmse = _num(pm["nrmse"]["overall"]), _num(dm["nrmse"]["overall"])
+    skew, dskew = num(pm["skew"]["max_positive"]), num(dm["skew"]["max_positive"])
+    nrmse, dnrmse = num(pm["nrmse"]["overall"]), num(dm["nrmse"]["overall"])
     holds, fits = skew <= 0, nrmse <= MODEL_FITS
     verdict = "confirmed" if holds and fits else ("refuted" if not (holds or fits) else "partly")
     if holds:
         why = (
-            f"With the printed C, sᵀ(Ḋ−2C)s stays ≤ 0 on the recorded states (max {_fmt(skew)} 1/s)"
+            f"With the printed C, sᵀ(Ḋ−2C)s stays ≤ 0 on the recorded states (max {fmt(skew)} 1/s)"
         )
     else:
         why = (
-            f"With the printed C, sᵀ(Ḋ−2C)s/(‖s‖²‖D‖) reaches +{_fmt(skew)} 1/s on the recorded "
+            f"With the printed C, sᵀ(Ḋ−2C)s/(‖s‖²‖D‖) reaches +{fmt(skew)} 1/s on the recorded "
             "states (the printed C has no axle friction Fv/r² and symmetric θ̇(m + 4Jw/r²) terms)"
         )
     why += (
-        f"; the printed model predicts q̈ with NRMSE {_fmt(nrmse)} "
+        f"; the printed model predicts q̈ with NRMSE {fmt(nrmse)} "
         f"({'within' if fits else 'above'} {MODEL_FITS:g})"
     )
-    why += f"; the consistently derived model predicts it with NRMSE {_fmt(dnrmse)} and " + (
-        f"satisfies the inequality (max {_fmt(dskew)} 1/s)."
+    why += f"; the consistently derived model predicts it with NRMSE {fmt(dnrmse)} and " + (
+        f"satisfies the inequality (max {fmt(dskew)} 1/s)."
         if dskew <= 0
-        else f"violates the inequality{' too' if skew > 0 else ''} (max +{_fmt(dskew)} 1/s)."
+        else f"violates the inequality{' too' if skew > 0 else ''} (max +{fmt(dskew)} 1/s)."
     )
     return {
         "claim": "§II/§III.C: the model (7) with the printed D and C, and sᵀ(Ḋ − 2C)s ≤ 0",
         "metric": "q̈ prediction NRMSE against MuJoCo (mjcf parameters); max sᵀ(Ḋ−2C)s/(‖s‖²‖D‖) over the recorded states",
         "measured": (
-            f"paper model NRMSE {_fmt(nrmse)}, skew max {_fmt(skew)} 1/s; "
-            f"derived model NRMSE {_fmt(dnrmse)}, skew max {_fmt(dskew)} 1/s"
+            f"paper model NRMSE {fmt(nrmse)}, skew max {fmt(skew)} 1/s; "
+            f"derived model NRMSE {fmt(dnrmse)}, skew max {fmt(dskew)} 1/s"
         ),
         "verdict": verdict,
         "why": why,
     }
 
 
-def _drift_times(d: dict[str, Any]) -> tuple[float, float]:
-    """Middle and end of the drift run [s] (60 s and 120 s in numbers that predate them)."""
-    mid, end = _num(d.get("t_half")), _num(d.get("t_end"))
-    return (60.0 if math.isnan(mid) else mid), (120.0 if math.isnan(end) else end)
-
-
 def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
     s0, s1 = drift["spac"], drift["spac_leak"]
-    g0, g1 = _num(s0["growth_last_half"]), _num(s1["growth_last_half"])
-    r0, r1 = _rel_growth(s0), _rel_growth(s1)
-    mid, end = _drift_times(s0)
+    g0, g1 = num(s0["growth_last_half"]), num(s1["growth_last_half"])
+    r0, r1 = rel_growth(s0), rel_growth(s1)
+    mid, end = drift_times(s0)
     last = f"the last {end - mid:.0f} s"
     verdict = "confirmed" if r0 <= SETTLED else ("partly" if r0 <= SLOWING else "refuted")
-    start, final = _fmt(s0["phi_hat_at_60s"]), _fmt(s0["phi_hat_final"])
+    start, final = fmt(s0["phi_hat_at_60s"]), fmt(s0["phi_hat_final"])
     why = {
-        "confirmed": f"Without leakage (eq. 21) φ̂ grows only {_pct(r0)} over {last} ({start} → {final}): it has levelled off",
-        "partly": f"Without leakage (eq. 21) φ̂ still grows {_pct(r0)} over {last} ({start} → {final}): slowing, not settled",
-        "refuted": f"Eq. (21) has no leakage: φ̂ grows {_pct(r0)} over {last} ({start} → {final}), parameter drift",
+        "confirmed": f"Without leakage (eq. 21) φ̂ grows only {pct(r0)} over {last} ({start} → {final}): it has levelled off",
+        "partly": f"Without leakage (eq. 21) φ̂ still grows {pct(r0)} over {last} ({start} → {final}): slowing, not settled",
+        "refuted": f"Eq. (21) has no leakage: φ̂ grows {pct(r0)} over {last} ({start} → {final}), parameter drift",
     }[verdict]
-    e0, e1 = _num(s0["position_rmse_after_settle"]), _num(s1["position_rmse_after_settle"])
-    why += f"; position RMSE {_fmt(e0, 'm')}, against {_fmt(e1, 'm')} with σ-leakage. "
-    smaller = _times(_num(s1["phi_hat_final"]), _num(s0["phi_hat_final"]), "larger", "smaller")
-    lf = f"{_fmt(s1['phi_hat_at_60s'])} → {_fmt(s1['phi_hat_final'])}"
+    e0, e1 = num(s0["position_rmse_after_settle"]), num(s1["position_rmse_after_settle"])
+    why += f"; position RMSE {fmt(e0, 'm')}, against {fmt(e1, 'm')} with σ-leakage. "
+    smaller = times(num(s1["phi_hat_final"]), num(s0["phi_hat_final"]), "larger", "smaller")
+    lf = f"{fmt(s1['phi_hat_at_60s'])} → {fmt(s1['phi_hat_final'])}"
     if r1 < -SETTLED:
-        why += f"With σ-modification φ̂ decreases ({_pct(r1)} over {last}, {lf}) and ends {smaller}."
+        why += f"With σ-modification φ̂ decreases ({pct(r1)} over {last}, {lf}) and ends {smaller}."
     elif r1 <= SETTLED:
-        why += (
-            f"With σ-modification φ̂ levels off ({_pct(r1)} over {last}, {lf}) and ends {smaller}."
-        )
+        why += f"With σ-modification φ̂ levels off ({pct(r1)} over {last}, {lf}) and ends {smaller}."
     else:
-        why += f"With σ-modification φ̂ is still growing ({_pct(r1)} over {last}, {lf}), but ends {smaller}."
+        why += f"With σ-modification φ̂ is still growing ({pct(r1)} over {last}, {lf}), but ends {smaller}."
     return {
         "claim": "§III.C: the adapting process converges",
         "metric": f"growth of φ̂ over the second half of a {end:.0f} s run with measurement noise, relative to φ̂ at {mid:.0f} s",
-        "measured": f"SPAC {g0:+.3g} ({_pct(r0)}); SPAC with σ-leakage {g1:+.3g} ({_pct(r1)})",
+        "measured": f"SPAC {g0:+.3g} ({pct(r0)}); SPAC with σ-leakage {g1:+.3g} ({pct(r1)})",
         "verdict": verdict,
         "why": why,
     }
@@ -455,16 +364,13 @@ def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
 def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
     """One row per claim: claim, metric, measured values, verdict, why."""
     A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
-    validation = numbers.get("validation", {})
-    rows = [
+    validation = numbers["validation"]
+    return [
         _claim_speed(A),
         _claim_chattering(A),
         _claim_uncertain(B),
         _claim_bound(A, B, validation),
-        _claim_cost(A, numbers.get("cost")),
+        _claim_cost(A, numbers["cost"]),
+        _claim_model(validation["models"]),
+        _claim_drift(numbers["drift"]),
     ]
-    if validation.get("models"):
-        rows.append(_claim_model(validation["models"]))
-    if numbers.get("drift"):
-        rows.append(_claim_drift(numbers["drift"]))
-    return rows

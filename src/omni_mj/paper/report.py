@@ -9,66 +9,62 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from omni_mj.paper.claims import (
-    LOST,
-    NOT_MEASURED,
-    SATURATES,
-    TRACKS,
-    _after,
-    _clipped,
-    _drift_times,
-    _fmt,
-    _get,
-    _late,
-    _nan,
-    _num,
-    _pct,
-    _rel_growth,
-    verdicts,
+from omni_mj.paper import validation
+from omni_mj.paper.claims import LOST, SATURATES, TRACKS, verdicts
+from omni_mj.paper.prose import (
+    after_settling,
+    clipped,
+    drift_times,
+    fmt,
+    last_half,
+    num,
+    pct,
+    rel_growth,
 )
+from omni_mj.paper.settings import TOLERANCES, VARIANTS
+from omni_mj.robot.motor import max_wheel_speed, stall_torque
+from omni_mj.robot.params import Params
 
 __all__ = ["render", "verdicts"]
 
 
 def _metrics_table(scenario: dict[str, Any]) -> list[str]:
-    after = _after(scenario).replace("for ", "")
+    after = after_settling(scenario).replace("for ", "")
     head = (
-        f"| controller | status | RMSE {after} [m] | RMSE {_late(scenario).replace('for ', '')} [m] "
+        f"| controller | status | RMSE {after} [m] | RMSE {last_half(scenario).replace('for ', '')} [m] "
         f"| max ‖e‖ {after} [m] | settle time [s] "
         "| chattering V [V/s] | chattering T x / y / θ [N/s, N/s, N·m/s] "
         f"| saturated {after} | max ‖s‖ {after} | final φ̂ | compute in the loop [µs] |"
     )
     lines = [head, "|" + "---|" * 12]
-    cost = scenario.get("_cost_us", {})
+    cost = scenario["_cost_us"]
     for label, m in scenario.items():
         if label.startswith("_"):
             continue
-        chat_t = " / ".join(_fmt(_get(m, "chattering_T_per_s", i)) for i in range(3))
+        chat_t = " / ".join(fmt(v) for v in m["chattering_T_per_s"])
         lines.append(
-            f"| {label} | {m['status']} | {_fmt(m['position_rmse_after_settle'])} | "
-            f"{_fmt(m.get('position_rmse_last_half'))} | "
-            f"{_fmt(m['position_max_error_after_settle'])} | {_fmt(m['convergence_time'], 's')} | "
-            f"{_fmt(m['chattering_v_per_s'])} | {chat_t} | {_pct(m['saturation_fraction_after_settle'])} | "
-            f"{_fmt(m['s_norm_max_after_settle'])} | {_fmt(m['phi_hat_final'])} | {_fmt(cost.get(label))} |"
+            f"| {label} | {m['status']} | {fmt(m['position_rmse_after_settle'])} | "
+            f"{fmt(m['position_rmse_last_half'])} | "
+            f"{fmt(m['position_max_error_after_settle'])} | {fmt(m['convergence_time'], 's')} | "
+            f"{fmt(m['chattering_v_per_s'])} | {chat_t} | {pct(m['saturation_fraction_after_settle'])} | "
+            f"{fmt(m['s_norm_max_after_settle'])} | {fmt(m['phi_hat_final'])} | {fmt(cost[label])} |"
         )
     return lines
 
 
 def _setup_sentence(A: dict[str, Any]) -> str:
-    s = A.get("_setup")
-    if not s:
-        return ""
-    ref, timing = s.get("reference", {}), s.get("timing", {})
+    s = A["_setup"]
+    ref, timing = s["reference"], s["timing"]
     what = (
-        f"Circle R = {_fmt(ref.get('radius'))} m at {_fmt(ref.get('rate'))} rad/s"
-        if ref.get("kind") == "circle"
-        else f"Reference {ref.get('kind')}"
+        f"Circle R = {fmt(ref['radius'])} m at {fmt(ref['rate'])} rad/s"
+        if ref["kind"] == "circle"
+        else f"Reference {ref['kind']}"
     )
-    q0 = ", ".join(_fmt(v) for v in s.get("q0", ()))
-    rate = 1.0 / _num(timing.get("control_period"))
+    q0 = ", ".join(fmt(v) for v in s["q0"])
+    rate = 1.0 / num(timing["control_period"])
     return (
-        f"{what} from q(0) = [{q0}], {_fmt(timing.get('duration'))} s, "
-        f"{_fmt(rate / 1000)} kHz control, the paper's gains."
+        f"{what} from q(0) = [{q0}], {fmt(timing['duration'])} s, "
+        f"{fmt(rate / 1000)} kHz control, the paper's gains."
     )
 
 
@@ -80,8 +76,6 @@ _GAIN_PROSE = {
 
 
 def _variants() -> str:
-    from omni_mj.paper.reproduce import VARIANTS
-
     parts = []
     for label, (kind, gains) in VARIANTS.items():
         prose = [_GAIN_PROSE.get(k, f"{k} = {{}}").format(v) for k, v in gains.items()]
@@ -90,111 +84,106 @@ def _variants() -> str:
 
 
 def _verdict_of(numbers: dict[str, Any], prefix: str) -> str:
-    for row in numbers.get("claims", []):
-        if row["claim"].startswith(prefix):
-            return row["verdict"]
-    return NOT_MEASURED
+    return next(row["verdict"] for row in numbers["claims"] if row["claim"].startswith(prefix))
 
 
-def _testbed(numbers: dict[str, Any]) -> list[str]:
-    """The items of "What the testbed adds": numbers from ``numbers``, judgements by branch."""
-    from omni_mj.robot.motor import max_wheel_speed, stall_torque
-    from omni_mj.robot.params import Params
-
+def _motor_limits_item(numbers: dict[str, Any], plant: Params) -> str:
+    """What the voltage limits do to SPAC, and the verdicts they touch."""
     A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
-    plant_d = _get(A, "_params", "plant")
-    table1_d = _get(A, "_params", "table1")
-    plant = Params(**plant_d) if plant_d else None
-    table1 = Params(**table1_d) if table1_d else None
-    out = []
-
-    sat = _num(A["spac"]["saturation_fraction_after_settle"])
+    sat = num(A["spac"]["saturation_fraction_after_settle"])
     limits = (
         f" (the plant's: ±{plant.Vs:g} V, stall {stall_torque(plant):.3g} N·m, "
         f"no-load {max_wheel_speed(plant):.3g} rad/s)"
-        if plant
-        else ""
     )
     bound_v = _verdict_of(numbers, "§III.C, eq. (31)")
     smooth_v = _verdict_of(numbers, "§IV.A: TSMC's control inputs chatter")
     if sat > SATURATES:
         effect = (
-            f"Here SPAC's growing gain ½φ̂‖h‖² (final φ̂ {_fmt(A['spac']['phi_hat_final'])} in A) "
-            f"runs into them: {_clipped(A, 'spac')} in A ({_pct(_get(B, 'spac', 'saturation_fraction_after_settle'))} in B)"
+            f"Here SPAC's growing gain ½φ̂‖h‖² (final φ̂ {fmt(A['spac']['phi_hat_final'])} in A) "
+            f"runs into them: {clipped(A, 'spac')} in A ({pct(B['spac']['saturation_fraction_after_settle'])} in B)"
         )
     else:
-        effect = f"Here SPAC stays mostly within them: {_clipped(A, 'spac')} in A"
-    out += [
+        effect = f"Here SPAC stays mostly within them: {clipped(A, 'spac')} in A"
+    return (
         f"- **Motor voltage limits**{limits}. The paper's simulation applies T unbounded. "
         f"{effect}. Verdicts on the ultimate bound: {bound_v}; on smoothness: {smooth_v}."
-    ]
-
-    period = _num(_get(A, "_setup", "timing", "control_period"))
-    rate = f"({_fmt(1 / period / 1000)} kHz) " if not math.isnan(period) else ""
-    inertia = f" (J = {plant.J:.3g} kg·m²)" if plant else ""
-    out += [
-        f"- **A sampled loop** {rate}instead of continuous time: a high-gain loop on the light θ "
-        f"axis{inertia} is stable only while gain × period / inertia stays below about 2, and "
-        "SPAC's gain grows with φ̂."
-    ]
-
-    friction = _num(_get(A, "_feasibility", "traction_limit"))
-    demand = _num(_get(A, "_feasibility", "peak_traction"))
-    grip = (
-        f"; the wheel closest to slipping can pass {friction:.3g} N (μ N_k) to the floor, "
-        f"scenario A's reference asks at most {demand:.3g} N of it"
-        if not _nan(friction, demand)
-        else ""
     )
-    dm = _num(_get(numbers, "validation", "models", "derived/mjcf", "nrmse", "overall"))
-    predicts = (
-        f"the no-slip derived model predicts q̈ with NRMSE {_fmt(dm)} (validation table)"
-        if not math.isnan(dm)
-        else "see the validation table for how well the no-slip model predicts q̈"
-    )
-    out += [f"- **Rollers and contact.** Real passive rollers with soft contact{grip}; {predicts}."]
 
-    tsmc_b = _num(B["tsmc"]["position_max_error_after_settle"])
-    aw_b = _num(_get(B, "tsmc_aw", "position_max_error_after_settle"))
+
+def _sampled_loop_item(A: dict[str, Any], plant: Params) -> str:
+    """The control rate, and why a high-gain loop on the θ axis has a stability limit."""
+    period = num(A["_setup"]["timing"]["control_period"])
+    return (
+        f"- **A sampled loop** ({fmt(1 / period / 1000)} kHz) instead of continuous time: a "
+        f"high-gain loop on the light θ axis (J = {plant.J:.3g} kg·m²) is stable only while "
+        "gain × period / inertia stays below about 2, and SPAC's gain grows with φ̂."
+    )
+
+
+def _contact_item(numbers: dict[str, Any]) -> str:
+    """The grip the reference needs against what the contact gives, and the no-slip model's fit."""
+    feasibility = numbers["scenarios"]["A"]["_feasibility"]
+    friction, demand = num(feasibility["traction_limit"]), num(feasibility["peak_traction"])
+    dm = num(numbers["validation"]["models"]["derived/mjcf"]["nrmse"]["overall"])
+    return (
+        "- **Rollers and contact.** Real passive rollers with soft contact; the wheel closest to "
+        f"slipping can pass {friction:.3g} N (μ N_k) to the floor, scenario A's reference asks "
+        f"at most {demand:.3g} N of it; the no-slip derived model predicts q̈ with NRMSE "
+        f"{fmt(dm)} (validation table)."
+    )
+
+
+def _windup_item(B: dict[str, Any]) -> str:
+    """The paper's TSMC under 1.5F with and without anti-windup."""
+    tsmc_b = num(B["tsmc"]["position_max_error_after_settle"])
+    aw_b = num(B["tsmc_aw"]["position_max_error_after_settle"])
     item = (
         "- **Integrator wind-up.** The paper's TSMC (ref. [10]) is not printed; with the standard "
-        f"integral surface and no anti-windup its max error under 1.5F is {_fmt(tsmc_b, 'm')}"
+        f"integral surface and no anti-windup its max error under 1.5F is {fmt(tsmc_b, 'm')}"
     )
-    if tsmc_b > LOST and aw_b < TRACKS:
-        item += (
-            ", it loses the path because the integral winds up"
-            + (
-                f" while {_clipped(B, 'tsmc')}"
-                if _num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
-                else ""
-            )
-            + "; "
-            f"with conditional integration it stays within {_fmt(aw_b, 'm')}."
-        )
-    else:
-        item += f"; with conditional integration {_fmt(aw_b, 'm')}."
-    out += [item]
+    if not (tsmc_b > LOST and aw_b < TRACKS):
+        return item + f"; with conditional integration {fmt(aw_b, 'm')}."
+    saturated = num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+    return (
+        item
+        + ", it loses the path because the integral winds up"
+        + (f" while {clipped(B, 'tsmc')}" if saturated else "")
+        + f"; with conditional integration it stays within {fmt(aw_b, 'm')}."
+    )
 
-    if plant and table1:
-        rj, rw = plant.J / table1.J, plant.Jw / table1.Jw if table1.Jw > 0 else math.inf
-        size = "orders of magnitude" if min(rj, rw) >= 100 else "much"
-        out += [
+
+def _inertia_item(plant: Params, table1: Params) -> str:
+    """Table I's inertias against the plant's (from the MJCF geometry)."""
+    rj, rw = plant.J / table1.J, plant.Jw / table1.Jw if table1.Jw > 0 else math.inf
+    size = "orders of magnitude" if min(rj, rw) >= 100 else "much"
+    if rj > 1 and rw > 1:
+        return (
             f"- **Physically plausible inertias.** Table I's J = {table1.J:.3g} kg·m² and "
             f"Jw = {table1.Jw:.3g} kg·m² are {size} smaller ({rj:.2g}× and {rw:.2g}×) than the "
             f"plant's J = {plant.J:.3g} kg·m², Jw = {plant.Jw:.3g} kg·m², which follow from the "
             "MJCF geometry (DESIGN §3)."
-            if rj > 1 and rw > 1
-            else f"- **Inertias.** Table I's J = {table1.J:.3g} kg·m², Jw = {table1.Jw:.3g} kg·m²; "
-            f"the plant's J = {plant.J:.3g} kg·m², Jw = {plant.Jw:.3g} kg·m²."
-        ]
-    return out
+        )
+    return (
+        f"- **Inertias.** Table I's J = {table1.J:.3g} kg·m², Jw = {table1.Jw:.3g} kg·m²; "
+        f"the plant's J = {plant.J:.3g} kg·m², Jw = {plant.Jw:.3g} kg·m²."
+    )
+
+
+def _testbed(numbers: dict[str, Any]) -> list[str]:
+    """The items of "What the testbed adds": numbers from ``numbers``, judgements by branch."""
+    A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
+    plant, table1 = Params(**A["_params"]["plant"]), Params(**A["_params"]["table1"])
+    return [
+        _motor_limits_item(numbers, plant),
+        _sampled_loop_item(A, plant),
+        _contact_item(numbers),
+        _windup_item(B),
+        _inertia_item(plant, table1),
+    ]
 
 
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
-    from omni_mj.paper import validation
-    from omni_mj.paper.reproduce import TOLERANCES
-
     A = numbers["scenarios"]["A"]
     out = [
         "# Reproduction report: SPAC on a four-omniwheel robot, in MuJoCo",
@@ -224,8 +213,8 @@ def render(numbers: dict[str, Any]) -> str:
             "",
             f"![voltages](figures_{key}/voltages.png) ![sliding variable and φ̂](figures_{key}/sliding.png)",
         ]
-    drift = numbers.get("drift", {})
-    mid, end = _drift_times(next(iter(drift.values()), {}))
+    drift = numbers["drift"]
+    mid, end = drift_times(next(iter(drift.values())))
     out += [
         "",
         f"Variants (named, never replacing the paper's controllers): {_variants()}.",
@@ -234,20 +223,20 @@ def render(numbers: dict[str, Any]) -> str:
         "",
         "## Nominal model against MuJoCo",
         "",
-        validation.summary(numbers["validation"]) if "validation" in numbers else "(not run)",
+        validation.summary(numbers["validation"]),
         "",
         "![validation](validation.png)",
         "",
         "## Parameter drift",
         "",
         f"| controller | φ̂ at {mid:.0f} s | φ̂ at {end:.0f} s | growth over the last {end - mid:.0f} s "
-        f"| growth / φ̂ at {mid:.0f} s | RMSE {_after(A).replace('for ', '')} [m] |",
+        f"| growth / φ̂ at {mid:.0f} s | RMSE {after_settling(A).replace('for ', '')} [m] |",
         "|---|---|---|---|---|---|",
     ]
     for label, d in drift.items():
         out.append(
-            f"| {label} | {_fmt(d['phi_hat_at_60s'])} | {_fmt(d['phi_hat_final'])} | "
-            f"{_fmt(d['growth_last_half'])} | {_pct(_rel_growth(d))} | {_fmt(d['position_rmse_after_settle'])} |"
+            f"| {label} | {fmt(d['phi_hat_at_60s'])} | {fmt(d['phi_hat_final'])} | "
+            f"{fmt(d['growth_last_half'])} | {pct(rel_growth(d))} | {fmt(d['position_rmse_after_settle'])} |"
         )
     out += [
         "",

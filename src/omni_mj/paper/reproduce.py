@@ -22,40 +22,42 @@ import numpy as np
 from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config, pipeline, storage
-from omni_mj.experiment.metrics import position_rmse
+from omni_mj.experiment.metrics import RunMetrics, position_rmse
+from omni_mj.experiment.runner import ExperimentResult, run_experiment
+from omni_mj.paper import claims, report, validation
+from omni_mj.paper.cost import controller_costs
+from omni_mj.paper.settings import (
+    COST_VARIANTS,
+    FAST,
+    KEYS,
+    SCENARIOS,
+    SETUP,
+    TOLERANCES,
+    VARIANTS,
+)
 from omni_mj.robot.params import Params
+
+__all__ = [
+    "COST_VARIANTS",
+    "FAST",
+    "KEYS",
+    "REPORT_DIR",
+    "SCENARIOS",
+    "SETUP",
+    "TOLERANCES",
+    "VARIANTS",
+    "check",
+    "compare",
+    "reproduce",
+    "run_cost",
+    "run_drift",
+    "run_scenarios",
+    "run_validation",
+]
 
 EXPERIMENTS_DIR = resources.experiments_dir()
 _ROOT = resources.checkout_root()
 REPORT_DIR = (_ROOT / "docs" if _ROOT else Path.cwd()) / "reproduction"
-SCENARIOS = {"A": "paper_a_exact.toml", "B": "paper_b_uncertain.toml"}
-VARIANTS = {
-    # Named improvements, reported beside the paper's controllers (never replacing them).
-    "spac_bl_leak": ("spac", {"boundary_layer": 0.05, "leakage": 0.01}),
-    "tsmc_aw": ("tsmc", {"anti_windup": True}),
-}
-FAST = {"A": ("spac", "tsmc")}
-TOLERANCES = {"rel": 0.02, "abs": 1e-4, "timing_rel": 1.0}
-"""``--check``: deterministic numbers must agree within 2 % (or 1e-4 absolute); wall-clock
-numbers (compute cost) within 100 %, since they depend on the machine."""
-KEYS = (
-    "position_rmse_after_settle",
-    "position_max_error_after_settle",
-    "heading_rmse_after_settle",
-    "convergence_time",
-    "chattering_v_per_s",
-    "chattering_T_per_s",
-    "saturation_fraction_after_settle",
-    "s_norm_max_after_settle",
-    "s_bound_fraction_after_settle",
-    "s_norm_bound",
-    "control_effort_v2s",
-    "phi_hat_final",
-    "status",
-)
-SETUP = ("reference", "q0", "timing", "settle_time", "plant")
-"""Sections of the experiment config kept with each scenario's numbers (``_setup``), so the
-report's prose can quote them."""
 
 
 def _with_variants(
@@ -77,40 +79,45 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
             continue
         cfg = _with_variants(config.load(EXPERIMENTS_DIR / file), FAST[key] if fast else None)
         with tempfile.TemporaryDirectory() as tmp:
-            result, folder = pipeline.run_and_save(cfg, Path(tmp), record=False, figures=not fast)
-            metrics = storage.read_json(folder / "metrics.json")
-            params = storage.read_json(folder / "params.json")
-            feasibility = storage.read_json(folder / "feasibility.json")
+            saved = pipeline.run_and_save(cfg, Path(tmp), record=False, figures=not fast)
             if not fast:
                 dest = out / f"figures_{key}"
                 shutil.rmtree(dest, ignore_errors=True)
-                shutil.copytree(folder / "figures", dest)
-        numbers[key] = {label: {k: m.get(k) for k in KEYS} for label, m in metrics.items()}
-        for r in result.runs:  # type: ignore[union-attr]  # the steady state of §IV.A's claim
-            numbers[key][r.controller]["position_rmse_last_half"] = position_rmse(
-                r.t, r.e, cfg.timing.duration / 2
-            )
-        numbers[key]["_cost_us"] = {
-            r.controller: float(np.median(r.compute_us))
-            for r in result.runs  # type: ignore[union-attr]
-        }
-        # What the report's prose quotes besides the metrics: the plant's and the nominal
-        # model's parameters (params.json), Table I for comparison, the reference's demands
-        # against the limits (feasibility.json) and the setup.
-        numbers[key]["_params"] = {**params, "table1": Params.table1().to_dict()}
-        numbers[key]["_feasibility"] = feasibility
-        numbers[key]["_setup"] = {k: v for k, v in cfg.as_dict().items() if k in SETUP}
+                shutil.copytree(saved.folder / "figures", dest)
+        assert saved.result is not None  # reproduce is not interrupted but by an exception
+        numbers[key] = _scenario_numbers(cfg, saved.result, saved.metrics)
     return numbers
 
 
-COST_VARIANTS = (("spac", "spac", {}), ("rbf_smc", "rbf_smc", {}))
-"""Timed for the real-time claim (§III.B): SPAC against the full-weight RBF-NN SMC."""
+def _scenario_numbers(
+    cfg: config.ExperimentConfig, result: ExperimentResult, metrics: dict[str, RunMetrics]
+) -> dict[str, Any]:
+    """One scenario's entry of ``claims.json``: per label the kept metrics, then the context.
+
+    Besides the metrics, the report's prose quotes: the steady-state RMSE of §IV.A's claim, the
+    in-loop compute cost, the plant's and the nominal model's parameters with Table I for
+    comparison, the reference's demands against the limits and the setup.
+    """
+    numbers: dict[str, Any] = {
+        label: {k: getattr(m, k) for k in KEYS} for label, m in metrics.items()
+    }
+    for r in result.runs:
+        numbers[r.controller]["position_rmse_last_half"] = position_rmse(
+            r.t, r.e, cfg.timing.duration / 2
+        )
+    numbers["_cost_us"] = {r.controller: float(np.median(r.compute_us)) for r in result.runs}
+    numbers["_params"] = {
+        "plant": result.plant_params.to_dict(),
+        "nominal": result.nominal_params.to_dict(),
+        "table1": Params.table1().to_dict(),
+    }
+    numbers["_feasibility"] = dataclasses.asdict(result.feasibility)
+    numbers["_setup"] = {k: v for k, v in cfg.as_dict().items() if k in SETUP}
+    return storage.jsonable(numbers)  # as read back from claims.json: NaN → None, lists
 
 
 def run_cost() -> dict[str, dict[str, float]]:
     """Compute cost of SPAC and RBF-SMC per step, timed apart from the simulation [µs]."""
-    from omni_mj.paper.cost import controller_costs
-
     return controller_costs(COST_VARIANTS, steps=5000, repeats=5)
 
 
@@ -133,8 +140,6 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
         record=False,
         figures=False,
     )
-    from omni_mj.experiment.runner import run_experiment
-
     result = run_experiment(cfg)
     from matplotlib.figure import Figure
 
@@ -151,9 +156,9 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
             "phi_hat_at_60s": float(phi[half]),
             "phi_hat_final": float(phi[-1]),
             "growth_last_half": float(phi[-1] - phi[half]),
-            "position_rmse_after_settle": pipeline.experiment_metrics(cfg, [run])[run.controller][
-                "position_rmse_after_settle"
-            ],
+            "position_rmse_after_settle": pipeline.experiment_metrics(cfg, [run])[
+                run.controller
+            ].position_rmse_after_settle,
         }
     ax.set(xlabel="time [s]", ylabel="φ̂", title="Parameter drift: φ̂ with measurement noise")
     ax.grid(alpha=0.3)
@@ -167,8 +172,6 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
 
 def run_validation(out: Path) -> dict[str, Any]:
     """Nominal models against MuJoCo (see :mod:`omni_mj.paper.validation`)."""
-    from omni_mj.paper import validation
-
     with tempfile.TemporaryDirectory() as tmp:
         report = validation.run_validation(out=Path(tmp))
         if (Path(tmp) / "validation.png").is_file():
@@ -183,19 +186,19 @@ def _is_num(x: Any) -> bool:
 def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[str]:
     """Differences between two number trees beyond :data:`TOLERANCES`.
 
-    ``old`` is the committed tree, ``new`` the recomputed one. A key missing in ``new`` is a
-    difference; a key missing in ``old`` (a number added since the report was committed) is
-    not compared. Lists of equal length are compared element by element.
+    ``old`` is the committed tree, ``new`` the recomputed one. A key in only one of them is a
+    difference (a number added since the commit means: regenerate with ``omni-mj reproduce``).
+    Lists of equal length are compared element by element.
     """
     timing = timing or path.endswith("_cost_us") or "cost" in path
     if isinstance(old, dict) and isinstance(new, dict):
         diffs = []
-        for k in old:  # keys only in ``new`` are not compared
+        for k in old:
             if k not in new:
                 diffs.append(f"{path}/{k}: missing in the new numbers")
             else:
                 diffs += compare(old[k], new[k], f"{path}/{k}", timing)
-        return diffs
+        return diffs + [f"{path}/{k}: not in the committed numbers" for k in new if k not in old]
     if isinstance(old, list) and isinstance(new, list) and len(old) == len(new):
         return [
             d
@@ -214,8 +217,6 @@ def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[st
 
 def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
     """Run everything and write the report, its figures and ``claims.json`` into ``out``."""
-    from omni_mj.paper import claims, report
-
     out.mkdir(parents=True, exist_ok=True)
     numbers = {
         "scenarios": run_scenarios(out),
@@ -249,5 +250,5 @@ def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
             "scenarios": {k: {c: committed["scenarios"][k][c] for c in v} for k, v in FAST.items()}
         }
         new["scenarios"] = {k: {c: new["scenarios"][k][c] for c in v} for k, v in FAST.items()}
-    old = {k: committed[k] for k in new if k in committed}  # numbers added since: not compared
+    old = {k: v for k, v in committed.items() if k in new}  # "claims" is derived, not recomputed
     return compare(storage.jsonable(old), storage.jsonable(new))

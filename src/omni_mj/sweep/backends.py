@@ -53,7 +53,7 @@ def run_cell(task: Task) -> Record:
         The cell record written to ``cells/<cell_id>.json``: the task's ids, ``status``
         (``completed``, ``diverged``, ``infeasible``, ``rejected`` or ``interrupted``),
         ``reason``, ``runs`` (per controller label,
-        :func:`omni_mj.experiment.pipeline.experiment_metrics`) and ``wall_time_s``.
+        :func:`omni_mj.experiment.pipeline.metrics_document`) and ``wall_time_s``.
     """
     from omni_mj.experiment import config, pipeline, runner
 
@@ -71,7 +71,8 @@ def run_cell(task: Task) -> Record:
     else:
         statuses = [r.status for r in result.runs]
         status = next((s for s in ("interrupted", "diverged") if s in statuses), "completed")
-        record.update(status=status, reason="", runs=pipeline.experiment_metrics(cfg, result.runs))
+        metrics = pipeline.experiment_metrics(cfg, result.runs)
+        record.update(status=status, reason="", runs=pipeline.metrics_document(metrics))
     record["wall_time_s"] = time.perf_counter() - t0
     return record
 

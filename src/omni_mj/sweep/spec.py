@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.errors import ConfigError, check_positive
+from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table
 
 Task = dict[str, Any]
@@ -53,17 +54,21 @@ UNCERTAINTY_FIELDS = (
     "armature_scale",
     "axle_friction_scale",
 )
-TABLE_METRICS = (
-    "position_rmse_after_settle",
-    "position_max_error_after_settle",
-    "heading_rmse_after_settle",
-    "saturation_fraction",
-    "chattering_v_per_s",
-    "control_effort_v2s",
-    "s_norm_max_after_settle",
-    "phi_hat_final",
+TABLE_METRICS = metric_names(
+    (
+        "position_rmse_after_settle",
+        "position_max_error_after_settle",
+        "heading_rmse_after_settle",
+        "saturation_fraction",
+        "chattering_v_per_s",
+        "control_effort_v2s",
+        "s_norm_max_after_settle",
+        "phi_hat_final",
+    ),
+    field="TABLE_METRICS",
 )
-"""Metric columns of ``table.csv`` (and the metrics a figure may show)."""
+"""Metric columns of ``table.csv`` (and the metrics a figure may show): :class:`RunMetrics`
+fields."""
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
 
 
