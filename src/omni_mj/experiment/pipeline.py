@@ -88,16 +88,7 @@ def run_and_save(
         result = run_experiment(
             cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
         )
-        storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
-        metrics = experiment_metrics(cfg, result.runs)
-        storage.write_json(folder.path / "metrics.json", metrics_document(metrics))
-        storage.write_json(
-            folder.path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs}
-        )
-        storage.write_json(
-            folder.path / "params.json",
-            {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
-        )
+        metrics = _write_results(cfg, result, folder.path)
         interrupted = any(r.status == "interrupted" for r in result.runs)
         if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
             from omni_mj.viz import figures as fig
@@ -118,6 +109,21 @@ def run_and_save(
         **({"reason": "interrupted by the user"} if interrupted else {}),
     )
     return SavedRun(result, metrics, folder.path)
+
+
+def _write_results(
+    cfg: ExperimentConfig, result: ExperimentResult, path: Path
+) -> dict[str, RunMetrics]:
+    """Write feasibility, metrics, timing and parameters into ``path``; returns the metrics."""
+    storage.write_json(path / "feasibility.json", dataclasses.asdict(result.feasibility))
+    metrics = experiment_metrics(cfg, result.runs)
+    storage.write_json(path / "metrics.json", metrics_document(metrics))
+    storage.write_json(path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs})
+    storage.write_json(
+        path / "params.json",
+        {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
+    )
+    return metrics
 
 
 def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:

@@ -49,6 +49,24 @@ def _lt(a: float, b: float) -> bool:
     return a < b
 
 
+def _convergence_sentence(A: dict[str, Any], spac_t: float, tsmc_t: float, band: str) -> str:
+    """Who stays within the band first (NaN: never)."""
+    if _lt(spac_t, tsmc_t):
+        return f"SPAC stays within {band} from {fmt(spac_t, 's')}, " + (
+            "TSMC never does" if math.isnan(tsmc_t) else f"TSMC from {fmt(tsmc_t, 's')}"
+        )
+    if math.isnan(spac_t) and math.isnan(tsmc_t):
+        return f"Neither stays within {band} to the end of the run"
+    if math.isnan(spac_t):
+        timing = f"SPAC never stays within {band}, TSMC does from {fmt(tsmc_t, 's')}"
+        if num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES:
+            timing += f" (SPAC runs against the voltage limits: {clipped(A, 'spac')})"
+        return timing
+    if spac_t == tsmc_t:
+        return f"Both stay within {band} from {fmt(spac_t, 's')}"
+    return f"TSMC stays within {band} first ({fmt(tsmc_t, 's')} against SPAC's {fmt(spac_t, 's')})"
+
+
 def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
     spac_t, tsmc_t = num(A["spac"]["convergence_time"]), num(A["tsmc"]["convergence_time"])
     spac_e = num(A["spac"]["position_rmse_after_settle"])
@@ -57,22 +75,7 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
     faster, smaller = _lt(spac_t, tsmc_t), spac_e < tsmc_e
     band = f"{CONVERGENCE_BAND * 100:.0f} cm"
     after = after_settling(A)
-    if faster:
-        timing = f"SPAC stays within {band} from {fmt(spac_t, 's')}, " + (
-            "TSMC never does" if math.isnan(tsmc_t) else f"TSMC from {fmt(tsmc_t, 's')}"
-        )
-    elif math.isnan(spac_t) and math.isnan(tsmc_t):
-        timing = f"Neither stays within {band} to the end of the run"
-    elif math.isnan(spac_t):
-        timing = f"SPAC never stays within {band}, TSMC does from {fmt(tsmc_t, 's')}"
-        if num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES:
-            timing += f" (SPAC runs against the voltage limits: {clipped(A, 'spac')})"
-    elif spac_t == tsmc_t:
-        timing = f"Both stay within {band} from {fmt(spac_t, 's')}"
-    else:
-        timing = (
-            f"TSMC stays within {band} first ({fmt(tsmc_t, 's')} against SPAC's {fmt(spac_t, 's')})"
-        )
+    timing = _convergence_sentence(A, spac_t, tsmc_t, band)
     spac_l = num(A["spac"]["position_rmse_last_half"])
     tsmc_l = num(A["tsmc"]["position_rmse_last_half"])
     late = last_half(A)

@@ -182,6 +182,21 @@ def _testbed(numbers: dict[str, Any]) -> list[str]:
     ]
 
 
+def _drift_table(drift: dict[str, Any], A: dict[str, Any]) -> list[str]:
+    mid, end = drift_times(next(iter(drift.values())))
+    lines = [
+        f"| controller | φ̂ at {mid:.0f} s | φ̂ at {end:.0f} s | growth over the last {end - mid:.0f} s "
+        f"| growth / φ̂ at {mid:.0f} s | RMSE {after_settling(A).replace('for ', '')} [m] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, d in drift.items():
+        lines.append(
+            f"| {label} | {fmt(d['phi_hat_at_60s'])} | {fmt(d['phi_hat_final'])} | "
+            f"{fmt(d['growth_last_half'])} | {pct(rel_growth(d))} | {fmt(d['position_rmse_after_settle'])} |"
+        )
+    return lines
+
+
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
     A = numbers["scenarios"]["A"]
@@ -213,8 +228,6 @@ def render(numbers: dict[str, Any]) -> str:
             "",
             f"![voltages](figures_{key}/voltages.png) ![sliding variable and φ̂](figures_{key}/sliding.png)",
         ]
-    drift = numbers["drift"]
-    mid, end = drift_times(next(iter(drift.values())))
     out += [
         "",
         f"Variants (named, never replacing the paper's controllers): {_variants()}.",
@@ -229,16 +242,7 @@ def render(numbers: dict[str, Any]) -> str:
         "",
         "## Parameter drift",
         "",
-        f"| controller | φ̂ at {mid:.0f} s | φ̂ at {end:.0f} s | growth over the last {end - mid:.0f} s "
-        f"| growth / φ̂ at {mid:.0f} s | RMSE {after_settling(A).replace('for ', '')} [m] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for label, d in drift.items():
-        out.append(
-            f"| {label} | {fmt(d['phi_hat_at_60s'])} | {fmt(d['phi_hat_final'])} | "
-            f"{fmt(d['growth_last_half'])} | {pct(rel_growth(d))} | {fmt(d['position_rmse_after_settle'])} |"
-        )
-    out += [
+        *_drift_table(numbers["drift"], A),
         "",
         "![drift](drift.png)",
         "",

@@ -46,11 +46,11 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from matplotlib.figure import Figure
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.feasibility import static_wheel_loads
-from omni_mj.experiment.storage import atomic_path, output_folder, write_json
+from omni_mj.experiment.storage import output_folder, write_json
+from omni_mj.paper.validation_report import figure, summary
 from omni_mj.robot import dynamics
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.motor import motor_voltage
@@ -265,15 +265,12 @@ def run_validation(
         config={"seed": seed, "duration": len(exc.volts) * control_period,
                 "physics_step": physics_step, "control_period": control_period,
                 "plant": str(plant), "integrator": int(model.opt.integrator),
-                "yaw_rate": yaw_rate, "headings": exc.headings, "hf_peak_voltage": exc.v_hf,
-                "hf_band": HF_BAND, "lf_peak_voltage": LF_PEAK, "lf_band": LF_BAND,
-                "grip_per_wheel": exc.grip,
-                "nrmse": "RMSE / std(measured); overall = RMS of axes"},
+                "yaw_rate": yaw_rate, **_excitation_config(exc)},
         params={k: v.to_dict() for k, v in params.items()},
     )  # fmt: skip
     if out is not None:
         write_json(Path(out) / "validation.json", report)
-        _figure(Path(out) / "validation.png", meas, preds, control_period)
+        figure(Path(out) / "validation.png", meas, preds, control_period)
     return report
 
 
@@ -320,6 +317,13 @@ def _design_excitation(
     v_c = float(motor_voltage(pp.Fv * w_c, w_c, pp))
     volts = np.concatenate([_excitation(rng, per_ep, control_period, v_hf, v_c) for _ in headings])
     return _Excitation(volts, headings, grip, v_hf)
+
+
+def _excitation_config(exc: _Excitation) -> dict[str, Any]:
+    """The excitation's part of the report's ``config``."""
+    return {"headings": exc.headings, "hf_peak_voltage": exc.v_hf, "hf_band": HF_BAND,
+            "lf_peak_voltage": LF_PEAK, "lf_band": LF_BAND, "grip_per_wheel": exc.grip,
+            "nrmse": "RMSE / std(measured); overall = RMS of axes"}  # fmt: skip
 
 
 def _model_errors(
@@ -378,68 +382,3 @@ def _energy_report(rec: dict, pp: Params) -> dict[str, float]:
             "ratio_without_roller_spin": float(e_mod[moving].sum() / e_nr[moving].sum()),
             "rel_err_median": float(np.median(rel)),
             "rel_err_p95": float(np.percentile(rel, 95))}  # fmt: skip
-
-
-def _figure(path: Path, meas: np.ndarray, preds: dict[str, np.ndarray], dt: float) -> None:
-    """Period-mean q̈ per axis, measured vs predicted: first 3 s as time series, and a scatter."""
-    fig = Figure(figsize=(11, 8), dpi=110, layout="constrained")
-    axs = fig.subplots(3, 2, width_ratios=[2.5, 1])
-    n = min(len(meas), round(3.0 / dt))
-    t = np.arange(n) * dt
-    for i, (axis, unit) in enumerate(zip(AXES, ("m/s²", "m/s²", "rad/s²"), strict=True)):
-        ax, sc = axs[i]
-        ax.plot(t, meas[:n, i], "k", lw=1.5, label="MuJoCo")
-        for name, style in (("derived/mjcf", "C0--"), ("paper/mjcf", "C3:")):
-            ax.plot(t, preds[name][:n, i], style, lw=1.2, label=name)
-        lim = 1.5 * np.abs(meas[:n, i]).max()
-        ax.set(ylim=(-lim, lim), ylabel=f"q̈ {axis} [{unit}]")
-        sc.plot(meas[:, i], preds["derived/mjcf"][:, i], ".", ms=2, color="C0")
-        lo, hi = meas[:, i].min(), meas[:, i].max()
-        sc.plot([lo, hi], [lo, hi], "k-", lw=0.8)
-        sc.set(xlabel="measured", ylabel="derived/mjcf")
-    axs[0, 0].legend(fontsize=8, loc="upper right")
-    axs[-1, 0].set_xlabel("t [s] (period means; paper/mjcf clipped)")
-    fig.suptitle("q̈ averaged over each control period: nominal models vs MuJoCo")
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        fig.savefig(fh, format="png")
-
-
-def summary(report: dict[str, Any]) -> str:
-    """Readable multi-line table of a :func:`run_validation` report."""
-    c, s, en = report["config"], report["slip"], report["energy"]
-    lines = [
-        f"model validation: {c['duration']:.1f} s, step {c['physics_step'] * 1e3:g} ms, period "
-        f"{c['control_period'] * 1e3:g} ms, seed {c['seed']}, plant {c['plant']}",
-        f"NRMSE = {c['nrmse']}",
-        "skew = max sᵀ(Ḋ−2C)s / (‖s‖²‖D‖) [1/s] (the paper's proof needs ≤ 0)",
-        f"{'model':<15}{'NRMSE x':>9}{'y':>9}{'θ':>9}{'all':>9}{'corr x':>8}{'y':>7}{'θ':>7}"
-        f"{'skew':>9}",
-    ]
-    for name, m in report["models"].items():
-        e, r = m["nrmse"], m["correlation"]
-        lines.append(
-            f"{name:<15}{e['x']:>9.3g}{e['y']:>9.3g}{e['theta']:>9.3g}{e['overall']:>9.3g}"
-            f"{r['x']:>8.3f}{r['y']:>7.3f}{r['theta']:>7.3f}{m['skew']['max_positive']:>9.3g}"
-        )
-    for name, e in report["comparison"].items():
-        lines.append(
-            f"  derived/mjcf {name + ':':<20} NRMSE x {e['x']:.3f}  y {e['y']:.3f}  "
-            f"θ {e['theta']:.3f}"
-        )
-    lines += [
-        f"wheel slip: RMS {s['rms'] * 1e3:.2f} mm/s, max {s['max'] * 1e3:.1f} mm/s (limit "
-        f"{s['limit'] * 1e3:.0f}: {'ok' if s['ok'] else 'SLIPPING'}); peak rim force "
-        f"{s['rim_force_use_max']:.2f}·μmg/4, peak motor torque {s['torque_use_max']:.2f}·rμmg/4",
-        f"kinetic energy ½q̇ᵀDq̇ / MuJoCo: {en['ratio']:.4f} (without roller spin "
-        f"{en['ratio_without_roller_spin']:.4f}); per sample |err| median "
-        f"{en['rel_err_median']:.4f}, p95 {en['rel_err_p95']:.4f}",
-        f"ride height {report['ride_height'] * 1e3:.2f} mm; steady drive (body frame):",
-    ]
-    for d in report["steady"]:
-        v, f = d["body_velocity"], d["force"]
-        lines.append(
-            f"  v = [{v[0]:.3f} m/s, {v[1]:.3f} m/s, {v[2]:.3f} rad/s]: unmodelled force "
-            f"[{f[0]:.2f} N, {f[1]:.2f} N, {f[2]:.2f} N m], rolling radius "
-            f"{d['rolling_radius'] * 1e3:.2f} mm, {d['contacts']:.2f} contacts"
-        )
-    return "\n".join(lines)
