@@ -3,8 +3,9 @@
 :func:`compute_metrics` returns a :class:`RunMetrics` (units in each field's docstring); its
 :meth:`~RunMetrics.as_dict` is the run's entry of ``metrics.json``, and consumers that pick metrics
 by name check the names with :func:`metric_names`. Deterministic metrics (same config + seed ⇒
-identical numbers) are kept apart from timing metrics (wall-clock), which go to ``timing.json``. Integrals use the rectangle rule over the
-logged control steps (the inputs are piecewise constant over each period).
+identical numbers) are kept apart from timing metrics (wall-clock), which go to ``timing.json``.
+Integrals use the rectangle rule over the logged control steps (the inputs are piecewise
+constant over each period).
 
 Definitions: IAE, ISE, ITAE integrate the position error ‖e_xy‖ [m]; ``chattering_v_per_s`` is
 the total variation of the four wheel voltages, summed over the wheels, per second after the
