@@ -39,17 +39,18 @@ spin), the ride height, and :func:`steady_drive`'s residual forces and rolling r
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
-from matplotlib.figure import Figure
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.feasibility import static_wheel_loads
-from omni_mj.experiment.storage import atomic_path, output_folder, write_json
+from omni_mj.experiment.storage import output_folder, write_json
+from omni_mj.paper.validation_report import figure, summary
 from omni_mj.robot import dynamics
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.motor import motor_voltage
@@ -240,6 +241,41 @@ def run_validation(
         ConfigError: ``duration`` < 1 s, ``physics_step`` does not divide ``control_period``,
             or ``out`` is a file or a non-empty folder without ``validation.json``.
     """
+    sub = _substeps(duration, physics_step, control_period)
+    if out is not None:
+        output_folder(Path(out), "validation.json", "model-validation")
+    model = plant_mod.load_model(plant)
+    model.opt.timestep = physics_step
+    model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    rng, pp = np.random.default_rng(seed), Params.from_model(model)
+    exc = _design_excitation(model, pp, rng, duration, control_period, yaw_rate)
+    rec = _simulate(model, exc.volts, exc.headings, sub)
+    qd0 = rec["qd"][:, 0]
+    meas = (rec["qd"][:, -1] - qd0) / control_period
+    params = {"mjcf": pp, "table1": Params.table1()}
+    report, preds = _model_errors(rec, exc.volts, meas, params, seed)
+    report.update(
+        slip=_slip_report(rec, pp, exc.grip, control_period),
+        energy=_energy_report(rec, pp),
+        ride_height=float(rec["extra"][:, 2].mean()),
+        motion={"speed_max": float(np.hypot(qd0[:, 0], qd0[:, 1]).max()),
+                "yaw_rate_rms": float(np.sqrt(np.mean(qd0[:, 2] ** 2))),
+                "measured_std": dict(zip(AXES, meas.std(axis=0).tolist(), strict=True))},
+        steady=steady_drive(model),
+        config={"seed": seed, "duration": len(exc.volts) * control_period,
+                "physics_step": physics_step, "control_period": control_period,
+                "plant": str(plant), "integrator": int(model.opt.integrator),
+                "yaw_rate": yaw_rate, **_excitation_config(exc)},
+        params={k: v.to_dict() for k, v in params.items()},
+    )  # fmt: skip
+    if out is not None:
+        write_json(Path(out) / "validation.json", report)
+        figure(Path(out) / "validation.png", meas, preds, control_period)
+    return report
+
+
+def _substeps(duration: float, physics_step: float, control_period: float) -> int:
+    """Physics steps per control period; ConfigError unless it is a whole number and ≥ 1 s."""
     sub = round(control_period / physics_step)
     if not (duration >= 1.0 and sub >= 1 and abs(sub * physics_step - control_period) < 1e-9):
         raise ConfigError(
@@ -247,12 +283,30 @@ def run_validation(
             f"got duration={duration!r}, control_period={control_period!r}, "
             f"physics_step={physics_step!r}"
         )
-    if out is not None:
-        output_folder(Path(out), "validation.json", "model-validation")
-    model = plant_mod.load_model(plant)
-    model.opt.timestep = physics_step
-    model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    rng, pp = np.random.default_rng(seed), Params.from_model(model)
+    return sub
+
+
+@dataclasses.dataclass(frozen=True)
+class _Excitation:
+    volts: np.ndarray
+    """Terminal voltages per control period [V], shape (n, 4)."""
+    headings: np.ndarray
+    """Start heading of each episode [rad], shape (episodes,)."""
+    grip: float
+    """Friction limit of the least-loaded wheel [N]."""
+    v_hf: float
+    """Peak voltage of the high-band noise [V]."""
+
+
+def _design_excitation(
+    model: mujoco.MjModel,
+    pp: Params,
+    rng: np.random.Generator,
+    duration: float,
+    control_period: float,
+    yaw_rate: float,
+) -> _Excitation:
+    """The episodes' headings and voltages, scaled to the grip (see the module docstring)."""
     # [N]: the least-loaded wheel's friction limit (static loads by force and moment balance)
     grip = model.geom("floor").friction[0] * float(static_wheel_loads(pp).min())
     v_hf = TRACTION_FRACTION * grip * pp.r * pp.Ra / (pp.Kt * pp.n)
@@ -262,10 +316,26 @@ def run_validation(
     headings = -math.pi + 2 * math.pi * (np.arange(n_ep) + rng.uniform(size=n_ep)) / n_ep
     v_c = float(motor_voltage(pp.Fv * w_c, w_c, pp))
     volts = np.concatenate([_excitation(rng, per_ep, control_period, v_hf, v_c) for _ in headings])
-    rec = _simulate(model, volts, headings, sub)
+    return _Excitation(volts, headings, grip, v_hf)
+
+
+def _excitation_config(exc: _Excitation) -> dict[str, Any]:
+    """The excitation's part of the report's ``config``."""
+    return {"headings": exc.headings, "hf_peak_voltage": exc.v_hf, "hf_band": HF_BAND,
+            "lf_peak_voltage": LF_PEAK, "lf_band": LF_BAND, "grip_per_wheel": exc.grip,
+            "nrmse": "RMSE / std(measured); overall = RMS of axes"}  # fmt: skip
+
+
+def _model_errors(
+    rec: dict, volts: np.ndarray, meas: np.ndarray, params: dict[str, Params], seed: int
+) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Each model's period-mean q̈ against ``meas``: the report's ``models`` and ``comparison``.
+
+    Returns:
+        The report so far (``models``, ``comparison``) and each model's predictions (n, 3).
+    """
     q0, qd0 = rec["q"][:, 0], rec["qd"][:, 0]
-    meas = (rec["qd"][:, -1] - qd0) / control_period
-    params = {"mjcf": pp, "table1": Params.table1()}
+    sub = rec["slip"].shape[1]
     every = max(1, len(q0) // 200)  # skew residual on ≤ 200 states
     report: dict[str, Any] = {"models": {}}
     preds = {}
@@ -286,102 +356,29 @@ def run_validation(
                 "period_start": _nrmse(pr[:, 0], meas),
                 "period_mean": report["models"][name]["nrmse"],
             }
+    return report, preds
+
+
+def _slip_report(rec: dict, pp: Params, grip: float, control_period: float) -> dict[str, Any]:
+    """Wheel slip over every physics step, and the largest torque and rim force against grip."""
+    dw = (rec["w"][:, -1] - rec["w"][:, 0]) / control_period
+    rim = (rec["tau"].mean(1) - pp.Fv * rec["w"][:, :-1].mean(1) - pp.Jw * dw) / pp.r  # [N]
+    slip = rec["slip"]
+    return {"rms": float(np.sqrt(np.mean(slip**2))), "max": float(np.abs(slip).max()),
+            "limit": SLIP_LIMIT, "ok": bool(np.abs(slip).max() < SLIP_LIMIT),
+            "torque_use_max": float(np.abs(rec["tau"]).max() / (grip * pp.r)),
+            "rim_force_use_max": float(np.abs(rim).max() / grip)}  # fmt: skip
+
+
+def _energy_report(rec: dict, pp: Params) -> dict[str, float]:
+    """The derived model's kinetic energy ½ q̇ᵀ D q̇ against MuJoCo's (with and without rollers)."""
+    q0, qd0 = rec["q"][:, 0], rec["qd"][:, 0]
     d_mjcf = dynamics.DerivedModel(pp).D
     e_mod = np.array([0.5 * v @ d_mjcf(q) @ v for q, v in zip(q0, qd0, strict=True)])
     e_mj, e_nr = rec["extra"][:, 0], rec["extra"][:, 1]
     moving = e_mj > 0.01 * e_mj.max()
     rel = np.abs(e_mod[moving] / e_mj[moving] - 1.0)
-    dw = (rec["w"][:, -1] - rec["w"][:, 0]) / control_period
-    rim = (rec["tau"].mean(1) - pp.Fv * rec["w"][:, :-1].mean(1) - pp.Jw * dw) / pp.r  # [N]
-    slip = rec["slip"]
-    report.update(
-        slip={"rms": float(np.sqrt(np.mean(slip**2))), "max": float(np.abs(slip).max()),
-              "limit": SLIP_LIMIT, "ok": bool(np.abs(slip).max() < SLIP_LIMIT),
-              "torque_use_max": float(np.abs(rec["tau"]).max() / (grip * pp.r)),
-              "rim_force_use_max": float(np.abs(rim).max() / grip)},
-        energy={"ratio": float(e_mod[moving].sum() / e_mj[moving].sum()),
-                "ratio_without_roller_spin": float(e_mod[moving].sum() / e_nr[moving].sum()),
-                "rel_err_median": float(np.median(rel)),
-                "rel_err_p95": float(np.percentile(rel, 95))},
-        ride_height=float(rec["extra"][:, 2].mean()),
-        motion={"speed_max": float(np.hypot(qd0[:, 0], qd0[:, 1]).max()),
-                "yaw_rate_rms": float(np.sqrt(np.mean(qd0[:, 2] ** 2))),
-                "measured_std": dict(zip(AXES, meas.std(axis=0).tolist(), strict=True))},
-        steady=steady_drive(model),
-        config={"seed": seed, "duration": per_ep * n_ep * control_period,
-                "physics_step": physics_step, "control_period": control_period,
-                "plant": str(plant), "integrator": int(model.opt.integrator),
-                "yaw_rate": yaw_rate, "headings": headings, "hf_peak_voltage": v_hf,
-                "hf_band": HF_BAND, "lf_peak_voltage": LF_PEAK, "lf_band": LF_BAND,
-                "grip_per_wheel": grip, "nrmse": "RMSE / std(measured); overall = RMS of axes"},
-        params={k: v.to_dict() for k, v in params.items()},
-    )  # fmt: skip
-    if out is not None:
-        write_json(Path(out) / "validation.json", report)
-        _figure(Path(out) / "validation.png", meas, preds, control_period)
-    return report
-
-
-def _figure(path: Path, meas: np.ndarray, preds: dict[str, np.ndarray], dt: float) -> None:
-    """Period-mean q̈ per axis, measured vs predicted: first 3 s as time series, and a scatter."""
-    fig = Figure(figsize=(11, 8), dpi=110, layout="constrained")
-    axs = fig.subplots(3, 2, width_ratios=[2.5, 1])
-    n = min(len(meas), round(3.0 / dt))
-    t = np.arange(n) * dt
-    for i, (axis, unit) in enumerate(zip(AXES, ("m/s²", "m/s²", "rad/s²"), strict=True)):
-        ax, sc = axs[i]
-        ax.plot(t, meas[:n, i], "k", lw=1.5, label="MuJoCo")
-        for name, style in (("derived/mjcf", "C0--"), ("paper/mjcf", "C3:")):
-            ax.plot(t, preds[name][:n, i], style, lw=1.2, label=name)
-        lim = 1.5 * np.abs(meas[:n, i]).max()
-        ax.set(ylim=(-lim, lim), ylabel=f"q̈ {axis} [{unit}]")
-        sc.plot(meas[:, i], preds["derived/mjcf"][:, i], ".", ms=2, color="C0")
-        lo, hi = meas[:, i].min(), meas[:, i].max()
-        sc.plot([lo, hi], [lo, hi], "k-", lw=0.8)
-        sc.set(xlabel="measured", ylabel="derived/mjcf")
-    axs[0, 0].legend(fontsize=8, loc="upper right")
-    axs[-1, 0].set_xlabel("t [s] (period means; paper/mjcf clipped)")
-    fig.suptitle("q̈ averaged over each control period: nominal models vs MuJoCo")
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        fig.savefig(fh, format="png")
-
-
-def summary(report: dict[str, Any]) -> str:
-    """Readable multi-line table of a :func:`run_validation` report."""
-    c, s, en = report["config"], report["slip"], report["energy"]
-    lines = [
-        f"model validation: {c['duration']:.1f} s, step {c['physics_step'] * 1e3:g} ms, period "
-        f"{c['control_period'] * 1e3:g} ms, seed {c['seed']}, plant {c['plant']}",
-        f"NRMSE = {c['nrmse']}",
-        "skew = max sᵀ(Ḋ−2C)s / (‖s‖²‖D‖) [1/s] (the paper's proof needs ≤ 0)",
-        f"{'model':<15}{'NRMSE x':>9}{'y':>9}{'θ':>9}{'all':>9}{'corr x':>8}{'y':>7}{'θ':>7}"
-        f"{'skew':>9}",
-    ]
-    for name, m in report["models"].items():
-        e, r = m["nrmse"], m["correlation"]
-        lines.append(
-            f"{name:<15}{e['x']:>9.3g}{e['y']:>9.3g}{e['theta']:>9.3g}{e['overall']:>9.3g}"
-            f"{r['x']:>8.3f}{r['y']:>7.3f}{r['theta']:>7.3f}{m['skew']['max_positive']:>9.3g}"
-        )
-    for name, e in report["comparison"].items():
-        lines.append(
-            f"  derived/mjcf {name + ':':<20} NRMSE x {e['x']:.3f}  y {e['y']:.3f}  "
-            f"θ {e['theta']:.3f}"
-        )
-    lines += [
-        f"wheel slip: RMS {s['rms'] * 1e3:.2f} mm/s, max {s['max'] * 1e3:.1f} mm/s (limit "
-        f"{s['limit'] * 1e3:.0f}: {'ok' if s['ok'] else 'SLIPPING'}); peak rim force "
-        f"{s['rim_force_use_max']:.2f}·μmg/4, peak motor torque {s['torque_use_max']:.2f}·rμmg/4",
-        f"kinetic energy ½q̇ᵀDq̇ / MuJoCo: {en['ratio']:.4f} (without roller spin "
-        f"{en['ratio_without_roller_spin']:.4f}); per sample |err| median "
-        f"{en['rel_err_median']:.4f}, p95 {en['rel_err_p95']:.4f}",
-        f"ride height {report['ride_height'] * 1e3:.2f} mm; steady drive (body frame):",
-    ]
-    for d in report["steady"]:
-        v, f = d["body_velocity"], d["force"]
-        lines.append(
-            f"  v = [{v[0]:.3f} m/s, {v[1]:.3f} m/s, {v[2]:.3f} rad/s]: unmodelled force "
-            f"[{f[0]:.2f} N, {f[1]:.2f} N, {f[2]:.2f} N m], rolling radius "
-            f"{d['rolling_radius'] * 1e3:.2f} mm, {d['contacts']:.2f} contacts"
-        )
-    return "\n".join(lines)
+    return {"ratio": float(e_mod[moving].sum() / e_mj[moving].sum()),
+            "ratio_without_roller_spin": float(e_mod[moving].sum() / e_nr[moving].sum()),
+            "rel_err_median": float(np.median(rel)),
+            "rel_err_p95": float(np.percentile(rel, 95))}  # fmt: skip
