@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -238,6 +239,129 @@ CASES = [
         edit("rate = 0.5", "rate = 3.0"),
         "reference is infeasible for this robot: peak wheel voltage",
     ),
+    # --- a key that the table's kind does not use (issue 14) ---
+    (
+        "width-on-step-force",
+        BASE + '[[disturbances.forces]]\nkind = "step"\nvalue = [1, 0, 0]\nwidth = 0.2\n',
+        "disturbances.forces[0].width is only used with kind = 'impulse', got kind 'step'",
+    ),
+    (
+        "frequency-on-impulse",
+        BASE + '[[disturbances.forces]]\nkind = "impulse"\nvalue = [1, 0, 0]\nfrequency = 2\n',
+        "disturbances.forces[0].frequency is only used with kind = 'sinusoid', got kind 'impulse'",
+    ),
+    (
+        "start-on-constant-force",
+        BASE + '[[disturbances.forces]]\nkind = "constant"\nvalue = [1, 0, 0]\nstart = 1.0\n',
+        "disturbances.forces[0].start is only used with kind = 'step' or 'impulse' or 'sinusoid', "
+        "got kind 'constant'",
+    ),
+    (
+        "radius-on-figure8",
+        edit('kind = "circle"', 'kind = "figure8"'),
+        "reference.radius is only used with kind = 'circle', got kind 'figure8'",
+    ),
+    (
+        "size-on-circle",
+        edit('kind = "circle"', 'kind = "circle"\nsize = 2.0'),
+        "reference.size is only used with kind = 'figure8', got kind 'circle'",
+    ),
+    (
+        "velocity-on-circle",
+        edit('kind = "circle"', 'kind = "circle"\nvelocity = [1.0, 0.0]'),
+        "reference.velocity is only used with kind = 'line', got kind 'circle'",
+    ),
+    (
+        "rate-on-line",
+        edit('kind = "circle"\nradius = 1.0\n', 'kind = "line"\n'),
+        "reference.rate is only used with kind = 'circle' or 'figure8', got kind 'line'",
+    ),
+    (
+        "heading-with-tangent",
+        edit('kind = "circle"', 'kind = "circle"\nheading_mode = "tangent"\nheading = 1.0'),
+        "reference.heading is only used with heading_mode = 'fixed' or 'spin', "
+        "got heading_mode 'tangent'",
+    ),
+    # --- names of what becomes a file or folder (issue 14) ---
+    *[
+        (f"name-{tag}", edit('name = "t"', f"name = {value}"), f"name must be 1–64 letters{rest}")
+        for tag, value, rest in [
+            ("parent", '"../x"', ""),
+            ("slash", '"a/b"', ""),
+            ("dot", '"."', ""),
+            ("hidden", '".x"', ""),
+            ("option", '"-rf"', ""),
+            ("empty", '""', ""),
+            ("space", '"a b"', ""),
+            ("unicode", '"é"', ""),
+            ("long", '"' + "x" * 65 + '"', ""),
+            ("number", "3", ", digits, '_', '-' or '.' (not starting with '-' or '.'): it names"),
+        ]
+    ],
+    (
+        "label-parent",
+        edit('type = "spac"', 'type = "spac"\nlabel = "../../x"'),
+        "controllers[0].label must be 1–64 letters, digits",
+    ),
+    (
+        "label-case-twice",
+        BASE + '[[controllers]]\ntype = "spac"\nlabel = "SPAC"\n',
+        "controllers[1].label 'SPAC' is used twice; labels must be unique (ignoring case",
+    ),
+    # --- the workspace (issue 14) ---
+    (
+        "start-far-away",
+        BASE + "[initial]\nq = [1e6, 0.0, 0.0]\n",
+        "initial.q = [1000000.0, 0.0, 0.0] is outside the workspace: |X|, |Y| must be ≤ 50 m",
+    ),
+    (
+        "start-just-outside",
+        BASE + "[initial]\nq = [0.0, -50.5, 0.0]\n",
+        "initial.q = [0.0, -50.5, 0.0] is outside the workspace",
+    ),
+    (
+        "start-heading-absurd",
+        BASE + "[initial]\nq = [0.0, 0.0, 1e300]\n",
+        "and |θ| ≤ 10000 rad",
+    ),
+    (
+        "reference-far-away",
+        edit("rate = 0.5", "rate = 0.5\ncenter = [60.0, 0.0]"),
+        "reference leaves the workspace: its circle reaches |X| or |Y| = 61 m",
+    ),
+    (
+        "reference-huge",
+        edit("radius = 1.0", "radius = 1e300"),
+        "reference leaves the workspace: its circle reaches |X| or |Y| = 1e+300 m",
+    ),
+    (
+        "line-runs-away",
+        edit(
+            'kind = "circle"\nradius = 1.0\nrate = 0.5\n', 'kind = "line"\nvelocity = [100.0, 0]\n'
+        ),
+        "reference leaves the workspace: its line reaches |X| or |Y| = 100 m",
+    ),
+    (
+        "heading-absurd",
+        edit('kind = "circle"', 'kind = "circle"\nheading = -1e20'),
+        "reference.heading must be within ±10000 rad, got -1e+20",
+    ),
+    # --- nesting (issue 14) ---
+    (
+        "nested-deeper-than-the-limit",
+        BASE + "deep = " + "[" * 40 + "]" * 40 + "\n",
+        "is nested deeper than 32 levels of tables and arrays",
+    ),
+    (
+        "nested-deeper-than-python",
+        BASE + "deep = " + "[" * 5000 + "]" * 5000 + "\n",
+        "is nested deeper than 32 levels of tables and arrays",
+    ),
+    (
+        "nested-tables",
+        BASE + "[" + ".".join(["a"] * 40) + "]\n",
+        "is nested deeper than 32 levels of tables and arrays",
+    ),
 ]
 
 
@@ -295,7 +419,8 @@ def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
     assert "Traceback" not in err
 
 
-def test_unknown_controller_flag(capsys):
+def test_unknown_controller_flag(tmp_path: Path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # the default run folder is runs/<name> under the current one
     code, _, err = run_cli(
         [
             "run",
@@ -307,7 +432,11 @@ def test_unknown_controller_flag(capsys):
         capsys,
     )
     assert code == 2
-    assert "--controller must be one of ['spac', 'tsmc', 'rbf_smc', 'ctc'], got 'pid'" in err
+    assert err.strip().endswith(
+        "omni-mj: error: --controller: no controller labelled 'pid' nor of that type; "
+        "labels: ['spac', 'tsmc', 'rbf_smc', 'ctc']"
+    )
+    assert list(tmp_path.iterdir()) == []  # refused before the run folder was made
 
 
 def test_missing_sweep_file(capsys):
@@ -342,7 +471,7 @@ def test_output_folder_is_a_file(tmp_path: Path, capsys, argv: list[str]):
     target.write_text("mine", encoding="utf-8")
     code, out, err = run_cli([a.format(file=target) for a in argv], capsys)
     assert code == 2, (out, err)
-    assert f"--out {target} is a file, not a folder" in err
+    assert f"--out: {target} is a file, not a folder" in err
     assert "Traceback" not in err + out
     assert target.read_text(encoding="utf-8") == "mine"
 
@@ -370,3 +499,106 @@ def test_replay_without_a_display_points_to_the_web_viewer(tmp_path: Path, capsy
     code, _, err = run_cli(["replay", str(tmp_path)], capsys)
     assert code == 2
     assert "no display for the native viewer" in err and f"replay {tmp_path} --web" in err
+
+
+SMOKE = cli.EXPERIMENTS_DIR / "sweeps" / "smoke.toml"
+BIG = 1 << 20  # the documented input-file limit, 1 MiB
+
+
+def _make(tmp_path: Path, what: str) -> str:
+    """An input path of the kind ``what``, made under ``tmp_path``."""
+    if what == "directory":
+        return str(tmp_path)
+    if what == "link-to-directory":
+        (tmp_path / "link.toml").symlink_to(tmp_path)
+        return str(tmp_path / "link.toml")
+    if what == "fifo":  # opening it for reading would block: it must be refused unopened
+        os.mkfifo(tmp_path / "pipe.toml")
+        return str(tmp_path / "pipe.toml")
+    if what == "oversized":
+        path = tmp_path / "big.toml"
+        path.write_text(BASE + "#" * (BIG - len(BASE.encode())) + "\n", encoding="utf-8")
+        return str(path)
+    if what == "sweep-name-escapes":
+        path = tmp_path / "escape.toml"
+        base = cli.EXPERIMENTS_DIR / "paper_b_uncertain.toml"
+        path.write_text(f'name = "../../x"\nbase = "{base}"\n[[axes]]\nfield = "uncertainty"\n'
+                        "values = [1.0]\n", encoding="utf-8")  # fmt: skip
+        return str(path)
+    if what == "sweep-base-device":
+        path = tmp_path / "dev.toml"
+        path.write_text('base = "/dev/zero"\n[[axes]]\nfield = "uncertainty"\nvalues = [1.0]\n')
+        return str(path)
+    return what  # a device such as /dev/null
+
+
+FILE_CASES = [
+    # (id, command, input kind, expected message; {path} is the input path)
+    ("check-directory", "check", "directory", "experiment file {path}: it is a directory, not a"),
+    ("run-directory", "run", "directory", "experiment file {path}: it is a directory, not a"),
+    ("check-link-to-dir", "check", "link-to-directory", "{path}: it is a directory, not a"),
+    ("check-dev-null", "check", "/dev/null", "file /dev/null: it is a character device, not a"),
+    ("run-dev-zero", "run", "/dev/zero", "file /dev/zero: it is a character device, not a"),
+    ("check-fifo", "check", "fifo", "{path}: it is a named pipe (FIFO), not a regular file"),
+    ("sweep-directory", "sweep", "directory", "sweep file {path}: it is a directory, not a"),
+    ("sweep-dev-zero", "sweep", "/dev/zero", "sweep file /dev/zero: it is a character device"),
+    (
+        "check-oversized",
+        "check",
+        "oversized",
+        f"experiment file {{path}} is {BIG + 1} bytes, over the limit of {BIG} bytes (1 MiB)",
+    ),
+    (
+        "sweep-oversized",
+        "sweep",
+        "oversized",
+        f"sweep file {{path}} is {BIG + 1} bytes, over the limit of {BIG} bytes (1 MiB)",
+    ),
+    (
+        "sweep-name-escapes",
+        "sweep",
+        "sweep-name-escapes",
+        "name must be 1–64 letters, digits, '_', '-' or '.' (not starting with '-' or '.'): it "
+        "names a file or folder; got '../../x'",
+    ),
+    (
+        "sweep-base-device",
+        "sweep",
+        "sweep-base-device",
+        "base: cannot read experiment file /dev/zero: it is a character device, not a regular",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("command", "what", "fragment"), [c[1:] for c in FILE_CASES], ids=[c[0] for c in FILE_CASES]
+)
+def test_input_files_that_cannot_be_experiments(
+    tmp_path: Path, capsys, monkeypatch, command: str, what: str, fragment: str
+):
+    work = tmp_path / "work"  # the current folder: default outputs would land here
+    work.mkdir()
+    monkeypatch.chdir(work)
+    (tmp_path / "in").mkdir()
+    path = _make(tmp_path / "in", what)
+    code, out, err = run_cli([command, path], capsys)
+    assert code == 2, (out, err)
+    assert fragment.format(path=path) in err, err
+    assert "Traceback" not in err + out
+    assert len(err.strip().splitlines()) == 1, err
+    assert list(work.iterdir()) == []  # nothing written
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--backend", "dask"], "--backend: unknown backend 'dask'; backends: process, ray"),
+        (["--workers", "0"], "--workers: the worker count must be a whole number ≥ 1, got 0"),
+        (["--address", "x:1"], "--address: a cluster address is only used by the ray backend"),
+    ],
+)
+def test_the_cli_names_the_flag_of_a_bad_argument(tmp_path: Path, capsys, flags, message):
+    code, _, err = run_cli(["sweep", str(SMOKE), "--out", str(tmp_path / "o"), *flags], capsys)
+    assert code == 2
+    assert f"omni-mj: error: {message}" in err
+    assert not (tmp_path / "o").exists()

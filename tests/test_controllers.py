@@ -15,9 +15,7 @@ import pytest
 
 from omni_mj.controllers import (
     COMMON_DIAGNOSTICS,
-    CONTROLLERS,
     CTC,
-    GAINS,
     RBFSMC,
     SPAC,
     TSMC,
@@ -28,8 +26,14 @@ from omni_mj.controllers import (
     Reference,
     SPACGains,
     TSMCGains,
+    available,
+    controller_class,
     make_controller,
+    make_gains,
+    register,
+    registry,
 )
+from omni_mj.errors import ConfigError
 from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
 
@@ -425,7 +429,7 @@ NOMINALS = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize("name", available())
 @pytest.mark.parametrize("nominal", sorted(NOMINALS))
 def test_every_controller_has_the_common_diagnostics(name: str, nominal: str) -> None:
     ctl = make_controller(name, NOMINALS[nominal], DT)
@@ -443,7 +447,7 @@ def test_every_controller_has_the_common_diagnostics(name: str, nominal: str) ->
         assert isinstance(d["phi_hat"], float) and np.shape(d["h_norm2"]) == (3,)
 
 
-@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@pytest.mark.parametrize("name", available())
 def test_reset_restores_the_initial_state(name: str) -> None:
     ctl = make_controller(name, NOM, DT)
     fresh = make_controller(name, NOM, DT)
@@ -524,7 +528,10 @@ def test_gains_accept_scalar_or_sequence_and_store_tuples() -> None:
 
 
 def test_make_controller_registry_and_errors() -> None:
-    assert set(CONTROLLERS) == set(GAINS) == {"spac", "tsmc", "rbf_smc", "ctc"}
+    assert available() == ("ctc", "rbf_smc", "spac", "tsmc")
+    for name in available():  # one registry: each class names itself and its gains class
+        cls = controller_class(name)
+        assert cls.name == name and type(make_gains(name)) is cls.gains_type
     ctl = make_controller("spac", NOM, DT, {"gamma": 10.0})
     assert isinstance(ctl, SPAC) and ctl.gains.gamma == 10.0
     with pytest.raises(ValueError, match=r"unknown controller 'pid'; allowed: ctc, rbf_smc"):
@@ -542,3 +549,41 @@ def test_measurement_and_reference_validate_shapes() -> None:
         Measurement(q=np.zeros(3), qdot=np.zeros(3), wheel_speed=np.zeros(3))
     with pytest.raises(ValueError, match=r"Reference.qddot must have shape \(3,\)"):
         Reference(q=np.zeros(3), qdot=np.zeros(3), qddot=np.zeros(2))
+
+
+def test_register_adds_a_controller_that_experiments_can_name(monkeypatch) -> None:
+    monkeypatch.setattr(registry, "_CLASSES", dict(registry._CLASSES))  # undone after the test
+
+    class SlowCTC(CTC):
+        name = "slow_ctc"
+
+    register("slow_ctc", SlowCTC)
+    register("slow_ctc", SlowCTC)  # the same class again: a no-op
+    assert "slow_ctc" in available()
+    ctl = make_controller("slow_ctc", NOM, DT, {"Kp": 4.0})
+    assert type(ctl) is SlowCTC and ctl.gains == CTCGains(Kp=4.0)
+
+
+@pytest.mark.parametrize(
+    ("name", "cls", "message"),
+    [
+        ("spac", CTC, "controller name 'spac' is taken by omni_mj.controllers.spac.SPAC"),
+        ("pid", dict, "controller 'pid' must be a Controller subclass, got <class 'dict'>"),
+        ("../pid", CTC, "controller name must be 1–64 letters, digits"),
+    ],
+)
+def test_register_refuses_what_it_cannot_build(monkeypatch, name, cls, message) -> None:
+    monkeypatch.setattr(registry, "_CLASSES", dict(registry._CLASSES))
+    with pytest.raises(ConfigError, match="^" + __import__("re").escape(message)):
+        register(name, cls)
+    assert name not in available() or controller_class(name) is not cls
+
+
+def test_register_needs_a_gains_dataclass(monkeypatch) -> None:
+    monkeypatch.setattr(registry, "_CLASSES", dict(registry._CLASSES))
+
+    class NoGains(CTC):
+        gains_type = object
+
+    with pytest.raises(ConfigError, match=r"NoGains.gains_type must be a dataclass of its gains"):
+        register("no_gains", NoGains)

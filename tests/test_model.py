@@ -221,7 +221,7 @@ def test_inductance_current_step_response():
         ({"floor_friction": float("nan")}, r"plant.floor_friction must be a finite number > 0"),
         ({"supply_voltage": float("inf")}, r"plant.supply_voltage must be a finite number > 0"),
         ({"payload_mass": -2.0}, r"plant.payload_mass must be a finite number ≥ 0, got -2.0"),
-        ({"payload_offset": (0, 0)}, r"plant.payload_offset must be 3 finite numbers"),
+        ({"payload_offset": (0, 0)}, r"plant.payload_offset must be a list of 3 finite numbers"),
         ({"armature_scale": "big"}, r"plant.armature_scale must be a finite number > 0, got 'big'"),
     ],
 )

@@ -203,7 +203,9 @@ def test_tangent_heading_is_continuous_over_laps(tmp_path):
     """θ_d = path direction wraps at ±π each lap; the loop must see it continuous."""
     cfg = short_cfg(tmp_path, duration=8.0, controller="ctc")
     ref = dataclasses.replace(cfg.reference, heading_mode="tangent", rate=1.0, radius=0.5)
-    cfg = dataclasses.replace(cfg, reference=ref, q0=(0.5, 0.0, math.pi / 2))
+    cfg = dataclasses.replace(
+        cfg, reference=ref, initial=config.InitialConfig((0.5, 0.0, math.pi / 2))
+    )
     run = run_experiment(cfg).runs[0]
     assert np.abs(np.diff(run.q_ref[:, 2])).max() < 0.01  # no 2π jumps
     assert run.q_ref[-1, 2] - run.q_ref[0, 2] > 7.0  # more than a lap of heading
@@ -213,7 +215,7 @@ def test_tangent_heading_is_continuous_over_laps(tmp_path):
 def test_initial_heading_on_the_branch_of_the_reference(tmp_path):
     cfg = short_cfg(tmp_path, duration=0.2, controller="ctc")
     ref = dataclasses.replace(cfg.reference, heading=4.0)
-    cfg = dataclasses.replace(cfg, reference=ref, q0=(1.0, 0.0, 4.0))
+    cfg = dataclasses.replace(cfg, reference=ref, initial=config.InitialConfig((1.0, 0.0, 4.0)))
     run = run_experiment(cfg).runs[0]
     assert abs(run.e[0, 2]) < 1e-6  # yaw reads 4 − 2π; the loop puts it at 4
 

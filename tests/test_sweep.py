@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ArgumentError, ConfigError
 from omni_mj.sweep import backends as sweep_backends
 from omni_mj.sweep.run import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
 
@@ -186,14 +186,15 @@ def test_bad_base_and_settings() -> None:
 @pytest.mark.parametrize(
     ("options", "match"),
     [
-        ({"backend": "dask"}, r"--backend must be one of \['process', 'ray'\], got 'dask'"),
-        ({"workers": 0}, r"--workers must be a whole number ≥ 1"),
-        ({"address": "127.0.0.1:6379"}, r"--address is only used with --backend ray"),
+        ({"backend": "dask"}, r"^unknown backend 'dask'; backends: process, ray$"),
+        ({"workers": 0}, r"^the worker count must be a whole number ≥ 1, got 0$"),
+        ({"address": "127.0.0.1:6379"}, r"^a cluster address is only used by the ray backend"),
     ],
 )
-def test_bad_run_options_name_the_flag(tmp_path: Path, options: dict, match: str) -> None:
-    with pytest.raises(ConfigError, match=match):
+def test_bad_run_options_name_the_argument(tmp_path: Path, options: dict, match: str) -> None:
+    with pytest.raises(ArgumentError, match=match) as exc:
         run_sweep(load_sweep(SMOKE), tmp_path, **options)
+    assert exc.value.argument == next(iter(options))  # the CLI turns it into the flag
     assert not (tmp_path / "cells").exists()  # rejected before anything ran
 
 

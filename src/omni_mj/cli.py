@@ -13,10 +13,18 @@ import time
 from pathlib import Path
 
 from omni_mj import resources
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ArgumentError, ConfigError
 
 EXPERIMENTS_DIR = resources.experiments_dir()
 DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
+FLAGS = {
+    "only": "--controller",
+    "out": "--out",
+    "backend": "--backend",
+    "workers": "--workers",
+    "address": "--address",
+}
+"""The option of each library argument that the CLI passes on (see ArgumentError)."""
 
 
 class _Progress:
@@ -43,8 +51,10 @@ class _Progress:
 
 
 def _existing_file(value: str) -> Path:
+    """A path that exists; what else is wrong with it (a directory, a device…) the library says
+    in one line when it reads the file."""
     path = Path(value)
-    if not path.is_file():
+    if not path.exists():
         raise argparse.ArgumentTypeError(f"no such file: {value}")
     return path
 
@@ -139,13 +149,13 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         cfg,
         out,
         only=only,
-        record=record and cfg.record,
-        figures=figures and cfg.figures,
+        record=record and cfg.outputs.record,
+        figures=figures and cfg.outputs.figures,
         progress=_Progress(),
     )
     assert result is not None
     print(f"\nrun folder: {folder}")
-    after = f"t ≥ {cfg.settle_time:g} s"
+    after = f"t ≥ {cfg.metrics.settle_time:g} s"
     print(
         f"  {'controller':<12} {'status':<11} {'pos RMSE':>9} {'RMSE ' + after:>13} "
         f"{'saturated ' + after:>17}"
@@ -276,6 +286,10 @@ def main(argv: list[str] | None = None) -> int:
 
             return sweep.main_cli(args)
         return _cmd_replay(args.run_dir, args.web)
+    except ArgumentError as exc:  # the library names its argument; the user typed a flag
+        flag = FLAGS.get(exc.argument, exc.argument)
+        print(f"omni-mj: error: {flag}: {exc}", file=sys.stderr)
+        return 2
     except ConfigError as exc:
         print(f"omni-mj: error: {exc}", file=sys.stderr)
         return 2

@@ -15,31 +15,14 @@ class InfeasibleReferenceError(ConfigError):
     """The reference demands more than the robot's motors or traction can give."""
 
 
-def check_positive(field: str, value: object, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float if it is finite and > 0 (or ≥ 0), else raise ConfigError.
+class ArgumentError(ConfigError):
+    """An argument given to a library function (not a field of a file) is invalid.
 
-    Args:
-        field: Dotted name of the field, used in the message (e.g. ``"plant.mass_scale"``).
-        value: The value to check.
-        allow_zero: Accept 0 as well.
-
-    Raises:
-        ConfigError: ``"<field> must be a finite number > 0, got <value>"``.
+    The message says what is wrong with the value; :attr:`argument` names the function's
+    parameter (``"out"``, ``"only"``, ``"backend"``, …) so that a front end can name its own
+    option for it (the CLI prefixes ``--out``, ``--controller``, …).
     """
-    bound = "≥ 0" if allow_zero else "> 0"
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{field} must be a finite number {bound}, got {value!r}")
-    v = float(value)
-    if not (v == v and abs(v) != float("inf")) or v < 0 or (v == 0 and not allow_zero):
-        raise ConfigError(f"{field} must be a finite number {bound}, got {value!r}")
-    return v
 
-
-def check_finite(field: str, value: object) -> float:
-    """Return ``value`` as a float if it is a finite number, else raise ConfigError."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{field} must be a finite number, got {value!r}")
-    v = float(value)
-    if not (v == v and abs(v) != float("inf")):
-        raise ConfigError(f"{field} must be a finite number, got {value!r}")
-    return v
+    def __init__(self, argument: str, message: str) -> None:
+        super().__init__(message)
+        self.argument = argument

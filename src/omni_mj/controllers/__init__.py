@@ -1,7 +1,8 @@
 """Trajectory-tracking controllers and their registry.
 
-``make_controller("spac", nominal, dt)`` builds the paper's SPAC; other names are listed in
-:data:`CONTROLLERS`, each with its gains dataclass in :data:`GAINS`.
+``make_controller("spac", nominal, dt)`` builds the paper's SPAC; :func:`available` lists the
+other names (:mod:`omni_mj.controllers.registry`), and each controller class names its gains
+dataclass in ``gains_type``.
 """
 
 from __future__ import annotations
@@ -21,32 +22,17 @@ from omni_mj.controllers.base import (
 from omni_mj.controllers.ctc import CTC, CTCGains
 from omni_mj.controllers.rbf import RBFLayer, rbf_inputs
 from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains
+from omni_mj.controllers.registry import available, controller_class, register
 from omni_mj.controllers.spac import SPAC, SPACGains
 from omni_mj.controllers.tsmc import TSMC, TSMCGains
 from omni_mj.errors import ConfigError
-
-CONTROLLERS: dict[str, type[Controller]] = {
-    SPAC.name: SPAC,
-    TSMC.name: TSMC,
-    RBFSMC.name: RBFSMC,
-    CTC.name: CTC,
-}
-"""Controller classes by name: ``spac``, ``tsmc``, ``rbf_smc``, ``ctc``."""
-
-GAINS: dict[str, type] = {
-    SPAC.name: SPACGains,
-    TSMC.name: TSMCGains,
-    RBFSMC.name: RBFSMCGains,
-    CTC.name: CTCGains,
-}
-"""Gains dataclass of each controller, by the same names."""
 
 
 def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
     """Build controller ``name``'s gains from a mapping of overrides (defaults for the rest).
 
     Args:
-        name: Controller name (a key of :data:`CONTROLLERS`).
+        name: Controller name (one of :func:`available`).
         gains: ``None`` (defaults), a mapping ``{field: value}``, or an instance of the gains
             dataclass (returned as is).
 
@@ -54,10 +40,7 @@ def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
         ConfigError: (a ValueError) unknown controller name, unknown gain key, or an invalid
             gain value.
     """
-    if name not in GAINS:
-        allowed = ", ".join(sorted(CONTROLLERS))
-        raise ConfigError(f"unknown controller {name!r}; allowed: {allowed}")
-    cls = GAINS[name]
+    cls = controller_class(name).gains_type
     if gains is None:
         return cls()
     if isinstance(gains, cls):
@@ -81,7 +64,7 @@ def make_controller(
     """Build a controller by name.
 
     Args:
-        name: One of :data:`CONTROLLERS` (``spac``, ``tsmc``, ``rbf_smc``, ``ctc``).
+        name: One of :func:`available` (``spac``, ``tsmc``, ``rbf_smc``, ``ctc``, …).
         nominal: Nominal model (``omni_mj.robot.dynamics.NominalModel``).
         dt: Control period [s].
         gains: Gain overrides (see :func:`make_gains`).
@@ -90,15 +73,12 @@ def make_controller(
         ConfigError: (a ValueError) unknown name (message lists the allowed names), unknown
             gain key (message names the key and the allowed keys), invalid gain value or dt.
     """
-    g = make_gains(name, gains)
-    return CONTROLLERS[name](nominal, dt, g)
+    return controller_class(name)(nominal, dt, make_gains(name, gains))
 
 
 __all__ = [
     "COMMON_DIAGNOSTICS",
-    "CONTROLLERS",
     "CTC",
-    "GAINS",
     "RBFSMC",
     "SPAC",
     "TSMC",
@@ -113,9 +93,12 @@ __all__ = [
     "SPACGains",
     "TSMCGains",
     "allocate",
+    "available",
+    "controller_class",
     "make_controller",
     "make_gains",
     "min_norm_pinv",
     "rbf_inputs",
+    "register",
     "wheel_torque",
 ]

@@ -1,4 +1,4 @@
-"""Base types shared by all controllers: measurement, reference, output, and gain validation.
+"""Base types shared by all controllers: measurement, reference, output, switching function.
 
 Controllers never touch MuJoCo. Each one reads a :class:`Measurement` (what encoders and a pose
 estimate give: ``q``, ``q̇`` and wheel speeds ``φ̇``) and a :class:`Reference`, and returns terminal
@@ -12,15 +12,13 @@ is ``e = q_d − q`` component-wise (eq. 9); θ is unwrapped on both sides, so n
 from __future__ import annotations
 
 import abc
-import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 
+from omni_mj import checks
 from omni_mj.controllers.allocation import Allocator
-from omni_mj.errors import ConfigError
 
 COMMON_DIAGNOSTICS: tuple[str, ...] = (
     "e",
@@ -32,15 +30,6 @@ COMMON_DIAGNOSTICS: tuple[str, ...] = (
     "saturated",
 )
 """Keys present in every controller's ``ControlOutput.diagnostics``."""
-
-
-def _as_vector(value: Any, n: int, owner: str, name: str) -> np.ndarray:
-    """Return ``value`` as a read-only float array of shape (n,), or raise ValueError."""
-    arr = np.array(value, dtype=float)
-    if arr.shape != (n,):
-        raise ValueError(f"{owner}.{name} must have shape ({n},), got {arr.shape}")
-    arr.flags.writeable = False
-    return arr
 
 
 @dataclass(frozen=True)
@@ -58,11 +47,16 @@ class Measurement:
     wheel_speed: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "q", _as_vector(self.q, 3, "Measurement", "q"))
-        object.__setattr__(self, "qdot", _as_vector(self.qdot, 3, "Measurement", "qdot"))
         object.__setattr__(
-            self, "wheel_speed", _as_vector(self.wheel_speed, 4, "Measurement", "wheel_speed")
+            self, "q", checks.array(self.q, "Measurement.q", 3, finite=False, frozen=True)
         )
+        object.__setattr__(
+            self, "qdot", checks.array(self.qdot, "Measurement.qdot", 3, finite=False, frozen=True)
+        )
+        speed = checks.array(
+            self.wheel_speed, "Measurement.wheel_speed", 4, finite=False, frozen=True
+        )
+        object.__setattr__(self, "wheel_speed", speed)
 
 
 @dataclass(frozen=True)
@@ -80,9 +74,15 @@ class Reference:
     qddot: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "q", _as_vector(self.q, 3, "Reference", "q"))
-        object.__setattr__(self, "qdot", _as_vector(self.qdot, 3, "Reference", "qdot"))
-        object.__setattr__(self, "qddot", _as_vector(self.qddot, 3, "Reference", "qddot"))
+        object.__setattr__(
+            self, "q", checks.array(self.q, "Reference.q", 3, finite=False, frozen=True)
+        )
+        object.__setattr__(
+            self, "qdot", checks.array(self.qdot, "Reference.qdot", 3, finite=False, frozen=True)
+        )
+        object.__setattr__(
+            self, "qddot", checks.array(self.qddot, "Reference.qddot", 3, finite=False, frozen=True)
+        )
 
 
 @dataclass(frozen=True)
@@ -113,11 +113,13 @@ class Controller(abc.ABC):
     """
 
     name: ClassVar[str] = "controller"
+    """The name the registry knows this controller by (``type`` in an experiment file)."""
+    gains_type: ClassVar[type] = object
+    """The frozen dataclass of this controller's gains; ``gains_type()`` gives the defaults, and
+    the constructor takes an instance as its third argument (``cls(nominal, dt, gains)``)."""
 
     def __init__(self, nominal: Any, dt: float) -> None:
-        dt = float(dt)
-        if not (math.isfinite(dt) and dt > 0.0):
-            raise ConfigError(f"{type(self).__name__}: dt must be a finite number > 0, got {dt!r}")
+        dt = checks.positive(f"{type(self).__name__}: dt", dt)
         self.nominal = nominal
         self.params = nominal.params
         self.dt = dt
@@ -163,66 +165,6 @@ class Controller(abc.ABC):
         if extra:
             diagnostics.update(extra)
         return ControlOutput(voltage=alloc.voltage, diagnostics=diagnostics)
-
-
-# --- Gain validation helpers (used by every ``*Gains`` dataclass) -----------------------------
-
-
-def positive_diag(owner: str, name: str, value: float | Sequence[float]) -> tuple[float, ...]:
-    """Validate a diagonal gain given as a scalar or 3 entries, all finite and > 0.
-
-    Returns:
-        The 3 diagonal entries as a tuple of floats.
-
-    Raises:
-        ConfigError: (a ValueError)
-            ``"<owner>.<name> must be a scalar or 3 finite numbers > 0, got ..."``.
-    """
-    msg = f"{owner}.{name} must be a scalar or 3 finite numbers > 0, got {value!r}"
-    try:
-        arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ConfigError(msg) from None
-    if arr.ndim == 0:
-        arr = np.full(3, float(arr))
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or not np.all(arr > 0.0):
-        raise ConfigError(msg)
-    return tuple(float(v) for v in arr)
-
-
-def _number(owner: str, name: str, value: Any, what: str) -> float:
-    if isinstance(value, bool):
-        raise ConfigError(f"{owner}.{name} must be {what}, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{owner}.{name} must be {what}, got {value!r}") from None
-    return x
-
-
-def positive(owner: str, name: str, value: Any) -> float:
-    """Validate a finite scalar > 0; message ``"<owner>.<name> must be a finite number > 0"``."""
-    what = "a finite number > 0"
-    x = _number(owner, name, value, what)
-    if not (math.isfinite(x) and x > 0.0):
-        raise ConfigError(f"{owner}.{name} must be {what}, got {x!r}")
-    return x
-
-
-def nonnegative(owner: str, name: str, value: Any) -> float:
-    """Validate a finite scalar ≥ 0; message ``"<owner>.<name> must be a finite number ≥ 0"``."""
-    what = "a finite number ≥ 0"
-    x = _number(owner, name, value, what)
-    if not (math.isfinite(x) and x >= 0.0):
-        raise ConfigError(f"{owner}.{name} must be {what}, got {x!r}")
-    return x
-
-
-def boolean(owner: str, name: str, value: Any) -> bool:
-    """Validate a bool (``True``/``False`` only, not 0/1)."""
-    if not isinstance(value, (bool, np.bool_)):
-        raise ConfigError(f"{owner}.{name} must be a bool, got {value!r}")
-    return bool(value)
 
 
 def switching(s: np.ndarray, boundary_layer: float) -> np.ndarray:

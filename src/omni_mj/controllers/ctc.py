@@ -8,12 +8,12 @@ from typing import Any
 
 import numpy as np
 
+from omni_mj import checks
 from omni_mj.controllers.base import (
     Controller,
     ControlOutput,
     Measurement,
     Reference,
-    positive_diag,
 )
 
 _OWNER = "CTCGains"
@@ -42,8 +42,8 @@ class CTCGains:
     Kd: float | Sequence[float] = (2.0 * DEFAULT_OMEGA_N,) * 3
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "Kp", positive_diag(_OWNER, "Kp", self.Kp))
-        object.__setattr__(self, "Kd", positive_diag(_OWNER, "Kd", self.Kd))
+        object.__setattr__(self, "Kp", checks.positive_diag(f"{_OWNER}.Kp", self.Kp))
+        object.__setattr__(self, "Kd", checks.positive_diag(f"{_OWNER}.Kd", self.Kd))
 
 
 class CTC(Controller):
@@ -64,6 +64,7 @@ class CTC(Controller):
     """
 
     name = "ctc"
+    gains_type = CTCGains
 
     def __init__(self, nominal: Any, dt: float, gains: CTCGains | None = None) -> None:
         super().__init__(nominal, dt)

@@ -12,14 +12,12 @@ from typing import Any
 
 import numpy as np
 
+from omni_mj import checks
 from omni_mj.controllers.base import (
     Controller,
     ControlOutput,
     Measurement,
     Reference,
-    nonnegative,
-    positive,
-    positive_diag,
     switching,
 )
 from omni_mj.controllers.rbf import RBFLayer
@@ -51,12 +49,16 @@ class RBFSMCGains:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "K", positive_diag(_OWNER, "K", self.K))
-        set_(self, "Lambda", positive_diag(_OWNER, "Lambda", self.Lambda))
-        set_(self, "Gamma", positive(_OWNER, "Gamma", self.Gamma))
-        set_(self, "eps_N", nonnegative(_OWNER, "eps_N", self.eps_N))
-        set_(self, "b_d", nonnegative(_OWNER, "b_d", self.b_d))
-        set_(self, "boundary_layer", nonnegative(_OWNER, "boundary_layer", self.boundary_layer))
+        set_(self, "K", checks.positive_diag(f"{_OWNER}.K", self.K))
+        set_(self, "Lambda", checks.positive_diag(f"{_OWNER}.Lambda", self.Lambda))
+        set_(self, "Gamma", checks.positive(f"{_OWNER}.Gamma", self.Gamma))
+        set_(self, "eps_N", checks.nonnegative(f"{_OWNER}.eps_N", self.eps_N))
+        set_(self, "b_d", checks.nonnegative(f"{_OWNER}.b_d", self.b_d))
+        set_(
+            self,
+            "boundary_layer",
+            checks.nonnegative(f"{_OWNER}.boundary_layer", self.boundary_layer),
+        )
 
 
 class RBFSMC(Controller):
@@ -80,6 +82,7 @@ class RBFSMC(Controller):
     """
 
     name = "rbf_smc"
+    gains_type = RBFSMCGains
 
     def __init__(
         self,

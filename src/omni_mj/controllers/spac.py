@@ -13,15 +13,12 @@ from typing import Any
 
 import numpy as np
 
+from omni_mj import checks
 from omni_mj.controllers.base import (
     Controller,
     ControlOutput,
     Measurement,
     Reference,
-    boolean,
-    nonnegative,
-    positive,
-    positive_diag,
     switching,
 )
 from omni_mj.controllers.rbf import RBFLayer
@@ -59,15 +56,23 @@ class SPACGains:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "K", positive_diag(_OWNER, "K", self.K))
-        set_(self, "Lambda", positive_diag(_OWNER, "Lambda", self.Lambda))
-        set_(self, "gamma", positive(_OWNER, "gamma", self.gamma))
-        set_(self, "eps_N", nonnegative(_OWNER, "eps_N", self.eps_N))
-        set_(self, "b_d", nonnegative(_OWNER, "b_d", self.b_d))
-        set_(self, "phi0", nonnegative(_OWNER, "phi0", self.phi0))
-        set_(self, "feedforward", boolean(_OWNER, "feedforward", self.feedforward))
-        set_(self, "boundary_layer", nonnegative(_OWNER, "boundary_layer", self.boundary_layer))
-        set_(self, "leakage", nonnegative(_OWNER, "leakage", self.leakage))
+        set_(self, "K", checks.positive_diag(f"{_OWNER}.K", self.K))
+        set_(self, "Lambda", checks.positive_diag(f"{_OWNER}.Lambda", self.Lambda))
+        set_(self, "gamma", checks.positive(f"{_OWNER}.gamma", self.gamma))
+        set_(self, "eps_N", checks.nonnegative(f"{_OWNER}.eps_N", self.eps_N))
+        set_(self, "b_d", checks.nonnegative(f"{_OWNER}.b_d", self.b_d))
+        set_(self, "phi0", checks.nonnegative(f"{_OWNER}.phi0", self.phi0))
+        set_(
+            self,
+            "feedforward",
+            checks.boolean(f"{_OWNER}.feedforward", self.feedforward, what="a bool"),
+        )
+        set_(
+            self,
+            "boundary_layer",
+            checks.nonnegative(f"{_OWNER}.boundary_layer", self.boundary_layer),
+        )
+        set_(self, "leakage", checks.nonnegative(f"{_OWNER}.leakage", self.leakage))
 
 
 class SPAC(Controller):
@@ -106,6 +111,7 @@ class SPAC(Controller):
     """
 
     name = "spac"
+    gains_type = SPACGains
 
     def __init__(
         self,

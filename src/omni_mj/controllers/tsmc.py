@@ -17,14 +17,12 @@ from typing import Any
 
 import numpy as np
 
+from omni_mj import checks
 from omni_mj.controllers.base import (
     Controller,
     ControlOutput,
     Measurement,
     Reference,
-    boolean,
-    nonnegative,
-    positive_diag,
     switching,
 )
 
@@ -68,15 +66,27 @@ class TSMCGains:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "K", positive_diag(_OWNER, "K", self.K))
-        lam = positive_diag(_OWNER, "Lambda", self.Lambda)
+        set_(self, "K", checks.positive_diag(f"{_OWNER}.K", self.K))
+        lam = checks.positive_diag(f"{_OWNER}.Lambda", self.Lambda)
         set_(self, "Lambda", lam)
         lam_i = tuple(v * v / 4.0 for v in lam) if self.Lambda_I is None else self.Lambda_I
-        set_(self, "Lambda_I", positive_diag(_OWNER, "Lambda_I", lam_i))
-        set_(self, "k_sw", nonnegative(_OWNER, "k_sw", self.k_sw))
-        set_(self, "boundary_layer", nonnegative(_OWNER, "boundary_layer", self.boundary_layer))
-        set_(self, "reaching_free", boolean(_OWNER, "reaching_free", self.reaching_free))
-        set_(self, "anti_windup", boolean(_OWNER, "anti_windup", self.anti_windup))
+        set_(self, "Lambda_I", checks.positive_diag(f"{_OWNER}.Lambda_I", lam_i))
+        set_(self, "k_sw", checks.nonnegative(f"{_OWNER}.k_sw", self.k_sw))
+        set_(
+            self,
+            "boundary_layer",
+            checks.nonnegative(f"{_OWNER}.boundary_layer", self.boundary_layer),
+        )
+        set_(
+            self,
+            "reaching_free",
+            checks.boolean(f"{_OWNER}.reaching_free", self.reaching_free, what="a bool"),
+        )
+        set_(
+            self,
+            "anti_windup",
+            checks.boolean(f"{_OWNER}.anti_windup", self.anti_windup, what="a bool"),
+        )
 
 
 class TSMC(Controller):
@@ -116,6 +126,7 @@ class TSMC(Controller):
     """
 
     name = "tsmc"
+    gains_type = TSMCGains
 
     def __init__(self, nominal: Any, dt: float, gains: TSMCGains | None = None) -> None:
         super().__init__(nominal, dt)

@@ -1,145 +1,89 @@
 """Experiment files (TOML) parsed into typed, validated config objects.
 
-Every field is checked; an unknown key, a wrong type or an out-of-range value raises one
-:class:`~omni_mj.errors.ConfigError` whose message names the field (dotted path) and the allowed
-values. See ``experiments/paper_a_exact.toml`` for an annotated example.
+Every field is checked; an unknown key, a key that the table's kind does not use, a wrong type
+or an out-of-range value raises one :class:`~omni_mj.errors.ConfigError` whose message names
+the field (dotted path) and the allowed values. :class:`ExperimentConfig` is nested like the
+file: ``cfg.timing.duration`` is ``[timing] duration``, ``cfg.initial.q`` is ``[initial] q``.
+The config objects are defined in :mod:`omni_mj.experiment.schema` and re-exported here. See
+``experiments/paper_a_exact.toml`` for an annotated example.
+
+The tables are read one by one (``_nominal``, ``_reference``, …, each a small step), then the
+checks that involve several tables (``_check_across``) run on the assembled config.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-import re
-import tomllib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from omni_mj import checks
+from omni_mj.controllers import available, make_gains
 from omni_mj.errors import ConfigError
-from omni_mj.experiment.tables import Table
-from omni_mj.sim.plant import PlantVariant, variant_from_mapping
-from omni_mj.sim.references import HEADING_MODES, Trajectory, circle, figure8, line
+from omni_mj.experiment.schema import (
+    ControllerConfig,
+    DisturbanceConfig,
+    ExperimentConfig,
+    FeasibilityConfig,
+    ForceConfig,
+    InitialConfig,
+    MetricsConfig,
+    NominalConfig,
+    OutputsConfig,
+    ReferenceConfig,
+    TimingConfig,
+)
+from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.sim.plant import WORKSPACE, variant_from_mapping
+from omni_mj.sim.references import HEADING_MODES
+
+__all__ = [
+    "FORCE_KINDS",
+    "MAX_PHYSICS_STEP",
+    "REFERENCE_KINDS",
+    "ControllerConfig",
+    "DisturbanceConfig",
+    "ExperimentConfig",
+    "FeasibilityConfig",
+    "ForceConfig",
+    "InitialConfig",
+    "MetricsConfig",
+    "NominalConfig",
+    "OutputsConfig",
+    "ReferenceConfig",
+    "TimingConfig",
+    "load",
+    "parse",
+]
 
 REFERENCE_KINDS = ("circle", "figure8", "line")
 NOMINAL_MODELS = ("derived", "paper")
 PARAM_SOURCES = ("mjcf", "plant", "table1")
 FORCE_KINDS = ("constant", "step", "impulse", "sinusoid")
+REFERENCE_KEYS = {
+    "radius": ("circle",),
+    "size": ("figure8",),
+    "rate": ("circle", "figure8"),
+    "center": ("circle", "figure8"),
+    "start": ("line",),
+    "velocity": ("line",),
+}
+"""The ``[reference]`` keys that only some kinds use, and those kinds (others are refused)."""
+HEADING_KEYS = {"heading": ("fixed", "spin"), "spin_rate": ("spin",)}
+"""The ``[reference]`` keys that only some heading modes use."""
+FORCE_KEYS = {
+    "start": ("step", "impulse", "sinusoid"),
+    "width": ("impulse",),
+    "frequency": ("sinusoid",),
+}
+"""The keys of a ``[[disturbances.forces]]`` table that only some kinds use."""
 MAX_PHYSICS_STEP = 0.005
 """Largest MuJoCo timestep [s] accepted: the roller contacts (solref 0.004) need ≤ 0.002 to be
 accurate and become unstable beyond ~0.005."""
-NAME_PATTERN = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
-
-
-@dataclasses.dataclass(frozen=True)
-class NominalConfig:
-    """The controllers' nominal model: ``model`` (derived | paper), ``params`` source, back-EMF."""
-
-    model: str = "derived"
-    params: str = "mjcf"
-    back_emf: bool = False
-
-
-@dataclasses.dataclass(frozen=True)
-class ReferenceConfig:
-    """Reference path and heading law (see :mod:`omni_mj.sim.references`)."""
-
-    kind: str = "circle"
-    radius: float = 1.0
-    rate: float = 0.5
-    center: tuple[float, float] = (0.0, 0.0)
-    size: float = 1.0
-    start: tuple[float, float] = (0.0, 0.0)
-    velocity: tuple[float, float] = (0.3, 0.0)
-    heading_mode: str = "fixed"
-    heading: float = 0.0
-    spin_rate: float = 0.0
-
-    def build(self) -> Trajectory:
-        """The callable reference q_d(t)."""
-        if self.kind == "circle":
-            path = circle(self.radius, self.rate, self.center)
-        elif self.kind == "figure8":
-            path = figure8(self.size, self.rate, self.center)
-        else:
-            path = line(self.start, self.velocity)
-        return Trajectory(self.kind, path, self.heading_mode, self.heading, self.spin_rate)
-
-
-@dataclasses.dataclass(frozen=True)
-class ControllerConfig:
-    """One controller of the experiment: its type, a unique label, and gain overrides."""
-
-    type: str
-    label: str
-    gains: Mapping[str, Any]
-
-
-@dataclasses.dataclass(frozen=True)
-class ForceConfig:
-    """External wrench [Fx, Fy, Mz] (world frame, N and N m) at the robot's centre of mass.
-
-    ``constant``: always; ``step``: from ``start`` on; ``impulse``: during ``[start, start +
-    width)``; ``sinusoid``: value·sin(2π·frequency·(t − start)) from ``start`` on.
-    """
-
-    kind: str
-    value: tuple[float, float, float]
-    start: float = 0.0
-    width: float = 0.01
-    frequency: float = 1.0
-
-
-@dataclasses.dataclass(frozen=True)
-class DisturbanceConfig:
-    """Disturbances and sensing imperfections; all random draws come from the experiment seed."""
-
-    forces: tuple[ForceConfig, ...] = ()
-    noise_q: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    noise_qdot: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    noise_wheel_speed: float = 0.0
-    delay_steps: int = 0
-    supply_voltage_changes: tuple[tuple[float, float], ...] = ()
-
-
-@dataclasses.dataclass(frozen=True)
-class TimingConfig:
-    """Physics step, control period (a whole multiple of it) and duration, all in seconds."""
-
-    physics_step: float = 0.001
-    control_period: float = 0.001
-    duration: float = 20.0
-
-    @property
-    def substeps(self) -> int:
-        """Physics steps per control period."""
-        return round(self.control_period / self.physics_step)
-
-
-@dataclasses.dataclass(frozen=True)
-class ExperimentConfig:
-    """One experiment file, parsed."""
-
-    name: str
-    description: str
-    seed: int
-    plant: PlantVariant
-    nominal: NominalConfig
-    reference: ReferenceConfig
-    controllers: tuple[ControllerConfig, ...]
-    disturbances: DisturbanceConfig
-    timing: TimingConfig
-    q0: tuple[float, float, float]
-    settle_time: float
-    slip_threshold: float
-    record: bool
-    figures: bool
-    frame_rate: float
-    run_anyway: bool
-    source: str = ""
-
-    def as_dict(self) -> dict[str, Any]:
-        """A JSON-serialisable view (for ``config.json`` in the run folder)."""
-        return dataclasses.asdict(self)
+MAX_HEADING = 1e4
+"""Largest |θ| [rad] accepted for the start pose and the reference heading: every heading is
+equivalent to one in (−π, π], so more than ~1600 turns can only be a mistake."""
 
 
 def _nominal(t: Table) -> NominalConfig:
@@ -173,40 +117,37 @@ def _reference(t: Table) -> ReferenceConfig:
         spin_rate=t.number("spin_rate", 0.0),
     )
     t.finish()
+    t.unused_by("kind", kind, REFERENCE_KEYS)
+    t.unused_by("heading_mode", cfg.heading_mode, HEADING_KEYS)
     if kind in ("circle", "figure8") and cfg.rate == 0.0:
         raise ConfigError(f"reference.rate must be non-zero for a {kind}, got 0")
     if cfg.heading_mode == "spin" and cfg.spin_rate == 0.0:
         raise ConfigError(
             "reference.spin_rate must be non-zero with heading_mode = 'spin' (0 is 'fixed'), got 0"
         )
-    if cfg.heading_mode != "spin" and t.has("spin_rate"):
+    if abs(cfg.heading) > MAX_HEADING:
         raise ConfigError(
-            "reference.spin_rate is only used with heading_mode = 'spin', "
-            f"got heading_mode {cfg.heading_mode!r}"
+            f"reference.heading must be within ±{MAX_HEADING:g} rad, got {cfg.heading}"
         )
     return cfg
 
 
 def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
-    from omni_mj.controllers import CONTROLLERS, make_gains
-
     if not isinstance(value, list) or not value:
         raise ConfigError(
             "controllers must be a non-empty list of [[controllers]] tables, "
-            f"each with type in {sorted(CONTROLLERS)}"
+            f"each with type in {list(available())}"
         )
-    out, labels = [], set()
+    out: list[ControllerConfig] = []
     for i, item in enumerate(value):
         t = Table(item, f"controllers[{i}]")
-        kind = t.choice("type", "", tuple(sorted(CONTROLLERS)))
-        label = t.get("label", kind)
-        if not isinstance(label, str) or not label.isidentifier():
-            raise ConfigError(f"controllers[{i}].label must be an identifier string, got {label!r}")
-        if label in labels:
+        kind = t.choice("type", "", available())
+        label = checks.name(f"controllers[{i}].label", t.get("label", kind))
+        if label.casefold() in (c.label.casefold() for c in out):
             raise ConfigError(
-                f"controllers[{i}].label {label!r} is used twice; labels must be unique"
+                f"controllers[{i}].label {label!r} is used twice; labels must be unique "
+                "(ignoring case: they name files)"
             )
-        labels.add(label)
         gains = t.get("gains", {})
         if not isinstance(gains, Mapping):
             raise ConfigError(f"controllers[{i}].gains must be a table, got {gains!r}")
@@ -228,44 +169,51 @@ def _force(t: Table) -> ForceConfig:
         frequency=t.positive("frequency", 1.0),
     )
     t.finish()
+    t.unused_by("kind", cfg.kind, FORCE_KEYS)
     return cfg
+
+
+def _noise(t: Table) -> tuple[tuple[float, ...], tuple[float, ...], float]:
+    """``[disturbances.noise]``: standard deviations of q, q̇ and the wheel speeds."""
+    nq = t.vector("q", (0.0, 0.0, 0.0), 3)
+    nqd = t.vector("qdot", (0.0, 0.0, 0.0), 3)
+    for field, vec in (("q", nq), ("qdot", nqd)):
+        if min(vec) < 0:
+            raise ConfigError(
+                f"disturbances.noise.{field} standard deviations must be ≥ 0, got {list(vec)}"
+            )
+    nw = t.positive("wheel_speed", 0.0, allow_zero=True)
+    t.finish()
+    return nq, nqd, nw
+
+
+def _supply_voltage(events: Any) -> tuple[tuple[float, float], ...]:
+    """``[[disturbances.supply_voltage]]``: (time [s], value [V]) changes, sorted by time."""
+    if not isinstance(events, list):
+        raise ConfigError(
+            "disturbances.supply_voltage must be a list of [[disturbances.supply_voltage]] tables "
+            f"with time and value, got {events!r}"
+        )
+    changes = []
+    for i, item in enumerate(events):
+        c = Table(item, f"disturbances.supply_voltage[{i}]")
+        changes.append((c.positive("time", None, allow_zero=True), c.positive("value", None)))
+        c.finish()
+    return tuple(sorted(changes))
 
 
 def _disturbances(t: Table) -> DisturbanceConfig:
     forces = t.get("forces", [])
     if not isinstance(forces, list):
         raise ConfigError(f"disturbances.forces must be a list of tables, got {forces!r}")
-    noise = Table(t.get("noise", {}), "disturbances.noise")
-    nq = noise.vector("q", (0.0, 0.0, 0.0), 3)
-    nqd = noise.vector("qdot", (0.0, 0.0, 0.0), 3)
-    for field, vec in (("q", nq), ("qdot", nqd)):
-        if min(vec) < 0:
-            raise ConfigError(
-                f"disturbances.noise.{field} standard deviations must be ≥ 0, got {list(vec)}"
-            )
-    nw = noise.positive("wheel_speed", 0.0, allow_zero=True)
-    noise.finish()
-    delay = t.get("delay_steps", 0)
-    if isinstance(delay, bool) or not isinstance(delay, int) or delay < 0:
-        raise ConfigError(f"disturbances.delay_steps must be a whole number ≥ 0, got {delay!r}")
-    changes = []
-    events = t.get("supply_voltage", [])
-    if not isinstance(events, list):
-        raise ConfigError(
-            "disturbances.supply_voltage must be a list of [[disturbances.supply_voltage]] tables "
-            f"with time and value, got {events!r}"
-        )
-    for i, item in enumerate(events):
-        c = Table(item, f"disturbances.supply_voltage[{i}]")
-        changes.append((c.positive("time", None, allow_zero=True), c.positive("value", None)))
-        c.finish()
+    nq, nqd, nw = _noise(Table(t.get("noise", {}), "disturbances.noise"))
     cfg = DisturbanceConfig(
         forces=tuple(_force(Table(f, f"disturbances.forces[{i}]")) for i, f in enumerate(forces)),
         noise_q=nq,  # type: ignore[arg-type]
         noise_qdot=nqd,  # type: ignore[arg-type]
         noise_wheel_speed=nw,
-        delay_steps=delay,
-        supply_voltage_changes=tuple(sorted(changes)),
+        delay_steps=t.whole("delay_steps", 0),
+        supply_voltage_changes=_supply_voltage(t.get("supply_voltage", [])),
     )
     t.finish()
     return cfg
@@ -297,6 +245,77 @@ def _timing(t: Table) -> TimingConfig:
     return cfg
 
 
+def _initial(t: Table) -> InitialConfig:
+    q = t.vector("q", InitialConfig.q, 3)
+    t.finish()
+    if max(abs(q[0]), abs(q[1])) > WORKSPACE or abs(q[2]) > MAX_HEADING:
+        raise ConfigError(
+            f"initial.q = {list(q)} is outside the workspace: |X|, |Y| must be ≤ {WORKSPACE:g} m "
+            f"and |θ| ≤ {MAX_HEADING:g} rad"
+        )
+    return InitialConfig(q)  # type: ignore[arg-type]
+
+
+def _metrics(t: Table) -> MetricsConfig:
+    cfg = MetricsConfig(
+        settle_time=t.positive("settle_time", MetricsConfig.settle_time, allow_zero=True),
+        slip_threshold=t.positive("slip_threshold", MetricsConfig.slip_threshold),
+    )
+    t.finish()
+    return cfg
+
+
+def _outputs(t: Table) -> OutputsConfig:
+    cfg = OutputsConfig(
+        record=t.boolean("record", OutputsConfig.record),
+        figures=t.boolean("figures", OutputsConfig.figures),
+        frame_rate=t.positive("frame_rate", OutputsConfig.frame_rate),
+    )
+    t.finish()
+    return cfg
+
+
+def _feasibility(t: Table) -> FeasibilityConfig:
+    cfg = FeasibilityConfig(run_anyway=t.boolean("run_anyway", FeasibilityConfig.run_anyway))
+    t.finish()
+    return cfg
+
+
+def _check_across(cfg: ExperimentConfig) -> None:
+    """The checks that involve more than one table."""
+    timing, dist = cfg.timing, cfg.disturbances
+    if cfg.metrics.settle_time >= timing.duration:
+        raise ConfigError(
+            f"metrics.settle_time must be < timing.duration ({timing.duration}), "
+            f"got {cfg.metrics.settle_time}"
+        )
+    if dist.delay_steps * timing.control_period >= timing.duration:
+        raise ConfigError(
+            f"disturbances.delay_steps ({dist.delay_steps} control periods = "
+            f"{dist.delay_steps * timing.control_period:g} s) must be shorter than "
+            f"timing.duration ({timing.duration} s): the controllers would never act"
+        )
+    for i, force in enumerate(dist.forces):
+        if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
+            raise ConfigError(
+                f"disturbances.forces[{i}].width must be ≥ timing.control_period "
+                f"({timing.control_period} s): wrenches change once per period; got {force.width}"
+            )
+    reach = cfg.reference.reach(timing.duration)
+    if not reach <= WORKSPACE:
+        raise ConfigError(
+            f"reference leaves the workspace: its {cfg.reference.kind} reaches |X| or |Y| = "
+            f"{reach:.4g} m within timing.duration, beyond {WORKSPACE:g} m"
+        )
+
+
+def _root_scalars(root: Table, source: str) -> tuple[str, str, int]:
+    """The experiment's ``name``, ``description`` and ``seed``."""
+    name = checks.name("name", root.get("name", Path(source).stem if source else "experiment"))
+    description = checks.text("description", root.get("description", ""))
+    return name, description, checks.whole("seed", root.get("seed", 0))
+
+
 def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
     """Validate a parsed TOML document. Raises ConfigError naming the bad field."""
     if isinstance(data, Mapping) and "base" in data and "axes" in data:
@@ -304,87 +323,34 @@ def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
             f"{source or 'this'} is a sweep file (it has base and axes), not an experiment "
             "file: run it with omni-mj sweep"
         )
+    checks.nesting("the experiment", data)
     root = Table(data, "experiment")
-    name = root.get("name", Path(source).stem if source else "experiment")
-    if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
-        raise ConfigError(
-            "name must be letters, digits, '_', '-' or '.' (not starting with '.'): it names the "
-            f"run folder; got {name!r}"
-        )
-    description = root.get("description", "")
-    if not isinstance(description, str):
-        raise ConfigError(f"description must be a string, got {description!r}")
-    seed = root.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError(f"seed must be a whole number ≥ 0, got {seed!r}")
-    plant_table = root.get("plant", {})
-    if not isinstance(plant_table, Mapping):
-        raise ConfigError(f"plant must be a table, got {plant_table!r}")
-    initial = Table(root.get("initial", {}), "initial")
-    q0 = initial.vector("q", (0.5, 0.5, 0.5), 3)
-    initial.finish()
-    metrics = Table(root.get("metrics", {}), "metrics")
-    settle = metrics.positive("settle_time", 5.0, allow_zero=True)
-    slip = metrics.positive("slip_threshold", 0.02)
-    metrics.finish()
-    outputs = Table(root.get("outputs", {}), "outputs")
-    record = outputs.boolean("record", True)
-    figures = outputs.boolean("figures", True)
-    frame_rate = outputs.positive("frame_rate", 30.0)
-    outputs.finish()
-    feas = Table(root.get("feasibility", {}), "feasibility")
-    run_anyway = feas.boolean("run_anyway", False)
-    feas.finish()
-    timing = _timing(Table(root.get("timing", {}), "timing"))
-    if settle >= timing.duration:
-        raise ConfigError(
-            f"metrics.settle_time must be < timing.duration ({timing.duration}), got {settle}"
-        )
-    disturbances = _disturbances(Table(root.get("disturbances", {}), "disturbances"))
-    if disturbances.delay_steps * timing.control_period >= timing.duration:
-        raise ConfigError(
-            f"disturbances.delay_steps ({disturbances.delay_steps} control periods = "
-            f"{disturbances.delay_steps * timing.control_period:g} s) must be shorter than "
-            f"timing.duration ({timing.duration} s): the controllers would never act"
-        )
-    for i, force in enumerate(disturbances.forces):
-        if force.kind == "impulse" and force.width < timing.control_period - 1e-12:
-            raise ConfigError(
-                f"disturbances.forces[{i}].width must be ≥ timing.control_period "
-                f"({timing.control_period} s): wrenches change once per period; got {force.width}"
-            )
+    name, description, seed = _root_scalars(root, source)
+
+    def table(key: str) -> Table:
+        return Table(root.get(key, {}), key)
+
     cfg = ExperimentConfig(
         name=name,
         description=description,
         seed=seed,
-        plant=variant_from_mapping({**plant_table}),
-        nominal=_nominal(Table(root.get("nominal", {}), "nominal")),
-        reference=_reference(Table(root.get("reference", {}), "reference")),
+        plant=variant_from_mapping(checks.table("plant", root.get("plant", {}))),
+        nominal=_nominal(table("nominal")),
+        reference=_reference(table("reference")),
         controllers=_controllers(root.get("controllers")),
-        disturbances=disturbances,
-        timing=timing,
-        q0=q0,  # type: ignore[arg-type]
-        settle_time=settle,
-        slip_threshold=slip,
-        record=record,
-        figures=figures,
-        frame_rate=frame_rate,
-        run_anyway=run_anyway,
+        disturbances=_disturbances(table("disturbances")),
+        timing=_timing(table("timing")),
+        initial=_initial(table("initial")),
+        metrics=_metrics(table("metrics")),
+        outputs=_outputs(table("outputs")),
+        feasibility=_feasibility(table("feasibility")),
         source=source,
     )
     root.finish()
+    _check_across(cfg)
     return cfg
 
 
 def load(path: str | Path) -> ExperimentConfig:
-    """Read and validate an experiment file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"experiment file not found: {path}")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read experiment file {path}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
-    return parse(data, str(path))
+    """Read and validate an experiment file (see :func:`omni_mj.experiment.tables.read_toml`)."""
+    return parse(read_toml(path, "experiment file"), str(path))

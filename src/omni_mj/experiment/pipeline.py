@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.controllers import make_gains
-from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import compute_metrics, timing_metrics
@@ -32,8 +31,8 @@ def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str
             "type": c.type,
             **compute_metrics(
                 run,
-                settle_time=cfg.settle_time,
-                slip_threshold=cfg.slip_threshold,
+                settle_time=cfg.metrics.settle_time,
+                slip_threshold=cfg.metrics.slip_threshold,
                 gains=make_gains(c.type, c.gains),
             ),
         }
@@ -54,12 +53,10 @@ def run_and_save(
     Returns:
         The experiment result (``None`` if interrupted before any run finished) and the folder.
     """
-    record = cfg.record if record is None else record
-    figures = cfg.figures if figures is None else figures
-    prepared = prepare(cfg)  # every refusal (infeasible reference, ...) before touching `out`
-    if only is not None and not any(only in (c.label, c.type) for c in cfg.controllers):
-        labels = [c.label for c in cfg.controllers]
-        raise ConfigError(f"--controller must be one of {labels}, got {only!r}")
+    record = cfg.outputs.record if record is None else record
+    figures = cfg.outputs.figures if figures is None else figures
+    cfg.select(only)  # every refusal (unknown label, infeasible reference…) before touching `out`
+    prepared = prepare(cfg)
     folder = storage.RunFolder(out)
     folder.set_status("running")
     storage.write_json(folder.path / "config.json", cfg.as_dict())

@@ -25,7 +25,7 @@ import numpy as np
 from dm_control.rl.control import PhysicsError
 
 from omni_mj.controllers import Measurement, Reference, make_controller
-from omni_mj.errors import ConfigError, InfeasibleReferenceError
+from omni_mj.errors import InfeasibleReferenceError
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
 from omni_mj.experiment.feasibility import Feasibility, check_reference
 from omni_mj.experiment.results import RunResult
@@ -33,6 +33,7 @@ from omni_mj.robot.dynamics import NominalModel, make_nominal
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant as plant_mod
+from omni_mj.sim.plant import WORKSPACE
 from omni_mj.sim.task import TrackingTask, make_environment
 
 TILT_LIMIT = math.radians(30.0)
@@ -40,8 +41,6 @@ TILT_LIMIT = math.radians(30.0)
 COS_TILT_LIMIT = math.cos(TILT_LIMIT)
 LIFT_LIMIT = 0.05
 """Runaway: the axle is this far above its rest height [m]: the robot left the floor."""
-WORKSPACE = 50.0
-"""Runaway: |X| or |Y| beyond this [m]."""
 SPEED_FACTOR = 3.0
 """Runaway: a wheel spins faster than this multiple of its no-load speed."""
 
@@ -175,13 +174,15 @@ def run_controller(
     model.opt.timestep = timing.physics_step
     dist = cfg.disturbances
     reference = cfg.reference.build()
-    env = make_environment(model, TrackingTask(reference, cfg.q0, dist), timing.control_period)
+    env = make_environment(
+        model, TrackingTask(reference, cfg.initial.q, dist), timing.control_period
+    )
     physics = env.physics
     controller = make_controller(ctrl_cfg.type, nominal, timing.control_period, ctrl_cfg.gains)
     controller.reset()
     rng = np.random.default_rng(cfg.seed)
     n_steps = round(timing.duration / timing.control_period)
-    stride = max(1, round(1.0 / (cfg.frame_rate * timing.control_period)))
+    stride = max(1, round(1.0 / (cfg.outputs.frame_rate * timing.control_period)))
     rec = _Recorder(n_steps, model.nq, stride)
     delay: collections.deque[np.ndarray] = collections.deque(
         [np.zeros(4)] * dist.delay_steps, maxlen=dist.delay_steps + 1
@@ -282,7 +283,7 @@ def prepare(cfg: ExperimentConfig) -> tuple[mujoco.MjModel, NominalModel, Feasib
     feas = check_reference(
         cfg.reference.build(), plant_params, cfg.timing.duration, cfg.plant.floor_friction
     )
-    if not feas.feasible and not cfg.run_anyway:
+    if not feas.feasible and not cfg.feasibility.run_anyway:
         raise InfeasibleReferenceError(
             f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
             "or set [feasibility] run_anyway = true"
@@ -307,12 +308,7 @@ def run_experiment(
         on_run: Called with each finished run (the CLI saves it at once).
         prepared: The result of :func:`prepare`, if the caller has it already.
     """
-    ctrl_cfgs = list(cfg.controllers)
-    if only is not None:
-        ctrl_cfgs = [c for c in ctrl_cfgs if only in (c.label, c.type)]
-        if not ctrl_cfgs:
-            labels = [c.label for c in cfg.controllers]
-            raise ConfigError(f"--controller must be one of {labels}, got {only!r}")
+    ctrl_cfgs = cfg.select(only)
     model, nominal, feas, plant_params = prepared or prepare(cfg)
     runs = []
     for c in ctrl_cfgs:

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ArgumentError
 from omni_mj.experiment.results import SAMPLED_FIELDS, RunResult
 
 
@@ -200,21 +200,22 @@ def output_folder(path: Path, marker: str, kind: str) -> bool:
         True if ``path`` is an earlier folder of this kind (holding ``marker``).
 
     Raises:
-        ConfigError: ``path`` is a file, a non-empty folder of something else (never written
-            into), or cannot be created.
+        ArgumentError: (argument ``out``) ``path`` is a file, a non-empty folder of something
+            else (never written into), or cannot be created.
     """
     if path.exists() and not path.is_dir():
-        raise ConfigError(f"--out {path} is a file, not a folder")
+        raise ArgumentError("out", f"{path} is a file, not a folder")
     earlier = path.is_dir() and any(path.iterdir())
     if earlier and not (path / marker).is_file():
-        raise ConfigError(
-            f"--out {path} is a non-empty folder that is not a {kind} folder (it has no "
-            f"{marker}); choose a new or empty folder"
+        raise ArgumentError(
+            "out",
+            f"{path} is a non-empty folder that is not a {kind} folder (it has no "
+            f"{marker}); choose a new or empty folder",
         )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ConfigError(f"--out {path}: cannot create the folder ({exc})") from None
+        raise ArgumentError("out", f"{path}: cannot create the folder ({exc})") from None
     return earlier
 
 

@@ -53,9 +53,17 @@ KEYS = (
     "phi_hat_final",
     "status",
 )
-SETUP = ("reference", "q0", "timing", "settle_time", "plant")
-"""Sections of the experiment config kept with each scenario's numbers (``_setup``), so the
-report's prose can quote them."""
+def _setup(cfg: config.ExperimentConfig) -> dict[str, Any]:
+    """What of the experiment config is kept with each scenario's numbers (``_setup``), so the
+    report's prose can quote it: plant, reference, timing, start pose ``q0``, ``settle_time``."""
+    d = cfg.as_dict()
+    return {
+        "plant": d["plant"],
+        "reference": d["reference"],
+        "timing": d["timing"],
+        "q0": d["initial"]["q"],
+        "settle_time": d["metrics"]["settle_time"],
+    }
 
 
 def _with_variants(
@@ -66,7 +74,8 @@ def _with_variants(
         ctrls.append(config.ControllerConfig(kind, label, gains))
     if labels is not None:
         ctrls = [c for c in ctrls if c.label in labels]
-    return dataclasses.replace(cfg, controllers=tuple(ctrls), record=False)
+    outputs = dataclasses.replace(cfg.outputs, record=False)
+    return dataclasses.replace(cfg, controllers=tuple(ctrls), outputs=outputs)
 
 
 def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
@@ -99,7 +108,7 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
         # against the limits (feasibility.json) and the setup.
         numbers[key]["_params"] = {**params, "table1": Params.table1().to_dict()}
         numbers[key]["_feasibility"] = feasibility
-        numbers[key]["_setup"] = {k: v for k, v in cfg.as_dict().items() if k in SETUP}
+        numbers[key]["_setup"] = _setup(cfg)
     return numbers
 
 
@@ -130,8 +139,7 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
         controllers=ctrls,
         disturbances=dist,
         timing=dataclasses.replace(cfg.timing, duration=duration, control_period=0.002),
-        record=False,
-        figures=False,
+        outputs=dataclasses.replace(cfg.outputs, record=False, figures=False),
     )
     from omni_mj.experiment.runner import run_experiment
 

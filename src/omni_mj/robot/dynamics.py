@@ -19,6 +19,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_mj import checks
 from omni_mj.errors import ConfigError
 from omni_mj.robot import constants as c
 from omni_mj.robot import kinematics as kin
@@ -37,7 +38,7 @@ __all__ = [
 MODEL_NAMES: tuple[str, ...] = ("derived", "paper")
 """Names accepted by :func:`make_nominal`."""
 
-_q = kin.as_vector
+_q = checks.array
 
 
 class NominalModel(ABC):

@@ -17,11 +17,11 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from omni_mj import checks
 from omni_mj.robot import constants as c
 
 __all__ = [
     "B",
-    "as_vector",
     "body_velocity_from_wheels",
     "dg_dtheta",
     "g",
@@ -29,27 +29,6 @@ __all__ = [
     "rotation",
     "wheel_speeds",
 ]
-
-
-def as_vector(value: ArrayLike, name: str, size: int) -> np.ndarray:
-    """``value`` as a float array of shape (size,), or ValueError naming ``name``.
-
-    Raises:
-        ValueError: ``"<name> must be a finite array of shape (<size>,), got ..."``.
-    """
-    try:
-        x = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"{name} must be a finite array of shape ({size},), got {value!r}"
-        ) from None
-    if x.shape != (size,):
-        raise ValueError(f"{name} must be a finite array of shape ({size},), got shape {x.shape}")
-    if not math.isfinite(x.sum()) and not np.isfinite(x).all():
-        raise ValueError(
-            f"{name} must be a finite array of shape ({size},), got non-finite values {x.tolist()}"
-        )
-    return x
 
 
 def _angle(theta: float) -> float:
@@ -156,8 +135,8 @@ def wheel_speeds(
         q: Pose [X, Y, θ] [m, m, rad], shape (3,) (only θ is used).
         qdot: World-frame velocity [Ẋ, Ẏ, θ̇] [m/s, m/s, rad/s], shape (3,).
     """
-    q = as_vector(q, "q", c.N_DOF)
-    qdot = as_vector(qdot, "qdot", c.N_DOF)
+    q = checks.array(q, "q", c.N_DOF)
+    qdot = checks.array(qdot, "qdot", c.N_DOF)
     return g(q[2], l=l, alpha=alpha) @ qdot / float(r)
 
 
@@ -179,5 +158,5 @@ def body_velocity_from_wheels(
         wheel_speed: Wheel speeds φ̇ [rad/s], shape (k,) with k = len(alpha).
     """
     G = g(theta, l=l, alpha=alpha)
-    w = as_vector(wheel_speed, "wheel_speed", G.shape[0])
+    w = checks.array(wheel_speed, "wheel_speed", G.shape[0])
     return np.linalg.lstsq(G, float(r) * w, rcond=None)[0]

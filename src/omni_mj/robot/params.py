@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from omni_mj.errors import ConfigError, check_positive
+from omni_mj import checks
+from omni_mj.errors import ConfigError
 from omni_mj.robot import constants as c
 from omni_mj.robot.motor import read_dcmotor
 
@@ -73,9 +74,7 @@ class Params:
     def __post_init__(self) -> None:
         for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
-            if isinstance(value, np.generic):
-                value = value.item()
-            x = check_positive(f"Params.{name}", value, allow_zero=name in _NON_NEGATIVE)
+            x = checks.positive(f"Params.{name}", value, allow_zero=name in _NON_NEGATIVE)
             object.__setattr__(self, name, x)
         try:
             alpha = np.array(self.alpha, dtype=float)

@@ -16,13 +16,27 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from omni_mj import resources
-from omni_mj.errors import ConfigError, check_finite, check_positive
+from omni_mj import checks, resources
+from omni_mj.errors import ConfigError
 
-__all__ = ["PRESETS", "ConfigError", "PlantVariant", "build_spec", "load_model", "variant"]
+__all__ = [
+    "PRESETS",
+    "WORKSPACE",
+    "ConfigError",
+    "PlantVariant",
+    "build_spec",
+    "load_model",
+    "variant",
+]
 
 SCENE_PATH = resources.scene_path()
 """The robot on a floor, with light and the ``home`` keyframe."""
+
+WORKSPACE = 50.0
+"""Half-width of the testbed's workspace [m]: |X|, |Y| ≤ WORKSPACE. The floor plane is
+unbounded; the limit is the testbed's. Experiment files may neither start the robot nor send
+the reference beyond it (:mod:`omni_mj.experiment.config`), and a run whose robot leaves it is
+stopped as a runaway (:mod:`omni_mj.experiment.runner`)."""
 
 WHEEL_NAMES = ("wheel1", "wheel2", "wheel3", "wheel4")
 """Wheel bodies and actuators; the hinge of wheel ``k`` is ``wheel{k}_joint``."""
@@ -65,15 +79,12 @@ class PlantVariant:
             "floor_friction",
             "supply_voltage",
         ):
-            object.__setattr__(self, name, check_positive(f"plant.{name}", getattr(self, name)))
+            object.__setattr__(self, name, checks.positive(f"plant.{name}", getattr(self, name)))
         for name in ("payload_mass", "inductance"):
-            value = check_positive(f"plant.{name}", getattr(self, name), allow_zero=True)
+            value = checks.nonnegative(f"plant.{name}", getattr(self, name))
             object.__setattr__(self, name, value)
-        offset = self.payload_offset
-        if isinstance(offset, (str, bytes)) or not hasattr(offset, "__len__") or len(offset) != 3:
-            raise ConfigError(f"plant.payload_offset must be 3 finite numbers [m], got {offset!r}")
-        values = tuple(check_finite(f"plant.payload_offset[{i}]", v) for i, v in enumerate(offset))
-        object.__setattr__(self, "payload_offset", values)
+        offset = checks.vector("plant.payload_offset", self.payload_offset, 3)
+        object.__setattr__(self, "payload_offset", offset)
 
 
 PRESETS: dict[str, PlantVariant] = {

@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
-from omni_mj.errors import ConfigError, InfeasibleReferenceError
+from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
 from omni_mj.sweep.spec import Task
 
 BACKENDS = ("process", "ray")
@@ -107,15 +107,21 @@ def execute(
 
 
 def check_options(backend: str, workers: int | None, address: str | None) -> None:
-    """Raise ConfigError (naming the flag) for a bad backend, worker count or address."""
+    """Raise ArgumentError (naming the argument) for a bad backend, worker count or address."""
     if backend not in BACKENDS:
-        raise ConfigError(f"--backend must be one of {list(BACKENDS)}, got {backend!r}")
+        raise ArgumentError(
+            "backend", f"unknown backend {backend!r}; backends: {', '.join(BACKENDS)}"
+        )
     if workers is not None and (
         isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
     ):
-        raise ConfigError(f"--workers must be a whole number ≥ 1, got {workers!r}")
+        raise ArgumentError(
+            "workers", f"the worker count must be a whole number ≥ 1, got {workers!r}"
+        )
     if address is not None and backend != "ray":
-        raise ConfigError(f"--address is only used with --backend ray, got --backend {backend!r}")
+        raise ArgumentError(
+            "address", f"a cluster address is only used by the ray backend, not by {backend!r}"
+        )
 
 
 def _finish(record: Record, on_done: Callable[[Record], None]) -> None:

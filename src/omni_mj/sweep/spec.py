@@ -37,12 +37,13 @@ import hashlib
 import itertools
 import json
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
-from omni_mj.errors import ConfigError, check_positive
-from omni_mj.experiment.tables import Table
+from omni_mj import checks
+from omni_mj.errors import ConfigError
+from omni_mj.experiment import config
+from omni_mj.experiment.tables import Table, read_toml
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
@@ -199,7 +200,7 @@ def _axes(value: Any) -> tuple[Axis, ...]:
             raise ConfigError(f"axes[{i}].values must be a non-empty list, got {values!r}")
         if mode == "scale":
             for j, v in enumerate(values):
-                check_positive(f"axes[{i}].values[{j}]", v, allow_zero=True)
+                checks.nonnegative(f"axes[{i}].values[{j}]", v)
         if (
             not isinstance(name, str)
             or not name
@@ -236,27 +237,24 @@ def _seeds(value: Any) -> tuple[int, ...]:
 
 def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
-    from omni_mj.experiment import config
-
+    checks.nesting("the sweep", data)
     root = Table(data, "sweep")
-    name = root.get("name", Path(source).stem or "sweep")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"name must be a non-empty string, got {name!r}")
+    name = checks.name("name", root.get("name", Path(source).stem or "sweep"))
     base_file = root.get("base")
     if not isinstance(base_file, str) or not base_file:
         raise ConfigError(f"base must be the path of an experiment file, got {base_file!r}")
     base_path = (base_dir / base_file).resolve()
     try:
-        doc = tomllib.loads(base_path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"base: cannot read experiment file {base_path}: {exc}") from None
+        doc = read_toml(base_path, "experiment file")
+    except ConfigError as exc:
+        raise ConfigError(f"base: {exc}") from None
     seeds = _seeds(root.get("seeds", 1))
     override = root.get("override", {})
     if not isinstance(override, dict):
         raise ConfigError(f"override must be a table, got {override!r}")
     _merge(doc, override)
     if root.has("duration"):
-        doc.setdefault("timing", {})["duration"] = check_positive("duration", root.get("duration"))
+        doc.setdefault("timing", {})["duration"] = checks.positive("duration", root.get("duration"))
     doc["outputs"] = {**doc.get("outputs", {}), "record": False, "figures": False}
     try:
         base_cfg = config.parse(doc, str(base_path))
@@ -316,10 +314,4 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file (``base`` is relative to it)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read sweep file {path}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
-    return parse_sweep(data, str(path), path.parent)
+    return parse_sweep(read_toml(path, "sweep file"), str(path), path.parent)
