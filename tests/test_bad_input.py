@@ -408,6 +408,8 @@ def test_unreadable_file(tmp_path: Path, capsys):
         (["validate-model", "--duration", "-3"], "must be a finite number > 0, got '-3'"),
         (["validate-model", "--seed", "x"], "must be a whole number ≥ 0, got 'x'"),
         (["replay", "/no/such/run"], "no such run folder: /no/such/run"),
+        (["replay", "/dev/null"], "/dev/null is not a folder, so not a run folder"),
+        (["replay", __file__], f"{__file__} is not a folder, so not a run folder"),
     ],
 )
 def test_bad_cli_flags(argv: list[str], fragment: str, capsys):

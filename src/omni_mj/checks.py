@@ -207,33 +207,50 @@ def nesting(field: str, document: object, limit: int = MAX_DEPTH) -> None:
         raise too_deep(field, limit)
 
 
-def array(
-    value: ArrayLike, field: str, size: int, *, finite: bool = True, frozen: bool = False
-) -> np.ndarray:
-    """``value`` as a float array of shape (size,), without a copy unless ``frozen``.
+def _what(size: int, finite: bool) -> str:
+    return f"a finite array of shape ({size},)" if finite else f"an array of shape ({size},)"
+
+
+def array(value: ArrayLike, field: str, size: int, *, finite: bool = True) -> np.ndarray:
+    """``value`` as a float array of shape (size,), without a copy when it already is one.
 
     Args:
         value: Array-like of numbers.
         field: Name for the message (``"q"``, ``"Measurement.wheel_speed"``).
         size: Required length.
         finite: Also require every entry finite.
-        frozen: Return a read-only copy (for immutable records such as a measurement).
 
     Raises:
         ValueError: ``"<field> must be a finite array of shape (<size>,), got ..."``, or
             ``"<field> must have shape (<size>,), got <shape>"`` when ``finite`` is False.
     """
-    what = f"a finite array of shape ({size},)" if finite else f"an array of shape ({size},)"
     try:
-        x = np.array(value, dtype=float) if frozen else np.asarray(value, dtype=float)
+        x = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{field} must be {what}, got {value!r}") from None
+        raise ValueError(f"{field} must be {_what(size, finite)}, got {value!r}") from None
     if x.shape != (size,):
         if not finite:
             raise ValueError(f"{field} must have shape ({size},), got {x.shape}")
-        raise ValueError(f"{field} must be {what}, got shape {x.shape}")
+        raise ValueError(f"{field} must be {_what(size, finite)}, got shape {x.shape}")
     if finite and not math.isfinite(x.sum()) and not np.isfinite(x).all():
-        raise ValueError(f"{field} must be {what}, got non-finite values {x.tolist()}")
-    if frozen:
-        x.flags.writeable = False
+        raise ValueError(
+            f"{field} must be {_what(size, finite)}, got non-finite values {x.tolist()}"
+        )
+    return x
+
+
+def frozen(value: ArrayLike, field: str, size: int) -> np.ndarray:
+    """A read-only float copy of ``value``, of shape (size,), for immutable records (a
+    measurement, a reference sample); entries may be non-finite.
+
+    Raises:
+        ValueError: ``"<field> must have shape (<size>,), got <shape>"``.
+    """
+    try:
+        x = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{field} must be {_what(size, False)}, got {value!r}") from None
+    if x.shape != (size,):
+        raise ValueError(f"{field} must have shape ({size},), got {x.shape}")
+    x.flags.writeable = False
     return x

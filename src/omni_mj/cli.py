@@ -61,8 +61,10 @@ def _existing_file(value: str) -> Path:
 
 def _existing_dir(value: str) -> Path:
     path = Path(value)
-    if not path.is_dir():
+    if not path.exists():
         raise argparse.ArgumentTypeError(f"no such run folder: {value}")
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{value} is not a folder, so not a run folder")
     return path
 
 

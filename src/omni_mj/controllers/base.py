@@ -47,15 +47,9 @@ class Measurement:
     wheel_speed: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "q", checks.array(self.q, "Measurement.q", 3, finite=False, frozen=True)
-        )
-        object.__setattr__(
-            self, "qdot", checks.array(self.qdot, "Measurement.qdot", 3, finite=False, frozen=True)
-        )
-        speed = checks.array(
-            self.wheel_speed, "Measurement.wheel_speed", 4, finite=False, frozen=True
-        )
+        object.__setattr__(self, "q", checks.frozen(self.q, "Measurement.q", 3))
+        object.__setattr__(self, "qdot", checks.frozen(self.qdot, "Measurement.qdot", 3))
+        speed = checks.frozen(self.wheel_speed, "Measurement.wheel_speed", 4)
         object.__setattr__(self, "wheel_speed", speed)
 
 
@@ -74,15 +68,9 @@ class Reference:
     qddot: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "q", checks.array(self.q, "Reference.q", 3, finite=False, frozen=True)
-        )
-        object.__setattr__(
-            self, "qdot", checks.array(self.qdot, "Reference.qdot", 3, finite=False, frozen=True)
-        )
-        object.__setattr__(
-            self, "qddot", checks.array(self.qddot, "Reference.qddot", 3, finite=False, frozen=True)
-        )
+        object.__setattr__(self, "q", checks.frozen(self.q, "Reference.q", 3))
+        object.__setattr__(self, "qdot", checks.frozen(self.qdot, "Reference.qdot", 3))
+        object.__setattr__(self, "qddot", checks.frozen(self.qddot, "Reference.qddot", 3))
 
 
 @dataclass(frozen=True)

@@ -53,6 +53,8 @@ KEYS = (
     "phi_hat_final",
     "status",
 )
+
+
 def _setup(cfg: config.ExperimentConfig) -> dict[str, Any]:
     """What of the experiment config is kept with each scenario's numbers (``_setup``), so the
     report's prose can quote it: plant, reference, timing, start pose ``q0``, ``settle_time``."""
