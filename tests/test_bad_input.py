@@ -239,6 +239,16 @@ CASES = [
         edit("rate = 0.5", "rate = 3.0"),
         "reference is infeasible for this robot: peak wheel voltage",
     ),
+    (
+        "physics-step-tiny",
+        edit("physics_step = 0.001", "physics_step = 1e-308"),
+        "timing.physics_step must be ≤ 0.005 s for stable contacts and ≥ 1e-05 s",
+    ),
+    (
+        "period-huge",
+        edit("control_period = 0.002", "control_period = 1e308"),
+        "timing.control_period must be a whole multiple (≥ 1) of timing.physics_step, got 1e+308",
+    ),
     # --- a key that the table's kind does not use (issue 14) ---
     (
         "width-on-step-force",
@@ -346,6 +356,16 @@ CASES = [
         edit('kind = "circle"', 'kind = "circle"\nheading = -1e20'),
         "reference.heading must be within ±10000 rad, got -1e+20",
     ),
+    (
+        "rate-absurd",
+        edit("rate = 0.5", "rate = 1e308"),
+        "reference.rate must be within ±1000 rad/s, got 1e+308",
+    ),
+    (
+        "spin-rate-absurd",
+        edit('kind = "circle"', 'kind = "circle"\nheading_mode = "spin"\nspin_rate = -1e300'),
+        "reference.spin_rate must be within ±1000 rad/s, got -1e+300",
+    ),
     # --- nesting (issue 14) ---
     (
         "nested-deeper-than-the-limit",
@@ -451,6 +471,9 @@ def test_validate_model_step_limit(capsys):
     code, _, err = run_cli(["validate-model", "--physics-step", "0.01"], capsys)
     assert code == 2
     assert "--physics-step must be ≤ 0.005 s" in err
+    code, _, err = run_cli(["validate-model", "--physics-step", "1e-300"], capsys)
+    assert code == 2
+    assert "and ≥ 1e-05 s (smaller steps only cost time), got 1e-300" in err
 
 
 def test_replay_without_recording(tmp_path: Path, capsys):

@@ -222,6 +222,8 @@ def test_inductance_current_step_response():
         ({"supply_voltage": float("inf")}, r"plant.supply_voltage must be a finite number > 0"),
         ({"payload_mass": -2.0}, r"plant.payload_mass must be a finite number ≥ 0, got -2.0"),
         ({"payload_offset": (0, 0)}, r"plant.payload_offset must be a list of 3 finite numbers"),
+        ({"payload_offset": (0, 2, 0)}, r"plant.payload_offset must be within ±1 m .*got \[0.0, 2"),
+        ({"floor_friction": 1e308}, r"plant.floor_friction must be ≤ 10 \(rubber on concrete"),
         ({"armature_scale": "big"}, r"plant.armature_scale must be a finite number > 0, got 'big'"),
     ],
 )

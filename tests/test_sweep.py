@@ -158,6 +158,8 @@ def test_bad_axes_name_the_field(tmp_path: Path, axes: str, match: str) -> None:
         ("seeds = -3\n", r"seeds must be a count ≥ 1"),
         ('seeds = "3"\n', r"seeds must be a count ≥ 1"),
         ("seeds = [1, 1]\n", r"seeds .* distinct"),
+        ("seeds = [[1]]\n", r"seeds must be a count ≥ 1 or a list of distinct whole numbers"),
+        ("seeds = 1180591620717411303424\n", r"seeds must be at most 100000 \(the cell limit\)"),
         (
             'controllers = ["spac", "lqr"]\n',
             r"controllers must be a non-empty list of distinct labels",
@@ -171,6 +173,14 @@ def test_bad_sweep_keys_name_the_field(tmp_path: Path, extra: str, match: str) -
     path = tmp_path / "bad.toml"
     path.write_text(_sweep_text(extra=extra))
     with pytest.raises(ConfigError, match=match):
+        load_sweep(path)
+
+
+def test_a_sweep_beyond_the_cell_limit_is_refused_before_any_cell_is_built(tmp_path) -> None:
+    path = tmp_path / "big.toml"
+    axes = _axis("uncertainty", "[1.0, 1.5]") + _axis("plant.payload_mass", "[0.0, 1.0, 2.0]")
+    path.write_text(_sweep_text(extra="seeds = 20000\n", axes=axes))
+    with pytest.raises(ConfigError, match=r"^the sweep has 120000 cells \(2 × 3 axis values × "):
         load_sweep(path)
 
 

@@ -205,13 +205,13 @@ def _cmd_check(file: Path) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from omni_mj.experiment.config import MAX_PHYSICS_STEP
+    from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
     from omni_mj.paper import validation
 
-    if args.physics_step > MAX_PHYSICS_STEP:
+    if not MIN_PHYSICS_STEP <= args.physics_step <= MAX_PHYSICS_STEP:
         raise ConfigError(
-            f"--physics-step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts, "
-            f"got {args.physics_step}"
+            f"--physics-step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts and "
+            f"≥ {MIN_PHYSICS_STEP:g} s (smaller steps only cost time), got {args.physics_step}"
         )
     report = validation.run_validation(
         out=args.out, seed=args.seed, duration=args.duration, physics_step=args.physics_step

@@ -41,6 +41,7 @@ from omni_mj.sim.references import HEADING_MODES
 __all__ = [
     "FORCE_KINDS",
     "MAX_PHYSICS_STEP",
+    "MIN_PHYSICS_STEP",
     "REFERENCE_KINDS",
     "ControllerConfig",
     "DisturbanceConfig",
@@ -81,6 +82,12 @@ FORCE_KEYS = {
 MAX_PHYSICS_STEP = 0.005
 """Largest MuJoCo timestep [s] accepted: the roller contacts (solref 0.004) need ≤ 0.002 to be
 accurate and become unstable beyond ~0.005."""
+MIN_PHYSICS_STEP = 1e-5
+"""Smallest MuJoCo timestep [s] accepted (100 kHz): the contacts are accurate from 0.002 s
+down, so a smaller step only multiplies the run time (1e-308 would never finish)."""
+MAX_RATE = 1e3
+"""Largest |rate| and |spin_rate| of a reference [rad/s]: 100 times what the wheels' no-load
+speed allows on the paper's 1 m circle; beyond it the path's derivatives (R ω²) overflow."""
 MAX_HEADING = 1e4
 """Largest |θ| [rad] accepted for the start pose and the reference heading: every heading is
 equivalent to one in (−π, π], so more than ~1600 turns can only be a mistake."""
@@ -125,6 +132,11 @@ def _reference(t: Table) -> ReferenceConfig:
         raise ConfigError(
             "reference.spin_rate must be non-zero with heading_mode = 'spin' (0 is 'fixed'), got 0"
         )
+    for key in ("rate", "spin_rate"):
+        if abs(getattr(cfg, key)) > MAX_RATE:
+            raise ConfigError(
+                f"reference.{key} must be within ±{MAX_RATE:g} rad/s, got {getattr(cfg, key)}"
+            )
     if abs(cfg.heading) > MAX_HEADING:
         raise ConfigError(
             f"reference.heading must be within ±{MAX_HEADING:g} rad, got {cfg.heading}"
@@ -226,8 +238,14 @@ def _timing(t: Table) -> TimingConfig:
         duration=t.positive("duration", 20.0),
     )
     t.finish()
+    if not MIN_PHYSICS_STEP <= cfg.physics_step <= MAX_PHYSICS_STEP:
+        raise ConfigError(
+            f"timing.physics_step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts and "
+            f"≥ {MIN_PHYSICS_STEP:g} s (smaller steps only cost time), got {cfg.physics_step}"
+        )
     ratio = cfg.control_period / cfg.physics_step
-    if ratio < 1 - 1e-9 or not math.isclose(ratio, round(ratio), rel_tol=0, abs_tol=1e-6):
+    whole = math.isfinite(ratio) and math.isclose(ratio, round(ratio), rel_tol=0, abs_tol=1e-6)
+    if ratio < 1 - 1e-9 or not whole:
         raise ConfigError(
             "timing.control_period must be a whole multiple (≥ 1) of timing.physics_step, got "
             f"{cfg.control_period} / {cfg.physics_step} = {ratio:.6g}"
@@ -236,11 +254,6 @@ def _timing(t: Table) -> TimingConfig:
         raise ConfigError(
             "timing.duration must cover at least 2 control periods "
             f"(≥ {2 * cfg.control_period:g} s), got {cfg.duration}"
-        )
-    if cfg.physics_step > MAX_PHYSICS_STEP:
-        raise ConfigError(
-            f"timing.physics_step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts, "
-            f"got {cfg.physics_step}"
         )
     return cfg
 

@@ -38,6 +38,12 @@ unbounded; the limit is the testbed's. Experiment files may neither start the ro
 the reference beyond it (:mod:`omni_mj.experiment.config`), and a run whose robot leaves it is
 stopped as a runaway (:mod:`omni_mj.experiment.runner`)."""
 
+MAX_FRICTION = 10.0
+"""Largest floor friction coefficient μ accepted (beyond it the contact forces overflow long
+before anything physical happens)."""
+MAX_PAYLOAD_OFFSET = 1.0
+"""Largest |coordinate| of the payload's position in the base frame [m]."""
+
 WHEEL_NAMES = ("wheel1", "wheel2", "wheel3", "wheel4")
 """Wheel bodies and actuators; the hinge of wheel ``k`` is ``wheel{k}_joint``."""
 
@@ -85,6 +91,16 @@ class PlantVariant:
             object.__setattr__(self, name, value)
         offset = checks.vector("plant.payload_offset", self.payload_offset, 3)
         object.__setattr__(self, "payload_offset", offset)
+        if self.floor_friction > MAX_FRICTION:
+            raise ConfigError(
+                f"plant.floor_friction must be ≤ {MAX_FRICTION:g} (rubber on concrete is ~1), "
+                f"got {self.floor_friction}"
+            )
+        if max(map(abs, offset)) > MAX_PAYLOAD_OFFSET:
+            raise ConfigError(
+                f"plant.payload_offset must be within ±{MAX_PAYLOAD_OFFSET:g} m of the base centre "
+                f"in each axis (the robot is 0.45 m across), got {list(offset)}"
+            )
 
 
 PRESETS: dict[str, PlantVariant] = {

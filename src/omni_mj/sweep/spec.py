@@ -36,6 +36,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -65,6 +66,8 @@ TABLE_METRICS = (
     "phi_hat_final",
 )
 """Metric columns of ``table.csv`` (and the metrics a figure may show)."""
+MAX_CELLS = 100_000
+"""Most cells (grid points × seeds) a sweep may have; each is validated before anything runs."""
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
 
 
@@ -223,13 +226,16 @@ def _axes(value: Any) -> tuple[Axis, ...]:
 
 
 def _seeds(value: Any) -> tuple[int, ...]:
-    if isinstance(value, int) and not isinstance(value, bool) and value >= 1:
+    if isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= MAX_CELLS:
         return tuple(range(value))
     if (
-        isinstance(value, list) and value and len(set(value)) == len(value)
+        isinstance(value, list) and value
         and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+        and len(set(value)) == len(value)
     ):  # fmt: skip
         return tuple(value)
+    if isinstance(value, int) and not isinstance(value, bool) and value > MAX_CELLS:
+        raise ConfigError(f"seeds must be at most {MAX_CELLS} (the cell limit), got {value}")
     raise ConfigError(
         f"seeds must be a count ≥ 1 or a list of distinct whole numbers ≥ 0, got {value!r}"
     )
@@ -280,6 +286,13 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
             f"figure_metrics must be a list from {list(TABLE_METRICS)}, got {figure_metrics!r}"
         )
     axes = _axes(root.get("axes"))
+    n_cells = math.prod(len(a.values) for a in axes) * len(seeds)
+    if n_cells > MAX_CELLS:
+        shape = " × ".join(str(len(a.values)) for a in axes)
+        raise ConfigError(
+            f"the sweep has {n_cells} cells ({shape} axis values × {len(seeds)} seeds), more than "
+            f"the limit of {MAX_CELLS}; use fewer values or seeds, or split it into several sweeps"
+        )
     root.finish(
         ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
     )
