@@ -34,6 +34,7 @@ from omni_mj.controllers import (
     registry,
 )
 from omni_mj.errors import ConfigError
+from omni_mj.experiment import config
 from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
 
@@ -562,6 +563,9 @@ def test_register_adds_a_controller_that_experiments_can_name(monkeypatch) -> No
     assert "slow_ctc" in available()
     ctl = make_controller("slow_ctc", NOM, DT, {"Kp": 4.0})
     assert type(ctl) is SlowCTC and ctl.gains == CTCGains(Kp=4.0)
+    doc = {"controllers": [{"type": "slow_ctc", "gains": {"Kd": 3.0}}]}
+    cfg = config.parse({**doc, "timing": {"duration": 1.0}, "metrics": {"settle_time": 0.5}})
+    assert cfg.controllers[0] == config.ControllerConfig("slow_ctc", "slow_ctc", {"Kd": 3.0})
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj import checks
-from omni_mj.controllers import available, make_gains
+from omni_mj.controllers import available, controller_class, make_gains
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.schema import (
     ControllerConfig,
@@ -153,7 +153,13 @@ def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
     out: list[ControllerConfig] = []
     for i, item in enumerate(value):
         t = Table(item, f"controllers[{i}]")
-        kind = t.choice("type", "", available())
+        kind = t.get("type", "")
+        try:  # the registry decides what names a controller (not a fixed list here)
+            controller_class(kind)
+        except ConfigError:
+            raise ConfigError(
+                f"controllers[{i}].type must be one of {list(available())}, got {kind!r}"
+            ) from None
         label = checks.name(f"controllers[{i}].label", t.get("label", kind))
         if label.casefold() in (c.label.casefold() for c in out):
             raise ConfigError(
