@@ -241,11 +241,9 @@ def _seeds(value: Any) -> tuple[int, ...]:
     )
 
 
-def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
-    """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
-    checks.nesting("the sweep", data)
-    root = Table(data, "sweep")
-    name = checks.name("name", root.get("name", Path(source).stem or "sweep"))
+def _base_document(root: Table, base_dir: Path) -> tuple[Path, dict[str, Any]]:
+    """The base experiment's document with the sweep's ``[override]`` merged in, its
+    ``duration`` and the outputs off."""
     base_file = root.get("base")
     if not isinstance(base_file, str) or not base_file:
         raise ConfigError(f"base must be the path of an experiment file, got {base_file!r}")
@@ -254,7 +252,6 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
         doc = read_toml(base_path, "experiment file")
     except ConfigError as exc:
         raise ConfigError(f"base: {exc}") from None
-    seeds = _seeds(root.get("seeds", 1))
     override = root.get("override", {})
     if not isinstance(override, dict):
         raise ConfigError(f"override must be a table, got {override!r}")
@@ -262,12 +259,17 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     if root.has("duration"):
         doc.setdefault("timing", {})["duration"] = checks.positive("duration", root.get("duration"))
     doc["outputs"] = {**doc.get("outputs", {}), "record": False, "figures": False}
+    return base_path, doc
+
+
+def _keep_controllers(keep: Any, doc: dict[str, Any], base_path: Path) -> tuple[str, ...]:
+    """Validate the base with the sweep's settings; keep only the ``controllers`` labels."""
     try:
         base_cfg = config.parse(doc, str(base_path))
     except ConfigError as exc:
         raise ConfigError(f"base experiment with the sweep's settings: {exc}") from None
     labels = [c.label for c in base_cfg.controllers]
-    keep = root.get("controllers", labels)
+    keep = labels if keep is None else keep
     if (
         not isinstance(keep, list)
         or not keep
@@ -280,12 +282,18 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     doc["controllers"] = [
         c for c, label in zip(doc["controllers"], labels, strict=True) if label in keep
     ]
-    figure_metrics = root.get("figure_metrics", ["position_rmse_after_settle"])
-    if not isinstance(figure_metrics, list) or any(m not in TABLE_METRICS for m in figure_metrics):
+    return tuple(keep)
+
+
+def _figure_metrics(value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or any(m not in TABLE_METRICS for m in value):
         raise ConfigError(
-            f"figure_metrics must be a list from {list(TABLE_METRICS)}, got {figure_metrics!r}"
+            f"figure_metrics must be a list from {list(TABLE_METRICS)}, got {value!r}"
         )
-    axes = _axes(root.get("axes"))
+    return tuple(value)
+
+
+def _check_size(axes: tuple[Axis, ...], seeds: tuple[int, ...]) -> None:
     n_cells = math.prod(len(a.values) for a in axes) * len(seeds)
     if n_cells > MAX_CELLS:
         shape = " × ".join(str(len(a.values)) for a in axes)
@@ -293,10 +301,11 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
             f"the sweep has {n_cells} cells ({shape} axis values × {len(seeds)} seeds), more than "
             f"the limit of {MAX_CELLS}; use fewer values or seeds, or split it into several sweeps"
         )
-    root.finish(
-        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
-    )
-    for i, axis in enumerate(axes):  # each value alone: errors name the axis
+
+
+def _check_each_value(axes: tuple[Axis, ...], doc: dict[str, Any], source: str) -> None:
+    """Each axis value alone on the base, so that an error names the axis and the value."""
+    for i, axis in enumerate(axes):
         for value in axis.values:
             trial = copy.deepcopy(doc)
             try:
@@ -304,6 +313,12 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
                 config.parse(trial, source)
             except ConfigError as exc:
                 raise ConfigError(f"axes[{i}].field {axis.field!r} = {value!r}: {exc}") from None
+
+
+def _cells(
+    axes: tuple[Axis, ...], seeds: tuple[int, ...], doc: dict[str, Any], source: str
+) -> tuple[Cell, ...]:
+    """Every grid point × seed, each document validated."""
     cells = []
     for index in itertools.product(*(range(len(a.values)) for a in axes)):
         values = {a.name: a.values[j] for a, j in zip(axes, index, strict=True)}
@@ -319,9 +334,26 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
             key = sorted([a.field, a.mode, a.values[j]] for a, j in zip(axes, index, strict=True))
             cell_id = _hash({"overrides": key, "seed": seed})
             cells.append(Cell(cell_id, seed, index, values, cell_doc))
-    return Sweep(
-        str(name), source, base_path, axes, seeds, tuple(keep), tuple(figure_metrics), tuple(cells)
+    return tuple(cells)
+
+
+def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
+    """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
+    checks.nesting("the sweep", data)
+    root = Table(data, "sweep")
+    name = checks.name("name", root.get("name", Path(source).stem or "sweep"))
+    base_path, doc = _base_document(root, base_dir)
+    seeds = _seeds(root.get("seeds", 1))
+    keep = _keep_controllers(root.get("controllers"), doc, base_path)
+    figure_metrics = _figure_metrics(root.get("figure_metrics", ["position_rmse_after_settle"]))
+    axes = _axes(root.get("axes"))
+    _check_size(axes, seeds)
+    root.finish(
+        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
     )
+    _check_each_value(axes, doc, source)
+    cells = _cells(axes, seeds, doc, source)
+    return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells)
 
 
 def load_sweep(path: str | Path) -> Sweep:
