@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from omni_mj.errors import ArgumentError
+from omni_mj.sim.disturbances import DisturbanceConfig, ForceConfig
 from omni_mj.sim.plant import PlantVariant
 from omni_mj.sim.references import Trajectory, circle, figure8, line
 
@@ -81,33 +82,6 @@ class ControllerConfig:
     type: str
     label: str
     gains: Mapping[str, Any]
-
-
-@dataclasses.dataclass(frozen=True)
-class ForceConfig:
-    """External wrench [Fx, Fy, Mz] (world frame, N and N m) at the robot's centre of mass.
-
-    ``constant``: always; ``step``: from ``start`` on; ``impulse``: during ``[start, start +
-    width)``; ``sinusoid``: value·sin(2π·frequency·(t − start)) from ``start`` on.
-    """
-
-    kind: str
-    value: tuple[float, float, float]
-    start: float = 0.0
-    width: float = 0.01
-    frequency: float = 1.0
-
-
-@dataclasses.dataclass(frozen=True)
-class DisturbanceConfig:
-    """Disturbances and sensing imperfections; all random draws come from the experiment seed."""
-
-    forces: tuple[ForceConfig, ...] = ()
-    noise_q: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    noise_qdot: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    noise_wheel_speed: float = 0.0
-    delay_steps: int = 0
-    supply_voltage_changes: tuple[tuple[float, float], ...] = ()
 
 
 @dataclasses.dataclass(frozen=True)

@@ -16,7 +16,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from omni_mj.experiment.config import DisturbanceConfig, ForceConfig
+from omni_mj.sim.disturbances import DisturbanceConfig, ForceConfig
 from omni_mj.sim.physics import OmniPhysics
 from omni_mj.sim.references import Trajectory
 
