@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from omni_mj.errors import ArgumentError, ConfigError
+from omni_mj.experiment import config
 from omni_mj.sweep import backends as sweep_backends
 from omni_mj.sweep.run import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
 
@@ -257,3 +258,18 @@ def test_seeds_without_noise_warn(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 0
     assert "every seed gives the same numbers" in err
+
+
+def test_axes_address_the_nested_tables_by_their_dotted_paths(tmp_path: Path) -> None:
+    axes = _axis("initial.q", "[[0.5, 0.5, 0.5], [0.2, -0.1, 0.0]]") + _axis(
+        "metrics.slip_threshold", "[0.01, 0.05]"
+    )
+    path = tmp_path / "nested.toml"
+    path.write_text(_sweep_text(axes=axes))
+    sweep = load_sweep(path)
+    parsed = [config.parse(c.document) for c in sweep.cells]
+    assert {(p.initial.q, p.metrics.slip_threshold) for p in parsed} == {
+        (q, s) for q in ((0.5, 0.5, 0.5), (0.2, -0.1, 0.0)) for s in (0.01, 0.05)
+    }
+    assert {p.metrics.settle_time for p in parsed} == {1.0}  # from the sweep's [override]
+    assert not any(p.outputs.record or p.outputs.figures for p in parsed)  # cells record nothing
