@@ -86,8 +86,9 @@ MIN_PHYSICS_STEP = 1e-5
 """Smallest MuJoCo timestep [s] accepted (100 kHz): the contacts are accurate from 0.002 s
 down, so a smaller step only multiplies the run time (1e-308 would never finish)."""
 MAX_RATE = 1e3
-"""Largest |rate| and |spin_rate| of a reference [rad/s]: 100 times what the wheels' no-load
-speed allows on the paper's 1 m circle; beyond it the path's derivatives (R ω²) overflow."""
+"""Largest |rate| and |spin_rate| of a reference [rad/s]: about a thousand times what the
+wheels' no-load speed allows on the paper's 1 m circle (~0.9 rad/s); values near 1e308 made the
+feasibility check overflow."""
 MAX_HEADING = 1e4
 """Largest |θ| [rad] accepted for the start pose and the reference heading: every heading is
 equivalent to one in (−π, π], so more than ~1600 turns can only be a mistake."""
