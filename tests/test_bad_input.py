@@ -454,9 +454,9 @@ def test_unknown_controller_flag(tmp_path: Path, capsys, monkeypatch):
         capsys,
     )
     assert code == 2
-    assert err.strip().endswith(
+    assert err == (
         "omni-mj: error: --controller: no controller labelled 'pid' nor of that type; "
-        "labels: ['spac', 'tsmc', 'rbf_smc', 'ctc']"
+        "labels: ['spac', 'tsmc', 'rbf_smc', 'ctc']\n"
     )
     assert list(tmp_path.iterdir()) == []  # refused before the run folder was made
 

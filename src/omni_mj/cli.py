@@ -145,6 +145,7 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     from omni_mj.experiment import config, pipeline
 
     cfg = config.load(file)
+    cfg.select(only)  # an unknown --controller is refused before anything is announced
     out = out or Path("runs") / cfg.name
     print(f"omni-mj: running {cfg.name} ({file}) -> {out}", file=sys.stderr)
     result, folder = pipeline.run_and_save(
