@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ArgumentError, ConfigError
+from omni_mj.experiment import config
 from omni_mj.sweep import backends as sweep_backends
 from omni_mj.sweep.run import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
 
@@ -158,6 +159,8 @@ def test_bad_axes_name_the_field(tmp_path: Path, axes: str, match: str) -> None:
         ("seeds = -3\n", r"seeds must be a count ≥ 1"),
         ('seeds = "3"\n', r"seeds must be a count ≥ 1"),
         ("seeds = [1, 1]\n", r"seeds .* distinct"),
+        ("seeds = [[1]]\n", r"seeds must be a count ≥ 1 or a list of distinct whole numbers"),
+        ("seeds = 1180591620717411303424\n", r"seeds must be at most 100000 \(the cell limit\)"),
         (
             'controllers = ["spac", "lqr"]\n',
             r"controllers must be a non-empty list of distinct labels",
@@ -174,6 +177,14 @@ def test_bad_sweep_keys_name_the_field(tmp_path: Path, extra: str, match: str) -
         load_sweep(path)
 
 
+def test_a_sweep_beyond_the_cell_limit_is_refused_before_any_cell_is_built(tmp_path) -> None:
+    path = tmp_path / "big.toml"
+    axes = _axis("uncertainty", "[1.0, 1.5]") + _axis("plant.payload_mass", "[0.0, 1.0, 2.0]")
+    path.write_text(_sweep_text(extra="seeds = 20000\n", axes=axes))
+    with pytest.raises(ConfigError, match=r"^the sweep has 120000 cells \(2 × 3 axis values × "):
+        load_sweep(path)
+
+
 def test_bad_base_and_settings() -> None:
     with pytest.raises(ConfigError, match=r"base: cannot read experiment file"):
         parse_sweep({"base": "missing.toml", "axes": []}, "x.toml", ROOT)
@@ -186,14 +197,15 @@ def test_bad_base_and_settings() -> None:
 @pytest.mark.parametrize(
     ("options", "match"),
     [
-        ({"backend": "dask"}, r"--backend must be one of \['process', 'ray'\], got 'dask'"),
-        ({"workers": 0}, r"--workers must be a whole number ≥ 1"),
-        ({"address": "127.0.0.1:6379"}, r"--address is only used with --backend ray"),
+        ({"backend": "dask"}, r"^unknown backend 'dask'; backends: process, ray$"),
+        ({"workers": 0}, r"^the worker count must be a whole number ≥ 1, got 0$"),
+        ({"address": "127.0.0.1:6379"}, r"^a cluster address is only used by the ray backend"),
     ],
 )
-def test_bad_run_options_name_the_flag(tmp_path: Path, options: dict, match: str) -> None:
-    with pytest.raises(ConfigError, match=match):
+def test_bad_run_options_name_the_argument(tmp_path: Path, options: dict, match: str) -> None:
+    with pytest.raises(ArgumentError, match=match) as exc:
         run_sweep(load_sweep(SMOKE), tmp_path, **options)
+    assert exc.value.argument == next(iter(options))  # the CLI turns it into the flag
     assert not (tmp_path / "cells").exists()  # rejected before anything ran
 
 
@@ -246,3 +258,18 @@ def test_seeds_without_noise_warn(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 0
     assert "every seed gives the same numbers" in err
+
+
+def test_axes_address_the_nested_tables_by_their_dotted_paths(tmp_path: Path) -> None:
+    axes = _axis("initial.q", "[[0.5, 0.5, 0.5], [0.2, -0.1, 0.0]]") + _axis(
+        "metrics.slip_threshold", "[0.01, 0.05]"
+    )
+    path = tmp_path / "nested.toml"
+    path.write_text(_sweep_text(axes=axes))
+    sweep = load_sweep(path)
+    parsed = [config.parse(c.document) for c in sweep.cells]
+    assert {(p.initial.q, p.metrics.slip_threshold) for p in parsed} == {
+        (q, s) for q in ((0.5, 0.5, 0.5), (0.2, -0.1, 0.0)) for s in (0.01, 0.05)
+    }
+    assert {p.metrics.settle_time for p in parsed} == {1.0}  # from the sweep's [override]
+    assert not any(p.outputs.record or p.outputs.figures for p in parsed)  # cells record nothing

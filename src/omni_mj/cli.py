@@ -13,10 +13,18 @@ import time
 from pathlib import Path
 
 from omni_mj import resources
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ArgumentError, ConfigError
 
 EXPERIMENTS_DIR = resources.experiments_dir()
 DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
+FLAGS = {
+    "only": "--controller",
+    "out": "--out",
+    "backend": "--backend",
+    "workers": "--workers",
+    "address": "--address",
+}
+"""The option of each library argument that the CLI passes on (see ArgumentError)."""
 
 
 class _Progress:
@@ -43,16 +51,20 @@ class _Progress:
 
 
 def _existing_file(value: str) -> Path:
+    """A path that exists; what else is wrong with it (a directory, a device…) the library says
+    in one line when it reads the file."""
     path = Path(value)
-    if not path.is_file():
+    if not path.exists():
         raise argparse.ArgumentTypeError(f"no such file: {value}")
     return path
 
 
 def _existing_dir(value: str) -> Path:
     path = Path(value)
-    if not path.is_dir():
+    if not path.exists():
         raise argparse.ArgumentTypeError(f"no such run folder: {value}")
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{value} is not a folder, so not a run folder")
     return path
 
 
@@ -133,20 +145,21 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
     from omni_mj.experiment import config, pipeline
 
     cfg = config.load(file)
+    cfg.select(only)  # an unknown --controller is refused before anything is announced
     out = out or Path("runs") / cfg.name
     print(f"omni-mj: running {cfg.name} ({file}) -> {out}", file=sys.stderr)
     saved = pipeline.run_and_save(
         cfg,
         out,
         only=only,
-        record=record and cfg.record,
-        figures=figures and cfg.figures,
+        record=record and cfg.outputs.record,
+        figures=figures and cfg.outputs.figures,
         progress=_Progress(),
     )
     result, folder = saved.result, saved.folder
     assert result is not None
     print(f"\nrun folder: {folder}")
-    after = f"t ≥ {cfg.settle_time:g} s"
+    after = f"t ≥ {cfg.metrics.settle_time:g} s"
     print(
         f"  {'controller':<12} {'status':<11} {'pos RMSE':>9} {'RMSE ' + after:>13} "
         f"{'saturated ' + after:>17}"
@@ -190,13 +203,13 @@ def _cmd_check(file: Path) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from omni_mj.experiment.config import MAX_PHYSICS_STEP
+    from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
     from omni_mj.paper import validation
 
-    if args.physics_step > MAX_PHYSICS_STEP:
+    if not MIN_PHYSICS_STEP <= args.physics_step <= MAX_PHYSICS_STEP:
         raise ConfigError(
-            f"--physics-step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts, "
-            f"got {args.physics_step}"
+            f"--physics-step must be ≤ {MAX_PHYSICS_STEP} s for stable contacts and "
+            f"≥ {MIN_PHYSICS_STEP:g} s (smaller steps only cost time), got {args.physics_step}"
         )
     report = validation.run_validation(
         out=args.out, seed=args.seed, duration=args.duration, physics_step=args.physics_step
@@ -273,6 +286,10 @@ def main(argv: list[str] | None = None) -> int:
 
             return sweep.main_cli(args)
         return _cmd_replay(args.run_dir, args.web)
+    except ArgumentError as exc:  # the library names its argument; the user typed a flag
+        flag = FLAGS.get(exc.argument, exc.argument)
+        print(f"omni-mj: error: {flag}: {exc}", file=sys.stderr)
+        return 2
     except ConfigError as exc:
         print(f"omni-mj: error: {exc}", file=sys.stderr)
         return 2

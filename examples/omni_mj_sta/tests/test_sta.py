@@ -214,7 +214,7 @@ def test_closed_loop_circle_settles_inside_the_papers_sliding_bound(scenario_a) 
     assert feasibility.feasible
     dt = cfg.timing.control_period
     ctl = SuperTwisting(nominal, dt)
-    env = make_environment(model, TrackingTask(cfg.reference.build(), cfg.q0), dt)
+    env = make_environment(model, TrackingTask(cfg.reference.build(), cfg.initial.q), dt)
     timestep = env.reset()
     n = round(cfg.timing.duration / dt)
     t_settle, s_bound = 1.5, math.sqrt(3 / (2 * 100.0))

@@ -31,7 +31,6 @@ from omni_mj.paper.settings import (
     FAST,
     KEYS,
     SCENARIOS,
-    SETUP,
     TOLERANCES,
     VARIANTS,
 )
@@ -43,7 +42,6 @@ __all__ = [
     "KEYS",
     "REPORT_DIR",
     "SCENARIOS",
-    "SETUP",
     "TOLERANCES",
     "VARIANTS",
     "check",
@@ -68,7 +66,8 @@ def _with_variants(
         ctrls.append(config.ControllerConfig(kind, label, gains))
     if labels is not None:
         ctrls = [c for c in ctrls if c.label in labels]
-    return dataclasses.replace(cfg, controllers=tuple(ctrls), record=False)
+    outputs = dataclasses.replace(cfg.outputs, record=False)
+    return dataclasses.replace(cfg, controllers=tuple(ctrls), outputs=outputs)
 
 
 def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
@@ -87,6 +86,19 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
         assert saved.result is not None  # reproduce is not interrupted but by an exception
         numbers[key] = _scenario_numbers(cfg, saved.result, saved.metrics)
     return numbers
+
+
+def _setup(cfg: config.ExperimentConfig) -> dict[str, Any]:
+    """What of the experiment config is kept with each scenario's numbers (``_setup``), so the
+    report's prose can quote it: plant, reference, timing, start pose ``q0``, ``settle_time``."""
+    d = cfg.as_dict()
+    return {
+        "plant": d["plant"],
+        "reference": d["reference"],
+        "timing": d["timing"],
+        "q0": d["initial"]["q"],
+        "settle_time": d["metrics"]["settle_time"],
+    }
 
 
 def _scenario_numbers(
@@ -112,7 +124,7 @@ def _scenario_numbers(
         "table1": Params.table1().to_dict(),
     }
     numbers["_feasibility"] = dataclasses.asdict(result.feasibility)
-    numbers["_setup"] = {k: v for k, v in cfg.as_dict().items() if k in SETUP}
+    numbers["_setup"] = _setup(cfg)
     return storage.jsonable(numbers)  # as read back from claims.json: NaN → None, lists
 
 
@@ -137,8 +149,7 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
         controllers=ctrls,
         disturbances=dist,
         timing=dataclasses.replace(cfg.timing, duration=duration, control_period=0.002),
-        record=False,
-        figures=False,
+        outputs=dataclasses.replace(cfg.outputs, record=False, figures=False),
     )
     result = run_experiment(cfg)
     from matplotlib.figure import Figure

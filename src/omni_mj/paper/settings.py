@@ -42,9 +42,6 @@ KEYS = metric_names(
     field="KEYS",
 )
 """The metrics of each controller kept in ``claims.json``."""
-SETUP = ("reference", "q0", "timing", "settle_time", "plant")
-"""Sections of the experiment config kept with each scenario's numbers (``_setup``), so the
-report's prose can quote them."""
 COST_VARIANTS: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("spac", "spac", {}),
     ("rbf_smc", "rbf_smc", {}),

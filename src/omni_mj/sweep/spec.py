@@ -36,14 +36,16 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 import re
-import tomllib
 from pathlib import Path
 from typing import Any
 
-from omni_mj.errors import ConfigError, check_positive
+from omni_mj import checks
+from omni_mj.errors import ConfigError
+from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
-from omni_mj.experiment.tables import Table
+from omni_mj.experiment.tables import Table, read_toml
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
@@ -69,6 +71,8 @@ TABLE_METRICS = metric_names(
 )
 """Metric columns of ``table.csv`` (and the metrics a figure may show): :class:`RunMetrics`
 fields."""
+MAX_CELLS = 100_000
+"""Most cells (grid points × seeds) a sweep may have; each is validated before anything runs."""
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
 
 
@@ -204,7 +208,7 @@ def _axes(value: Any) -> tuple[Axis, ...]:
             raise ConfigError(f"axes[{i}].values must be a non-empty list, got {values!r}")
         if mode == "scale":
             for j, v in enumerate(values):
-                check_positive(f"axes[{i}].values[{j}]", v, allow_zero=True)
+                checks.nonnegative(f"axes[{i}].values[{j}]", v)
         if (
             not isinstance(name, str)
             or not name
@@ -227,48 +231,50 @@ def _axes(value: Any) -> tuple[Axis, ...]:
 
 
 def _seeds(value: Any) -> tuple[int, ...]:
-    if isinstance(value, int) and not isinstance(value, bool) and value >= 1:
+    if isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= MAX_CELLS:
         return tuple(range(value))
     if (
-        isinstance(value, list) and value and len(set(value)) == len(value)
+        isinstance(value, list) and value
         and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+        and len(set(value)) == len(value)
     ):  # fmt: skip
         return tuple(value)
+    if isinstance(value, int) and not isinstance(value, bool) and value > MAX_CELLS:
+        raise ConfigError(f"seeds must be at most {MAX_CELLS} (the cell limit), got {value}")
     raise ConfigError(
         f"seeds must be a count ≥ 1 or a list of distinct whole numbers ≥ 0, got {value!r}"
     )
 
 
-def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
-    """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
-    from omni_mj.experiment import config
-
-    root = Table(data, "sweep")
-    name = root.get("name", Path(source).stem or "sweep")
-    if not isinstance(name, str) or not name:
-        raise ConfigError(f"name must be a non-empty string, got {name!r}")
+def _base_document(root: Table, base_dir: Path) -> tuple[Path, dict[str, Any]]:
+    """The base experiment's document with the sweep's ``[override]`` merged in, its
+    ``duration`` and the outputs off."""
     base_file = root.get("base")
     if not isinstance(base_file, str) or not base_file:
         raise ConfigError(f"base must be the path of an experiment file, got {base_file!r}")
     base_path = (base_dir / base_file).resolve()
     try:
-        doc = tomllib.loads(base_path.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"base: cannot read experiment file {base_path}: {exc}") from None
-    seeds = _seeds(root.get("seeds", 1))
+        doc = read_toml(base_path, "experiment file")
+    except ConfigError as exc:
+        raise ConfigError(f"base: {exc}") from None
     override = root.get("override", {})
     if not isinstance(override, dict):
         raise ConfigError(f"override must be a table, got {override!r}")
     _merge(doc, override)
     if root.has("duration"):
-        doc.setdefault("timing", {})["duration"] = check_positive("duration", root.get("duration"))
+        doc.setdefault("timing", {})["duration"] = checks.positive("duration", root.get("duration"))
     doc["outputs"] = {**doc.get("outputs", {}), "record": False, "figures": False}
+    return base_path, doc
+
+
+def _keep_controllers(keep: Any, doc: dict[str, Any], base_path: Path) -> tuple[str, ...]:
+    """Validate the base with the sweep's settings; keep only the ``controllers`` labels."""
     try:
         base_cfg = config.parse(doc, str(base_path))
     except ConfigError as exc:
         raise ConfigError(f"base experiment with the sweep's settings: {exc}") from None
     labels = [c.label for c in base_cfg.controllers]
-    keep = root.get("controllers", labels)
+    keep = labels if keep is None else keep
     if (
         not isinstance(keep, list)
         or not keep
@@ -281,16 +287,30 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     doc["controllers"] = [
         c for c, label in zip(doc["controllers"], labels, strict=True) if label in keep
     ]
-    figure_metrics = root.get("figure_metrics", ["position_rmse_after_settle"])
-    if not isinstance(figure_metrics, list) or any(m not in TABLE_METRICS for m in figure_metrics):
+    return tuple(keep)
+
+
+def _figure_metrics(value: Any) -> tuple[str, ...]:
+    if not isinstance(value, list) or any(m not in TABLE_METRICS for m in value):
         raise ConfigError(
-            f"figure_metrics must be a list from {list(TABLE_METRICS)}, got {figure_metrics!r}"
+            f"figure_metrics must be a list from {list(TABLE_METRICS)}, got {value!r}"
         )
-    axes = _axes(root.get("axes"))
-    root.finish(
-        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
-    )
-    for i, axis in enumerate(axes):  # each value alone: errors name the axis
+    return tuple(value)
+
+
+def _check_size(axes: tuple[Axis, ...], seeds: tuple[int, ...]) -> None:
+    n_cells = math.prod(len(a.values) for a in axes) * len(seeds)
+    if n_cells > MAX_CELLS:
+        shape = " × ".join(str(len(a.values)) for a in axes)
+        raise ConfigError(
+            f"the sweep has {n_cells} cells ({shape} axis values × {len(seeds)} seeds), more than "
+            f"the limit of {MAX_CELLS}; use fewer values or seeds, or split it into several sweeps"
+        )
+
+
+def _check_each_value(axes: tuple[Axis, ...], doc: dict[str, Any], source: str) -> None:
+    """Each axis value alone on the base, so that an error names the axis and the value."""
+    for i, axis in enumerate(axes):
         for value in axis.values:
             trial = copy.deepcopy(doc)
             try:
@@ -298,6 +318,12 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
                 config.parse(trial, source)
             except ConfigError as exc:
                 raise ConfigError(f"axes[{i}].field {axis.field!r} = {value!r}: {exc}") from None
+
+
+def _cells(
+    axes: tuple[Axis, ...], seeds: tuple[int, ...], doc: dict[str, Any], source: str
+) -> tuple[Cell, ...]:
+    """Every grid point × seed, each document validated."""
     cells = []
     for index in itertools.product(*(range(len(a.values)) for a in axes)):
         values = {a.name: a.values[j] for a, j in zip(axes, index, strict=True)}
@@ -313,18 +339,29 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
             key = sorted([a.field, a.mode, a.values[j]] for a, j in zip(axes, index, strict=True))
             cell_id = _hash({"overrides": key, "seed": seed})
             cells.append(Cell(cell_id, seed, index, values, cell_doc))
-    return Sweep(
-        str(name), source, base_path, axes, seeds, tuple(keep), tuple(figure_metrics), tuple(cells)
+    return tuple(cells)
+
+
+def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
+    """Validate a sweep document and every cell it makes. Raises ConfigError naming the field."""
+    checks.nesting("the sweep", data)
+    root = Table(data, "sweep")
+    name = checks.name("name", root.get("name", Path(source).stem or "sweep"))
+    base_path, doc = _base_document(root, base_dir)
+    seeds = _seeds(root.get("seeds", 1))
+    keep = _keep_controllers(root.get("controllers"), doc, base_path)
+    figure_metrics = _figure_metrics(root.get("figure_metrics", ["position_rmse_after_settle"]))
+    axes = _axes(root.get("axes"))
+    _check_size(axes, seeds)
+    root.finish(
+        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
     )
+    _check_each_value(axes, doc, source)
+    cells = _cells(axes, seeds, doc, source)
+    return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells)
 
 
 def load_sweep(path: str | Path) -> Sweep:
     """Read and validate a sweep file (``base`` is relative to it)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"cannot read sweep file {path}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
-    return parse_sweep(data, str(path), path.parent)
+    return parse_sweep(read_toml(path, "sweep file"), str(path), path.parent)
