@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -9,7 +10,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -107,42 +107,66 @@ def test_runaway_reason_is_specific(tmp_path):
     assert run.reason.startswith("wheel speed beyond 3× the no-load speed"), run.reason
 
 
+@contextlib.contextmanager
+def _children_get_a_default_sigint():
+    """Start children with SIGINT at its default action, whatever this process inherited.
+
+    A process started with SIGINT *ignored* passes that on to its children (POSIX: a
+    non-interactive shell starts background jobs so, e.g. ``make test &``), and Python then
+    installs no KeyboardInterrupt handler: the SIGINT below was ignored, the run completed and
+    exited 0 (the flake of issue 14). A Python-level handler here becomes the default action in a
+    child at exec, so the child gets Python's KeyboardInterrupt handler, as in a terminal.
+    """
+    old = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
 def test_sigint_leaves_a_readable_incomplete_run_folder(tmp_path):
     cfg_path = tmp_path / "long.toml"
     cfg_path.write_text(
         SHORT.format(seed=0, duration=60.0, controller="spac", extra="", settle=0.5)
     )
+    n_total = 30000  # 60 s / 2 ms
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "omni_mj.cli",
-            "run",
-            str(cfg_path),
-            "--out",
-            str(out),
-            "--no-record",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
+    with _children_get_a_default_sigint():
+        proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "omni_mj.cli",
+                "run",
+                str(cfg_path),
+                "--out",
+                str(out),
+                "--no-record",
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
     assert proc.stderr is not None
-    for line in proc.stderr:  # wait for the loop to start: the progress line "spac   0%"
-        if line.strip().startswith(b"spac"):
+    seen = []
+    for line in proc.stderr:  # the loop announces each quarter: "spac  25%" after step 7500
+        seen.append(line)
+        if line.split() == [b"spac", b"25%"]:
             break
-    time.sleep(2.0)  # well into the run
+    else:
+        pytest.fail(f"the run never reached 25 %: {b''.join(seen).decode()}")
+    # The signal is sent at a known step of the loop, with three quarters of it (22500 control
+    # steps) still to run: it cannot land before the loop, nor after it.
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130  # interrupted, as for Ctrl-C anywhere
+    assert proc.returncode == 130, err.decode()  # interrupted, as for Ctrl-C anywhere
     assert b"Traceback" not in err, err.decode()
     status = storage.read_json(out / "status.json")
     assert status["status"] == "incomplete"
     assert status["runs"] == {"spac": "interrupted"}
     run = storage.load_runs(out)[0]
     assert run.status == "interrupted"
-    assert 0 < run.n_steps < 30000
+    assert n_total // 4 <= run.n_steps < n_total
     metrics = storage.read_json(out / "metrics.json")["spac"]
     assert metrics["status"] == "interrupted"
     leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
