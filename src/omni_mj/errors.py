@@ -11,6 +11,14 @@ class ConfigError(ValueError):
     """
 
 
+class WriteError(ConfigError):
+    """An output file could not be written (a full disk, a read-only folder, ...).
+
+    A ConfigError so that every entry point reports it as one line with exit status 2: the
+    remedy is the user's (free space, or choose another ``--out``).
+    """
+
+
 class InfeasibleReferenceError(ConfigError):
     """The reference demands more than the robot's motors or traction can give."""
 

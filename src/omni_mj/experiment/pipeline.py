@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.controllers import make_gains
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ConfigError, WriteError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import compute_metrics, timing_metrics
@@ -52,7 +52,12 @@ def run_and_save(
     """Run ``cfg`` and write everything to the folder ``out``.
 
     Returns:
-        The experiment result (``None`` if interrupted before any run finished) and the folder.
+        The experiment result and the folder.
+
+    Raises:
+        ConfigError: The experiment is refused (before ``out`` is touched), or ``out`` is
+            being written by another run.
+        WriteError: A write failed; the folder is marked incomplete with the reason.
     """
     record = cfg.record if record is None else record
     figures = cfg.figures if figures is None else figures
@@ -60,47 +65,68 @@ def run_and_save(
     if only is not None and not any(only in (c.label, c.type) for c in cfg.controllers):
         labels = [c.label for c in cfg.controllers]
         raise ConfigError(f"--controller must be one of {labels}, got {only!r}")
-    folder = storage.RunFolder(out)
+    folder = storage.RunFolder(out)  # locked: a second writer is refused (ConfigError)
+    try:
+        result = _write_run(cfg, folder, only, record, figures, progress, prepared)
+    except KeyboardInterrupt:  # a Ctrl-C outside the loop (the loop's own is a run status)
+        folder.mark_incomplete("interrupted by the user while writing the run folder")
+        raise
+    except WriteError as exc:  # a full disk, a read-only folder: one line, exit 2
+        folder.mark_incomplete(str(exc))
+        raise WriteError(f"{exc}; the run folder {folder.path} is marked incomplete") from None
+    except BaseException:
+        folder.mark_incomplete("stopped while writing the run folder")
+        raise
+    finally:
+        folder.release()
+    return result, folder.path
+
+
+def _write_run(
+    cfg: ExperimentConfig,
+    folder: storage.RunFolder,
+    only: str | None,
+    record: bool,
+    figures: bool,
+    progress: Callable[[str, float, bool], None] | None,
+    prepared: Any,
+) -> ExperimentResult:
+    """Everything :func:`run_and_save` writes into the locked ``folder``, in order."""
     folder.set_status("running")
-    storage.write_json(folder.path / "config.json", cfg.as_dict())
+    storage.write_json(folder.file("config.json"), cfg.as_dict())
     storage.write_json(
-        folder.path / "meta.json",
+        folder.file("meta.json"),
         {**storage.provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
     )
-    result: ExperimentResult | None = None
-    try:
-        result = run_experiment(
-            cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
-        )
-        storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
-        storage.write_json(folder.path / "metrics.json", experiment_metrics(cfg, result.runs))
-        storage.write_json(
-            folder.path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs}
-        )
-        storage.write_json(
-            folder.path / "params.json",
-            {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
-        )
-        interrupted = any(r.status == "interrupted" for r in result.runs)
-        if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
-            from omni_mj.viz import figures as fig
+    result = run_experiment(
+        cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
+    )
+    storage.write_json(folder.file("feasibility.json"), dataclasses.asdict(result.feasibility))
+    storage.write_json(folder.file("metrics.json"), experiment_metrics(cfg, result.runs))
+    storage.write_json(
+        folder.file("timing.json"), {r.controller: timing_metrics(r) for r in result.runs}
+    )
+    storage.write_json(
+        folder.file("params.json"),
+        {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
+    )
+    interrupted = any(r.status == "interrupted" for r in result.runs)
+    if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
+        from omni_mj.viz import figures as fig
 
-            bounds = _s_bounds(cfg)
-            fig.make_all(
-                result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds
-            )
-        if record and not interrupted:
-            from omni_mj.viz import recording
+        bounds = _s_bounds(cfg)
+        fig.make_all(
+            result.runs, folder.file("figures"), vs=cfg.plant.supply_voltage, s_bounds=bounds
+        )
+    if record and not interrupted:
+        from omni_mj.viz import recording
 
-            recording.write_recording(folder.path / "recording.rrd", result.model, result.runs)
-    except BaseException:
-        folder.set_status("incomplete", reason="stopped while writing the run folder")
-        raise
+        recording.write_recording(folder.file("recording.rrd"), result.model, result.runs)
     folder.set_status(
         "incomplete" if interrupted else "complete",
         **({"reason": "interrupted by the user"} if interrupted else {}),
     )
-    return result, folder.path
+    return result
 
 
 def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:

@@ -12,15 +12,21 @@ Layout of a run folder::
     figures/*.png      paper-style figures
     recording.rrd      the Rerun recording
 
+    .lock              held (``flock``) by the process writing the folder
+
 Every file is written to a temporary name in the same folder and renamed onto its final name,
-so a crash never leaves a half-written file under a final name. ``status.json`` says
-``running`` from the start and becomes ``complete`` only when everything else is written.
+so a crash never leaves a half-written file under a final name; a write that fails (a full disk,
+a read-only folder) raises :class:`~omni_mj.errors.WriteError` naming the file. Every path
+written is checked to lie inside its folder (:func:`inside`). ``status.json`` says ``running``
+from the start and becomes ``complete`` only when everything else is written. A second process
+writing into a folder that is being written is refused (:class:`FolderLock`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import fcntl
 import json
 import math
 import os
@@ -35,26 +41,98 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.errors import ConfigError
+from omni_mj.errors import ConfigError, WriteError
 from omni_mj.experiment.results import SAMPLED_FIELDS, RunResult
+
+LOCK_NAME = ".lock"
+"""The lock file of an output folder (kept: removing it would race with the next writer)."""
+
+
+def inside(folder: str | os.PathLike[str], *parts: str) -> Path:
+    """``folder / parts``, refused unless it lies inside ``folder`` once both are resolved.
+
+    Every writer builds its paths with this, so that no name (a label, a cell id, a metric)
+    can write outside its output folder: ``..``, an absolute part or a symlink out is refused.
+
+    Raises:
+        ConfigError: ``"output path <path> lies outside its folder <folder>"``.
+    """
+    folder = Path(folder)
+    path = folder.joinpath(*parts)
+    root = folder.resolve()
+    if not path.resolve().is_relative_to(root) or path.resolve() == root:
+        raise ConfigError(f"output path {path} lies outside its folder {folder}")
+    return path
+
+
+def _os_error_text(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
 
 
 @contextlib.contextmanager
 def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds."""
+    """Yield a temporary path beside ``path``; rename it onto ``path`` if the block succeeds.
+
+    Raises:
+        WriteError: Creating, writing or renaming the file failed (OSError: a full disk, a
+            read-only folder, ...); nothing is left under either name.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are for everyone to read
+    tmp = ""
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are for everyone to read
         yield Path(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        raise WriteError(f"cannot write {path}: {_os_error_text(exc)}") from exc
     finally:
-        if os.path.exists(tmp):
+        if tmp and os.path.exists(tmp):
             os.unlink(tmp)
+
+
+class FolderLock:
+    """An exclusive ``flock`` on ``<folder>/.lock`` held while a process writes the folder.
+
+    A second writer (another process, or another run in this one) is refused at once. The
+    operating system drops the lock when the holder exits, however it exits (a crash, kill -9),
+    so a stale lock file never blocks a later run.
+
+    Raises:
+        ConfigError: The folder is being written by someone else (the message names the
+            holder's process id), or the lock file cannot be created.
+    """
+
+    def __init__(self, folder: Path, kind: str) -> None:
+        path = Path(folder) / LOCK_NAME
+        try:
+            self._fh = open(path, "a+", encoding="utf-8")  # noqa: SIM115 (held until release)
+        except OSError as exc:
+            msg = f"--out {folder}: cannot create {path} ({_os_error_text(exc)})"
+            raise WriteError(msg) from None
+        try:
+            fcntl.flock(self._fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self._fh.seek(0)
+            holder = self._fh.read().strip() or "another process"
+            self._fh.close()
+            raise ConfigError(
+                f"--out {folder} is being written by another {kind} ({holder}); wait for it to "
+                "finish or choose another folder"
+            ) from None
+        self._fh.seek(0)
+        self._fh.truncate()
+        self._fh.write(f"process {os.getpid()}\n")
+        self._fh.flush()
+
+    def release(self) -> None:
+        """Drop the lock (idempotent)."""
+        if not self._fh.closed:
+            self._fh.close()
 
 
 def jsonable(value: Any) -> Any:
@@ -205,7 +283,7 @@ def output_folder(path: Path, marker: str, kind: str) -> bool:
     """
     if path.exists() and not path.is_dir():
         raise ConfigError(f"--out {path} is a file, not a folder")
-    earlier = path.is_dir() and any(path.iterdir())
+    earlier = path.is_dir() and any(p.name != LOCK_NAME for p in path.iterdir())
     if earlier and not (path / marker).is_file():
         raise ConfigError(
             f"--out {path} is a non-empty folder that is not a {kind} folder (it has no "
@@ -218,17 +296,48 @@ def output_folder(path: Path, marker: str, kind: str) -> bool:
     return earlier
 
 
+def claim_folder(path: Path, marker: str, kind: str) -> tuple[bool, FolderLock]:
+    """:func:`output_folder`, then lock it for this process (:class:`FolderLock`).
+
+    The folder is checked before the lock file is made (a foreign folder gets nothing written
+    into it) and again under the lock (another writer may have finished meanwhile).
+
+    Returns:
+        Whether it is an earlier folder of this kind, and the lock (release it when done).
+    """
+    output_folder(path, marker, kind)
+    lock = FolderLock(path, kind)
+    try:
+        return output_folder(path, marker, kind), lock
+    except BaseException:
+        lock.release()
+        raise
+
+
 @dataclasses.dataclass
 class RunFolder:
-    """A run folder being written (see the module docstring for the layout)."""
+    """A run folder being written (see the module docstring for the layout).
+
+    Creating one locks the folder (a second writer is refused); :meth:`release` unlocks it.
+    """
 
     path: Path
 
     def __post_init__(self) -> None:
         self.path = Path(self.path)
-        if output_folder(self.path, "status.json", "run"):
-            self._clear()  # an earlier run's folder: nothing stale may survive the new run
+        earlier, self._lock = claim_folder(self.path, "status.json", "run")
+        try:
+            if earlier:
+                self._clear()  # an earlier run's folder: nothing stale may survive the new run
+        except OSError as exc:
+            self._lock.release()
+            msg = f"--out {self.path}: cannot remove an earlier run's files ({exc})"
+            raise WriteError(msg) from None
         self.runs: dict[str, str] = {}
+
+    def file(self, *parts: str) -> Path:
+        """The path of an output of this folder (checked to lie inside it, :func:`inside`)."""
+        return inside(self.path, *parts)
 
     def _clear(self) -> None:
         for name in OUTPUTS:
@@ -240,10 +349,21 @@ class RunFolder:
 
     def set_status(self, status: str, **extra: Any) -> None:
         """Write ``status.json`` (``running``, ``complete`` or ``incomplete``)."""
-        write_json(self.path / "status.json", {"status": status, "runs": self.runs, **extra})
+        write_json(self.file("status.json"), {"status": status, "runs": self.runs, **extra})
+
+    def mark_incomplete(self, reason: str) -> None:
+        """Best effort ``status.json`` = ``incomplete`` with ``reason``: if even that write fails
+        (the disk is still full), the file keeps saying ``running``, which is not complete
+        either."""
+        with contextlib.suppress(WriteError):
+            self.set_status("incomplete", reason=reason)
 
     def add_run(self, run: RunResult) -> None:
         """Save one controller's time series and list it in ``status.json``."""
-        save_timeseries(self.path / "timeseries" / f"{run.controller}.npz", run)
+        save_timeseries(self.file("timeseries", f"{run.controller}.npz"), run)
         self.runs[run.controller] = run.status
         self.set_status("running")
+
+    def release(self) -> None:
+        """Unlock the folder (the process exiting does it too)."""
+        self._lock.release()

@@ -49,7 +49,7 @@ from matplotlib.figure import Figure
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.feasibility import static_wheel_loads
-from omni_mj.experiment.storage import atomic_path, output_folder, write_json
+from omni_mj.experiment.storage import atomic_path, inside, output_folder, write_json
 from omni_mj.robot import dynamics
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.motor import motor_voltage
@@ -317,8 +317,8 @@ def run_validation(
         params={k: v.to_dict() for k, v in params.items()},
     )  # fmt: skip
     if out is not None:
-        write_json(Path(out) / "validation.json", report)
-        _figure(Path(out) / "validation.png", meas, preds, control_period)
+        write_json(inside(out, "validation.json"), report)
+        _figure(inside(out, "validation.png"), meas, preds, control_period)
     return report
 
 

@@ -26,6 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from omni_mj.experiment import storage
 from omni_mj.sweep.backends import BACKENDS, Record, check_options, execute
 from omni_mj.sweep.spec import TABLE_METRICS, Axis, Cell, Sweep, load_sweep, parse_sweep
 
@@ -59,7 +60,7 @@ class SweepResult:
 
 
 def _cell_file(out: Path, cell: Cell) -> Path:
-    return out / "cells" / f"{cell.cell_id}.json"
+    return storage.inside(out, "cells", f"{cell.cell_id}.json")
 
 
 def _done(out: Path, cell: Cell) -> Record | None:
@@ -93,27 +94,28 @@ def run_sweep(
         ConfigError: ``out`` is a file or a non-empty folder without ``sweep.json``, or a bad
             backend option.
     """
-    from omni_mj.experiment import storage
-
     check_options(backend, workers, address)
     out, t0 = Path(out), time.perf_counter()
-    storage.output_folder(out, "sweep.json", "sweep")
-    todo = [c for c in sweep.cells if _done(out, c) is None]
-    storage.write_json(out / "sweep.json", _grid(sweep))
-    by_id = {c.cell_id: c for c in sweep.cells}
-    count = iter(range(1, len(todo) + 1))
+    _, lock = storage.claim_folder(out, "sweep.json", "sweep")  # a second sweep is refused
+    try:
+        todo = [c for c in sweep.cells if _done(out, c) is None]
+        storage.write_json(storage.inside(out, "sweep.json"), _grid(sweep))
+        by_id = {c.cell_id: c for c in sweep.cells}
+        count = iter(range(1, len(todo) + 1))
 
-    def save(record: Record) -> None:
-        storage.write_json(_cell_file(out, by_id[record["cell_id"]]), record)
-        if progress is not None:
-            progress(next(count), len(todo), record)
+        def save(record: Record) -> None:
+            storage.write_json(_cell_file(out, by_id[record["cell_id"]]), record)
+            if progress is not None:
+                progress(next(count), len(todo), record)
 
-    execute(sweep.tasks(todo), save, backend=backend, workers=workers, address=address)
-    records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
-    if len(records) != len(sweep.cells):
-        raise RuntimeError(f"a finished cell's file under {out / 'cells'} is missing or stale")
-    table = write_table(sweep, records, out / "table.csv")
-    figures = plot_sweep(sweep, records, out / "figures")
+        execute(sweep.tasks(todo), save, backend=backend, workers=workers, address=address)
+        records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
+        if len(records) != len(sweep.cells):
+            raise RuntimeError(f"a finished cell's file under {out / 'cells'} is missing or stale")
+        table = write_table(sweep, records, storage.inside(out, "table.csv"))
+        figures = plot_sweep(sweep, records, storage.inside(out, "figures"))
+    finally:
+        lock.release()
     n, wall = len(todo), time.perf_counter() - t0
     return SweepResult(out, table, tuple(figures), n, len(sweep.cells) - n, wall, tuple(records))
 
@@ -137,8 +139,6 @@ def _cell_text(value: Any) -> Any:
 
 def write_table(sweep: Sweep, records: list[Record], path: Path) -> Path:
     """``table.csv``: one row per cell × controller (axes, seed, controller, metrics, status)."""
-    from omni_mj.experiment.storage import atomic_path
-
     header = [a.name for a in sweep.axes] + [
         "seed",
         "controller",
@@ -146,7 +146,7 @@ def write_table(sweep: Sweep, records: list[Record], path: Path) -> Path:
         "status",
         "cell_id",
     ]
-    with atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
+    with storage.atomic_path(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(header)
         for cell, record in zip(sweep.cells, records, strict=True):
@@ -165,8 +165,6 @@ def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
     """
     import numpy as np
     from matplotlib.figure import Figure
-
-    from omni_mj.experiment.storage import atomic_path
 
     paths, pairs = [], list(zip(sweep.cells, records, strict=True))
     for i, axis in enumerate(sweep.axes):
@@ -197,8 +195,8 @@ def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
             ax.grid(alpha=0.3)
             ax.legend()
             safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", f"{metric}__vs__{axis.name}")
-            path = folder / f"{safe}.png"
-            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            path = storage.inside(folder, f"{safe}.png")
+            with storage.atomic_path(path) as tmp, open(tmp, "wb") as fh:
                 fig.savefig(fh, format="png")
             paths.append(path)
     return paths

@@ -19,7 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from omni_mj.experiment.results import RunResult
-from omni_mj.experiment.storage import atomic_path
+from omni_mj.experiment.storage import atomic_path, inside
 
 DPI = 120
 _AXES = ("x", "y", "θ")
@@ -73,7 +73,7 @@ def _save(fig: Figure, out: str | os.PathLike[str], name: str) -> Path:
     """Write ``fig`` to ``out/name`` atomically and return the path."""
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / name
+    path = inside(folder, name)
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fig.savefig(fh, format="png", dpi=DPI)
     return path
