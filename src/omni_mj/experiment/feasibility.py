@@ -6,6 +6,11 @@ voltages of eq. (5) ``V = (Ra/(Kt n)) τ + Kb n φ̇`` and the traction force ea
 to the floor ``f = (τ − Jw φ̈ − Fv φ̇)/r`` (eq. 6). The limits: ``|V| ≤ Vs``, and
 ``|f_k| ≤ μ N_k`` with the static normal load ``N_k`` of each wheel (:func:`static_wheel_loads`:
 not m g / 4, because the wheels are not placed symmetrically about the centre of mass).
+
+The cost does not grow with the duration: the demands repeat after the reference's
+:attr:`~omni_mj.sim.references.Trajectory.demand_period`, so one period is sampled (at least
+:data:`MIN_SPAN`); a reference whose demands never repeat is sampled over its first
+:data:`NONPERIODIC_SPAN`.
 """
 
 from __future__ import annotations
@@ -20,6 +25,19 @@ from omni_mj.robot.dynamics import DerivedModel
 from omni_mj.robot.motor import max_wheel_speed, motor_voltage
 from omni_mj.robot.params import Params
 from omni_mj.sim.references import Trajectory
+
+MIN_SPAN = 1.0
+"""Shortest span sampled [s] (unless the run is shorter): a constant or fast-repeating demand."""
+NONPERIODIC_SPAN = 60.0
+"""Span sampled of a reference whose demands never repeat exactly [s] (a bounded sample)."""
+
+
+def sampled_span(reference: Trajectory, duration: float) -> float:
+    """The time span [s] of ``reference`` whose demands stand for ``[0, duration]``."""
+    period = reference.demand_period
+    if period is None:
+        return min(duration, NONPERIODIC_SPAN)
+    return min(duration, max(period, MIN_SPAN))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,15 +98,18 @@ def check_reference(
 ) -> Feasibility:
     """Evaluate the demands of ``reference`` over ``[0, duration]`` with plant ``params``.
 
+    Only :func:`sampled_span` of it is sampled: one period of the demands (they repeat), so a
+    one-hour circle costs what a 20 s one does.
+
     Args:
         reference: The trajectory.
         params: Parameters of the plant (use the exact plant: this is about physics).
-        duration: Time span [s].
+        duration: Time span of the run [s].
         friction: Floor friction coefficient μ.
         dt: Sampling step [s] (finite differences of φ̇ for φ̈).
     """
     model = DerivedModel(params)
-    times = np.arange(0.0, duration + dt / 2, dt)
+    times = np.arange(0.0, sampled_span(reference, duration) + dt / 2, dt)
     q, qd, qdd = reference.sample(times)
     volts, speeds, forces = [], [], []
     grip = friction * static_wheel_loads(params)

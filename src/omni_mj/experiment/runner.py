@@ -26,6 +26,7 @@ from dm_control.rl.control import PhysicsError
 
 from omni_mj.controllers import Measurement, Reference, make_controller
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
+from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
 from omni_mj.experiment.feasibility import Feasibility, check_reference
 from omni_mj.experiment.results import RunResult
@@ -175,13 +176,14 @@ def run_controller(
     model.opt.timestep = timing.physics_step
     dist = cfg.disturbances
     reference = cfg.reference.build()
-    env = make_environment(model, TrackingTask(reference, cfg.q0, dist), timing.control_period)
+    task = TrackingTask(reference, cfg.q0, dist)
+    env = make_environment(model, task, timing.control_period)
     physics = env.physics
     controller = make_controller(ctrl_cfg.type, nominal, timing.control_period, ctrl_cfg.gains)
     controller.reset()
     rng = np.random.default_rng(cfg.seed)
     n_steps = round(timing.duration / timing.control_period)
-    stride = max(1, round(1.0 / (cfg.frame_rate * timing.control_period)))
+    stride = frame_stride(cfg.frame_rate, timing.control_period, n_steps)
     rec = _Recorder(n_steps, model.nq, stride)
     delay: collections.deque[np.ndarray] = collections.deque(
         [np.zeros(4)] * dist.delay_steps, maxlen=dist.delay_steps + 1
@@ -244,9 +246,9 @@ def run_controller(
             # ... except what the plant did during [t_k, t_k + T): the voltage it applied (the
             # task clips to the battery's range at t_k) and the motors' torque and current at
             # the end of the period (the last physics substep).
-            lo, hi = model.actuator_ctrlrange[:, 0], model.actuator_ctrlrange[:, 1]
-            row["voltage"] = np.clip(applied, lo, hi)
-            row["supply_voltage"] = float(hi.min())
+            vs = task.applied_supply  # the battery at t_k, as the task clipped to it
+            row["voltage"] = np.clip(applied, -vs, vs)
+            row["supply_voltage"] = float(vs.min())
             if physics_error:  # MuJoCo reset mjData: nothing after the step is meaningful
                 row["torque"] = row["current"] = nan4
             else:
@@ -273,10 +275,13 @@ def prepare(cfg: ExperimentConfig) -> tuple[mujoco.MjModel, NominalModel, Feasib
     """Compile the plant, build the nominal model, and check the reference's feasibility.
 
     Raises:
-        ConfigError: The reference is infeasible and the file does not say ``run_anyway``.
+        ConfigError: A run would preallocate more than
+            :data:`~omni_mj.experiment.budget.MAX_RUN_BYTES`, or the reference is infeasible and
+            the file does not say ``run_anyway``.
     """
     model = plant_mod.load_model(cfg.plant)
     model.opt.timestep = cfg.timing.physics_step
+    check_run_storage(cfg, model.nq)  # before anything the size of the run is allocated
     plant_params = Params.from_model(model)
     nominal = build_nominal(cfg, model)
     feas = check_reference(

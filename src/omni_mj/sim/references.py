@@ -5,11 +5,16 @@ Each reference returns ``(q_d, q̇_d, q̈_d)`` (each shape (3,)) at time ``t``. 
 * ``"fixed"``: θ_d = ``heading`` (constant), the paper's circle (DESIGN §6);
 * ``"tangent"``: θ_d follows the path direction (the robot faces where it goes);
 * ``"spin"``: θ_d = ``heading`` + ``spin_rate``·t.
+
+A reference knows after how long the robot's demands along it repeat
+(:attr:`Trajectory.demand_period`), so that a feasibility check needs one period, not the whole
+duration.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -18,6 +23,31 @@ from omni_mj.errors import ConfigError
 
 HEADING_MODES = ("fixed", "tangent", "spin")
 State = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@dataclasses.dataclass(frozen=True)
+class Path:
+    """A planar path ``t -> (p, ṗ, p̈)`` (each shape (2,)) and how its velocity repeats.
+
+    Attributes:
+        fn: The path [m, m/s, m/s²].
+        period: ṗ and p̈ repeat after this time [s]; 0 if they are constant.
+        turn_rate: If ṗ and p̈ turn at a constant rate (ṗ(t+τ) = R(turn_rate·τ) ṗ(t), likewise
+            p̈) [rad/s]: a circle's ω, a line's 0; None otherwise.
+    """
+
+    fn: Callable[[float], State]
+    period: float
+    turn_rate: float | None
+
+    def __call__(self, t: float) -> State:
+        """p, ṗ, p̈ at time t [s]."""
+        return self.fn(t)
+
+
+def _period_of(rate: float) -> float:
+    """2π/|rate| [s], or 0 for a rate of 0 (nothing changes)."""
+    return 2.0 * math.pi / abs(rate) if rate else 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,6 +94,27 @@ class Trajectory:
             np.array([a[0], a[1], thdd]),
         )
 
+    @property
+    def demand_period(self) -> float | None:
+        """After how long the robot's demands along the reference repeat [s] (0: constant).
+
+        The demands (voltages, wheel speeds, traction forces) depend on the heading θ and the
+        world-frame ṗ, p̈, θ̇, θ̈ only, not on the position (a uniform floor), and are unchanged
+        when the whole motion is turned about the vertical (an isotropic floor): they repeat
+        when the path's velocity seen from the robot does. None when they never repeat exactly
+        (a spin on a path whose velocity does not turn uniformly, e.g. a spinning figure-8), or
+        for a path that does not say (a hand-made callable).
+        """
+        period = getattr(self.path, "period", None)
+        turn_rate = getattr(self.path, "turn_rate", None)
+        if period is None:
+            return None
+        if self.heading_mode != "spin" or self.spin_rate == 0.0:
+            return period  # θ is constant or a function of the velocity's direction
+        if turn_rate is None:
+            return None
+        return _period_of(turn_rate - self.spin_rate)  # the velocity turns in the body frame
+
     def sample(self, times: np.ndarray) -> State:
         """q_d, q̇_d, q̈_d at many times, each of shape (len(times), 3)."""
         rows = [self(float(t)) for t in times]
@@ -72,7 +123,7 @@ class Trajectory:
 
 def circle(
     radius: float, rate: float, center: tuple[float, float] = (0.0, 0.0), phase: float = 0.0
-):
+) -> Path:
     """p(t) = c + R [cos(ωt + φ), sin(ωt + φ)] (DESIGN §6: R = 1 m, ω = 0.5 rad/s)."""
     cx, cy = center
 
@@ -84,10 +135,10 @@ def circle(
         acc = -radius * rate**2 * np.array([ca, sa])
         return p, v, acc
 
-    return path
+    return Path(path, _period_of(rate), rate)
 
 
-def figure8(size: float, rate: float, center: tuple[float, float] = (0.0, 0.0)):
+def figure8(size: float, rate: float, center: tuple[float, float] = (0.0, 0.0)) -> Path:
     """Lemniscate of Gerono: p(t) = c + A [sin(ωt), sin(ωt) cos(ωt)]."""
     cx, cy = center
 
@@ -100,14 +151,14 @@ def figure8(size: float, rate: float, center: tuple[float, float] = (0.0, 0.0)):
         acc = size * rate**2 * np.array([-s, -2 * s2])
         return p, v, acc
 
-    return path
+    return Path(path, _period_of(rate), 0.0 if rate == 0 else None)
 
 
-def line(start: tuple[float, float], velocity: tuple[float, float]):
+def line(start: tuple[float, float], velocity: tuple[float, float]) -> Path:
     """p(t) = p0 + v t (constant velocity)."""
     p0, vel = np.asarray(start, float), np.asarray(velocity, float)
 
     def path(t: float) -> State:
         return p0 + vel * t, vel.copy(), np.zeros(2)
 
-    return path
+    return Path(path, 0.0, 0.0)

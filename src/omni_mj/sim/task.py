@@ -43,6 +43,13 @@ class TrackingTask(control.Task):
         q0: Initial pose [X, Y, θ].
         disturbances: External wrenches and supply-voltage changes (noise and delay are the
             runner's: they belong to the sensing and actuation chain, not to the plant).
+
+    A supply-voltage change clips the voltages inside the step (:meth:`before_step`); the model's
+    ``actuator_ctrlrange``, and so :meth:`action_spec`, keep the nominal range throughout (the
+    dm_env contract: a spec does not change during or between episodes).
+
+    Attributes:
+        applied_supply: The battery voltage Vs of the last step, per motor [V], shape (4,).
     """
 
     def __init__(
@@ -57,6 +64,7 @@ class TrackingTask(control.Task):
         self.disturbances = disturbances or DisturbanceConfig()
         self._base = -1
         self._vs0: np.ndarray | None = None
+        self.applied_supply = np.full(4, np.nan)
         self._ref_time = float("nan")
         self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -74,18 +82,30 @@ class TrackingTask(control.Task):
         d.qpos[0:2] = (x, y)
         d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
         self._base = m.body("base").id
-        if self._vs0 is None:  # the battery of the model as built (changes are per episode)
+        if self._vs0 is None:  # the battery of the model as built
             self._vs0 = m.actuator_ctrlrange[:, 1].copy()
+        if any(v > self._vs0.min() for _, v in self.disturbances.supply_voltage_changes):
+            # A battery above the nominal range: MuJoCo's clamp to ctrlrange would cut it, so
+            # before_step's clip to the scheduled Vs is the only one.
+            m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
 
-    def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
-        """Apply the voltages, the external wrench and the battery voltage of this period."""
-        t = physics.data.time
-        m, d = physics.model.ptr, physics.data.ptr
+    def supply_voltage(self, t: float) -> np.ndarray:
+        """The battery voltage Vs at time t [s], per motor [V], shape (4,)."""
+        if self._vs0 is None:
+            raise RuntimeError("supply_voltage before initialize_episode")
         vs = self._vs0
         for t_change, value in self.disturbances.supply_voltage_changes:
             if t >= t_change:
                 vs = np.full(4, value)
-        m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1] = -vs, vs
+        return vs
+
+    def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
+        """Apply the voltages (clipped to the battery's Vs of this period), the external
+        wrench and the battery voltage of this period."""
+        t = physics.data.time
+        d = physics.data.ptr
+        vs = self.supply_voltage(t)
+        self.applied_supply = vs
         d.ctrl[:] = np.clip(action, -vs, vs)
         wrench = np.zeros(3)
         for force in self.disturbances.forces:
@@ -115,7 +135,8 @@ class TrackingTask(control.Task):
         return -float(np.hypot(dx, dy))
 
     def action_spec(self, physics: OmniPhysics) -> specs.BoundedArray:
-        """Four terminal voltages within the actuators' control range."""
+        """Four terminal voltages within the actuators' nominal control range (a scheduled
+        battery voltage clips inside the step instead)."""
         lo, hi = physics.model.actuator_ctrlrange[:, 0], physics.model.actuator_ctrlrange[:, 1]
         return specs.BoundedArray((4,), np.float64, lo, hi, name="voltage")
 
