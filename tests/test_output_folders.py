@@ -152,13 +152,14 @@ def test_a_lock_file_alone_does_not_make_a_folder_foreign(tmp_path):
 # --- failed writes ---------------------------------------------------------------------------
 
 
-def _full_disk(what: str):
-    """Writers that put half their bytes in the file, then fail as a full disk does."""
+def _failing_writer(what: str, error: BaseException):
+    """A writer of ``what`` that puts half its bytes in the file, then raises ``error`` (an
+    OSError as a full disk gives, or the KeyboardInterrupt of a Ctrl-C at that moment)."""
 
     def fail(fh):
         fh.write(b"half a file")
         fh.flush()
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        raise error
 
     if what == "timeseries":
         return "omni_mj.experiment.storage.np.savez_compressed", lambda fh, **arrays: fail(fh)
@@ -175,21 +176,63 @@ def _full_disk(what: str):
     return "pathlib.Path.write_text", write_text
 
 
-@pytest.mark.parametrize(
-    ("what", "final_name"),
-    [
-        ("timeseries", "timeseries/spac.npz"),
-        ("config.json", "config.json"),
-        ("metrics.json", "metrics.json"),
-        ("figures", "figures/paths.png"),
-    ],
-)
+def _full_disk(what: str):
+    return _failing_writer(what, OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)))
+
+
+WRITES = [
+    ("timeseries", "timeseries/spac.npz"),
+    ("config.json", "config.json"),
+    ("metrics.json", "metrics.json"),
+    ("figures", "figures/paths.png"),
+]
+
+
+@pytest.mark.parametrize(("what", "final_name"), WRITES)
+def test_a_ctrl_c_during_any_write_gives_130_and_an_incomplete_folder(
+    tmp_path, monkeypatch, capsys, what, final_name
+):
+    """Ctrl-C outside the loop (the loop's own is the test_runner SIGINT test)."""
+    cfg_path, out = _cfg_file(tmp_path), tmp_path / "run"
+    monkeypatch.setattr(*_failing_writer(what, KeyboardInterrupt()))
+    code = cli.main(["run", str(cfg_path), "--out", str(out), "--no-record"])
+    err = capsys.readouterr().err
+    monkeypatch.undo()
+    assert code == 130
+    assert err.strip().splitlines()[-1] == "omni-mj: interrupted" and "Traceback" not in err
+    status = storage.read_json(out / "status.json")
+    assert status == {
+        "status": "incomplete",
+        "reason": "interrupted by the user while writing the run folder",
+        "runs": {} if what in ("timeseries", "config.json") else {"spac": "completed"},
+    }
+    assert not (out / final_name).exists()
+    assert not _no_partial_files(out)
+
+
+def test_a_ctrl_c_while_an_earlier_run_is_removed_never_leaves_it_looking_complete(
+    tmp_path, monkeypatch, capsys
+):
+    cfg_path, out = _cfg_file(tmp_path), tmp_path / "run"
+    assert cli.main(["run", str(cfg_path), "--out", str(out), "--no-record"]) == 0
+
+    def interrupted(path, *args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(storage.shutil, "rmtree", interrupted)
+    assert cli.main(["run", str(cfg_path), "--out", str(out), "--no-record"]) == 130
+    assert storage.read_json(out / "status.json")["status"] == "incomplete"
+    monkeypatch.undo()
+    assert cli.main(["run", str(cfg_path), "--out", str(out), "--no-record"]) == 0
+    assert storage.read_json(out / "status.json")["status"] == "complete"
+
+
+@pytest.mark.parametrize(("what", "final_name"), WRITES)
 def test_a_write_failing_midway_marks_the_folder_incomplete(
     tmp_path, monkeypatch, capsys, what, final_name
 ):
     cfg_path, out = _cfg_file(tmp_path), tmp_path / "run"
-    target, fake = _full_disk(what)
-    monkeypatch.setattr(target, fake)
+    monkeypatch.setattr(*_full_disk(what))
     code = cli.main(["run", str(cfg_path), "--out", str(out), "--no-record"])
     err = capsys.readouterr().err
     monkeypatch.undo()
@@ -206,6 +249,33 @@ def test_a_write_failing_midway_marks_the_folder_incomplete(
     # The folder is free and whole again after a good run.
     assert cli.main(["run", str(cfg_path), "--out", str(out), "--no-record"]) == 0
     assert storage.read_json(out / "status.json")["status"] == "complete"
+
+
+def test_a_sweep_whose_cell_write_fails_stops_with_one_line_and_resumes(
+    tmp_path, monkeypatch, capsys
+):
+    sweep_file, out = str(pathlib.Path("experiments/sweeps/smoke.toml").resolve()), tmp_path / "s"
+    original = pathlib.Path.write_text
+
+    def full_disk_for_cells(self, data, *args, **kwargs):
+        if self.parent.name == "cells":
+            with open(self, "wb") as fh:
+                fh.write(b"{half")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return original(self, data, *args, **kwargs)
+
+    monkeypatch.setattr(pathlib.Path, "write_text", full_disk_for_cells)
+    code = cli.main(["sweep", sweep_file, "--out", str(out), "--workers", "1"])
+    err = capsys.readouterr().err
+    monkeypatch.undo()
+    assert code == 2 and "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith(f"omni-mj: error: cannot write {out / 'cells'}/")
+    assert last.endswith(".json: No space left on device")
+    assert not (out / "table.csv").exists()  # the sweep does not look done
+    assert not list((out / "cells").iterdir())  # no partial cell under any name
+    assert cli.main(["sweep", sweep_file, "--out", str(out), "--workers", "1"]) == 0
+    assert (out / "table.csv").is_file()
 
 
 def test_atomic_path_turns_os_errors_into_one_line(tmp_path, monkeypatch):

@@ -326,14 +326,18 @@ class RunFolder:
     def __post_init__(self) -> None:
         self.path = Path(self.path)
         earlier, self._lock = claim_folder(self.path, "status.json", "run")
+        self.runs: dict[str, str] = {}
         try:
-            if earlier:
-                self._clear()  # an earlier run's folder: nothing stale may survive the new run
+            if earlier:  # nothing stale may survive the new run, nor look complete meanwhile
+                self.set_status("incomplete", reason="an earlier run's files are being replaced")
+                self._clear()
         except OSError as exc:
             self._lock.release()
             msg = f"--out {self.path}: cannot remove an earlier run's files ({exc})"
             raise WriteError(msg) from None
-        self.runs: dict[str, str] = {}
+        except BaseException:
+            self._lock.release()
+            raise
 
     def file(self, *parts: str) -> Path:
         """The path of an output of this folder (checked to lie inside it, :func:`inside`)."""
@@ -341,6 +345,8 @@ class RunFolder:
 
     def _clear(self) -> None:
         for name in OUTPUTS:
+            if name == "status.json":  # kept: it says incomplete until the new run is written
+                continue
             target = self.path / name
             if target.is_dir():
                 shutil.rmtree(target)
