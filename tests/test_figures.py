@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from omni_mj.errors import WriteError
 from omni_mj.experiment.results import RunResult
 from omni_mj.viz import figures
 from omni_mj.viz.figures import make_all, plot_sliding
@@ -116,6 +117,6 @@ def test_failed_save_leaves_no_temp_file(
         raise OSError("disk full")
 
     monkeypatch.setattr(figures.Figure, "savefig", broken)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(WriteError, match=r"cannot write .*errors\.png: disk full"):
         figures.plot_errors(runs, tmp_path)
     assert not list(tmp_path.iterdir())
