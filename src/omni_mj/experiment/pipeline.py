@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.controllers import make_gains
+from omni_mj.errors import WriteError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import RunMetrics, compute_metrics, sliding_bound, timing_metrics
@@ -67,40 +68,64 @@ def run_and_save(
 
     Returns:
         The result, the metrics written to ``metrics.json`` and the folder.
+
+    Raises:
+        ConfigError: The experiment is refused (before ``out`` is touched), or ``out`` is
+            being written by another run.
+        WriteError: A write failed; the folder is marked incomplete with the reason.
     """
     record = cfg.outputs.record if record is None else record
     figures = cfg.outputs.figures if figures is None else figures
     cfg.select(only)  # every refusal (unknown label, infeasible reference…) before touching `out`
     prepared = prepare(cfg)
-    folder = storage.RunFolder(out)
+    folder = storage.RunFolder(out)  # locked: a second writer is refused (ConfigError)
+    try:
+        return _write_run(cfg, folder, only, record, figures, progress, prepared)
+    except KeyboardInterrupt:  # a Ctrl-C outside the loop (the loop's own is a run status)
+        folder.mark_incomplete("interrupted by the user while writing the run folder")
+        raise
+    except WriteError as exc:  # a full disk, a read-only folder: one line, exit 2
+        folder.mark_incomplete(str(exc))
+        raise WriteError(f"{exc}; the run folder {folder.path} is marked incomplete") from None
+    except BaseException:
+        folder.mark_incomplete("stopped while writing the run folder")
+        raise
+    finally:
+        folder.release()
+
+
+def _write_run(
+    cfg: ExperimentConfig,
+    folder: storage.RunFolder,
+    only: str | None,
+    record: bool,
+    figures: bool,
+    progress: Callable[[str, float, bool], None] | None,
+    prepared: Any,
+) -> SavedRun:
+    """Everything :func:`run_and_save` writes into the locked ``folder``, in order."""
     folder.set_status("running")
-    storage.write_json(folder.path / "config.json", cfg.as_dict())
+    storage.write_json(folder.file("config.json"), cfg.as_dict())
     storage.write_json(
-        folder.path / "meta.json",
+        folder.file("meta.json"),
         {**storage.provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
     )
-    result: ExperimentResult | None = None
-    metrics: dict[str, RunMetrics] = {}
-    try:
-        result = run_experiment(
-            cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
+    result = run_experiment(
+        cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
+    )
+    metrics = _write_results(cfg, result, folder)
+    interrupted = any(r.status == "interrupted" for r in result.runs)
+    if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
+        from omni_mj.viz import figures as fig
+
+        bounds = _s_bounds(cfg)
+        fig.make_all(
+            result.runs, folder.file("figures"), vs=cfg.plant.supply_voltage, s_bounds=bounds
         )
-        metrics = _write_results(cfg, result, folder.path)
-        interrupted = any(r.status == "interrupted" for r in result.runs)
-        if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
-            from omni_mj.viz import figures as fig
+    if record and not interrupted:
+        from omni_mj.viz import recording
 
-            bounds = _s_bounds(cfg)
-            fig.make_all(
-                result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds
-            )
-        if record and not interrupted:
-            from omni_mj.viz import recording
-
-            recording.write_recording(folder.path / "recording.rrd", result.model, result.runs)
-    except BaseException:
-        folder.set_status("incomplete", reason="stopped while writing the run folder")
-        raise
+        recording.write_recording(folder.file("recording.rrd"), result.model, result.runs)
     folder.set_status(
         "incomplete" if interrupted else "complete",
         **({"reason": "interrupted by the user"} if interrupted else {}),
@@ -109,15 +134,17 @@ def run_and_save(
 
 
 def _write_results(
-    cfg: ExperimentConfig, result: ExperimentResult, path: Path
+    cfg: ExperimentConfig, result: ExperimentResult, folder: storage.RunFolder
 ) -> dict[str, RunMetrics]:
-    """Write feasibility, metrics, timing and parameters into ``path``; returns the metrics."""
-    storage.write_json(path / "feasibility.json", dataclasses.asdict(result.feasibility))
+    """Write feasibility, metrics, timing and parameters into ``folder``; returns the metrics."""
+    storage.write_json(folder.file("feasibility.json"), dataclasses.asdict(result.feasibility))
     metrics = experiment_metrics(cfg, result.runs)
-    storage.write_json(path / "metrics.json", metrics_document(metrics))
-    storage.write_json(path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs})
+    storage.write_json(folder.file("metrics.json"), metrics_document(metrics))
     storage.write_json(
-        path / "params.json",
+        folder.file("timing.json"), {r.controller: timing_metrics(r) for r in result.runs}
+    )
+    storage.write_json(
+        folder.file("params.json"),
         {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
     )
     return metrics

@@ -49,7 +49,7 @@ import numpy as np
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.feasibility import static_wheel_loads
-from omni_mj.experiment.storage import output_folder, write_json
+from omni_mj.experiment.storage import inside, output_folder, write_json
 from omni_mj.paper.validation_report import figure, summary
 from omni_mj.robot import dynamics
 from omni_mj.robot import kinematics as kin
@@ -269,8 +269,8 @@ def run_validation(
         params={k: v.to_dict() for k, v in params.items()},
     )  # fmt: skip
     if out is not None:
-        write_json(Path(out) / "validation.json", report)
-        figure(Path(out) / "validation.png", meas, preds, control_period)
+        write_json(inside(out, "validation.json"), report)
+        figure(inside(out, "validation.png"), meas, preds, control_period)
     return report
 
 
