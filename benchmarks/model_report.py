@@ -12,7 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "sim"))
 
 from omni_mj.robot import constants as c
 from omni_mj.sim import plant
@@ -112,7 +112,7 @@ def rest() -> None:
 
 
 def main() -> None:
-    print("model physics (tests/test_model.py bounds these):")
+    print("model physics (tests/sim/test_model.py bounds these):")
     rest()
     directions()
     motor()

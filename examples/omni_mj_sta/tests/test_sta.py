@@ -1,7 +1,7 @@
 """The super-twisting plugin: its law by hand, its integral state, its gains, and a closed loop.
 
 The law is checked against hand arithmetic on a small fake nominal model whose D, C are written
-out here (affine in the state, as in the repository's tests/test_controllers.py, so a law that
+out here (affine in the state, as in the repository's tests/controllers/test_controllers.py, so a law that
 evaluated them at the reference instead of the measured state would get a different T).
 """
 

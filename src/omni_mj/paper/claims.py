@@ -245,7 +245,7 @@ def _claim_bound(
             " force the plant needs can only come as (K + ½φ̂‖h‖²)s; on a slow circle with no"
             " voltage clipped ‖s‖ follows ‖F‖/(K + ½φ̂‖h‖²) within 10 % on ≥ 90 % of the steps,"
             " above the bound while φ̂ is still small"
-            " (tests/test_tracking_bounds.py::test_spac_sliding_variable_carries_the_plant_force)."
+            " (tests/experiment/test_tracking_bounds.py::test_spac_sliding_variable_carries_the_plant_force)."
         )
     return {
         "claim": f"§III.C, eq. (31): ultimately ‖s‖ ≤ √(n/(2K)) = {bound:.3f} (and e → 0)",

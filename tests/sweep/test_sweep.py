@@ -17,7 +17,7 @@ from omni_mj.experiment import config
 from omni_mj.sweep import backends as sweep_backends
 from omni_mj.sweep.run import TABLE_METRICS, load_sweep, parse_sweep, run_sweep
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 SMOKE = ROOT / "experiments" / "sweeps" / "smoke.toml"
 BASE = str(ROOT / "experiments" / "paper_b_uncertain.toml")
 

@@ -14,7 +14,7 @@ from omni_mj.robot import constants as c
 from omni_mj.robot import motor
 from omni_mj.robot.params import Params
 
-SCENE = Path(__file__).resolve().parents[1] / "models" / "omni4" / "scene.xml"
+SCENE = Path(__file__).resolve().parents[2] / "models" / "omni4" / "scene.xml"
 TABLE1 = Params.table1()
 
 

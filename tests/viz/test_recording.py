@@ -172,7 +172,7 @@ def test_viewer_command(tmp_path: Path) -> None:
     assert web[-4:] == [*local, "--serve-web"]
 
 
-SCENE = Path(__file__).resolve().parents[1] / "models" / "omni4" / "scene.xml"
+SCENE = Path(__file__).resolve().parents[2] / "models" / "omni4" / "scene.xml"
 
 
 def test_robot_scene_loads(tmp_path: Path) -> None:
