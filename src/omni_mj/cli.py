@@ -183,7 +183,7 @@ def _cmd_check(file: Path) -> int:
     from omni_mj.experiment import config, runner
 
     cfg = config.load(file)
-    _, _, feas, _ = runner.prepare(cfg)
+    feas = runner.prepare(cfg).feasibility
     if feas.feasible:
         print(f"{file}: valid; {feas.describe()}")
     else:  # prepare() refuses an infeasible reference unless the file says run_anyway

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -17,13 +17,18 @@ from omni_mj.controllers import make_gains
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
-from omni_mj.experiment.metrics import compute_metrics, timing_metrics
+from omni_mj.experiment.metrics import compute_metrics, sliding_bound, timing_metrics
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
 
 
-def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, Any]:
-    """``metrics.json`` content: per controller label, deterministic metrics."""
+def experiment_metrics(
+    cfg: ExperimentConfig, runs: list[RunResult], gains: Mapping[str, Any] | None = None
+) -> dict[str, Any]:
+    """``metrics.json`` content: per controller label, deterministic metrics.
+
+    ``gains`` maps labels to gains (``Prepared.gains``); built from ``cfg`` if not given.
+    """
     out = {}
     by_label = {c.label: c for c in cfg.controllers}
     for run in runs:
@@ -34,10 +39,18 @@ def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str
                 run,
                 settle_time=cfg.settle_time,
                 slip_threshold=cfg.slip_threshold,
-                gains=make_gains(c.type, c.gains),
+                gains=gains[c.label] if gains is not None else make_gains(c.type, c.gains),
             ),
         }
     return out
+
+
+def run_timing(run: RunResult) -> dict[str, float]:
+    """``timing.json`` content of one run: :func:`timing_metrics` plus the control steps taken
+    and the wall time per step [µs] (loop and derived signals)."""
+    steps = run.n_steps
+    us = run.wall_time / steps * 1e6 if steps else float("nan")
+    return {**timing_metrics(run), "steps": steps, "us_per_step": us}
 
 
 def run_and_save(
@@ -73,9 +86,12 @@ def run_and_save(
             cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
         )
         storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
-        storage.write_json(folder.path / "metrics.json", experiment_metrics(cfg, result.runs))
+        gains = prepared.gains
         storage.write_json(
-            folder.path / "timing.json", {r.controller: timing_metrics(r) for r in result.runs}
+            folder.path / "metrics.json", experiment_metrics(cfg, result.runs, gains)
+        )
+        storage.write_json(
+            folder.path / "timing.json", {r.controller: run_timing(r) for r in result.runs}
         )
         storage.write_json(
             folder.path / "params.json",
@@ -85,7 +101,7 @@ def run_and_save(
         if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
             from omni_mj.viz import figures as fig
 
-            bounds = _s_bounds(cfg)
+            bounds = _s_bounds(prepared.gains)
             fig.make_all(
                 result.runs, folder.path / "figures", vs=cfg.plant.supply_voltage, s_bounds=bounds
             )
@@ -103,12 +119,10 @@ def run_and_save(
     return result, folder.path
 
 
-def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:
-    from omni_mj.experiment.metrics import sliding_bound
-
+def _s_bounds(gains: Mapping[str, Any]) -> dict[str, float]:
     bounds = {}
-    for c in cfg.controllers:
-        K = getattr(make_gains(c.type, c.gains), "K", None)
+    for label, g in gains.items():
+        K = getattr(g, "K", None)
         if K is not None:
-            bounds[c.label] = sliding_bound(K)
+            bounds[label] = sliding_bound(K)
     return bounds

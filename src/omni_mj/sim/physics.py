@@ -21,6 +21,7 @@ from dm_control import mujoco as dm_mujoco
 
 from omni_mj.robot.constants import WHEEL_RADIUS
 from omni_mj.sim.plant import WHEEL_NAMES
+from omni_mj.sim.plant_step import substeps
 
 
 class OmniPhysics(dm_mujoco.Physics):
@@ -36,6 +37,12 @@ class OmniPhysics(dm_mujoco.Physics):
         return cls.from_model(dm_mujoco.wrapper.MjModel(model))
 
     _ids_cache: dict[str, np.ndarray] | None = None
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps: :func:`omni_mj.sim.plant_step.substeps`, the same
+        as the runner's (dm_control's legacy step); a new MuJoCo warning raises PhysicsError."""
+        with self.check_invalid_state():
+            substeps(self.model.ptr, self.data.ptr, nstep)
 
     def _ids(self) -> dict[str, np.ndarray]:
         if self._ids_cache is None:
@@ -146,3 +153,89 @@ class OmniPhysics(dm_mujoco.Physics):
     def robot_com(self) -> np.ndarray:
         """Centre of mass of the whole robot (base subtree) in the world frame [m], shape (3,)."""
         return self.data.subtree_com[self._ids()["base"][0]].copy()
+
+
+# --- the same signals for a whole recorded run (vectorised, after the run) ----------------------
+
+
+def wheel_ids(model: mujoco.MjModel) -> dict[str, np.ndarray]:
+    """Indices of the wheels in ``mjData`` arrays, in wheel order, shape (4,) each.
+
+    Keys: ``body``, ``qpos``, ``dof``, ``actuator`` and ``sensor`` (the address in
+    ``sensordata`` of each wheel's ``jointvel`` sensor ``wheel{k}_speed``).
+    """
+    joints = [model.joint(f"{w}_joint") for w in WHEEL_NAMES]
+    return {
+        "body": np.array([model.body(w).id for w in WHEEL_NAMES]),
+        "qpos": np.array([int(j.qposadr[0]) for j in joints]),
+        "dof": np.array([int(j.dofadr[0]) for j in joints]),
+        "actuator": np.array([model.actuator(w).id for w in WHEEL_NAMES]),
+        "sensor": np.array([int(model.sensor(f"{w}_speed").adr[0]) for w in WHEEL_NAMES]),
+    }
+
+
+def wheel_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Each wheel's centre and axle in the base frame: positions [m] and unit axles, (4, 3) each.
+
+    Both are constant: every wheel hangs directly from the base on a hinge along its own z
+    axis through its origin (checked here), so spinning moves neither.
+    """
+    base = model.body("base").id
+    ids = wheel_ids(model)
+    centres, axles = np.empty((4, 3)), np.empty((4, 3))
+    for k, (body, dof) in enumerate(zip(ids["body"], ids["dof"], strict=True)):
+        joint = int(model.dof_jntid[dof])
+        if model.body_parentid[body] != base or not (
+            np.array_equal(model.jnt_axis[joint], [0.0, 0.0, 1.0])
+            and not model.jnt_pos[joint].any()
+        ):
+            raise ValueError(f"{WHEEL_NAMES[k]}: expected a child of the base spinning about z")
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, model.body_quat[body])
+        centres[k], axles[k] = model.body_pos[body], rot.reshape(3, 3)[:, 2]
+    return centres, axles
+
+
+def wheel_slip_series(
+    model: mujoco.MjModel,
+    base_rot: np.ndarray,
+    base_qvel: np.ndarray,
+    omega_world: np.ndarray,
+    wheel_speed: np.ndarray,
+) -> np.ndarray:
+    """:meth:`OmniPhysics.wheel_slip` over a recorded run, from the base state alone.
+
+    Args:
+        model: The plant.
+        base_rot: Base orientation matrices (world from base), shape (N, 3, 3).
+        base_qvel: Free-joint ``qvel[0:6]``, shape (N, 6).
+        omega_world: Base angular velocity in the world frame [rad/s], shape (N, 3).
+        wheel_speed: Wheel speeds φ̇ [rad/s], shape (N, 4).
+
+    Returns:
+        Slip speed ``r φ̇ − v_c·t`` of each wheel [m/s], shape (N, 4).
+    """
+    centres, axles = wheel_frames(model)
+    offsets = np.einsum("nij,wj->nwi", base_rot, centres)  # p_c − p in the world frame
+    a = np.einsum("nij,wj->nwi", base_rot, axles)
+    w = omega_world[:, None, :]
+    vx = base_qvel[:, 0:1] + w[..., 1] * offsets[..., 2] - w[..., 2] * offsets[..., 1]
+    vy = base_qvel[:, 1:2] + w[..., 2] * offsets[..., 0] - w[..., 0] * offsets[..., 2]
+    ground = vx * a[..., 1] - vy * a[..., 0]  # along the tangent (a_y, −a_x, 0)
+    return WHEEL_RADIUS * wheel_speed - ground
+
+
+def motor_torque_and_current(
+    model: mujoco.MjModel, actuator_force: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`OmniPhysics.motor_torques` and :meth:`OmniPhysics.currents` over a run.
+
+    Args:
+        model: The plant.
+        actuator_force: The wheels' ``actuator_force`` (before the gear), shape (N, 4).
+
+    Returns:
+        Wheel-axle torque [N m] and armature current [A], shape (N, 4) each.
+    """
+    a = wheel_ids(model)["actuator"]
+    return actuator_force * model.actuator_gear[a, 0], actuator_force / model.actuator_gainprm[a, 1]

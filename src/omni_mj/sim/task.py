@@ -4,7 +4,9 @@ Any dm_env agent can drive the testbed through :func:`make_environment`: observa
 measurable state (``q``, ``qdot``, ``wheel_speed``; plus the reference), the action is the four
 terminal voltages [V], and the control period is a whole multiple of the physics step
 (dm_control checks the ratio; :mod:`omni_mj.experiment.config` checks it first with a clearer
-message).
+message). What happens to the plant in a period is :class:`omni_mj.sim.plant_step.PlantStep`'s,
+the same code the experiment runner steps: ``before_step`` applies its inputs and
+:meth:`OmniPhysics.step` runs its substeps.
 """
 
 from __future__ import annotations
@@ -16,23 +18,12 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from omni_mj.experiment.config import DisturbanceConfig, ForceConfig
+from omni_mj.experiment.config import DisturbanceConfig
 from omni_mj.sim.physics import OmniPhysics
+from omni_mj.sim.plant_step import PlantStep, force_at, place
+
+__all__ = ["TrackingTask", "force_at", "make_environment"]
 from omni_mj.sim.references import Trajectory
-
-
-def force_at(force: ForceConfig, t: float) -> np.ndarray:
-    """Wrench [Fx, Fy, Mz] of one disturbance at time t, shape (3,)."""
-    value = np.asarray(force.value, dtype=float)
-    if force.kind == "constant":
-        return value
-    if t < force.start:
-        return np.zeros(3)
-    if force.kind == "step":
-        return value
-    if force.kind == "impulse":
-        return value if t < force.start + force.width else np.zeros(3)
-    return value * np.sin(2.0 * np.pi * force.frequency * (t - force.start))
 
 
 class TrackingTask(control.Task):
@@ -55,8 +46,7 @@ class TrackingTask(control.Task):
         self.reference = reference
         self.q0 = np.asarray(q0, dtype=float)
         self.disturbances = disturbances or DisturbanceConfig()
-        self._base = -1
-        self._vs0: np.ndarray | None = None
+        self._plant: PlantStep | None = None
         self._ref_time = float("nan")
         self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
@@ -69,32 +59,16 @@ class TrackingTask(control.Task):
     def initialize_episode(self, physics: OmniPhysics) -> None:
         """Home keyframe, then the base moved and turned to q0 (wheels at rest)."""
         m, d = physics.model.ptr, physics.data.ptr
-        mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
-        x, y, th = self.q0
-        d.qpos[0:2] = (x, y)
-        d.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
-        self._base = m.body("base").id
-        if self._vs0 is None:  # the battery of the model as built (changes are per episode)
-            self._vs0 = m.actuator_ctrlrange[:, 1].copy()
+        place(m, d, self.q0)
+        if self._plant is None or self._plant.data is not d:
+            dist = self.disturbances
+            self._plant = PlantStep(m, d, dist.forces, dist.supply_voltage_changes)
 
     def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
-        """Apply the voltages, the external wrench and the battery voltage of this period."""
-        t = physics.data.time
-        m, d = physics.model.ptr, physics.data.ptr
-        vs = self._vs0
-        for t_change, value in self.disturbances.supply_voltage_changes:
-            if t >= t_change:
-                vs = np.full(4, value)
-        m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1] = -vs, vs
-        d.ctrl[:] = np.clip(action, -vs, vs)
-        wrench = np.zeros(3)
-        for force in self.disturbances.forces:
-            wrench += force_at(force, t)
-        # xfrc_applied acts at the base body's centre of mass; the wrench is meant at the whole
-        # robot's (the wheels shift it by a few mm), so add the moment of that offset.
-        dx, dy = d.subtree_com[self._base, 0:2] - d.xipos[self._base, 0:2]
-        d.xfrc_applied[self._base, 0:2] = wrench[0:2]
-        d.xfrc_applied[self._base, 5] = wrench[2] + dx * wrench[1] - dy * wrench[0]
+        """This period's inputs (:meth:`PlantStep.apply`): the voltages clipped to the battery
+        of the moment, and the external wrench."""
+        assert self._plant is not None, "initialize_episode runs first (Environment.reset)"
+        self._plant.apply(action)
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
         """The measurable state and the reference at the current time."""

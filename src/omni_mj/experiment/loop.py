@@ -1,0 +1,218 @@
+"""The per-step closed loop over ``mjData``: read, measure, control, actuate, check.
+
+Nothing is allocated by the loop itself: the state is read from views of ``qpos``, ``qvel`` and
+``sensordata`` (created once) into the preallocated rows of a :class:`~omni_mj.experiment.trace.
+Trace`, the noise is drawn in blocks, the delay line is an index into the recorded commands. The
+controller keeps its API (``compute(t, Measurement, Reference)``), so the objects it is handed
+and returns are its own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable
+
+import mujoco
+import numpy as np
+
+from omni_mj.controllers import Controller, Measurement, Reference
+from omni_mj.experiment.trace import ReferenceSamples, Trace
+from omni_mj.sim.physics import wheel_ids
+from omni_mj.sim.plant_step import PlantStep
+
+TILT_LIMIT = math.radians(30.0)
+"""Runaway: the robot has tipped over [rad]."""
+COS_TILT_LIMIT = math.cos(TILT_LIMIT)
+LIFT_LIMIT = 0.05
+"""Runaway: the axle is this far above its rest height [m]: the robot left the floor."""
+WORKSPACE = 50.0
+"""Runaway: |X| or |Y| beyond this [m]."""
+SPEED_FACTOR = 3.0
+"""Runaway: a wheel spins faster than this multiple of its no-load speed."""
+NOISE_BLOCK = 1024
+"""Control steps of measurement noise drawn at a time (the stream is the same as per step)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopLimits:
+    """Runaway thresholds of one plant: axle height [m] and wheel speed [rad/s]."""
+
+    max_height: float
+    max_wheel_speed: float
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, no_load_speed: float) -> LoopLimits:
+        """The limits for ``model`` (rest height from its ``home`` keyframe)."""
+        rest = float(model.key("home").qpos[2])
+        return cls(rest + LIFT_LIMIT, SPEED_FACTOR * no_load_speed)
+
+
+def runaway(
+    state: list[float], wheel: list[float], voltage: float, limits: LoopLimits, rest: float
+) -> str:
+    """Why the state is beyond recovery, or "" if it is not (cheap: runs every control step).
+
+    Args:
+        state: ``qpos[0:7]`` and ``qvel[0:6]`` of the free joint, as floats.
+        wheel: Wheel speeds [rad/s].
+        voltage: Sum of the controller's voltages [V].
+        limits: The thresholds.
+        rest: Rest height of the axle [m] (for the message).
+    """
+    if not math.isfinite(sum(state) + sum(wheel) + voltage):  # NaN/Inf propagate through sums
+        return "non-finite state or input (NaN/Inf)"
+    x, y, z, _, qx, qy, _ = state[0:7]
+    cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)  # cos of the base z axis' tilt
+    if cos_tilt < COS_TILT_LIMIT:
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
+        return f"robot tipped over (tilt {tilt:.0f}° > 30°)"
+    if z > limits.max_height:
+        return f"robot left the floor (axle {z - rest:.3f} m above rest)"
+    if max(abs(x), abs(y)) > WORKSPACE:
+        return f"robot left the workspace (|X|, |Y| ≤ {WORKSPACE:g} m)"
+    if max(map(abs, wheel)) > limits.max_wheel_speed:
+        limit = limits.max_wheel_speed
+        return f"wheel speed beyond {SPEED_FACTOR:g}× the no-load speed ({limit:.1f} rad/s)"
+    return ""
+
+
+class _Noise:
+    """Measurement noise [q (3), q̇ (3), φ̇ (4)] per step, drawn NOISE_BLOCK steps at a time."""
+
+    def __init__(self, rng: np.random.Generator, std: np.ndarray) -> None:
+        self.rng, self.std = rng, std
+        self.active = bool(np.any(std))
+        self.block = np.zeros((NOISE_BLOCK, len(std)))
+
+    def refill(self) -> np.ndarray:
+        """The next block of scaled draws, shape (NOISE_BLOCK, 10)."""
+        if self.active:
+            self.rng.standard_normal(out=self.block)
+            self.block *= self.std
+        return self.block
+
+
+class ClosedLoop:
+    """One run's loop over a plant (``model``, ``data``, ``plant``) into ``trace``."""
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        plant: PlantStep,
+        trace: Trace,
+        limits: LoopLimits,
+        substeps: int,
+        control_period: float,
+    ) -> None:
+        self.model, self.data, self.plant, self.trace = model, data, plant, trace
+        self.limits, self.substeps, self.dt = limits, substeps, control_period
+        self.rest = float(model.key("home").qpos[2])
+        ids = wheel_ids(model)
+        self._qpos, self._qvel = data.qpos, data.qvel
+        self._wheel = _contiguous(data.sensordata, ids["sensor"], "wheel-speed sensors")
+        self._force = _contiguous(data.actuator_force, ids["actuator"], "wheel actuators")
+        self._rot33 = trace.base_rot.reshape(-1, 3, 3)
+
+    def observe(self, j: int) -> list[float]:
+        """Copy the state into trace row ``j``; return ``qpos[0:7] + qvel[0:6]`` as floats."""
+        tr = self.trace
+        np.copyto(tr.base_qpos[j], self._qpos[0:7])
+        np.copyto(tr.base_qvel[j], self._qvel[0:6])
+        np.copyto(tr.wheel_speed[j], self._wheel)
+        mujoco.mju_quat2Mat(tr.base_rot[j], tr.base_qpos[j, 3:7])
+        np.matmul(self._rot33[j], tr.base_qvel[j, 3:6], out=tr.omega[j])
+        return tr.base_qpos[j].tolist() + tr.base_qvel[j].tolist()
+
+    def run(
+        self,
+        controller: Controller,
+        ref: ReferenceSamples,
+        noise_std: np.ndarray,
+        rng: np.random.Generator,
+        delay: int,
+        progress: Callable[[float, bool], None] | None,
+    ) -> tuple[str, str]:
+        """Run up to ``len(ref.time)`` steps; return (status, reason)."""
+        t = 0.0
+        try:
+            why, k = self._steps(controller, ref, _Noise(rng, noise_std), delay, progress)
+        except KeyboardInterrupt:
+            t = self.trace.rows * self.dt
+            return "interrupted", f"interrupted by the user at t = {t:.3f} s"
+        if why:
+            return "diverged", f"{why} at t = {k * self.dt + self.dt:.3f} s"
+        return "completed", ""
+
+    def _steps(self, controller, ref, noise, delay, progress) -> tuple[str, int]:
+        """The loop proper; returns (why it stopped early or "", the last step taken)."""
+        tr, plant, n_sub, dt = self.trace, self.plant, self.substeps, self.dt
+        n, stride, compute, clock = tr.n, tr.frame_stride, controller.compute, time.perf_counter
+        mq, mqd, mw, zeros = np.empty(3), np.empty(3), np.empty(4), np.zeros(4)
+        diag_rows: list = []
+        state = self.observe(0)
+        theta_prev = theta_u = math.nan
+        for k in range(n):
+            x, y, _, qw, qx, qy, qz = state[0:7]
+            theta = float(np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
+            if k == 0:  # the first θ on the 2π-branch nearest the reference
+                theta_u = theta + 2 * math.pi * round((ref.q[0, 2] - theta) / (2 * math.pi))
+            else:
+                theta_u += math.remainder(theta - theta_prev, 2 * math.pi)
+            theta_prev, tr.theta[k] = theta, theta_u
+            if k % NOISE_BLOCK == 0:
+                block = noise.refill()
+            nz = block[k % NOISE_BLOCK]
+            mq[0], mq[1], mq[2] = x + nz[0], y + nz[1], theta_u + nz[2]
+            mqd[0], mqd[1], mqd[2] = state[7] + nz[3], state[8] + nz[4], tr.omega[k, 2] + nz[5]
+            np.add(tr.wheel_speed[k], nz[6:10], out=mw)
+            if k % stride == 0:
+                np.copyto(tr.frames[tr.n_frames], self._qpos)
+                tr.frame_t[tr.n_frames] = k * dt
+            c0 = clock()
+            out = compute(
+                k * dt, Measurement(mq, mqd, mw), Reference(ref.q[k], ref.qdot[k], ref.qddot[k])
+            )
+            tr.compute_us[k] = (clock() - c0) * 1e6
+            if k == 0:
+                diag_rows = tr.diagnostics_rows(out.diagnostics)
+            for key, arr in diag_rows:
+                arr[k] = out.diagnostics[key]
+            np.copyto(tr.command[k], out.voltage)
+            applied = out.voltage if not delay else (tr.command[k - delay] if k >= delay else zeros)
+            plant(applied, n_sub)
+            warning = plant.new_warnings()
+            if warning:  # MuJoCo reset mjData: nothing after the step is meaningful
+                tr.actuator_force[k] = np.nan
+                self._complete_row(k, stride)
+                return f"MuJoCo warning: {warning}", k
+            np.copyto(tr.actuator_force[k], self._force)
+            state = self.observe(k + 1)
+            self._complete_row(k, stride)
+            why = runaway(
+                state,
+                tr.wheel_speed[k + 1].tolist(),
+                float(out.voltage.sum()),
+                self.limits,
+                self.rest,
+            )
+            if why:
+                return why, k
+            if progress is not None and k % 100 == 0:
+                progress((k + 1) / n, False)
+        return "", n - 1
+
+    def _complete_row(self, k: int, stride: int) -> None:
+        self.trace.rows = k + 1
+        if k % stride == 0:
+            self.trace.n_frames += 1
+
+
+def _contiguous(arr: np.ndarray, index: np.ndarray, what: str) -> np.ndarray:
+    """``arr[index]`` as a view (the indices must be consecutive)."""
+    first = int(index[0])
+    if not np.array_equal(index, np.arange(first, first + len(index))):
+        raise ValueError(f"the {what} must be consecutive in mjData, got indices {index}")
+    return arr[first : first + len(index)]

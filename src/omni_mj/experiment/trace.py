@@ -1,0 +1,135 @@
+"""What the closed loop records per step, and the run's signals derived from it afterwards.
+
+The loop writes only what cannot be recomputed, straight from ``mjData`` into preallocated rows
+(numpy ``copyto``/``out=``: no per-step allocation): the free joint's ``qpos[0:7]`` and
+``qvel[0:6]``, the base rotation matrix and world angular velocity (which the loop computes anyway
+for the measured yaw rate), the unwrapped heading, the wheel-speed sensors, the controller's
+voltages and diagnostics, the wheels' ``actuator_force`` after the period and every
+``frame_stride``-th full ``qpos``. Everything else in a :class:`RunResult` — slip, torques,
+currents, the voltage the battery let through, the supply voltage — is computed vectorised by
+:meth:`Trace.result` after the run.
+
+The state arrays have one row more than the run has steps: row k + 1 is the state after step k,
+which the runaway checks read.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+
+import mujoco
+import numpy as np
+
+from omni_mj.experiment.results import RunResult
+from omni_mj.sim.physics import motor_torque_and_current, wheel_slip_series
+from omni_mj.sim.plant_step import supply_series
+
+
+def committed(shape: int | tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
+    """Zeros whose pages are written now (``np.zeros`` maps them lazily): memory use is then
+    fixed before the loop starts instead of creeping up while it runs."""
+    return np.full(shape, 0, dtype=dtype)
+
+
+@dataclasses.dataclass(frozen=True)
+class ReferenceSamples:
+    """The reference at every control instant of a run, sampled before it starts.
+
+    Attributes:
+        time: Simulation time at which each period starts [s], shape (N,): the physics clock
+            (a sum of physics steps), which the battery and disturbance schedules read too.
+        q: q_d with a continuous (unwrapped) heading, shape (N, 3).
+        qdot: q̇_d, shape (N, 3).
+        qddot: q̈_d, shape (N, 3).
+    """
+
+    time: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantFacts:
+    """What :meth:`Trace.result` needs of the plant: its model and battery schedule."""
+
+    model: mujoco.MjModel
+    nominal_supply: np.ndarray
+    supply_changes: Sequence[tuple[float, float]]
+    delay_steps: int
+
+
+class Trace:
+    """Preallocated per-step storage of one run (memory is fixed before the loop starts).
+
+    Args:
+        n: Control steps of the run.
+        nq: ``model.nq`` (for the playback frames).
+        frame_stride: Keep the full ``qpos`` every this many steps.
+    """
+
+    def __init__(self, n: int, nq: int, frame_stride: int) -> None:
+        self.n, self.rows, self.n_frames = n, 0, 0
+        self.base_qpos = committed((n + 1, 7))
+        self.base_qvel = committed((n + 1, 6))
+        self.base_rot = committed((n + 1, 9))
+        self.omega = committed((n + 1, 3))
+        self.theta = committed(n + 1)
+        self.wheel_speed = committed((n + 1, 4))
+        self.command = committed((n, 4))
+        self.actuator_force = committed((n, 4))
+        self.compute_us = committed(n)
+        self.frame_stride = frame_stride
+        self.frames = committed((n // frame_stride + 1, nq))
+        self.frame_t = committed(n // frame_stride + 1)
+        self.diagnostics: dict[str, np.ndarray] = {}
+
+    def diagnostics_rows(self, first: Mapping[str, np.ndarray | float]) -> list:
+        """Allocate the diagnostics' storage from the first step's; ``(key, array)`` pairs."""
+        for key, value in first.items():
+            arr = np.asarray(value)
+            self.diagnostics[key] = committed((self.n, *arr.shape), dtype=arr.dtype)
+        return list(self.diagnostics.items())
+
+    def result(
+        self, label: str, control_period: float, ref: ReferenceSamples, plant: PlantFacts
+    ) -> RunResult:
+        """The recorded rows as a RunResult, with the derived signals computed over them.
+
+        Arrays that fill their storage are views of it (no second copy in memory), the others
+        copies of the filled part (so that the unused rest of the storage is freed).
+        """
+        k, f = self.rows, self.n_frames
+
+        def take(arr: np.ndarray, m: int = k) -> np.ndarray:
+            return arr[:m] if m == len(arr) else arr[:m].copy()
+
+        rot = self.base_rot[:k].reshape(k, 3, 3)
+        torque, current = motor_torque_and_current(plant.model, self.actuator_force[:k])
+        supply = supply_series(plant.nominal_supply, plant.supply_changes, ref.time[:k])
+        applied = self.command[:k]
+        if plant.delay_steps:  # the voltage applied at step k was requested at step k − d
+            d = plant.delay_steps
+            applied = np.concatenate([np.zeros((min(d, k), 4)), self.command[: max(k - d, 0)]])
+        qvel = self.base_qvel[:k]
+        return RunResult(
+            controller=label,
+            t=np.arange(k) * control_period,
+            q=np.column_stack([self.base_qpos[:k, 0:2], self.theta[:k]]),
+            qdot=np.column_stack([qvel[:, 0:2], self.omega[:k, 2]]),
+            q_ref=take(ref.q),
+            qdot_ref=take(ref.qdot),
+            qddot_ref=take(ref.qddot),
+            wheel_speed=self.wheel_speed[:k].copy(),
+            voltage=np.clip(applied, -supply, supply),
+            torque=torque,
+            current=current,
+            slip=wheel_slip_series(plant.model, rot, qvel, self.omega[:k], self.wheel_speed[:k]),
+            compute_us=take(self.compute_us),
+            supply_voltage=supply.min(axis=1),
+            qpos=take(self.frames, f),
+            qpos_t=take(self.frame_t, f),
+            diagnostics={key: take(arr) for key, arr in self.diagnostics.items()},
+            control_period=control_period,
+        )
