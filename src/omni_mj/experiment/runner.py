@@ -170,8 +170,9 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
     )
 
 
-def _start_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, PlantStep]:
-    """A private copy of the plant at q0, with its plant step."""
+def start_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, PlantStep]:
+    """A private copy of the plant placed at q0 (derived fields computed, warnings marked),
+    with its plant step: the runner's side of the plant before the first period."""
     cfg = prepared.config
     model = copy.deepcopy(prepared.model)
     data = mujoco.MjData(model)
@@ -197,8 +198,12 @@ def run_controller(
     ctrl_cfg: ControllerConfig,
     *,
     progress: Callable[[float, bool], None] | None = None,
+    controller: Controller | None = None,
 ) -> RunResult:
     """Run one controller of the experiment on a private copy of the plant.
+
+    ``controller`` replaces the one ``ctrl_cfg`` describes (anything with the controllers'
+    ``compute``; used by tests and tools), ``ctrl_cfg`` then gives only the label.
 
     Every controller sees the same noise realisation (its generator is seeded with the
     experiment seed alone), so that comparisons are paired. ``progress(fraction, final)`` is
@@ -207,7 +212,7 @@ def run_controller(
     """
     cfg = prepared.config
     timing, dist = cfg.timing, cfg.disturbances
-    model, data, plant = _start_plant(prepared)
+    model, data, plant = start_plant(prepared)
     n_steps = len(prepared.samples.time)
     stride = max(1, round(1.0 / (cfg.frame_rate * timing.control_period)))
     trace = Trace(n_steps, model.nq, stride)
@@ -216,7 +221,7 @@ def run_controller(
     noise_std = np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)]
     wall0 = time.perf_counter()
     status, reason = loop.run(
-        _controller(prepared, ctrl_cfg),
+        controller or _controller(prepared, ctrl_cfg),
         prepared.samples,
         noise_std,
         np.random.default_rng(cfg.seed),
