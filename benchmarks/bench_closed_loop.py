@@ -1,7 +1,12 @@
 """Closed-loop cost and memory (issue: runner benchmark; issue: reliability, flat memory).
 
 Reports, from one process each:
-* closed-loop wall time per control step with SPAC (1 kHz, physics 1 ms) / bare ``mj_step``;
+* the engine ratios of issue 11, measured side by side (interleaved rounds, best of each):
+  SPAC's closed loop without recording (1 kHz, physics 1 ms, the paper's circle) against an
+  open-loop replay of the very voltages it applied (``mujoco.rollout`` from the same initial
+  state: the honest floor, since chattering voltages cost more to simulate than a steady
+  drive) and against bare ``mj_step`` under a constant drive;
+* closed-loop wall time per control step with SPAC / bare ``mj_step``;
 * the same with the Rerun recording written (recording time spread over the steps);
 * peak RSS of a 10-minute simulated run (control period 5 ms) and its RSS growth from 10 % of
   the run to 90 % of it: the result arrays are allocated (and their pages written) before the
@@ -17,12 +22,15 @@ import tempfile
 import time
 from pathlib import Path
 
+import mujoco
+import mujoco.rollout
+import numpy as np
 from bench_step import bench_mj_step
 
 from omni_mj import cli
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
-from omni_mj.experiment.runner import run_experiment
+from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
 
 LEAK_LIMIT_MB = 5.0
 """RSS growth during the long run above which `make bench` fails: allocator noise is < 1 MB."""
@@ -43,6 +51,79 @@ def closed_loop_us(duration: float = 5.0, record: bool = False) -> float:
         t0 = time.perf_counter()
         pipeline.run_and_save(cfg, Path(tmp), record=record, figures=False)
         return (time.perf_counter() - t0) / n * 1e6
+
+
+def _spac_prepared(duration: float):
+    cfg = config.load(cli.EXPERIMENTS_DIR / "paper_a_exact.toml")
+    cfg = dataclasses.replace(cfg, timing=dataclasses.replace(cfg.timing, duration=duration))
+    spac = tuple(c for c in cfg.controllers if c.type == "spac")
+    return prepare(dataclasses.replace(cfg, controllers=spac)), spac[0]
+
+
+def _time_closed_loop(prepared, ctrl) -> tuple[float, np.ndarray]:
+    """µs per control step of run_controller (loop and post-run signals), and the voltages."""
+    t0 = time.perf_counter()
+    run = run_controller(prepared, ctrl)
+    us = (time.perf_counter() - t0) / run.n_steps * 1e6
+    assert run.status == "completed", run.reason
+    return us, run.voltage
+
+
+def _time_replay(prepared, voltages: np.ndarray, out: np.ndarray) -> float:
+    """µs per physics step of ``mujoco.rollout`` replaying ``voltages`` from the run's start."""
+    model, data, _ = start_plant(prepared)
+    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    control = np.repeat(voltages, prepared.config.timing.substeps, axis=0)[None]
+    t0 = time.perf_counter()
+    mujoco.rollout.rollout(model, data, state, control, state=out)
+    return (time.perf_counter() - t0) / control.shape[1] * 1e6
+
+
+def _time_constant_drive(prepared, n_steps: int) -> float:
+    """µs per bare ``mj_step`` driving at constant voltages (bench_step's drive)."""
+    model, data, _ = start_plant(prepared)
+    data.ctrl[:] = np.array([-8.0, 6.0, 9.0, -7.0])
+    mujoco.mj_step(model, data, nstep=500)  # warm up, get moving
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, data, nstep=n_steps)
+    return (time.perf_counter() - t0) / n_steps * 1e6
+
+
+def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
+    """Closed loop / replay and / constant drive, best of ``rounds`` interleaved rounds."""
+    prepared, ctrl = _spac_prepared(duration)
+    best = {"loop": np.inf, "replay": np.inf, "drive": np.inf}
+    out = None
+    for _ in range(rounds):
+        loop, voltages = _time_closed_loop(prepared, ctrl)
+        if out is None:
+            model = prepared.model
+            n_state = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+            out = np.empty((1, len(voltages) * prepared.config.timing.substeps, n_state))
+        replay = _time_replay(prepared, voltages, out)
+        drive = _time_constant_drive(prepared, out.shape[1])
+        for key, value in (("loop", loop), ("replay", replay), ("drive", drive)):
+            best[key] = min(best[key], value)
+    return {
+        "loop_us": best["loop"],
+        "replay_us": best["replay"],
+        "drive_us": best["drive"],
+        "loop_over_replay": best["loop"] / best["replay"],
+        "loop_over_drive": best["loop"] / best["drive"],
+        "replay_over_drive": best["replay"] / best["drive"],
+    }
+
+
+def print_engine_ratios(r: dict[str, float]) -> None:
+    print(
+        f"SPAC closed loop, no recording / open-loop replay (mujoco.rollout): "
+        f"{r['loop_over_replay']:5.2f}  (target ≤ 1.3)\n"
+        f"SPAC closed loop, no recording / constant-drive mj_step:           "
+        f"{r['loop_over_drive']:5.2f}  (target ≤ 1.6)\n"
+        f"replay of SPAC's voltages / constant-drive mj_step:                "
+        f"{r['replay_over_drive']:5.2f}  (chattering costs physics)"
+    )
 
 
 def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
@@ -75,6 +156,10 @@ def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
 
 
 def main() -> dict[str, float]:
+    ratios = engine_ratios()
+    print_engine_ratios(ratios)
+    if "--ratios" in sys.argv:
+        return ratios
     step = bench_mj_step()
     loop = closed_loop_us()
     loop_rec = closed_loop_us(record=True)
