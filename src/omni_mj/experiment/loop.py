@@ -55,7 +55,7 @@ def runaway(
     """Why the state is beyond recovery, or "" if it is not (cheap: runs every control step).
 
     Args:
-        state: ``qpos[0:7]`` and ``qvel[0:6]`` of the free joint, as floats.
+        state: ``qpos[0:7]`` and ``qvel[0:6]`` of the free joint (and the yaw rate), as floats.
         wheel: Wheel speeds [rad/s].
         voltage: Sum of the controller's voltages [V].
         limits: The thresholds.
@@ -85,13 +85,15 @@ class _Noise:
         self.rng, self.std = rng, std
         self.active = bool(np.any(std))
         self.block = np.zeros((NOISE_BLOCK, len(std)))
+        self.pose_rate, self.wheel = self.block[:, 0:6], np.zeros((NOISE_BLOCK, 4))
 
-    def refill(self) -> np.ndarray:
-        """The next block of scaled draws, shape (NOISE_BLOCK, 10)."""
+    def refill(self) -> tuple[np.ndarray, np.ndarray]:
+        """The next block of scaled draws: pose and rate (NOISE_BLOCK, 6), wheels (…, 4)."""
         if self.active:
             self.rng.standard_normal(out=self.block)
             self.block *= self.std
-        return self.block
+            np.copyto(self.wheel, self.block[:, 6:10])
+        return self.pose_rate, self.wheel
 
 
 class ClosedLoop:
@@ -111,20 +113,29 @@ class ClosedLoop:
         self.limits, self.substeps, self.dt = limits, substeps, control_period
         self.rest = float(model.key("home").qpos[2])
         ids = wheel_ids(model)
-        self._qpos, self._qvel = data.qpos, data.qvel
+        self._qpos = data.qpos
+        self._qpos7, self._quat = data.qpos[0:7], data.qpos[3:7]
+        self._qvel6, self._omega_body = data.qvel[0:6], data.qvel[3:6]
         self._wheel = _contiguous(data.sensordata, ids["sensor"], "wheel-speed sensors")
         self._force = _contiguous(data.actuator_force, ids["actuator"], "wheel actuators")
         self._rot33 = trace.base_rot.reshape(-1, 3, 3)
 
-    def observe(self, j: int) -> list[float]:
-        """Copy the state into trace row ``j``; return ``qpos[0:7] + qvel[0:6]`` as floats."""
+    def observe(self, j: int) -> tuple[list[float], list[float]]:
+        """Copy the state into trace row ``j``.
+
+        Returns:
+            ``qpos[0:7] + qvel[0:6]`` of the free joint and the world yaw rate (14 floats), and
+            the wheel speeds (4 floats).
+        """
         tr = self.trace
-        np.copyto(tr.base_qpos[j], self._qpos[0:7])
-        np.copyto(tr.base_qvel[j], self._qvel[0:6])
+        np.copyto(tr.base_qpos[j], self._qpos7)
+        np.copyto(tr.base_qvel[j], self._qvel6)
         np.copyto(tr.wheel_speed[j], self._wheel)
-        mujoco.mju_quat2Mat(tr.base_rot[j], tr.base_qpos[j, 3:7])
-        np.matmul(self._rot33[j], tr.base_qvel[j, 3:6], out=tr.omega[j])
-        return tr.base_qpos[j].tolist() + tr.base_qvel[j].tolist()
+        mujoco.mju_quat2Mat(tr.base_rot[j], self._quat)
+        np.matmul(self._rot33[j], self._omega_body, out=tr.omega[j])
+        state = self._qpos7.tolist() + self._qvel6.tolist()
+        state.append(tr.omega.item(j, 2))
+        return state, self._wheel.tolist()
 
     def run(
         self,
@@ -150,9 +161,9 @@ class ClosedLoop:
         """The loop proper; returns (why it stopped early or "", the last step taken)."""
         tr, plant, n_sub, dt = self.trace, self.plant, self.substeps, self.dt
         n, stride, compute, clock = tr.n, tr.frame_stride, controller.compute, time.perf_counter
-        mq, mqd, mw, zeros = np.empty(3), np.empty(3), np.empty(4), np.zeros(4)
+        mq, mqd, mw_buf, zeros = np.empty(3), np.empty(3), np.empty(4), np.zeros(4)
         diag_rows: list = []
-        state = self.observe(0)
+        state, wheel = self.observe(0)
         theta_prev = theta_u = math.nan
         for k in range(n):
             x, y, _, qw, qx, qy, qz = state[0:7]
@@ -163,11 +174,13 @@ class ClosedLoop:
                 theta_u += math.remainder(theta - theta_prev, 2 * math.pi)
             theta_prev, tr.theta[k] = theta, theta_u
             if k % NOISE_BLOCK == 0:
-                block = noise.refill()
-            nz = block[k % NOISE_BLOCK]
-            mq[0], mq[1], mq[2] = x + nz[0], y + nz[1], theta_u + nz[2]
-            mqd[0], mqd[1], mqd[2] = state[7] + nz[3], state[8] + nz[4], tr.omega[k, 2] + nz[5]
-            np.add(tr.wheel_speed[k], nz[6:10], out=mw)
+                block, block_w = noise.refill()
+            n0, n1, n2, n3, n4, n5 = block[k % NOISE_BLOCK].tolist()
+            mq[0], mq[1], mq[2] = x + n0, y + n1, theta_u + n2
+            mqd[0], mqd[1], mqd[2] = state[7] + n3, state[8] + n4, state[13] + n5
+            mw = tr.wheel_speed[k]
+            if noise.active:
+                mw = np.add(mw, block_w[k % NOISE_BLOCK], out=mw_buf)
             if k % stride == 0:
                 np.copyto(tr.frames[tr.n_frames], self._qpos)
                 tr.frame_t[tr.n_frames] = k * dt
@@ -189,15 +202,9 @@ class ClosedLoop:
                 self._complete_row(k, stride)
                 return f"MuJoCo warning: {warning}", k
             np.copyto(tr.actuator_force[k], self._force)
-            state = self.observe(k + 1)
+            state, wheel = self.observe(k + 1)
             self._complete_row(k, stride)
-            why = runaway(
-                state,
-                tr.wheel_speed[k + 1].tolist(),
-                float(out.voltage.sum()),
-                self.limits,
-                self.rest,
-            )
+            why = runaway(state, wheel, sum(out.voltage.tolist()), self.limits, self.rest)
             if why:
                 return why, k
             if progress is not None and k % 100 == 0:

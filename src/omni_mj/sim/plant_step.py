@@ -29,6 +29,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+_RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)  # an int: comparing with the enum costs 1.5 µs
 WARNING_NAMES = tuple(list(mujoco.mjtWarning.__members__)[: mujoco.mjtWarning.mjNWARNING.value])
 """MuJoCo's warning names, indexed like ``mjData.warning``."""
 
@@ -104,7 +105,7 @@ def substeps(model: mujoco.MjModel, data: mujoco.MjData, n: int) -> None:
 
     Assumes ``mj_step1`` (or ``mj_forward``) already ran for the current state.
     """
-    if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4:
+    if model.opt.integrator != _RK4:
         mujoco.mj_step2(model, data)
         if n > 1:
             mujoco.mj_step(model, data, n - 1)
@@ -145,6 +146,7 @@ class PlantStep:
         self._subtree_com, self._xipos = data.subtree_com[base], data.xipos[base]
         self._warnings = data.warning.number
         self._warnings_before = self._warnings.copy()
+        self._warnings_bytes = self._warnings.tobytes()
         self._new_warnings = np.zeros(len(self._warnings), dtype=bool)
 
     def supply_voltage(self, t: float) -> np.ndarray:
@@ -186,6 +188,7 @@ class PlantStep:
     def mark_warnings(self) -> None:
         """Remember MuJoCo's warning counters; :meth:`new_warnings` reports what rose since."""
         np.copyto(self._warnings_before, self._warnings)
+        self._warnings_bytes = self._warnings.tobytes()
 
     def new_warnings(self) -> str:
         """Names of the MuJoCo warnings raised since :meth:`mark_warnings` ("" if none).
@@ -193,6 +196,8 @@ class PlantStep:
         MuJoCo resets ``mjData`` on a bad acceleration (``mjWARN_BADQACC``): after a warning the
         state is not a continuation of the trajectory.
         """
+        if self._warnings.tobytes() == self._warnings_bytes:  # the common case, fast
+            return ""
         np.greater(self._warnings, self._warnings_before, out=self._new_warnings)
         if not self._new_warnings.any():
             return ""
