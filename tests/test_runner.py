@@ -62,7 +62,10 @@ def test_same_seed_same_bytes_different_seed_differs(tmp_path):
         cfg = short_cfg(tmp_path, seed=seed)
         _, folder = pipeline.run_and_save(cfg, tmp_path / f"run{i}", record=False, figures=False)
         files.append((folder / "metrics.json").read_bytes())
-        assert "wall_time_s" in json.loads((folder / "timing.json").read_text())["spac"]
+        timing = json.loads((folder / "timing.json").read_text())["spac"]
+        assert timing["steps"] == round(cfg.timing.duration / cfg.timing.control_period)
+        assert timing["sim_time_s"] == timing["steps"] * cfg.timing.control_period
+        assert timing["us_per_step"] == timing["wall_time_s"] / timing["steps"] * 1e6
     assert files[0] == files[1]
     assert files[0] != files[2]
 
