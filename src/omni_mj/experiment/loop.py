@@ -157,12 +157,19 @@ class ClosedLoop:
             return "diverged", f"{why} at t = {k * self.dt + self.dt:.3f} s"
         return "completed", ""
 
-    def _steps(self, controller, ref, noise, delay, progress) -> tuple[str, int]:
+    def _steps(
+        self,
+        controller: Controller,
+        ref: ReferenceSamples,
+        noise: _Noise,
+        delay: int,
+        progress: Callable[[float, bool], None] | None,
+    ) -> tuple[str, int]:
         """The loop proper; returns (why it stopped early or "", the last step taken)."""
         tr, plant, n_sub, dt = self.trace, self.plant, self.substeps, self.dt
         n, stride, compute, clock = tr.n, tr.frame_stride, controller.compute, time.perf_counter
         mq, mqd, mw_buf, zeros = np.empty(3), np.empty(3), np.empty(4), np.zeros(4)
-        diag_rows: list = []
+        diag_rows: list[tuple[str, np.ndarray]] = []
         state, wheel = self.observe(0)
         theta_prev = theta_u = math.nan
         for k in range(n):

@@ -85,7 +85,9 @@ class Trace:
         self.frame_t = committed(n // frame_stride + 1)
         self.diagnostics: dict[str, np.ndarray] = {}
 
-    def diagnostics_rows(self, first: Mapping[str, np.ndarray | float]) -> list:
+    def diagnostics_rows(
+        self, first: Mapping[str, np.ndarray | float]
+    ) -> list[tuple[str, np.ndarray]]:
         """Allocate the diagnostics' storage from the first step's; ``(key, array)`` pairs."""
         for key, value in first.items():
             arr = np.asarray(value)

@@ -151,9 +151,9 @@ def run_drift(out: Path, duration: float = 120.0) -> dict[str, Any]:
             "phi_hat_at_60s": float(phi[half]),
             "phi_hat_final": float(phi[-1]),
             "growth_last_half": float(phi[-1] - phi[half]),
-            "position_rmse_after_settle": pipeline.experiment_metrics(cfg, [run])[run.controller][
-                "position_rmse_after_settle"
-            ],
+            "position_rmse_after_settle": pipeline.experiment_metrics(
+                cfg, [run], result.prepared.gains
+            )[run.controller]["position_rmse_after_settle"],
         }
     ax.set(xlabel="time [s]", ylabel="φ̂", title="Parameter drift: φ̂ with measurement noise")
     ax.grid(alpha=0.3)

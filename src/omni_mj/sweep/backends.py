@@ -71,7 +71,8 @@ def run_cell(task: Task) -> Record:
     else:
         statuses = [r.status for r in result.runs]
         status = next((s for s in ("interrupted", "diverged") if s in statuses), "completed")
-        record.update(status=status, reason="", runs=pipeline.experiment_metrics(cfg, result.runs))
+        metrics = pipeline.experiment_metrics(cfg, result.runs, result.prepared.gains)
+        record.update(status=status, reason="", runs=metrics)
     record["wall_time_s"] = time.perf_counter() - t0
     return record
 
