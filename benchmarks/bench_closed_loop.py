@@ -28,6 +28,7 @@ import numpy as np
 from bench_step import bench_mj_step
 
 from omni_mj import cli
+from omni_mj.controllers import ControlOutput
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
 from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
@@ -69,6 +70,24 @@ def _time_closed_loop(prepared, ctrl) -> tuple[float, np.ndarray]:
     return us, run.voltage
 
 
+class _Replay:
+    """A controller that costs nothing: it returns the voltages of a recorded run, in order."""
+
+    def __init__(self, voltages: np.ndarray) -> None:
+        self.voltages, self.k = voltages, -1
+
+    def compute(self, t, meas, ref) -> ControlOutput:
+        self.k += 1
+        return ControlOutput(voltage=self.voltages[self.k], diagnostics={})
+
+
+def _time_runner_alone(prepared, ctrl, voltages: np.ndarray) -> float:
+    """µs per control step of the runner around a zero-cost controller (same trajectory)."""
+    t0 = time.perf_counter()
+    run = run_controller(prepared, ctrl, controller=_Replay(voltages))  # type: ignore[arg-type]
+    return (time.perf_counter() - t0) / run.n_steps * 1e6
+
+
 def _time_replay(prepared, voltages: np.ndarray, out: np.ndarray) -> float:
     """µs per physics step of ``mujoco.rollout`` replaying ``voltages`` from the run's start."""
     model, data, _ = start_plant(prepared)
@@ -93,7 +112,7 @@ def _time_constant_drive(prepared, n_steps: int) -> float:
 def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
     """Closed loop / replay and / constant drive, best of ``rounds`` interleaved rounds."""
     prepared, ctrl = _spac_prepared(duration)
-    best = {"loop": np.inf, "replay": np.inf, "drive": np.inf}
+    best = {"loop": np.inf, "runner": np.inf, "replay": np.inf, "drive": np.inf}
     out = None
     for _ in range(rounds):
         loop, voltages = _time_closed_loop(prepared, ctrl)
@@ -101,9 +120,15 @@ def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
             model = prepared.model
             n_state = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
             out = np.empty((1, len(voltages) * prepared.config.timing.substeps, n_state))
+        runner = _time_runner_alone(prepared, ctrl, voltages)
         replay = _time_replay(prepared, voltages, out)
         drive = _time_constant_drive(prepared, out.shape[1])
-        for key, value in (("loop", loop), ("replay", replay), ("drive", drive)):
+        for key, value in (
+            ("loop", loop),
+            ("runner", runner),
+            ("replay", replay),
+            ("drive", drive),
+        ):
             best[key] = min(best[key], value)
     return {
         "loop_us": best["loop"],
@@ -111,6 +136,7 @@ def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
         "drive_us": best["drive"],
         "loop_over_replay": best["loop"] / best["replay"],
         "loop_over_drive": best["loop"] / best["drive"],
+        "runner_over_replay": best["runner"] / best["replay"],
         "replay_over_drive": best["replay"] / best["drive"],
     }
 
@@ -121,6 +147,8 @@ def print_engine_ratios(r: dict[str, float]) -> None:
         f"{r['loop_over_replay']:5.2f}  (target ≤ 1.3)\n"
         f"SPAC closed loop, no recording / constant-drive mj_step:           "
         f"{r['loop_over_drive']:5.2f}  (target ≤ 1.6)\n"
+        f"runner around a zero-cost controller / replay:                    "
+        f"{r['runner_over_replay']:5.2f}  (the loop's own cost)\n"
         f"replay of SPAC's voltages / constant-drive mj_step:                "
         f"{r['replay_over_drive']:5.2f}  (chattering costs physics)"
     )
