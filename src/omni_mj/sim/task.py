@@ -21,9 +21,9 @@ from dm_env import specs
 from omni_mj.experiment.config import DisturbanceConfig
 from omni_mj.sim.physics import OmniPhysics
 from omni_mj.sim.plant_step import PlantStep, force_at, place
+from omni_mj.sim.references import Trajectory
 
 __all__ = ["TrackingTask", "force_at", "make_environment"]
-from omni_mj.sim.references import Trajectory
 
 
 class TrackingTask(control.Task):
@@ -67,7 +67,8 @@ class TrackingTask(control.Task):
     def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
         """This period's inputs (:meth:`PlantStep.apply`): the voltages clipped to the battery
         of the moment, and the external wrench."""
-        assert self._plant is not None, "initialize_episode runs first (Environment.reset)"
+        if self._plant is None:  # dm_control resets before the first step; a caller may not
+            raise RuntimeError("TrackingTask.before_step before initialize_episode (reset)")
         self._plant.apply(action)
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
