@@ -134,7 +134,7 @@ def sample_reference(reference: Trajectory, cfg: ExperimentConfig) -> ReferenceS
     times = np.concatenate([[0.0], clock[timing.substeps - 1 :: timing.substeps][: n - 1]])
     q, qdot, qddot = reference.sample(times)
     turns = [math.remainder(d, 2 * math.pi) for d in np.diff(q[:, 2]).tolist()]
-    q[:, 2] = np.cumsum([q[0, 2], *turns]) if n else q[:, 2]
+    q[:, 2] = np.cumsum([q[0, 2], *turns])  # n ≥ 2: the config asks for 2 periods at least
     for arr in (times, q, qdot, qddot):
         arr.flags.writeable = False  # shared by every run of the experiment (as views)
     return ReferenceSamples(times, q, qdot, qddot)
