@@ -85,18 +85,7 @@ def run_and_save(
         result = run_experiment(
             cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
         )
-        storage.write_json(folder.path / "feasibility.json", dataclasses.asdict(result.feasibility))
-        gains = prepared.gains
-        storage.write_json(
-            folder.path / "metrics.json", experiment_metrics(cfg, result.runs, gains)
-        )
-        storage.write_json(
-            folder.path / "timing.json", {r.controller: run_timing(r) for r in result.runs}
-        )
-        storage.write_json(
-            folder.path / "params.json",
-            {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
-        )
+        _write_results(folder.path, result)
         interrupted = any(r.status == "interrupted" for r in result.runs)
         if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
             from omni_mj.viz import figures as fig
@@ -117,6 +106,17 @@ def run_and_save(
         **({"reason": "interrupted by the user"} if interrupted else {}),
     )
     return result, folder.path
+
+
+def _write_results(path: Path, result: ExperimentResult) -> None:
+    """feasibility.json, metrics.json, timing.json and params.json of a finished experiment."""
+    cfg, runs = result.config, result.runs
+    storage.write_json(path / "feasibility.json", dataclasses.asdict(result.feasibility))
+    metrics = experiment_metrics(cfg, runs, result.prepared.gains)
+    storage.write_json(path / "metrics.json", metrics)
+    storage.write_json(path / "timing.json", {r.controller: run_timing(r) for r in runs})
+    params = {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()}
+    storage.write_json(path / "params.json", params)
 
 
 def _s_bounds(gains: Mapping[str, Any]) -> dict[str, float]:
