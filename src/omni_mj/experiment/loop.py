@@ -1,10 +1,11 @@
 """The per-step closed loop over ``mjData``: read, measure, control, actuate, check.
 
-Nothing is allocated by the loop itself: the state is read from views of ``qpos``, ``qvel`` and
+The loop itself allocates no array: the state is read from views of ``qpos``, ``qvel`` and
 ``sensordata`` (created once) into the preallocated rows of a :class:`~omni_mj.experiment.trace.
-Trace`, the noise is drawn in blocks, the delay line is an index into the recorded commands. The
-controller keeps its API (``compute(t, Measurement, Reference)``), so the objects it is handed
-and returns are its own.
+Trace` and handed on as plain floats, the noise is drawn in blocks, the delay line is an index
+into the recorded commands, and nothing derivable (slip, torque, current, …) is computed per
+step. The controller keeps its API (``compute(t, Measurement, Reference)``), so the objects it
+is handed and returns are its own; they are now most of the cost of a step besides the physics.
 """
 
 from __future__ import annotations
@@ -147,7 +148,6 @@ class ClosedLoop:
         progress: Callable[[float, bool], None] | None,
     ) -> tuple[str, str]:
         """Run up to ``len(ref.time)`` steps; return (status, reason)."""
-        t = 0.0
         try:
             why, k = self._steps(controller, ref, _Noise(rng, noise_std), delay, progress)
         except KeyboardInterrupt:
