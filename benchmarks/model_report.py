@@ -14,9 +14,6 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "sim"))
 
-from omni_mj.robot import constants as c
-from omni_mj.sim import plant
-from omni_mj.sim.physics import OmniPhysics
 from test_model import (
     DIRECTIONS,
     RIM_SPEED,
@@ -24,6 +21,10 @@ from test_model import (
     fixed_base_model,
     g_matrix,
 )
+
+from omni_mj.robot import constants as c
+from omni_mj.sim import plant
+from omni_mj.sim.physics import OmniPhysics
 
 
 def _fresh() -> OmniPhysics:

@@ -64,7 +64,8 @@ def check_run_storage(cfg: ExperimentConfig, nq: int) -> None:
     raise ConfigError(
         f"timing.duration = {t.duration:g} s at timing.control_period = {t.control_period:g} s "
         f"is {steps:.3g} control steps: a run would preallocate {need / 1e9:.3g} GB (every "
-        f"signal at every step, and qpos frames at outputs.frame_rate = {cfg.outputs.frame_rate:g}/s), "
+        "signal at every step, and qpos frames at outputs.frame_rate = "
+        f"{cfg.outputs.frame_rate:g}/s), "
         f"more than the limit of {MAX_RUN_BYTES / 1e9:.3g} GB; shorten timing.duration, "
         "lengthen timing.control_period or lower outputs.frame_rate"
     )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +22,13 @@ from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
 
 
-def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str, RunMetrics]:
-    """Per controller label, the deterministic metrics of its run."""
+def experiment_metrics(
+    cfg: ExperimentConfig, runs: list[RunResult], gains: Mapping[str, Any] | None = None
+) -> dict[str, RunMetrics]:
+    """Per controller label, the deterministic metrics of its run.
+
+    ``gains`` maps labels to gains (``Prepared.gains``); built from ``cfg`` if not given.
+    """
     by_label = {c.label: c for c in cfg.controllers}
     out = {}
     for run in runs:
@@ -32,7 +37,7 @@ def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str
             run,
             settle_time=cfg.metrics.settle_time,
             slip_threshold=cfg.metrics.slip_threshold,
-            gains=make_gains(c.type, c.gains),
+            gains=gains[c.label] if gains is not None else make_gains(c.type, c.gains),
             controller_type=c.type,
         )
     return out
@@ -41,6 +46,14 @@ def experiment_metrics(cfg: ExperimentConfig, runs: list[RunResult]) -> dict[str
 def metrics_document(metrics: dict[str, RunMetrics]) -> dict[str, dict[str, Any]]:
     """``metrics.json`` content (and a sweep cell's ``runs``): per label, its metrics as data."""
     return {label: m.as_dict() for label, m in metrics.items()}
+
+
+def run_timing(run: RunResult) -> dict[str, float]:
+    """``timing.json`` content of one run: :func:`timing_metrics` plus the control steps taken
+    and the wall time per step [µs] (loop and derived signals)."""
+    steps = run.n_steps
+    us = run.wall_time / steps * 1e6 if steps else float("nan")
+    return {**timing_metrics(run), "steps": steps, "us_per_step": us}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,7 +131,7 @@ def _write_run(
     if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
         from omni_mj.viz import figures as fig
 
-        bounds = _s_bounds(cfg)
+        bounds = _s_bounds(prepared.gains)
         fig.make_all(
             result.runs, folder.file("figures"), vs=cfg.plant.supply_voltage, s_bounds=bounds
         )
@@ -138,10 +151,10 @@ def _write_results(
 ) -> dict[str, RunMetrics]:
     """Write feasibility, metrics, timing and parameters into ``folder``; returns the metrics."""
     storage.write_json(folder.file("feasibility.json"), dataclasses.asdict(result.feasibility))
-    metrics = experiment_metrics(cfg, result.runs)
+    metrics = experiment_metrics(cfg, result.runs, result.prepared.gains)
     storage.write_json(folder.file("metrics.json"), metrics_document(metrics))
     storage.write_json(
-        folder.file("timing.json"), {r.controller: timing_metrics(r) for r in result.runs}
+        folder.file("timing.json"), {r.controller: run_timing(r) for r in result.runs}
     )
     storage.write_json(
         folder.file("params.json"),
@@ -150,10 +163,10 @@ def _write_results(
     return metrics
 
 
-def _s_bounds(cfg: ExperimentConfig) -> dict[str, float]:
+def _s_bounds(gains: Mapping[str, Any]) -> dict[str, float]:
     bounds = {}
-    for c in cfg.controllers:
-        K = getattr(make_gains(c.type, c.gains), "K", None)
+    for label, g in gains.items():
+        K = getattr(g, "K", None)
         if K is not None:
-            bounds[c.label] = sliding_bound(K)
+            bounds[label] = sliding_bound(K)
     return bounds
