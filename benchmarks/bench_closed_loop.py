@@ -32,6 +32,7 @@ from omni_mj.controllers import ControlOutput
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
 from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
+from omni_mj.viz.artifacts import write_recording
 
 LEAK_LIMIT_MB = 5.0
 """RSS growth during the long run above which `make bench` fails: allocator noise is < 1 MB."""
@@ -50,7 +51,7 @@ def closed_loop_us(duration: float = 5.0, record: bool = False) -> float:
     n = round(duration / cfg.timing.control_period)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        pipeline.run_and_save(cfg, Path(tmp), record=record, figures=False)
+        pipeline.run_and_save(cfg, Path(tmp), artifacts=[write_recording] if record else [])
         return (time.perf_counter() - t0) / n * 1e6
 
 

@@ -14,6 +14,12 @@ from pathlib import Path
 
 from omni_mj import resources
 from omni_mj.errors import ArgumentError, ConfigError
+from omni_mj.experiment import config, pipeline, runner
+from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
+from omni_mj.paper import reproduce, validation
+from omni_mj.sweep import run as sweep
+from omni_mj.sweep.run import add_sweep_parser
+from omni_mj.viz.artifacts import artifacts
 
 EXPERIMENTS_DIR = resources.experiments_dir()
 DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
@@ -135,14 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
     rep.add_argument("--web", action="store_true", help="serve the web viewer instead")
 
-    from omni_mj.sweep.run import add_sweep_parser
-
     add_sweep_parser(sub)
     return parser
 
 
 def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figures: bool) -> int:
-    from omni_mj.experiment import config, pipeline
 
     cfg = config.load(file)
     cfg.select(only)  # an unknown --controller is refused before anything is announced
@@ -152,8 +155,9 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
         cfg,
         out,
         only=only,
-        record=record and cfg.outputs.record,
-        figures=figures and cfg.outputs.figures,
+        artifacts=artifacts(
+            cfg, record=record and cfg.outputs.record, figures=figures and cfg.outputs.figures
+        ),
         progress=_Progress(),
     )
     result, folder = saved.result, saved.folder
@@ -190,7 +194,6 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
 
 
 def _cmd_check(file: Path) -> int:
-    from omni_mj.experiment import config, runner
 
     cfg = config.load(file)
     feas = runner.prepare(cfg).feasibility
@@ -203,8 +206,6 @@ def _cmd_check(file: Path) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
-    from omni_mj.paper import validation
 
     if not MIN_PHYSICS_STEP <= args.physics_step <= MAX_PHYSICS_STEP:
         raise ConfigError(
@@ -227,7 +228,6 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from omni_mj.paper import reproduce
 
     out = args.out or reproduce.REPORT_DIR
     if args.fast and not args.check:
@@ -282,8 +282,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "reproduce":
             return _cmd_reproduce(args)
         if args.command == "sweep":
-            from omni_mj.sweep import run as sweep
-
             return sweep.main_cli(args)
         return _cmd_replay(args.run_dir, args.web)
     except ArgumentError as exc:  # the library names its argument; the user typed a flag

@@ -62,9 +62,7 @@ def test_a_second_run_into_a_folder_being_written_is_refused(tmp_path, capsys):
         go.wait(60)
 
     def run_a():
-        result["a"] = pipeline.run_and_save(
-            config.load(cfg_path), out, record=False, figures=False, progress=progress
-        )
+        result["a"] = pipeline.run_and_save(config.load(cfg_path), out, progress=progress)
 
     a = threading.Thread(target=run_a)
     a.start()

@@ -15,6 +15,7 @@ from omni_mj.experiment import budget, config, runner
 from omni_mj.experiment.feasibility import check_reference
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant
+from omni_mj.sim.model_params import params_from_model
 from omni_mj.sim.references import Trajectory, circle, figure8, line
 
 EXPERIMENT = """
@@ -171,7 +172,7 @@ def test_an_hour_and_twenty_seconds_of_a_circle_give_the_same_numbers():
 def test_the_shipped_experiments_get_the_whole_durations_verdict(name):
     cfg = config.load(resources.experiments_dir() / f"{name}.toml")
     model = plant.load_model(cfg.plant)
-    params, mu, ref = Params.from_model(model), cfg.plant.floor_friction, cfg.reference.build()
+    params, mu, ref = params_from_model(model), cfg.plant.floor_friction, cfg.reference.build()
     fast = check_reference(ref, params, cfg.timing.duration, mu)
     whole = check_reference(_hidden(ref), params, cfg.timing.duration, mu)
     assert fast.feasible == whole.feasible

@@ -17,6 +17,7 @@ import pytest
 
 from omni_mj.experiment import config, pipeline, storage
 from omni_mj.experiment.runner import run_experiment
+from omni_mj.viz.artifacts import write_recording
 
 SHORT = """
 name = "short"
@@ -60,7 +61,7 @@ def test_same_seed_same_bytes_different_seed_differs(tmp_path):
     files = []
     for i, seed in enumerate((7, 7, 8)):
         cfg = short_cfg(tmp_path, seed=seed)
-        saved = pipeline.run_and_save(cfg, tmp_path / f"run{i}", record=False, figures=False)
+        saved = pipeline.run_and_save(cfg, tmp_path / f"run{i}")
         folder = saved.folder
         files.append((folder / "metrics.json").read_bytes())
         timing = json.loads((folder / "timing.json").read_text())["spac"]
@@ -86,7 +87,7 @@ def test_divergence_stops_within_one_period_and_saves(tmp_path):
         "value = [20000.0, 0.0, 0.0]\n"
     )
     cfg = short_cfg(tmp_path, duration=3.0, extra=extra)
-    saved = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False)
+    saved = pipeline.run_and_save(cfg, tmp_path / "run")
     folder = saved.folder
     metrics = storage.read_json(folder / "metrics.json")["spac"]
     assert storage.jsonable(saved.metrics["spac"].as_dict()) == metrics  # returns what it wrote
@@ -202,9 +203,9 @@ def test_timeseries_round_trip(tmp_path):
 def test_rerun_into_a_run_folder_leaves_nothing_stale(tmp_path):
     cfg = short_cfg(tmp_path, duration=0.2)
     out = tmp_path / "run"
-    pipeline.run_and_save(cfg, out, record=True, figures=False)
+    pipeline.run_and_save(cfg, out, artifacts=[write_recording])
     assert (out / "recording.rrd").is_file()
-    pipeline.run_and_save(cfg, out, record=False, figures=False)
+    pipeline.run_and_save(cfg, out)
     assert not (out / "recording.rrd").exists()
     assert storage.read_json(out / "status.json")["status"] == "complete"
 

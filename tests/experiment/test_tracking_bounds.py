@@ -24,6 +24,7 @@ import pytest
 from omni_mj import cli
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.metrics import sliding_bound
+from omni_mj.sim.model_params import params_from_model
 
 STEADY = 10.0
 
@@ -33,9 +34,7 @@ def scenario_runs(tmp_path_factory):
     out = {}
     for name in ("paper_a_exact", "paper_b_uncertain"):
         cfg = config.load(cli.EXPERIMENTS_DIR / f"{name}.toml")
-        result = pipeline.run_and_save(
-            cfg, tmp_path_factory.mktemp(name), record=False, figures=False
-        ).result
+        result = pipeline.run_and_save(cfg, tmp_path_factory.mktemp(name)).result
         out[name] = {run.controller: run for run in result.runs}
     return out
 
@@ -121,17 +120,16 @@ def test_spac_sliding_variable_carries_the_plant_force(tmp_path):
     roller-row ripple (±5 % in the contact lever arm).
     """
     from omni_mj.robot import dynamics
-    from omni_mj.robot.params import Params
 
     path = tmp_path / "slow.toml"
     path.write_text(SLOW_CIRCLE, encoding="utf-8")
     cfg = config.load(path)
-    result = pipeline.run_and_save(cfg, tmp_path / "run", record=False, figures=False).result
+    result = pipeline.run_and_save(cfg, tmp_path / "run").result
     run = result.runs[0]
     assert run.status == "completed", run.reason
     w = run.t >= 5.0
     assert not run.diagnostics["saturated"][w].any()  # T is applied: the proof's premise holds
-    nominal = dynamics.make_nominal("derived", Params.from_model(result.model))
+    nominal = dynamics.make_nominal("derived", params_from_model(result.model))
     ref = zip(run.q_ref, run.qdot_ref, run.qddot_ref, strict=True)
     force = np.array([nominal.inverse(q, v, a) for q, v, a in ref])  # D q̈_d + C q̇_d
     gain = 100.0 + 0.5 * run.diagnostics["phi_hat"][:, None] * run.diagnostics["h_norm2"]

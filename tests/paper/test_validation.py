@@ -15,8 +15,8 @@ from omni_mj.paper import validation
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.dynamics import DerivedModel
 from omni_mj.robot.motor import motor_voltage
-from omni_mj.robot.params import Params
 from omni_mj.sim import plant
+from omni_mj.sim.model_params import params_from_model
 from omni_mj.sim.physics import OmniPhysics
 
 
@@ -89,7 +89,7 @@ def test_kinetic_energy_while_driving(
     """
     model = plant.load_model("nominal")
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    p = Params.from_model(model)
+    p = params_from_model(model)
     rollers = [model.jnt_dofadr[j] for j in range(model.njnt) if "roller" in model.joint(j).name]
     physics = OmniPhysics.from_mj_model(model)
     with physics.reset_context():

@@ -13,14 +13,14 @@ from omni_mj.experiment import config
 from omni_mj.experiment.config import DisturbanceConfig, ForceConfig
 from omni_mj.experiment.runner import run_experiment
 from omni_mj.robot.dynamics import DerivedModel
-from omni_mj.robot.params import Params
 from omni_mj.sim import plant
+from omni_mj.sim.model_params import params_from_model
 from omni_mj.sim.task import TrackingTask, force_at, make_environment
 
 
 def test_mjcf_params_of_1p5f_are_1p5x_nominal():
-    nominal = Params.from_model(plant.load_model("nominal"))
-    heavy = Params.from_model(plant.load_model("1.5F"))
+    nominal = params_from_model(plant.load_model("nominal"))
+    heavy = params_from_model(plant.load_model("1.5F"))
     for name in ("m", "J", "Jw", "Fv"):
         assert getattr(heavy, name) == pytest.approx(1.5 * getattr(nominal, name), rel=1e-12)
     assert (heavy.r, heavy.l, heavy.Kt, heavy.Ra) == (nominal.r, nominal.l, nominal.Kt, nominal.Ra)
@@ -129,7 +129,7 @@ def test_external_force_pushes_the_robot(tmp_path):
     pushed = run_experiment(
         short(tmp_path, '[[disturbances.forces]]\nkind = "constant"\nvalue = [0.0, 40.0, 0.0]\n')
     ).runs[0]
-    params = Params.from_model(plant.load_model())  # the plant the runs simulate
+    params = params_from_model(plant.load_model())  # the plant the runs simulate
     D = DerivedModel(params).D(pushed.q[-1])
     predicted = -np.linalg.solve(D, [0.0, 40.0, 0.0]) / np.array(CTCGains().Kp)
     late = pushed.t >= 0.8

@@ -10,6 +10,7 @@ from omni_mj.experiment import config
 from omni_mj.experiment.feasibility import check_reference, static_wheel_loads
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant
+from omni_mj.sim.model_params import params_from_model
 
 REFS = [
     config.ReferenceConfig(kind="circle", radius=1.0, rate=0.5),
@@ -145,5 +146,5 @@ def test_static_wheel_loads_by_hand_and_in_mujoco():
         k = [model.body(f"wheel{j}").id for j in range(1, 5)].index(wheel)
         mujoco.mj_contactForce(model, data, i, force)
         loads[k] += force[0]
-    measured = Params.from_model(model)
+    measured = params_from_model(model)
     np.testing.assert_allclose(loads, static_wheel_loads(measured), rtol=0.01)

@@ -6,6 +6,7 @@ import numpy as np
 
 from omni_mj.experiment import config, pipeline, storage
 from omni_mj.viz import recording
+from omni_mj.viz.artifacts import write_figures, write_recording
 
 EXPERIMENT = """
 name = "rec"
@@ -32,7 +33,9 @@ def test_rmse_from_recording_matches_metrics(tmp_path):
     path = tmp_path / "rec.toml"
     path.write_text(EXPERIMENT)
     cfg = config.load(path)
-    folder = pipeline.run_and_save(cfg, tmp_path / "run", record=True, figures=True).folder
+    folder = pipeline.run_and_save(
+        cfg, tmp_path / "run", artifacts=[write_figures, write_recording]
+    ).folder
     rrd = folder / "recording.rrd"
     assert rrd.is_file()
     metrics = storage.read_json(folder / "metrics.json")

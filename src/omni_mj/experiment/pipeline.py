@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ from omni_mj.controllers import make_gains
 from omni_mj.errors import WriteError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
-from omni_mj.experiment.metrics import RunMetrics, compute_metrics, sliding_bound, timing_metrics
+from omni_mj.experiment.metrics import RunMetrics, compute_metrics, timing_metrics
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
 
@@ -56,6 +56,10 @@ def run_timing(run: RunResult) -> dict[str, float]:
     return {**timing_metrics(run), "steps": steps, "us_per_step": us}
 
 
+Artifact = Callable[[ExperimentResult, storage.RunFolder], None]
+"""Writes something drawn from a finished experiment into its run folder (figures, recording)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class SavedRun:
     """What :func:`run_and_save` ran and wrote."""
@@ -73,11 +77,19 @@ def run_and_save(
     out: Path,
     *,
     only: str | None = None,
-    record: bool | None = None,
-    figures: bool | None = None,
+    artifacts: Sequence[Artifact] = (),
     progress: Callable[[str, float, bool], None] | None = None,
 ) -> SavedRun:
     """Run ``cfg`` and write everything to the folder ``out``.
+
+    Args:
+        cfg: The experiment.
+        out: The run folder (created; an earlier run folder there is replaced).
+        only: A controller label or type to run alone.
+        artifacts: Writers of what is drawn from the data (figures, the Rerun recording:
+            :func:`omni_mj.viz.artifacts`), called in order after the data is written, unless a
+            run was interrupted (Ctrl-C means "stop now").
+        progress: Called with (label, fraction simulated, final).
 
     Returns:
         The result, the metrics written to ``metrics.json`` and the folder.
@@ -87,13 +99,11 @@ def run_and_save(
             being written by another run.
         WriteError: A write failed; the folder is marked incomplete with the reason.
     """
-    record = cfg.outputs.record if record is None else record
-    figures = cfg.outputs.figures if figures is None else figures
     cfg.select(only)  # every refusal (unknown label, infeasible reference…) before touching `out`
     prepared = prepare(cfg)
     folder = storage.RunFolder(out)  # locked: a second writer is refused (ConfigError)
     try:
-        return _write_run(cfg, folder, only, record, figures, progress, prepared)
+        return _write_run(cfg, folder, only, artifacts, progress, prepared)
     except KeyboardInterrupt:  # a Ctrl-C outside the loop (the loop's own is a run status)
         folder.mark_incomplete("interrupted by the user while writing the run folder")
         raise
@@ -111,8 +121,7 @@ def _write_run(
     cfg: ExperimentConfig,
     folder: storage.RunFolder,
     only: str | None,
-    record: bool,
-    figures: bool,
+    artifacts: Sequence[Artifact],
     progress: Callable[[str, float, bool], None] | None,
     prepared: Any,
 ) -> SavedRun:
@@ -128,17 +137,9 @@ def _write_run(
     )
     metrics = _write_results(cfg, result, folder)
     interrupted = any(r.status == "interrupted" for r in result.runs)
-    if figures and not interrupted:  # Ctrl-C means "stop now": only the data is written
-        from omni_mj.viz import figures as fig
-
-        bounds = _s_bounds(prepared.gains)
-        fig.make_all(
-            result.runs, folder.file("figures"), vs=cfg.plant.supply_voltage, s_bounds=bounds
-        )
-    if record and not interrupted:
-        from omni_mj.viz import recording
-
-        recording.write_recording(folder.file("recording.rrd"), result.model, result.runs)
+    if not interrupted:  # Ctrl-C means "stop now": only the data is written
+        for write in artifacts:
+            write(result, folder)
     folder.set_status(
         "incomplete" if interrupted else "complete",
         **({"reason": "interrupted by the user"} if interrupted else {}),
@@ -161,12 +162,3 @@ def _write_results(
         {"plant": result.plant_params.to_dict(), "nominal": result.nominal_params.to_dict()},
     )
     return metrics
-
-
-def _s_bounds(gains: Mapping[str, Any]) -> dict[str, float]:
-    bounds = {}
-    for label, g in gains.items():
-        K = getattr(g, "K", None)
-        if K is not None:
-            bounds[label] = sliding_bound(K)
-    return bounds

@@ -41,6 +41,7 @@ from omni_mj.robot.dynamics import NominalModel, make_nominal
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant as plant_mod
+from omni_mj.sim.model_params import params_from_model
 from omni_mj.sim.plant_step import PlantStep, forward_unactuated, place
 from omni_mj.sim.references import Trajectory
 
@@ -111,8 +112,8 @@ def nominal_params(
     if cfg.nominal.params == "table1":
         return Params.table1()
     if cfg.nominal.params == "plant":
-        return plant_params if plant_params is not None else Params.from_model(plant_model)
-    return Params.from_model(plant_mod.load_model("nominal"))
+        return plant_params if plant_params is not None else params_from_model(plant_model)
+    return params_from_model(plant_mod.load_model("nominal"))
 
 
 def build_nominal(
@@ -153,7 +154,7 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
     model = plant_mod.load_model(cfg.plant)
     model.opt.timestep = cfg.timing.physics_step
     check_run_storage(cfg, model.nq)  # before anything the size of the run is allocated
-    plant_params = Params.from_model(model)
+    plant_params = params_from_model(model)
     reference = cfg.reference.build()
     feas = check_reference(reference, plant_params, cfg.timing.duration, cfg.plant.floor_friction)
     if not feas.feasible and not cfg.feasibility.run_anyway:

@@ -35,6 +35,7 @@ from omni_mj.paper.settings import (
     VARIANTS,
 )
 from omni_mj.robot.params import Params
+from omni_mj.viz.artifacts import artifacts
 
 __all__ = [
     "COST_VARIANTS",
@@ -78,7 +79,8 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
             continue
         cfg = _with_variants(config.load(EXPERIMENTS_DIR / file), FAST[key] if fast else None)
         with tempfile.TemporaryDirectory() as tmp:
-            saved = pipeline.run_and_save(cfg, Path(tmp), record=False, figures=not fast)
+            made = artifacts(cfg, record=False, figures=not fast)
+            saved = pipeline.run_and_save(cfg, Path(tmp), artifacts=made)
             if not fast:
                 dest = out / f"figures_{key}"
                 shutil.rmtree(dest, ignore_errors=True)

@@ -56,6 +56,7 @@ from omni_mj.robot import kinematics as kin
 from omni_mj.robot.motor import motor_voltage
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant as plant_mod
+from omni_mj.sim.model_params import params_from_model
 from omni_mj.sim.physics import OmniPhysics
 
 __all__ = ["run_validation", "steady_drive", "summary"]
@@ -156,7 +157,7 @@ def steady_drive(model: mujoco.MjModel, cases: tuple = STEADY_CASES) -> list[dic
     resistance besides ``Fv``), the kinematic rolling radius ``Σ (g q̇)_k φ̇_k / Σ φ̇_k²`` [m] and
     the mean number of roller contacts (4 = one per wheel; more: both rows touch).
     """
-    p, physics = Params.from_model(model), OmniPhysics.from_mj_model(model)
+    p, physics = params_from_model(model), OmniPhysics.from_mj_model(model)
     steps = round(1.0 / model.opt.timestep)
     out = []
     for vb in cases:
@@ -247,7 +248,7 @@ def run_validation(
     model = plant_mod.load_model(plant)
     model.opt.timestep = physics_step
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    rng, pp = np.random.default_rng(seed), Params.from_model(model)
+    rng, pp = np.random.default_rng(seed), params_from_model(model)
     exc = _design_excitation(model, pp, rng, duration, control_period, yaw_rate)
     rec = _simulate(model, exc.volts, exc.headings, sub)
     qd0 = rec["qd"][:, 0]

@@ -15,17 +15,12 @@ Eq. (5): ``τ = Kt n i_a = (Kt n / Ra)(V − Kb n φ̇)``.
 
 from __future__ import annotations
 
-import warnings
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from omni_mj.errors import ConfigError
-
 if TYPE_CHECKING:
-    import mujoco
-
     from omni_mj.robot.params import Params
 
 __all__ = [
@@ -34,7 +29,6 @@ __all__ = [
     "motor_current",
     "motor_torque",
     "motor_voltage",
-    "read_dcmotor",
     "stall_torque",
     "voltage_drive_torque",
 ]
@@ -119,46 +113,3 @@ def max_wheel_speed(params: Params, voltage: float | None = None) -> float:
         voltage: Terminal voltage [V]; default ``Vs``.
     """
     return stall_torque(params, voltage) / (params.Fv + back_emf_damping(params))
-
-
-def read_dcmotor(model: mujoco.MjModel, name: str, joint_id: int) -> dict[str, float] | None:
-    """Eq. (5) constants of the MuJoCo ``<dcmotor>`` actuator ``name`` driving ``joint_id``.
-
-    MuJoCo stores ``gainprm = [Ra, K, ...]`` with a single motor constant ``K = √(Kt Kb)``
-    (``motorconst="Kt Kb"`` compiles to it; in SI units Kt = Kb), so ``Kt = Kb = K``; ``n`` is
-    ``gear[0]`` and ``Vs`` the upper ``ctrlrange`` (the control is the terminal voltage).
-    Inductance (eq. 4) is allowed; saturation, cogging, thermal or LuGre terms are not part of
-    eq. (5) and only draw a warning.
-
-    Returns:
-        ``{"Kt", "Kb", "n", "Ra", "Vs"}``, or None if there is no such ``<dcmotor>``.
-
-    Raises:
-        ConfigError: The actuator drives another joint, or has no ``ctrlrange``.
-    """
-    import mujoco
-
-    act = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-    if act < 0 or model.actuator_gaintype[act] != mujoco.mjtGain.mjGAIN_DCMOTOR:
-        return None
-    if model.actuator_trnid[act, 0] != joint_id:
-        raise ConfigError(f"actuator {name!r} must drive joint id {joint_id}")
-    extras = np.r_[
-        model.actuator_gainprm[act, 2:], model.actuator_biasprm[act], model.actuator_dynprm[act, 1:]
-    ]
-    if np.any(extras != 0):
-        warnings.warn(
-            f"dcmotor {name!r} uses features beyond eq. (5) (saturation, cogging, thermal, "
-            "LuGre); they are ignored by the nominal motor model",
-            stacklevel=3,
-        )
-    if not model.actuator_ctrllimited[act]:
-        raise ConfigError(f"actuator {name!r} needs a ctrlrange: its upper limit is Vs")
-    k = float(model.actuator_gainprm[act, 1])
-    return {
-        "Kt": k,
-        "Kb": k,
-        "n": float(model.actuator_gear[act, 0]),
-        "Ra": float(model.actuator_gainprm[act, 0]),
-        "Vs": float(model.actuator_ctrlrange[act, 1]),
-    }

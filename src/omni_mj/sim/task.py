@@ -18,7 +18,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
-from omni_mj.experiment.config import DisturbanceConfig
+from omni_mj.sim.disturbances import DisturbanceConfig
 from omni_mj.sim.physics import OmniPhysics
 from omni_mj.sim.plant_step import PlantStep, force_at, place
 from omni_mj.sim.references import Trajectory

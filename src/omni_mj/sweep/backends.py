@@ -24,6 +24,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
+from omni_mj.experiment import config, pipeline, runner
 from omni_mj.sweep.spec import Task
 
 BACKENDS = ("process", "ray")
@@ -55,8 +56,6 @@ def run_cell(task: Task) -> Record:
         ``reason``, ``runs`` (per controller label,
         :func:`omni_mj.experiment.pipeline.metrics_document`) and ``wall_time_s``.
     """
-    from omni_mj.experiment import config, pipeline, runner
-
     t0 = time.perf_counter()
     cfg = config.parse(task["document"], task["source"])
     record = {k: task[k] for k in ("cell_id", "fingerprint", "seed", "axes")}
