@@ -2,13 +2,14 @@
 
 ``make_controller("spac", nominal, dt)`` builds the paper's SPAC; :func:`available` lists the
 other names (:mod:`omni_mj.controllers.registry`), and each controller class names its gains
-dataclass in ``gains_type``.
+dataclass in ``gains_type``. ``make_batch("spac", nominals, dt, gains)`` builds a law over N rows
+(:mod:`omni_mj.controllers.batch`), which is what the engine steps.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from omni_mj.controllers.allocation import Allocation, allocate, min_norm_pinv, wheel_torque
@@ -19,12 +20,13 @@ from omni_mj.controllers.base import (
     Measurement,
     Reference,
 )
-from omni_mj.controllers.ctc import CTC, CTCGains
+from omni_mj.controllers.batch import BatchedController, BatchLaw, RowwiseBatch, make_law
+from omni_mj.controllers.ctc import CTC, CTCGains, CTCLaw
 from omni_mj.controllers.rbf import RBFLayer, rbf_inputs
-from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains
+from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains, RBFSMCLaw
 from omni_mj.controllers.registry import available, controller_class, register
-from omni_mj.controllers.spac import SPAC, SPACGains
-from omni_mj.controllers.tsmc import TSMC, TSMCGains
+from omni_mj.controllers.spac import SPAC, SPACGains, SPACLaw
+from omni_mj.controllers.tsmc import TSMC, TSMCGains, TSMCLaw
 from omni_mj.errors import ConfigError
 
 
@@ -76,6 +78,21 @@ def make_controller(
     return controller_class(name)(nominal, dt, make_gains(name, gains))
 
 
+def make_batch(
+    name: str, nominals: Sequence[Any], dt: float, gains: Sequence[Mapping[str, Any] | Any | None]
+) -> BatchLaw:
+    """Build controller ``name``'s law over a batch: one row per (nominal model, gains) pair.
+
+    A controller written per row (a plugin) is batched by a loop over its rows
+    (:class:`~omni_mj.controllers.batch.RowwiseBatch`). The law is reset.
+
+    Raises:
+        ConfigError: As :func:`make_controller`, for any row.
+    """
+    rows = [make_gains(name, g) for g in gains]
+    return make_law(controller_class(name), nominals, dt, rows)
+
+
 __all__ = [
     "COMMON_DIAGNOSTICS",
     "CTC",
@@ -83,20 +100,29 @@ __all__ = [
     "SPAC",
     "TSMC",
     "Allocation",
+    "BatchLaw",
+    "BatchedController",
     "CTCGains",
+    "CTCLaw",
     "ControlOutput",
     "Controller",
     "Measurement",
     "RBFLayer",
     "RBFSMCGains",
+    "RBFSMCLaw",
     "Reference",
+    "RowwiseBatch",
     "SPACGains",
+    "SPACLaw",
     "TSMCGains",
+    "TSMCLaw",
     "allocate",
     "available",
     "controller_class",
+    "make_batch",
     "make_controller",
     "make_gains",
+    "make_law",
     "min_norm_pinv",
     "rbf_inputs",
     "register",

@@ -18,14 +18,16 @@ If the nominal model folds the back-EMF into its damping (``DerivedModel(back_em
 ``T = B τ_V`` with ``τ_V = (Kt n/Ra) V``), step 2 must not compensate it again: then
 ``V = (Ra/(Kt n)) τ`` (``back_emf=False`` below). :class:`Allocator` picks this from the model.
 
-:func:`allocate` is the reference implementation (any ``B``). :class:`Allocator` is the per-step
-fast path used by the controllers: when ``B(q) = R(θ) B(0)`` (true of both nominal models, since
+:func:`allocate` is the reference implementation (any ``B``). :class:`BatchAllocator` is the
+per-step fast path used by the controllers, over N rows at once (:class:`Allocator`: one row):
+when ``B(q) = R(θ) B(0)`` (true of both nominal models, since
 ``gᵀ(θ) = R(θ) gᵀ(0)``, DESIGN §1) then ``B⁺(θ) = B⁺(0) Rᵀ(θ)``, so no per-step solve is needed.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -104,13 +106,94 @@ def _rotation(theta: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-class Allocator:
-    """Per-step allocation for one nominal model; same result as :func:`allocate`.
+class BatchAllocator:
+    """Allocation for N rows at once, each with its own nominal model; same result per row as
+    :func:`allocate`, and the same bits whatever N (every operation is row by row).
 
-    At construction it checks (at 8 headings and 2 positions) whether ``nominal.B(q)`` equals
-    ``R(θ) B(0)`` to 1e-12 relative; if so it uses ``τ = B⁺(0) (Rᵀ(θ) T)`` with ``B⁺(0)``
-    precomputed, else it evaluates ``nominal.B(q)`` and solves every step. The voltage
-    coefficients are read from :func:`omni_mj.robot.motor.motor_voltage` (eq. 5 is affine in τ, φ̇).
+    At construction it checks, per row (at 8 headings and 2 positions), whether
+    ``nominal.B(q)`` equals ``R(θ) B(0)`` to 1e-12 relative; if every row's does it uses
+    ``τ = B⁺(0) (Rᵀ(θ) T)`` with ``B⁺(0)`` precomputed, else it evaluates ``nominal.B(q)`` and
+    solves, row by row. The voltage coefficients are read from
+    :func:`omni_mj.robot.motor.motor_voltage` (eq. 5 is affine in τ, φ̇). The results are
+    written into the preallocated ``tau``, ``voltage_request``, ``voltage`` (N, 4) and
+    ``saturated`` (N, 4) bool, which :meth:`__call__` overwrites.
+
+    Args:
+        nominals: One nominal model per row (``.params``, ``.B(q)``; optional ``.back_emf``).
+    """
+
+    def __init__(self, nominals: Sequence[Any]) -> None:
+        self.nominals = tuple(nominals)
+        n = len(self.nominals)
+        self.n = n
+        self.back_emf = np.array([not bool(getattr(m, "back_emf", False)) for m in nominals])
+        ps = [m.params for m in nominals]
+        self._kv = np.array([[float(motor_voltage(1.0, 0.0, p))] for p in ps])  # Ra/(Kt n)
+        self._kb = np.array(
+            [
+                [float(motor_voltage(0.0, 1.0, p)) if b else 0.0]
+                for p, b in zip(ps, self.back_emf, strict=True)
+            ]
+        )  # Kb n, or 0 when the model holds the back-EMF
+        self._vs = np.array([[float(p.Vs)] for p in ps])
+        self._neg_vs = -self._vs
+        self.rotational = all(_is_rotational(m) for m in nominals)
+        B0 = [np.asarray(m.B(np.zeros(3)), dtype=float) for m in nominals]
+        # (N, 4, 3), each row's B⁺(0) in the column-major layout min_norm_pinv returns it in:
+        # BLAS takes another (transposed) path for it, whose last bits a single row has had
+        self._B0_pinv = np.array([min_norm_pinv(b).T for b in B0]).transpose(0, 2, 1)
+        self.tau = np.zeros((n, 4))
+        self.voltage_request = np.zeros((n, 4))
+        self.voltage = np.zeros((n, 4))
+        self.saturated = np.zeros((n, 4), dtype=bool)
+        self._cs = np.zeros((n, 2))
+        self._prod = np.zeros((n, 2, 2))
+        self._rot = np.zeros((n, 3, 1))
+        self._tau3 = self.tau.reshape(n, 4, 1)
+        self._bemf = np.zeros((n, 4))
+
+    def __call__(self, T: np.ndarray, q: np.ndarray, wheel_speed: np.ndarray) -> np.ndarray:
+        """Allocate ``T`` (N, 3) at poses ``q`` (N, 3) with measured ``wheel_speed`` (N, 4);
+        returns ``voltage`` (N, 4) (the arrays of this object, overwritten on every call)."""
+        if self.rotational:
+            cs, prod, rot = self._cs, self._prod, self._rot
+            np.cos(q[:, 2], out=cs[:, 0])
+            np.sin(q[:, 2], out=cs[:, 1])
+            np.multiply(cs[:, :, None], T[:, None, 0:2], out=prod)  # [[c t0, c t1], [s t0, s t1]]
+            np.add(prod[:, 0, 0], prod[:, 1, 1], out=rot[:, 0, 0])  # c t0 + s t1
+            np.subtract(prod[:, 0, 1], prod[:, 1, 0], out=rot[:, 1, 0])  # c t1 − s t0
+            rot[:, 2, 0] = T[:, 2]
+            np.matmul(self._B0_pinv, rot, out=self._tau3)
+        else:
+            for i, nominal in enumerate(self.nominals):
+                self.tau[i] = wheel_torque(np.asarray(nominal.B(q[i]), dtype=float), T[i])
+        request, voltage = self.voltage_request, self.voltage
+        np.multiply(self._kv, self.tau, out=request)
+        np.multiply(self._kb, wheel_speed, out=self._bemf)
+        np.add(request, self._bemf, out=request, where=self.back_emf[:, None])
+        np.maximum(request, self._neg_vs, out=voltage)
+        np.minimum(voltage, self._vs, out=voltage)
+        np.not_equal(voltage, request, out=self.saturated)
+        return voltage
+
+
+def _is_rotational(nominal: Any) -> bool:
+    """Whether ``nominal.B(q) = R(θ) B(0)`` (checked at 8 headings and 2 positions)."""
+    B0 = np.asarray(nominal.B(np.zeros(3)), dtype=float)
+    return all(
+        np.allclose(
+            np.asarray(nominal.B(np.array([x, -x, th])), dtype=float),
+            _rotation(th) @ B0,
+            rtol=1e-12,
+            atol=1e-12 * float(np.abs(B0).max()),
+        )
+        for th in np.linspace(-3.0, 9.0, 8)
+        for x in (0.0, 1.7)
+    )
+
+
+class Allocator:
+    """Allocation of one row (one nominal model): :class:`BatchAllocator` with N = 1.
 
     Args:
         nominal: Nominal model (``.params``, ``.B(q)``; optional ``.back_emf``).
@@ -118,35 +201,19 @@ class Allocator:
 
     def __init__(self, nominal: Any) -> None:
         self.nominal = nominal
-        p = nominal.params
-        self.back_emf = not bool(getattr(nominal, "back_emf", False))
-        self._kv = float(motor_voltage(1.0, 0.0, p))  # Ra/(Kt n)     [V/(N m)]
-        self._kb = float(motor_voltage(0.0, 1.0, p)) if self.back_emf else 0.0  # Kb n
-        self._vs = float(p.Vs)
-        B0 = np.asarray(nominal.B(np.zeros(3)), dtype=float)
-        self._B0_pinv = min_norm_pinv(B0)
-        self.rotational = all(
-            np.allclose(
-                np.asarray(nominal.B(np.array([x, -x, th])), dtype=float),
-                _rotation(th) @ B0,
-                rtol=1e-12,
-                atol=1e-12 * float(np.abs(B0).max()),
-            )
-            for th in np.linspace(-3.0, 9.0, 8)
-            for x in (0.0, 1.7)
-        )
+        self.batch = BatchAllocator([nominal])
+        self.back_emf = bool(self.batch.back_emf[0])
+        self.rotational = self.batch.rotational
+        self._T, self._q, self._w = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 4))
 
     def __call__(self, T: np.ndarray, q: np.ndarray, wheel_speed: np.ndarray) -> Allocation:
         """Allocate ``T`` (3,) at pose ``q`` (3,) with measured ``wheel_speed`` (4,)."""
-        if self.rotational:
-            theta = float(q[2])
-            c, s = math.cos(theta), math.sin(theta)
-            t0, t1 = float(T[0]), float(T[1])
-            tau = self._B0_pinv @ np.array((c * t0 + s * t1, c * t1 - s * t0, float(T[2])))
-        else:
-            tau = wheel_torque(np.asarray(self.nominal.B(q), dtype=float), T)
-        request = self._kv * tau + self._kb * wheel_speed if self.back_emf else self._kv * tau
-        vs = self._vs
-        voltage = np.minimum(np.maximum(request, -vs), vs)
-        saturated = voltage != request
-        return Allocation(voltage=voltage, tau=tau, voltage_request=request, saturated=saturated)
+        self._T[0], self._q[0], self._w[0] = T, q, wheel_speed
+        b = self.batch
+        b(self._T, self._q, self._w)
+        return Allocation(
+            voltage=b.voltage[0].copy(),
+            tau=b.tau[0].copy(),
+            voltage_request=b.voltage_request[0].copy(),
+            saturated=b.saturated[0].copy(),
+        )

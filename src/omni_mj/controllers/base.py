@@ -3,7 +3,11 @@
 Controllers never touch MuJoCo. Each one reads a :class:`Measurement` (what encoders and a pose
 estimate give: ``q``, ``q̇`` and wheel speeds ``φ̇``) and a :class:`Reference`, and returns terminal
 voltages for the four motors (DESIGN §5). Internally every controller computes a generalized
-force ``T`` [N, N, N m] and hands it to :class:`omni_mj.controllers.allocation.Allocator`.
+force ``T`` [N, N, N m] and hands it to :class:`omni_mj.controllers.allocation.Allocator`
+(:meth:`Controller.output`). The built-in controllers are written once over a batch of rows
+(:mod:`omni_mj.controllers.batch`); ``compute`` runs them with one row. A plugin controller
+subclasses :class:`Controller` (``compute``, ``reset``, ``gains_type``) and is batched by a
+loop over its rows.
 
 Every controller's diagnostics contain at least :data:`COMMON_DIAGNOSTICS`. The tracking error
 is ``e = q_d − q`` component-wise (eq. 9); θ is unwrapped on both sides, so no angle wrapping.
@@ -130,7 +134,7 @@ class Controller(abc.ABC):
             Clipped voltages and diagnostics.
         """
 
-    def _output(
+    def output(
         self,
         meas: Measurement,
         e: np.ndarray,
@@ -139,7 +143,16 @@ class Controller(abc.ABC):
         T: np.ndarray,
         extra: dict[str, np.ndarray | float] | None = None,
     ) -> ControlOutput:
-        """Allocate ``T`` to clipped voltages and assemble the common diagnostics."""
+        """Allocate ``T`` to clipped voltages and assemble the common diagnostics: the helper a
+        per-row controller's ``compute`` returns through.
+
+        Args:
+            meas: This step's measurement (the allocation reads ``q`` and ``wheel_speed``).
+            e, edot: Tracking error and its rate (eq. 9), (3,).
+            s: The sliding variable the law used, (3,).
+            T: Generalized force [N, N, N m], (3,).
+            extra: Controller-specific diagnostics, added to the common ones.
+        """
         alloc = self.allocator(T, meas.q, meas.wheel_speed)
         diagnostics: dict[str, np.ndarray | float] = {
             "e": e,
@@ -153,6 +166,9 @@ class Controller(abc.ABC):
         if extra:
             diagnostics.update(extra)
         return ControlOutput(voltage=alloc.voltage, diagnostics=diagnostics)
+
+    _output = output
+    """Alias of :meth:`output` (its former name)."""
 
 
 def switching(s: np.ndarray, boundary_layer: float) -> np.ndarray:

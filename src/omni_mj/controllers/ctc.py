@@ -9,12 +9,7 @@ from typing import Any
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.base import (
-    Controller,
-    ControlOutput,
-    Measurement,
-    Reference,
-)
+from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
 
 _OWNER = "CTCGains"
 
@@ -46,7 +41,39 @@ class CTCGains:
         object.__setattr__(self, "Kd", checks.positive_diag(f"{_OWNER}.Kd", self.Kd))
 
 
-class CTC(Controller):
+class CTCLaw(BatchLaw):
+    """The computed-torque law of :class:`CTC` over N rows, each with its own gains.
+
+    Args:
+        nominals: One nominal model per row.
+        dt: Control period [s] (unused by the law).
+        gains: One :class:`CTCGains` per row.
+    """
+
+    name = "ctc"
+
+    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[CTCGains]) -> None:
+        super().__init__(nominals, dt, gains)
+        self._Kp, self._Kd = gain_rows(self.gains, "Kp"), gain_rows(self.gains, "Kd")
+        self._lam = self._Kp / self._Kd
+        self._a = np.zeros((self.n, 3))
+
+    def reset(self) -> None:
+        """Nothing to reset (stateless)."""
+
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+        """One control step of the computed-torque law."""
+        s, a = self.s, self._a
+        self._errors(q, qdot, q_d, qdot_d)
+        np.multiply(self._lam, self.e, out=s)
+        np.add(self.edot, s, out=s)  # s = ė + (K_p/K_d) e
+        np.multiply(self._Kd, s, out=a)
+        np.add(qddot_d, a, out=a)  # q̈_d + K_d s
+        self._inverse(q, qdot, a, self.T)
+        return self.allocation(self.T, q, wheel)
+
+
+class CTC(BatchedController):
     """Computed-torque PD on the nominal model::
 
         e = q_d − q
@@ -57,6 +84,8 @@ class CTC(Controller):
     Diagnostics: the common ones; ``s`` = ė + (K_p/K_d) e, i.e. the PD feedback divided by K_d
     (``T = D̂(q̈_d + K_d s) + Ĉq̇``), which for the critically damped default is ė + (ω_n/2) e.
 
+    The law is :class:`CTCLaw` (over a batch of rows); this class runs it with one row.
+
     Args:
         nominal: Nominal model.
         dt: Control period [s] (unused by the law; kept for a uniform interface).
@@ -65,22 +94,7 @@ class CTC(Controller):
 
     name = "ctc"
     gains_type = CTCGains
+    law_type = CTCLaw
 
     def __init__(self, nominal: Any, dt: float, gains: CTCGains | None = None) -> None:
-        super().__init__(nominal, dt)
-        self.gains = CTCGains() if gains is None else gains
-        self._Kp = np.array(self.gains.Kp)
-        self._Kd = np.array(self.gains.Kd)
-        self._lam = self._Kp / self._Kd
-
-    def reset(self) -> None:
-        """Nothing to reset (stateless)."""
-
-    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
-        """One control step of the computed-torque law."""
-        e = ref.q - meas.q
-        edot = ref.qdot - meas.qdot
-        s = edot + self._lam * e
-        a = ref.qddot + self._Kd * s
-        T = np.asarray(self.nominal.inverse(meas.q, meas.qdot, a), dtype=float)
-        return self._output(meas, e, edot, s, T)
+        super().__init__(nominal, dt, gains)

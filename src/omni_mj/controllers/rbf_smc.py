@@ -13,14 +13,8 @@ from typing import Any
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.base import (
-    Controller,
-    ControlOutput,
-    Measurement,
-    Reference,
-    switching,
-)
-from omni_mj.controllers.rbf import RBFLayer
+from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
+from omni_mj.controllers.rbf import RBFLayer, RBFWork
 
 _OWNER = "RBFSMCGains"
 
@@ -61,7 +55,78 @@ class RBFSMCGains:
         )
 
 
-class RBFSMC(Controller):
+class RBFSMCLaw(BatchLaw):
+    """The full-weight RBF-SMC law of :class:`RBFSMC` over N rows, each with its own gains and
+    weights.
+
+    Args:
+        nominals: One nominal model per row (used only by the allocation).
+        dt: Control period [s].
+        gains: One :class:`RBFSMCGains` per row.
+        rbf: RBF layer shared by the rows; default the paper's.
+
+    Attributes:
+        w_hat: ŵ per row, (N, 3, m): the weights the next step uses.
+    """
+
+    name = "rbf_smc"
+
+    def __init__(
+        self,
+        nominals: Sequence[Any],
+        dt: float,
+        gains: Sequence[RBFSMCGains],
+        rbf: RBFLayer | None = None,
+    ) -> None:
+        super().__init__(nominals, dt, gains)
+        gs, n = self.gains, self.n
+        self.rbf = RBFLayer() if rbf is None else rbf
+        m = self.rbf.n_centres
+        self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
+        self._k_sw = np.array([[g.eps_N + g.b_d] for g in gs])
+        self._gamma_dt = np.array([[[g.Gamma * self.dt]] for g in gs])
+        self._switch = Switching(np.array([g.boundary_layer for g in gs]))
+        self._work = RBFWork(self.rbf, (n, 3))
+        self.e, self.edot = self._work.x[:, :, 0], self._work.x[:, :, 1]
+        self.diagnostics.update(e=self.e, edot=self.edot)
+        self.w_hat = np.zeros((n, 3, m))
+        self._w = np.zeros((n, 3, m))
+        self._wh, self._tmp = np.zeros((n, 3, m)), np.zeros((n, 3))
+        self._w_norm, self._h_norm2 = np.zeros((n, 3)), np.zeros((n, 3))
+        self.diagnostics.update(w_norm=self._w_norm, h_norm2=self._h_norm2)
+
+    def reset(self) -> None:
+        """Restore ŵ = 0 in every row."""
+        self.w_hat[:] = 0.0
+
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+        """One control step: the law with ŵ_k, then the Euler step of the weight law."""
+        x, s, T, tmp, wh = self._work.x, self.s, self.T, self._tmp, self._wh
+        self._errors(q, qdot, q_d, qdot_d)
+        np.multiply(self._Lam, self.e, out=s)
+        np.add(self.edot, s, out=s)
+        x[:, :, 2], x[:, :, 3], x[:, :, 4] = q_d, qdot_d, qddot_d
+        h = self.rbf.into(x, self._work)
+        w = self._w
+        np.copyto(w, self.w_hat)
+        np.multiply(w, h, out=wh)
+        np.sum(wh, axis=-1, out=T)
+        np.multiply(self._K, s, out=tmp)
+        np.add(T, tmp, out=T)
+        np.multiply(self._k_sw, self._switch(s), out=tmp)
+        np.add(T, tmp, out=T)
+        np.multiply(s[:, :, None], h, out=wh)
+        np.multiply(self._gamma_dt, wh, out=wh)
+        np.add(w, wh, out=self.w_hat)  # ŵ_{k+1} = ŵ_k + Γ dt s h
+        np.multiply(w, w, out=wh)
+        np.sum(wh, axis=-1, out=self._w_norm)
+        np.sqrt(self._w_norm, out=self._w_norm)
+        np.multiply(h, h, out=wh)
+        np.sum(wh, axis=-1, out=self._h_norm2)
+        return self.allocation(T, q, wheel)
+
+
+class RBFSMC(BatchedController):
     """RBF-NN sliding-mode controller with all weights adapted (§III.A, eq. 9–16).
 
     Per axis i = 1..3, with the same e, s (eq. 9, 10) and RBF layer h_i (eq. 13, 15) as SPAC::
@@ -74,6 +139,8 @@ class RBFSMC(Controller):
 
     Diagnostics: the common ones plus ``w_norm`` (3,) = ‖ŵ_i‖ (of ŵ_k) and ``h_norm2`` (3,).
 
+    The law is :class:`RBFSMCLaw` (over a batch of rows); this class runs it with one row.
+
     Args:
         nominal: Nominal model (used only by the allocation).
         dt: Control period [s].
@@ -83,6 +150,7 @@ class RBFSMC(Controller):
 
     name = "rbf_smc"
     gains_type = RBFSMCGains
+    law_type = RBFSMCLaw
 
     def __init__(
         self,
@@ -91,36 +159,10 @@ class RBFSMC(Controller):
         gains: RBFSMCGains | None = None,
         rbf: RBFLayer | None = None,
     ) -> None:
-        super().__init__(nominal, dt)
-        self.gains = RBFSMCGains() if gains is None else gains
-        g = self.gains
-        self.rbf = RBFLayer() if rbf is None else rbf
-        self._K = np.array(g.K)
-        self._Lam = np.array(g.Lambda)
-        self._k_sw = g.eps_N + g.b_d
-        self._gamma_dt = g.Gamma * self.dt
-        self.reset()
+        super().__init__(nominal, dt, gains, rbf=rbf)
+        self.rbf = self.law.rbf
 
     @property
     def w_hat(self) -> np.ndarray:
         """Current weight estimates ŵ, shape (3, m) (row i = ŵ_i; a copy)."""
-        return self._w_hat.copy()
-
-    def reset(self) -> None:
-        """Restore ŵ = 0."""
-        self._w_hat = np.zeros((3, self.rbf.n_centres))
-
-    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
-        """One control step: the law with ŵ_k, then the Euler step of the weight law."""
-        e = ref.q - meas.q
-        edot = ref.qdot - meas.qdot
-        s = edot + self._Lam * e
-        h = self.rbf.features(e, edot, ref.q, ref.qdot, ref.qddot)
-        w = self._w_hat
-        T = (w * h).sum(axis=1) + self._K * s + self._k_sw * switching(s, self.gains.boundary_layer)
-        self._w_hat = w + self._gamma_dt * (s[:, None] * h)
-        extra = {
-            "w_norm": np.sqrt((w * w).sum(axis=1)),
-            "h_norm2": (h * h).sum(axis=1),
-        }
-        return self._output(meas, e, edot, s, T, extra)
+        return self.law.w_hat[0].copy()

@@ -14,14 +14,8 @@ from typing import Any
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.base import (
-    Controller,
-    ControlOutput,
-    Measurement,
-    Reference,
-    switching,
-)
-from omni_mj.controllers.rbf import RBFLayer
+from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
+from omni_mj.controllers.rbf import RBFLayer, RBFWork
 from omni_mj.errors import ConfigError
 
 _OWNER = "SPACGains"
@@ -75,7 +69,100 @@ class SPACGains:
         set_(self, "leakage", checks.nonnegative(f"{_OWNER}.leakage", self.leakage))
 
 
-class SPAC(Controller):
+class SPACLaw(BatchLaw):
+    """The SPAC law of :class:`SPAC` over N rows, each with its own gains and φ̂.
+
+    Args:
+        nominals: One nominal model per row (the allocation; the feed-forward variant).
+        dt: Control period [s].
+        gains: One :class:`SPACGains` per row.
+        rbf: RBF layer shared by the rows; default the paper's 7 centres, width 0.5.
+
+    Attributes:
+        phi_hat: φ̂ per row, (N,): the value the next step uses.
+    """
+
+    name = "spac"
+    scalar_diagnostics = ("phi_hat",)
+
+    def __init__(
+        self,
+        nominals: Sequence[Any],
+        dt: float,
+        gains: Sequence[SPACGains],
+        rbf: RBFLayer | None = None,
+    ) -> None:
+        super().__init__(nominals, dt, gains)
+        for g in self.gains:
+            a = g.leakage * g.gamma * self.dt
+            if a > 1.0:
+                raise ConfigError(
+                    f"SPACGains.leakage: sigma*gamma*dt must be <= 1 for the forward-Euler "
+                    f"update, got {g.leakage}*{g.gamma}*{self.dt} = {a}"
+                )
+        n, gs = self.n, self.gains
+        self.rbf = RBFLayer() if rbf is None else rbf
+        self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
+        self._k_sw = np.array([[g.eps_N + g.b_d] for g in gs])
+        self._half_gamma_dt = np.array([0.5 * g.gamma * self.dt for g in gs])
+        self._decay = np.array([1.0 - g.leakage * g.gamma * self.dt for g in gs])
+        self._phi0 = np.array([float(g.phi0) for g in gs])
+        self._ff = [i for i, g in enumerate(gs) if g.feedforward]
+        self._switch = Switching(np.array([g.boundary_layer for g in gs]))
+        self._work = RBFWork(self.rbf, (n, 3))
+        x = self._work.x
+        self.e, self.edot = x[:, :, 0], x[:, :, 1]  # the RBF inputs (eq. 15) hold e and ė
+        self.diagnostics.update(e=self.e, edot=self.edot)
+        self.phi_hat = self._phi0.copy()
+        self._phi_used = np.zeros(n)
+        self._h2 = np.zeros_like(self._work.h)
+        self._h_norm2 = np.zeros((n, 3))
+        self._tmp, self._ss, self._dot = np.zeros((n, 3)), np.zeros((n, 1, 3)), np.zeros((n, 1, 1))
+        self.diagnostics.update(phi_hat=self._phi_used, h_norm2=self._h_norm2)
+
+    def reset(self) -> None:
+        """Restore φ̂ = φ̂(0) = ``gains.phi0`` in every row."""
+        np.copyto(self.phi_hat, self._phi0)
+
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+        """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)."""
+        x, s, T, tmp = self._work.x, self.s, self.T, self._tmp
+        self._errors(q, qdot, q_d, qdot_d)
+        np.multiply(self._Lam, self.e, out=s)
+        np.add(self.edot, s, out=s)  # s = ė + Λe (10)
+        x[:, :, 2], x[:, :, 3], x[:, :, 4] = q_d, qdot_d, qddot_d
+        h = self.rbf.into(x, self._work)  # (13), (15)
+        np.multiply(h, h, out=self._h2)
+        np.sum(self._h2, axis=-1, out=self._h_norm2)
+        phi = self._phi_used
+        np.copyto(phi, self.phi_hat)
+        np.multiply(0.5, phi, out=self._dot[:, 0, 0])
+        np.multiply(self._dot[:, 0], self._h_norm2, out=tmp)
+        np.add(tmp, self._K, out=tmp)
+        np.multiply(tmp, s, out=T)
+        np.multiply(self._k_sw, self._switch(s), out=tmp)
+        np.add(T, tmp, out=T)  # (20)
+        for i in self._ff:
+            self._feedforward(i, q, qdot, np.broadcast_to(qdot_d, s.shape)[i], qddot_d)
+        np.multiply(s, s, out=self._ss[:, 0])
+        np.matmul(self._ss, self._h_norm2[:, :, None], out=self._dot)
+        np.multiply(self._half_gamma_dt, self._dot[:, 0, 0], out=self.phi_hat)
+        np.multiply(self._decay, phi, out=self._dot[:, 0, 0])
+        np.add(self._dot[:, 0, 0], self.phi_hat, out=self.phi_hat)  # (21), forward Euler
+        return self.allocation(T, q, wheel)
+
+    def _feedforward(self, i: int, q, qdot, qdot_d_i, qddot_d) -> None:  # type: ignore[no-untyped-def]
+        """Row ``i``: T += D̂(q)(q̈_d + Λė) + Ĉ(q, q̇)(q̇_d + Λe) at the measured q, q̇."""
+        nominal, lam = self.nominals[i], self._Lam[i]
+        qddot_d_i = np.broadcast_to(qddot_d, self.s.shape)[i]
+        self.T[i] = (
+            self.T[i]
+            + nominal.D(q[i]) @ (qddot_d_i + lam * self.edot[i])
+            + nominal.C(q[i], qdot[i]) @ (qdot_d_i + lam * self.e[i])
+        )
+
+
+class SPAC(BatchedController):
     """Single-parameter adaptive sliding-mode controller, eq. (9), (10), (13), (15), (20), (21).
 
     Control law, per axis i = 1..3 (eq. 20)::
@@ -103,6 +190,8 @@ class SPAC(Controller):
     Diagnostics: the common ones, plus ``phi_hat`` (float, the φ̂_k used in this step's T) and
     ``h_norm2`` (3,) = ‖h_i‖².
 
+    The law is :class:`SPACLaw` (over a batch of rows); this class runs it with one row.
+
     Args:
         nominal: Nominal model (for the allocation and the feed-forward variant).
         dt: Control period [s].
@@ -112,6 +201,7 @@ class SPAC(Controller):
 
     name = "spac"
     gains_type = SPACGains
+    law_type = SPACLaw
 
     def __init__(
         self,
@@ -120,48 +210,10 @@ class SPAC(Controller):
         gains: SPACGains | None = None,
         rbf: RBFLayer | None = None,
     ) -> None:
-        super().__init__(nominal, dt)
-        self.gains = SPACGains() if gains is None else gains
-        g = self.gains
-        a = g.leakage * g.gamma * self.dt
-        if a > 1.0:
-            raise ConfigError(
-                f"SPACGains.leakage: sigma*gamma*dt must be <= 1 for the forward-Euler update, "
-                f"got {g.leakage}*{g.gamma}*{self.dt} = {a}"
-            )
-        self.rbf = RBFLayer() if rbf is None else rbf
-        self._K = np.array(g.K)
-        self._Lam = np.array(g.Lambda)
-        self._k_sw = g.eps_N + g.b_d
-        self._half_gamma_dt = 0.5 * g.gamma * self.dt
-        self._decay = 1.0 - a
-        self.reset()
+        super().__init__(nominal, dt, gains, rbf=rbf)
+        self.rbf = self.law.rbf
 
     @property
     def phi_hat(self) -> float:
         """Current adaptive estimate φ̂ (the value the next ``compute`` will use)."""
-        return self._phi_hat
-
-    def reset(self) -> None:
-        """Restore φ̂ = φ̂(0) = ``gains.phi0``."""
-        self._phi_hat = float(self.gains.phi0)
-
-    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
-        """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)."""
-        g = self.gains
-        e = ref.q - meas.q
-        edot = ref.qdot - meas.qdot
-        s = edot + self._Lam * e
-        h = self.rbf.features(e, edot, ref.q, ref.qdot, ref.qddot)
-        h_norm2 = (h * h).sum(axis=1)
-        phi = self._phi_hat
-        T = (0.5 * phi * h_norm2 + self._K) * s + self._k_sw * switching(s, g.boundary_layer)
-        if g.feedforward:
-            q = meas.q
-            T = (
-                T
-                + self.nominal.D(q) @ (ref.qddot + self._Lam * edot)
-                + self.nominal.C(q, meas.qdot) @ (ref.qdot + self._Lam * e)
-            )
-        self._phi_hat = self._decay * phi + self._half_gamma_dt * float(np.dot(s * s, h_norm2))
-        return self._output(meas, e, edot, s, T, {"phi_hat": phi, "h_norm2": h_norm2})
+        return float(self.law.phi_hat[0])

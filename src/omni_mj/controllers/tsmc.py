@@ -18,13 +18,7 @@ from typing import Any
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.base import (
-    Controller,
-    ControlOutput,
-    Measurement,
-    Reference,
-    switching,
-)
+from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
 
 _OWNER = "TSMCGains"
 
@@ -89,7 +83,76 @@ class TSMCGains:
         )
 
 
-class TSMC(Controller):
+class TSMCLaw(BatchLaw):
+    """The integral sliding-mode law of :class:`TSMC` over N rows, each with its own gains and
+    integral.
+
+    Args:
+        nominals: One nominal model per row.
+        dt: Control period [s].
+        gains: One :class:`TSMCGains` per row.
+
+    Attributes:
+        e_int: The integral I per row, (N, 3): the value the next step uses.
+    """
+
+    name = "tsmc"
+
+    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[TSMCGains]) -> None:
+        super().__init__(nominals, dt, gains)
+        gs, n = self.gains, self.n
+        self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
+        self._LamI = gain_rows(gs, "Lambda_I")
+        self._k_sw = np.array([[g.k_sw] for g in gs])
+        self._switch = Switching(np.array([g.boundary_layer for g in gs]))
+        self._reaching_free = np.array([[g.reaching_free] for g in gs])
+        self._anti_windup = np.array([g.anti_windup for g in gs])
+        self.e_int = np.zeros((n, 3))
+        self._e_int_used = np.zeros((n, 3))
+        self._a, self._tmp, self._model = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        self._integrate = np.ones((n, 1), dtype=bool)
+        self.diagnostics["e_int"] = self._e_int_used
+        self.reset()
+
+    def reset(self) -> None:
+        """Restore ∫e dt = 0 (and, with ``reaching_free``, re-arm the step-0 initialisation)."""
+        self.e_int[:] = 0.0
+        self._first = True
+
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+        """One control step of the integral sliding-mode law."""
+        e, edot, sigma, T, a, tmp = self.e, self.edot, self.s, self.T, self._a, self._tmp
+        self._errors(q, qdot, q_d, qdot_d)
+        np.multiply(self._Lam, e, out=tmp)
+        np.add(edot, tmp, out=tmp)  # ė + Λe
+        if self._first:
+            self._first = False
+            if self._reaching_free.any():  # I_0 = −(ė_0 + Λe_0)/Λ_I ⇒ σ_0 = 0
+                np.negative(tmp, out=a)
+                np.divide(a, self._LamI, out=a)
+                np.copyto(self.e_int, a, where=self._reaching_free)
+        np.copyto(self._e_int_used, self.e_int)
+        np.multiply(self._LamI, self.e_int, out=sigma)
+        np.add(tmp, sigma, out=sigma)  # σ = ė + Λe + Λ_I I
+        np.multiply(self._Lam, edot, out=a)
+        np.add(qddot_d, a, out=a)
+        np.multiply(self._LamI, e, out=tmp)
+        np.add(a, tmp, out=a)  # q̈_d + Λė + Λ_I e
+        self._inverse(q, qdot, a, self._model)
+        np.multiply(self._K, sigma, out=tmp)
+        np.add(self._model, tmp, out=T)
+        np.multiply(self._k_sw, self._switch(sigma), out=tmp)
+        np.add(T, tmp, out=T)
+        voltage = self.allocation(T, q, wheel)
+        np.any(self.allocation.saturated, axis=1, out=self._integrate[:, 0])
+        np.logical_and(self._integrate[:, 0], self._anti_windup, out=self._integrate[:, 0])
+        np.logical_not(self._integrate, out=self._integrate)  # clamp only under anti_windup
+        np.multiply(self.dt, e, out=tmp)
+        np.add(self.e_int, tmp, out=self.e_int, where=self._integrate)
+        return voltage
+
+
+class TSMC(BatchedController):
     """Integral sliding-mode controller on the nominal model (baseline, paper ref. [10]).
 
     Law (per axis i, k = step index, I = the integral state)::
@@ -119,6 +182,8 @@ class TSMC(Controller):
     Diagnostics: the common ones (``s`` is σ, the sliding variable used), plus ``e_int`` (3,)
     = I_k (the integral used at step k).
 
+    The law is :class:`TSMCLaw` (over a batch of rows); this class runs it with one row.
+
     Args:
         nominal: Nominal model.
         dt: Control period [s].
@@ -127,43 +192,12 @@ class TSMC(Controller):
 
     name = "tsmc"
     gains_type = TSMCGains
+    law_type = TSMCLaw
 
     def __init__(self, nominal: Any, dt: float, gains: TSMCGains | None = None) -> None:
-        super().__init__(nominal, dt)
-        self.gains = TSMCGains() if gains is None else gains
-        g = self.gains
-        self._K = np.array(g.K)
-        self._Lam = np.array(g.Lambda)
-        self._LamI = np.array(g.Lambda_I)
-        self.reset()
+        super().__init__(nominal, dt, gains)
 
     @property
     def e_int(self) -> np.ndarray:
         """Current error integral ∫e dt [m s, m s, rad s], shape (3,) (a copy)."""
-        return self._e_int.copy()
-
-    def reset(self) -> None:
-        """Restore ∫e dt = 0 (and, with ``reaching_free``, re-arm the step-0 initialisation)."""
-        self._e_int = np.zeros(3)
-        self._first = True
-
-    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
-        """One control step of the integral sliding-mode law."""
-        e = ref.q - meas.q
-        edot = ref.qdot - meas.qdot
-        if self._first:
-            self._first = False
-            if self.gains.reaching_free:
-                self._e_int = -(edot + self._Lam * e) / self._LamI
-        e_int = self._e_int
-        sigma = edot + self._Lam * e + self._LamI * e_int
-        a = ref.qddot + self._Lam * edot + self._LamI * e
-        T = (
-            np.asarray(self.nominal.inverse(meas.q, meas.qdot, a), dtype=float)
-            + self._K * sigma
-            + self.gains.k_sw * switching(sigma, self.gains.boundary_layer)
-        )
-        out = self._output(meas, e, edot, sigma, T, {"e_int": e_int})
-        if not (self.gains.anti_windup and np.any(out.diagnostics["saturated"])):
-            self._e_int = e_int + self.dt * e
-        return out
+        return self.law.e_int[0].copy()

@@ -4,8 +4,9 @@ The loop itself allocates no array: the state is read from views of ``qpos``, ``
 ``sensordata`` (created once) into the preallocated rows of a :class:`~omni_mj.experiment.trace.
 Trace` and handed on as plain floats, the noise is drawn in blocks, the delay line is an index
 into the recorded commands, and nothing derivable (slip, torque, current, …) is computed per
-step. The controller keeps its API (``compute(t, Measurement, Reference)``), so the objects it
-is handed and returns are its own; they are now most of the cost of a step besides the physics.
+step. The controller is a batch law (:mod:`omni_mj.controllers.batch`) run with one row: the
+measurement is written into its (1, 3) / (1, 4) input arrays and its voltages and diagnostics
+are read from its own preallocated arrays, so no object is built per step.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from omni_mj.controllers import Controller, Measurement, Reference
+from omni_mj.controllers.batch import BatchLaw
 from omni_mj.experiment.trace import ReferenceSamples, Trace
 from omni_mj.sim.physics import wheel_ids
 from omni_mj.sim.plant import WORKSPACE
@@ -139,7 +140,7 @@ class ClosedLoop:
 
     def run(
         self,
-        controller: Controller,
+        law: BatchLaw,
         ref: ReferenceSamples,
         noise_std: np.ndarray,
         rng: np.random.Generator,
@@ -148,7 +149,7 @@ class ClosedLoop:
     ) -> tuple[str, str]:
         """Run up to ``len(ref.time)`` steps; return (status, reason)."""
         try:
-            why, k = self._steps(controller, ref, _Noise(rng, noise_std), delay, progress)
+            why, k = self._steps(law, ref, _Noise(rng, noise_std), delay, progress)
         except KeyboardInterrupt:
             t = self.trace.rows * self.dt
             return "interrupted", f"interrupted by the user at t = {t:.3f} s"
@@ -158,7 +159,7 @@ class ClosedLoop:
 
     def _steps(
         self,
-        controller: Controller,
+        law: BatchLaw,
         ref: ReferenceSamples,
         noise: _Noise,
         delay: int,
@@ -166,9 +167,10 @@ class ClosedLoop:
     ) -> tuple[str, int]:
         """The loop proper; returns (why it stopped early or "", the last step taken)."""
         tr, plant, n_sub, dt = self.trace, self.plant, self.substeps, self.dt
-        n, stride, compute, clock = tr.n, tr.frame_stride, controller.compute, time.perf_counter
-        mq, mqd, mw_buf, zeros = np.empty(3), np.empty(3), np.empty(4), np.zeros(4)
-        diag_rows: list[tuple[str, np.ndarray]] = []
+        n, stride, step, clock = tr.n, tr.frame_stride, law.step, time.perf_counter
+        mq, mqd, mw_buf, zeros = np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 4)), np.zeros(4)
+        mq0, mqd0, voltage = mq[0], mqd[0], law.voltage[0]
+        diag_rows: list[tuple[np.ndarray, np.ndarray]] = []
         state, wheel = self.observe(0)
         theta_prev = theta_u = math.nan
         for k in range(n):
@@ -184,25 +186,23 @@ class ClosedLoop:
             if k % NOISE_BLOCK == 0:
                 block, block_w = noise.refill()
             n0, n1, n2, n3, n4, n5 = block[k % NOISE_BLOCK].tolist()
-            mq[0], mq[1], mq[2] = x + n0, y + n1, theta_u + n2
-            mqd[0], mqd[1], mqd[2] = state[7] + n3, state[8] + n4, state[13] + n5
-            mw = tr.wheel_speed[k]
+            mq0[0], mq0[1], mq0[2] = x + n0, y + n1, theta_u + n2
+            mqd0[0], mqd0[1], mqd0[2] = state[7] + n3, state[8] + n4, state[13] + n5
+            mw = tr.wheel_speed[k : k + 1]
             if noise.active:
                 mw = np.add(mw, block_w[k % NOISE_BLOCK], out=mw_buf)
             if k % stride == 0:
                 np.copyto(tr.frames[tr.n_frames], self._qpos)
                 tr.frame_t[tr.n_frames] = k * dt
             c0 = clock()
-            out = compute(
-                k * dt, Measurement(mq, mqd, mw), Reference(ref.q[k], ref.qdot[k], ref.qddot[k])
-            )
+            step(k * dt, mq, mqd, mw, ref.q[k], ref.qdot[k], ref.qddot[k])
             tr.compute_us[k] = (clock() - c0) * 1e6
             if k == 0:
-                diag_rows = tr.diagnostics_rows(out.diagnostics)
-            for key, arr in diag_rows:
-                arr[k] = out.diagnostics[key]
-            np.copyto(tr.command[k], out.voltage)
-            applied = out.voltage if not delay else (tr.command[k - delay] if k >= delay else zeros)
+                diag_rows = tr.diagnostics_rows(law.diagnostics)
+            for dst, src in diag_rows:
+                dst[k] = src
+            tr.command[k] = voltage
+            applied = voltage if not delay else (tr.command[k - delay] if k >= delay else zeros)
             plant(applied, n_sub)
             warning = plant.new_warnings()
             if warning:  # MuJoCo reset mjData: nothing after the step is meaningful
@@ -212,7 +212,7 @@ class ClosedLoop:
             np.copyto(tr.actuator_force[k], self._force)
             state, wheel = self.observe(k + 1)
             self._complete_row(k, stride)
-            why = runaway(state, wheel, sum(out.voltage.tolist()), self.limits, self.rest)
+            why = runaway(state, wheel, sum(voltage.tolist()), self.limits, self.rest)
             if why:
                 return why, k
             if progress is not None and k % 100 == 0:

@@ -29,7 +29,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from omni_mj.controllers import Controller, make_controller, make_gains
+from omni_mj.controllers import Controller, controller_class, make_gains
+from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
 from omni_mj.errors import InfeasibleReferenceError
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
@@ -188,13 +189,16 @@ def start_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, Plan
     return model, data, plant
 
 
-def _controller(prepared: Prepared, ctrl_cfg: ControllerConfig) -> Controller:
+def _law(prepared: Prepared, ctrl_cfg: ControllerConfig, controller: Any) -> BatchLaw:
+    """The run's batch law with one row: ``controller`` (a batch law, or a per-row controller
+    wrapped in a loop over its one row), else the one ``ctrl_cfg`` describes."""
+    if isinstance(controller, BatchLaw):
+        return controller
+    if controller is not None:
+        return RowwiseBatch([controller])
     gains = prepared.gains[ctrl_cfg.label]
-    ctl = make_controller(
-        ctrl_cfg.type, prepared.nominal, prepared.config.timing.control_period, gains
-    )
-    ctl.reset()
-    return ctl
+    dt = prepared.config.timing.control_period
+    return make_law(controller_class(ctrl_cfg.type), [prepared.nominal], dt, [gains])
 
 
 def run_controller(
@@ -202,12 +206,14 @@ def run_controller(
     ctrl_cfg: ControllerConfig,
     *,
     progress: Callable[[float, bool], None] | None = None,
-    controller: Controller | None = None,
+    controller: Controller | BatchLaw | None = None,
 ) -> RunResult:
     """Run one controller of the experiment on a private copy of the plant.
 
     ``controller`` replaces the one ``ctrl_cfg`` describes (anything with the controllers'
-    ``compute``; used by tests and tools), ``ctrl_cfg`` then gives only the label.
+    ``compute``, run through a loop over its one row, or a one-row
+    :class:`~omni_mj.controllers.batch.BatchLaw`; used by tests and tools), ``ctrl_cfg`` then
+    gives only the label.
 
     Every controller sees the same noise realisation (its generator is seeded with the
     experiment seed alone), so that comparisons are paired. ``progress(fraction, final)`` is
@@ -225,7 +231,7 @@ def run_controller(
     noise_std = np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)]
     wall0 = time.perf_counter()
     status, reason = loop.run(
-        controller or _controller(prepared, ctrl_cfg),
+        _law(prepared, ctrl_cfg, controller),
         prepared.samples,
         noise_std,
         np.random.default_rng(cfg.seed),

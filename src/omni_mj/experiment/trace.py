@@ -86,13 +86,21 @@ class Trace:
         self.diagnostics: dict[str, np.ndarray] = {}
 
     def diagnostics_rows(
-        self, first: Mapping[str, np.ndarray | float]
-    ) -> list[tuple[str, np.ndarray]]:
-        """Allocate the diagnostics' storage from the first step's; ``(key, array)`` pairs."""
-        for key, value in first.items():
+        self, diagnostics: Mapping[str, np.ndarray], row: int = 0
+    ) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Allocate the diagnostics' storage from a batch law's (N, …) diagnostics arrays.
+
+        Returns:
+            ``(destination, source)`` pairs: ``destination[k] = source`` records step k of row
+            ``row`` (both flattened to one axis per step, so a scalar diagnostic is one entry).
+        """
+        pairs = []
+        for key, value in diagnostics.items():
             arr = np.asarray(value)
-            self.diagnostics[key] = committed((self.n, *arr.shape), dtype=arr.dtype)
-        return list(self.diagnostics.items())
+            self.diagnostics[key] = committed((self.n, *arr.shape[1:]), dtype=arr.dtype)
+            source = arr.reshape(len(arr), -1)[row]  # a view, also of a scalar per row
+            pairs.append((self.diagnostics[key].reshape(self.n, -1), source))
+        return pairs
 
     def result(
         self, label: str, control_period: float, ref: ReferenceSamples, plant: PlantFacts

@@ -1,0 +1,237 @@
+"""Control laws over a batch: N rows (N = 1 for a single run), each with its own gains, nominal
+model, adaptive state and diagnostics.
+
+A :class:`BatchLaw` is what the engine steps: ``law.step(t, q, qdot, wheel, q_d, qdot_d,
+qddot_d)`` reads (N, 3) / (N, 4) arrays (a reference of shape (3,) is shared by every row) and
+returns the clipped voltages (N, 4); its :attr:`BatchLaw.diagnostics` are (N, …) arrays that
+every step overwrites. Nothing is allocated per step: the laws write into work arrays made at
+construction (numpy ``out=``). Every operation is row by row (elementwise ufuncs, reductions
+over a row, stacked ``matmul``), so a row's numbers are the same bits whatever N and whatever
+the other rows hold: a cell computed in a batch is the cell computed alone.
+
+The built-in controllers (SPAC, TSMC, RBF-SMC, CTC) are written once, as batch laws; their
+per-row classes (:class:`BatchedController`) run the law with N = 1 behind the public
+``compute(t, Measurement, Reference)``. A plugin controller written per row (any
+:class:`~omni_mj.controllers.base.Controller`) is batched by :class:`RowwiseBatch`, a loop over
+its rows, so plugins need not be batched.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from typing import Any, ClassVar
+
+import numpy as np
+
+from omni_mj import checks
+from omni_mj.controllers.allocation import BatchAllocator
+from omni_mj.controllers.base import Controller, ControlOutput, Measurement, Reference
+
+__all__ = ["BatchLaw", "BatchedController", "RowwiseBatch", "gain_rows", "make_law"]
+
+
+def gain_rows(gains: Sequence[Any], field: str, width: int = 3) -> np.ndarray:
+    """One gain field of every row as an (N, width) float array (scalars repeated)."""
+    return np.array([np.broadcast_to(getattr(g, field), (width,)) for g in gains], dtype=float)
+
+
+class BatchLaw(abc.ABC):
+    """A control law over N rows with period ``dt``; ``step`` once per control period.
+
+    Args:
+        nominals: One nominal model per row (``.params``, ``D``, ``C``, ``B``, ``inverse``).
+        dt: Control period [s], finite and > 0.
+        gains: One gains object per row (the law's gains dataclass).
+
+    Attributes:
+        n: Rows.
+        e, edot, s, T: (N, 3) work arrays of the last step (eq. 9, 10; T the generalized force).
+        allocation: The rows' :class:`~omni_mj.controllers.allocation.BatchAllocator`.
+        diagnostics: Name → (N, …) array of the last step, at least the common diagnostics.
+        scalar_diagnostics: Names whose rows are one number (shape (N,)), e.g. ``phi_hat``.
+    """
+
+    name: ClassVar[str] = "law"
+    scalar_diagnostics: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[Any]) -> None:
+        if len(nominals) != len(gains) or not nominals:
+            raise ValueError(
+                f"{type(self).__name__}: one nominal model and one gains per row, got "
+                f"{len(nominals)} and {len(gains)}"
+            )
+        self.dt = checks.positive(f"{type(self).__name__}: dt", dt)
+        self.nominals, self.gains, self.n = tuple(nominals), tuple(gains), len(nominals)
+        n = self.n
+        self.e, self.edot, self.s, self.T = (np.zeros((n, 3)) for _ in range(4))
+        self.allocation = BatchAllocator(nominals)
+        a = self.allocation
+        self.diagnostics: dict[str, np.ndarray] = {
+            "e": self.e,
+            "edot": self.edot,
+            "s": self.s,
+            "T": self.T,
+            "tau": a.tau,
+            "voltage_request": a.voltage_request,
+            "saturated": a.saturated,
+        }
+
+    @property
+    def voltage(self) -> np.ndarray:
+        """The last step's clipped voltages [V], (N, 4)."""
+        return self.allocation.voltage
+
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """Restore every row's initial internal state."""
+
+    @abc.abstractmethod
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
+        """One control period for every row.
+
+        Args:
+            t: Time [s] (informational).
+            q, qdot: Measured pose and velocity, (N, 3).
+            wheel: Measured wheel speeds φ̇ [rad/s], (N, 4).
+            q_d, qdot_d, qddot_d: Reference, (N, 3) or (3,) for all rows.
+
+        Returns:
+            The clipped voltages (N, 4) (:attr:`voltage`; overwritten by the next step).
+        """
+
+    def _errors(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray, qdot_d: np.ndarray) -> None:
+        """``e = q_d − q``, ``ė = q̇_d − q̇`` (eq. 9) into :attr:`e`, :attr:`edot`."""
+        np.subtract(q_d, q, out=self.e)
+        np.subtract(qdot_d, qdot, out=self.edot)
+
+    def _inverse(self, q: np.ndarray, qdot: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
+        """``out[i] = D̂_i(q_i) a_i + Ĉ_i(q_i, q̇_i) q̇_i`` (each row's nominal model)."""
+        for i, nominal in enumerate(self.nominals):
+            out[i] = nominal.inverse(q[i], qdot[i], a[i])
+
+
+class Switching:
+    """``sgn(s)`` where a row's boundary layer Φ is 0, else ``sat(s/Φ)`` (sgn(0) = 0)."""
+
+    def __init__(self, boundary_layer: np.ndarray) -> None:
+        phi = np.asarray(boundary_layer, dtype=float).reshape(-1, 1)
+        self.mode = "sign" if not phi.any() else "sat" if np.all(phi > 0) else "mixed"
+        self._layer = np.where(phi > 0, phi, 1.0)
+        self._smooth = (phi > 0).repeat(3, axis=1)
+        n = len(phi)
+        self.out, self._sat = np.zeros((n, 3)), np.zeros((n, 3))
+
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        """The switching term of ``s`` (N, 3), into :attr:`out`."""
+        if self.mode != "sat":
+            np.sign(s, out=self.out)
+        if self.mode != "sign":
+            np.divide(s, self._layer, out=self._sat)
+            np.clip(self._sat, -1.0, 1.0, out=self._sat)
+            np.copyto(self.out, self._sat, where=self._smooth)
+        return self.out
+
+
+class BatchedController(Controller):
+    """A per-row :class:`Controller` whose law is a :class:`BatchLaw` run with N = 1.
+
+    Subclasses set ``law_type``; ``compute`` copies the measurement and reference into the
+    law's (1, 3) / (1, 4) inputs and returns copies of its outputs.
+    """
+
+    law_type: ClassVar[type[BatchLaw]]
+
+    def __init__(self, nominal: Any, dt: float, gains: Any = None, **law_options: Any) -> None:
+        super().__init__(nominal, dt)
+        self.gains = self.gains_type() if gains is None else gains
+        self.law = self.law_type([nominal], self.dt, [self.gains], **law_options)
+        self._in = np.zeros((5, 1, 3))
+        self._wheel = np.zeros((1, 4))
+
+    def reset(self) -> None:
+        """Restore the initial internal state (adaptive parameters, integrators)."""
+        self.law.reset()
+
+    def compute(self, t: float, meas: Measurement, ref: Reference) -> ControlOutput:
+        """One control period of the law (see the class's docstring)."""
+        x = self._in
+        x[0, 0], x[1, 0], x[2, 0], x[3, 0], x[4, 0] = meas.q, meas.qdot, ref.q, ref.qdot, ref.qddot
+        self._wheel[0] = meas.wheel_speed
+        voltage = self.law.step(t, x[0], x[1], self._wheel, x[2], x[3], x[4])
+        scalars = self.law.scalar_diagnostics
+        diagnostics: dict[str, np.ndarray | float] = {
+            k: float(v[0]) if k in scalars else v[0].copy() for k, v in self.law.diagnostics.items()
+        }
+        return ControlOutput(voltage=voltage[0].copy(), diagnostics=diagnostics)
+
+
+class RowwiseBatch(BatchLaw):
+    """N per-row controllers (anything with ``compute(t, Measurement, Reference)``) as a batch:
+    a loop over the rows. The diagnostics arrays are made at the first step, from its output.
+
+    Args:
+        controllers: One per row.
+    """
+
+    name = "rowwise"
+
+    def __init__(self, controllers: Sequence[Any]) -> None:
+        self.controllers, self.n = tuple(controllers), len(controllers)
+        self.dt = float(getattr(self.controllers[0], "dt", 0.0))
+        self._voltage = np.zeros((self.n, 4))
+        self.diagnostics = {}
+        self.scalar_diagnostics: tuple[str, ...] = ()  # type: ignore[misc]
+
+    @property
+    def voltage(self) -> np.ndarray:
+        """The last step's clipped voltages [V], (N, 4)."""
+        return self._voltage
+
+    def reset(self) -> None:
+        """Reset every row's controller (those that have a ``reset``)."""
+        for c in self.controllers:
+            if hasattr(c, "reset"):
+                c.reset()
+
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+        """Each row's ``compute`` on its own Measurement and Reference."""
+        refs = [np.broadcast_to(r, (self.n, 3)) for r in (q_d, qdot_d, qddot_d)]
+        for i, c in enumerate(self.controllers):
+            meas = Measurement(q[i], qdot[i], wheel[i])
+            out = c.compute(t, meas, Reference(refs[0][i], refs[1][i], refs[2][i]))
+            self._voltage[i] = out.voltage
+            if not self.diagnostics and out.diagnostics:
+                self._make_diagnostics(out.diagnostics)
+            for key, arr in self.diagnostics.items():
+                arr[i] = out.diagnostics[key]
+        return self._voltage
+
+    def _make_diagnostics(self, first: dict[str, Any]) -> None:
+        for key, value in first.items():
+            v = np.asarray(value)
+            self.diagnostics[key] = np.zeros((self.n, *v.shape), dtype=v.dtype)
+        self.scalar_diagnostics = tuple(k for k, v in first.items() if np.ndim(v) == 0)
+
+
+def make_law(
+    cls: type[Controller], nominals: Sequence[Any], dt: float, gains: Sequence[Any]
+) -> BatchLaw:
+    """The batch law of controller class ``cls`` for one row per (nominal, gains) pair: its
+    own law if it has one (:class:`BatchedController`), else a :class:`RowwiseBatch` of
+    per-row instances."""
+    if issubclass(cls, BatchedController):
+        law = cls.law_type(nominals, dt, gains)
+    else:
+        law = RowwiseBatch([cls(m, dt, g) for m, g in zip(nominals, gains, strict=True)])
+    law.reset()
+    return law
