@@ -28,7 +28,7 @@ import numpy as np
 from bench_step import bench_mj_step
 
 from omni_mj import cli
-from omni_mj.controllers import ControlOutput
+from omni_mj.controllers import RowwiseBatch
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
 from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
@@ -71,15 +71,18 @@ def _time_closed_loop(prepared, ctrl) -> tuple[float, np.ndarray]:
     return us, run.voltage
 
 
-class _Replay:
-    """A controller that costs nothing: it returns the voltages of a recorded run, in order."""
+class _Replay(RowwiseBatch):
+    """A one-row law that costs nothing: it returns the voltages of a recorded run, in order."""
 
     def __init__(self, voltages: np.ndarray) -> None:
+        super().__init__([])
         self.voltages, self.k = voltages, -1
+        self._voltage = np.zeros((1, 4))
 
-    def compute(self, t, meas, ref) -> ControlOutput:
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d) -> np.ndarray:
         self.k += 1
-        return ControlOutput(voltage=self.voltages[self.k], diagnostics={})
+        self._voltage[0] = self.voltages[self.k]
+        return self._voltage
 
 
 def _time_runner_alone(prepared, ctrl, voltages: np.ndarray) -> float:

@@ -79,7 +79,7 @@ def runaway(
     return ""
 
 
-class _Noise:
+class Noise:
     """Measurement noise [q (3), q̇ (3), φ̇ (4)] per step, drawn NOISE_BLOCK steps at a time."""
 
     def __init__(self, rng: np.random.Generator, std: np.ndarray) -> None:
@@ -149,7 +149,7 @@ class ClosedLoop:
     ) -> tuple[str, str]:
         """Run up to ``len(ref.time)`` steps; return (status, reason)."""
         try:
-            why, k = self._steps(law, ref, _Noise(rng, noise_std), delay, progress)
+            why, k = self._steps(law, ref, Noise(rng, noise_std), delay, progress)
         except KeyboardInterrupt:
             t = self.trace.rows * self.dt
             return "interrupted", f"interrupted by the user at t = {t:.3f} s"
@@ -161,7 +161,7 @@ class ClosedLoop:
         self,
         law: BatchLaw,
         ref: ReferenceSamples,
-        noise: _Noise,
+        noise: Noise,
         delay: int,
         progress: Callable[[float, bool], None] | None,
     ) -> tuple[str, int]:

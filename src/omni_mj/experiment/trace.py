@@ -143,3 +143,52 @@ class Trace:
             diagnostics={key: take(arr) for key, arr in self.diagnostics.items()},
             control_period=control_period,
         )
+
+
+class BatchTrace:
+    """Preallocated per-step storage of N runs stepped together: :class:`Trace`'s arrays with a
+    second axis of N rows (``base_qpos`` (n + 1, N, 7), …); :meth:`row` gives run i's Trace.
+
+    Args:
+        n: Control steps of the runs.
+        n_rows: Runs.
+        nq: ``model.nq``.
+        frame_stride: Keep the full ``qpos`` every this many steps.
+    """
+
+    def __init__(self, n: int, n_rows: int, nq: int, frame_stride: int) -> None:
+        self.n, self.n_rows, self.frame_stride = n, n_rows, frame_stride
+        self.base_qpos = committed((n + 1, n_rows, 7))
+        self.base_qvel = committed((n + 1, n_rows, 6))
+        self.base_rot = committed((n + 1, n_rows, 9))
+        self.omega = committed((n + 1, n_rows, 3))
+        self.theta = committed((n + 1, n_rows))
+        self.wheel_speed = committed((n + 1, n_rows, 4))
+        self.command = committed((n, n_rows, 4))
+        self.actuator_force = committed((n, n_rows, 4))
+        self.compute_us = committed((n, n_rows))
+        self.frames = committed((n // frame_stride + 1, n_rows, nq))
+        self.frame_t = committed(n // frame_stride + 1)
+        self.diagnostics: dict[str, np.ndarray] = {}
+
+    def add_diagnostics(self, diagnostics: Mapping[str, np.ndarray], rows: slice) -> None:
+        """Allocate storage for a law's (len(rows), …) diagnostics (rows without a key get 0)."""
+        for key, value in diagnostics.items():
+            arr = np.asarray(value)
+            if key not in self.diagnostics:
+                shape = (self.n, self.n_rows, *arr.shape[1:])
+                self.diagnostics[key] = committed(shape, dtype=arr.dtype)
+
+    def row(self, i: int, rows: int, keys: Sequence[str]) -> Trace:
+        """Run ``i``'s :class:`Trace` (contiguous copies) after ``rows`` completed steps."""
+        tr = Trace.__new__(Trace)
+        tr.n, tr.rows, tr.frame_stride = self.n, rows, self.frame_stride
+        tr.n_frames = (rows + self.frame_stride - 1) // self.frame_stride
+        for name in ("base_qpos", "base_qvel", "base_rot", "omega", "theta", "wheel_speed"):
+            setattr(tr, name, np.ascontiguousarray(getattr(self, name)[: rows + 1, i]))
+        for name in ("command", "actuator_force", "compute_us"):
+            setattr(tr, name, np.ascontiguousarray(getattr(self, name)[:rows, i]))
+        tr.frames = np.ascontiguousarray(self.frames[: tr.n_frames, i])
+        tr.frame_t = self.frame_t[: tr.n_frames].copy()
+        tr.diagnostics = {k: np.ascontiguousarray(self.diagnostics[k][:rows, i]) for k in keys}
+        return tr

@@ -202,7 +202,13 @@ class PlantStep:
         if self._warnings.tobytes() == self._warnings_bytes:  # the common case, fast
             return ""
         np.greater(self._warnings, self._warnings_before, out=self._new_warnings)
-        if not self._new_warnings.any():
-            return ""
-        names = [n for n, new in zip(WARNING_NAMES, self._new_warnings, strict=False) if new]
-        return "Physics state is invalid. Warning(s) raised: " + ", ".join(names)
+        return warning_message(self._new_warnings)
+
+
+def warning_message(raised: np.ndarray) -> str:
+    """What to report for the MuJoCo warnings flagged in ``raised`` (bool, indexed like
+    ``mjData.warning``), or "" if none is."""
+    if not raised.any():
+        return ""
+    names = [n for n, new in zip(WARNING_NAMES, raised, strict=False) if new]
+    return "Physics state is invalid. Warning(s) raised: " + ", ".join(names)

@@ -1,0 +1,99 @@
+"""Experiments run together: every run of several prepared experiments in one batch.
+
+:func:`run_batched` makes one row per (experiment, controller), orders the rows by controller
+type so that each type's law steps a contiguous slice of rows, and runs them in one
+:class:`~omni_mj.experiment.batch_loop.BatchLoop`. The experiments must share the plant's
+structure and timing (:func:`batch_key`); they may differ in everything else the rows carry
+(plant masses, damping and friction, nominal model, gains, noise and seed, battery,
+disturbances, delay, reference). Each run's :class:`~omni_mj.experiment.results.RunResult` is
+the one :func:`~omni_mj.experiment.runner.run_controller` gives alone, bit for bit.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from omni_mj.controllers import controller_class
+from omni_mj.controllers.batch import make_law
+from omni_mj.experiment.batch_loop import BatchLoop, Row
+from omni_mj.experiment.budget import frame_stride
+from omni_mj.experiment.loop import LoopLimits
+from omni_mj.experiment.runner import ExperimentResult, Prepared, start_plant
+from omni_mj.experiment.trace import BatchTrace, PlantFacts
+from omni_mj.robot.motor import max_wheel_speed
+
+LAYOUT_SIZES = ("nq", "nv", "nu", "na", "nbody", "ngeom", "nsensordata", "njnt", "neq", "nmocap")
+"""Model sizes that must agree for runs to share a batch (mjData's layout)."""
+
+
+def batch_key(prepared: Prepared) -> tuple:
+    """What runs of one batch must share: mjData's layout, the steps and the frame stride."""
+    cfg, model = prepared.config, prepared.model
+    n = len(prepared.samples.time)
+    stride = frame_stride(cfg.outputs.frame_rate, cfg.timing.control_period, n)
+    layout = tuple(int(getattr(model, s)) for s in LAYOUT_SIZES)
+    return (layout, n, cfg.timing.substeps, cfg.timing.control_period, stride)
+
+
+def _row(prepared: Prepared) -> Row:
+    cfg = prepared.config
+    dist = cfg.disturbances
+    model, data, plant = start_plant(prepared)
+    return Row(
+        model=model,
+        data=data,
+        plant=plant,
+        limits=LoopLimits.of(model, max_wheel_speed(prepared.plant_params)),
+        noise_std=np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)],
+        rng=np.random.default_rng(cfg.seed),
+        delay=dist.delay_steps,
+        samples=prepared.samples,
+    )
+
+
+def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[ExperimentResult]:
+    """Run every controller of every experiment, all in one batch.
+
+    Args:
+        prepareds: The experiments (equal :func:`batch_key`).
+        nthread: Threads the batch steps the physics on.
+
+    Returns:
+        One :class:`ExperimentResult` per experiment, its runs in the order of its controllers.
+
+    Raises:
+        ValueError: The experiments do not share a batch key.
+    """
+    if len({batch_key(p) for p in prepareds}) > 1:
+        raise ValueError("run_batched: the experiments differ in plant structure or timing")
+    pairs = [(e, c) for e, p in enumerate(prepareds) for c in p.config.controllers]
+    types = list(dict.fromkeys(c.type for _, c in pairs))
+    pairs.sort(key=lambda ec: types.index(ec[1].type))  # each law's rows are contiguous
+    wall0 = time.perf_counter()
+    rows = [_row(prepareds[e]) for e, _ in pairs]
+    first = prepareds[0].config.timing
+    laws, start = [], 0
+    for kind in types:
+        mine = [(prepareds[e], c) for e, c in pairs if c.type == kind]
+        nominals = [p.nominal for p, _ in mine]
+        gains = [p.gains[c.label] for p, c in mine]
+        law = make_law(controller_class(kind), nominals, first.control_period, gains)
+        laws.append((slice(start, start + len(mine)), law))
+        start += len(mine)
+    key = batch_key(prepareds[0])
+    trace = BatchTrace(key[1], len(rows), rows[0].model.nq, key[4])
+    loop = BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread)
+    loop.run()
+    wall = (time.perf_counter() - wall0) / len(rows)  # each run's share of the batch
+    runs: list[list] = [[None] * len(p.config.controllers) for p in prepareds]
+    for i, ((e, c), r) in enumerate(zip(pairs, rows, strict=True)):
+        law = next(law for sl, law in laws if sl.start <= i < sl.stop)
+        tr = trace.row(i, r.steps, list(law.diagnostics))
+        facts = PlantFacts(r.model, r.plant.nominal_supply, r.plant.supply_changes, r.delay)
+        result = tr.result(c.label, first.control_period, r.samples, facts)
+        result.status, result.reason, result.wall_time = r.status, r.reason, wall  # type: ignore[assignment]
+        runs[e][prepareds[e].config.controllers.index(c)] = result
+    return [ExperimentResult(p, rs) for p, rs in zip(prepareds, runs, strict=True)]
