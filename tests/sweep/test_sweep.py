@@ -7,6 +7,7 @@ not skips, when ray is missing, so that CI always exercises the Ray backend.
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 from pathlib import Path
 
@@ -89,10 +90,13 @@ def test_stale_cell_file_is_recomputed(pool_run, tmp_path: Path, monkeypatch) ->
     stale = out / "cells" / f"{sweep.cells[1].cell_id}.json"
     stale.write_text(stale.read_text().replace(sweep.cells[1].fingerprint, "0" * 16))
     calls: list[str] = []
-    real = sweep_backends.run_cell
-    monkeypatch.setattr(
-        sweep_backends, "run_cell", lambda task: calls.append(task["cell_id"]) or real(task)
-    )
+    real = sweep_backends.run_cells
+
+    def counted(tasks, nthread=1):  # type: ignore[no-untyped-def]
+        calls.extend(task["cell_id"] for task in tasks)
+        return real(tasks, nthread)
+
+    monkeypatch.setattr(sweep_backends, "run_cells", counted)
     run_sweep(sweep, out, workers=1)
     assert calls == [sweep.cells[1].cell_id]
     assert (out / "table.csv").read_text() == first.table.read_text()
@@ -273,3 +277,20 @@ def test_axes_address_the_nested_tables_by_their_dotted_paths(tmp_path: Path) ->
     }
     assert {p.metrics.settle_time for p in parsed} == {1.0}  # from the sweep's [override]
     assert not any(p.outputs.record or p.outputs.figures for p in parsed)  # cells record nothing
+
+
+def test_cells_batched_together_give_the_pool_table(pool_run, tmp_path: Path) -> None:
+    """Both cells in one mujoco.batch.Batch (in this process) or one cell per pool worker: the
+    same numbers, bit for bit (a cell's result does not depend on how work was scheduled)."""
+    sweep, pool = pool_run
+    batched = run_sweep(sweep, tmp_path / "batched", workers=1, batch=2)
+    assert batched.table.read_text() == pool.table.read_text()
+    for cell in sweep.cells:
+        a = json.loads((pool.out / "cells" / f"{cell.cell_id}.json").read_text())
+        b = json.loads((batched.out / "cells" / f"{cell.cell_id}.json").read_text())
+        assert a["runs"] == b["runs"] and a["status"] == b["status"]
+
+
+def test_batch_size_is_validated(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match="the batch size must be a whole number ≥ 1, got 0"):
+        run_sweep(load_sweep(SMOKE), tmp_path / "x", batch=0)

@@ -1,8 +1,10 @@
 """Where sweep cells run: in this process, on a local process pool, or on a Ray cluster.
 
-Every backend runs the same task function, :func:`run_cell`, on a plain-data task (the cell's
-experiment document and ids), so the same cell gives the same metrics wherever it runs. Results
-come back to the calling process, which writes each cell file as soon as it arrives.
+Every backend runs the same task function, :func:`run_cells`, on batches of plain-data tasks
+(each cell's experiment document and ids): the cells of a batch that share the plant's structure
+step together in one ``mujoco.batch.Batch`` (:mod:`omni_mj.experiment.batched`), and a cell gives
+the same metrics, bit for bit, whatever batch it is in and wherever it runs. Results come back
+to the calling process, batch by batch, which writes each cell file as soon as it arrives.
 
 Ray is optional and imported only when asked for. With ``--address`` the cells go to that
 cluster (omni_mj must be installed on its nodes); an already initialised Ray session is used as
@@ -24,7 +26,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
-from omni_mj.experiment import config, pipeline, runner
+from omni_mj.experiment import batched, config, pipeline, runner
 from omni_mj.sweep.spec import Task
 
 BACKENDS = ("process", "ray")
@@ -33,6 +35,8 @@ RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 """``0``: Ray uses the loopback address as the node address (its single-machine mode)."""
 
 Record = dict[str, Any]
+MAX_BATCH = 32
+"""Most cells one batch holds by default (rows: cells × controllers)."""
 
 
 def cpu_count() -> int:
@@ -56,24 +60,56 @@ def run_cell(task: Task) -> Record:
         ``reason``, ``runs`` (per controller label,
         :func:`omni_mj.experiment.pipeline.metrics_document`) and ``wall_time_s``.
     """
+    return run_cells([task])[0]
+
+
+def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
+    """Run cells together: those that share the plant's structure and timing in one batch
+    (:func:`omni_mj.experiment.batched.run_batched`), each giving the record it gives alone.
+
+    Args:
+        tasks: Cells (see :func:`run_cell`).
+        nthread: Threads each batch steps its physics on.
+
+    Returns:
+        One record per task, in the order of ``tasks``; ``wall_time_s`` is the cell's share of
+        its batch's wall time.
+    """
     t0 = time.perf_counter()
-    cfg = config.parse(task["document"], task["source"])
-    record = {k: task[k] for k in ("cell_id", "fingerprint", "seed", "axes")}
-    try:
-        result = runner.run_experiment(cfg)
-    except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
-        status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
-        runs = {
-            c.label: {"type": c.type, "status": status, "reason": str(exc)} for c in cfg.controllers
-        }
-        record.update(status=status, reason=str(exc), runs=runs)
-    else:
-        statuses = [r.status for r in result.runs]
-        status = next((s for s in ("interrupted", "diverged") if s in statuses), "completed")
-        metrics = pipeline.experiment_metrics(cfg, result.runs, result.prepared.gains)
-        record.update(status=status, reason="", runs=pipeline.metrics_document(metrics))
-    record["wall_time_s"] = time.perf_counter() - t0
-    return record
+    records: list[Record] = [
+        {k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")} for t in tasks
+    ]
+    groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
+    for i, task in enumerate(tasks):
+        cfg = config.parse(task["document"], task["source"])
+        try:
+            prepared = runner.prepare(cfg)
+        except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
+            status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
+            runs = {
+                c.label: {"type": c.type, "status": status, "reason": str(exc)}
+                for c in cfg.controllers
+            }
+            records[i].update(status=status, reason=str(exc), runs=runs)
+        else:
+            groups.setdefault(batched.batch_key(prepared), []).append((i, prepared))
+    for members in groups.values():
+        results = batched.run_batched([p for _, p in members], nthread)
+        for (i, prepared), result in zip(members, results, strict=True):
+            statuses = [r.status for r in result.runs]
+            status = next((s for s in ("interrupted", "diverged") if s in statuses), "completed")
+            metrics = pipeline.experiment_metrics(prepared.config, result.runs, prepared.gains)
+            records[i].update(status=status, reason="", runs=pipeline.metrics_document(metrics))
+    for record in records:
+        record["wall_time_s"] = (time.perf_counter() - t0) / len(tasks)
+    return records
+
+
+def batches(tasks: list[Task], workers: int, batch: int | None) -> list[list[Task]]:
+    """Split ``tasks`` into batches of ``batch`` cells (default: as many as make one batch per
+    worker, at most :data:`MAX_BATCH`), in order."""
+    size = batch or min(MAX_BATCH, -(-len(tasks) // max(workers, 1)))
+    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
 
 
 def execute(
@@ -83,8 +119,9 @@ def execute(
     backend: str = "process",
     workers: int | None = None,
     address: str | None = None,
+    batch: int | None = None,
 ) -> None:
-    """Run ``tasks`` and call ``on_done`` with each record, in order of completion.
+    """Run ``tasks`` in batches and call ``on_done`` with each record, batch by batch.
 
     Args:
         tasks: Cells to run.
@@ -93,21 +130,29 @@ def execute(
         workers: Parallel workers; default all local cores (``ray`` with an address: no limit
             beyond the cluster's own).
         address: Ray cluster address (``ray`` only); default: start a local instance.
+        batch: Cells per batch (:func:`batches`); a worker runs a batch at a time, its physics
+            on ``cores // workers`` threads (1 on Ray).
 
     Raises:
-        ConfigError: Unknown backend, bad worker count, an address without ``ray``, or ray missing.
+        ConfigError: Unknown backend, bad worker or batch count, an address without ``ray``, or
+            ray missing.
     """
-    check_options(backend, workers, address)
+    check_options(backend, workers, address, batch)
     if not tasks:
         return
     if backend == "ray":
-        _run_ray(tasks, on_done, workers, address)
+        _run_ray(batches(tasks, workers or cpu_count(), batch), on_done, workers, address)
     else:
-        _run_process(tasks, on_done, min(workers or cpu_count(), len(tasks)))
+        n = min(workers or cpu_count(), len(tasks))
+        nthread = max(1, cpu_count() // n)
+        _run_process(batches(tasks, n, batch), on_done, n, nthread)
 
 
-def check_options(backend: str, workers: int | None, address: str | None) -> None:
-    """Raise ArgumentError (naming the argument) for a bad backend, worker count or address."""
+def check_options(
+    backend: str, workers: int | None, address: str | None, batch: int | None = None
+) -> None:
+    """Raise ArgumentError (naming the argument) for a bad backend, worker or batch count or
+    address."""
     if backend not in BACKENDS:
         raise ArgumentError(
             "backend", f"unknown backend {backend!r}; backends: {', '.join(BACKENDS)}"
@@ -118,16 +163,19 @@ def check_options(backend: str, workers: int | None, address: str | None) -> Non
         raise ArgumentError(
             "workers", f"the worker count must be a whole number ≥ 1, got {workers!r}"
         )
+    if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int) or batch < 1):
+        raise ArgumentError("batch", f"the batch size must be a whole number ≥ 1, got {batch!r}")
     if address is not None and backend != "ray":
         raise ArgumentError(
             "address", f"a cluster address is only used by the ray backend, not by {backend!r}"
         )
 
 
-def _finish(record: Record, on_done: Callable[[Record], None]) -> None:
-    if record["status"] == "interrupted":  # Ctrl-C inside a run: do not keep a partial cell
-        raise KeyboardInterrupt
-    on_done(record)
+def _finish(records: list[Record], on_done: Callable[[Record], None]) -> None:
+    for record in records:
+        if record["status"] == "interrupted":  # Ctrl-C inside a run: do not keep a partial cell
+            raise KeyboardInterrupt
+        on_done(record)
 
 
 def _ignore_sigint() -> None:
@@ -135,10 +183,12 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_process(tasks: list[Task], on_done: Callable[[Record], None], workers: int) -> None:
+def _run_process(
+    work: list[list[Task]], on_done: Callable[[Record], None], workers: int, nthread: int
+) -> None:
     if workers == 1:
-        for task in tasks:
-            _finish(run_cell(task), on_done)
+        for tasks in work:
+            _finish(run_cells(tasks, nthread), on_done)
         return
     # Fresh interpreters (forkserver or spawn), never a fork of a process holding MuJoCo state.
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
@@ -148,7 +198,8 @@ def _run_process(tasks: list[Task], on_done: Callable[[Record], None], workers: 
         initializer=_ignore_sigint,
     )
     try:
-        for future in as_completed([pool.submit(run_cell, task) for task in tasks]):
+        futures = [pool.submit(run_cells, tasks, nthread) for tasks in work]
+        for future in as_completed(futures):
             _finish(future.result(), on_done)
     except (
         BaseException
@@ -202,7 +253,10 @@ def _loopback_only(ray: Any) -> Iterator[None]:
 
 
 def _run_ray(
-    tasks: list[Task], on_done: Callable[[Record], None], workers: int | None, address: str | None
+    tasks: list[list[Task]],
+    on_done: Callable[[Record], None],
+    workers: int | None,
+    address: str | None,
 ) -> None:
     ray = _import_ray()
     if ray.is_initialized():  # the caller's own Ray session: use it as it is
@@ -232,9 +286,9 @@ def _run_ray(
 
 
 def _ray_loop(
-    ray: Any, tasks: list[Task], on_done: Callable[[Record], None], workers: int | None
+    ray: Any, tasks: list[list[Task]], on_done: Callable[[Record], None], workers: int | None
 ) -> None:
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_cell)
+    remote = ray.remote(num_cpus=1, max_retries=0)(run_cells)
     limit = workers or len(tasks) or 1
     queue, pending = list(tasks), {}
     try:

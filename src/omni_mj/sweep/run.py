@@ -79,6 +79,7 @@ def run_sweep(
     backend: str = "process",
     address: str | None = None,
     progress: Callable[[int, int, Record], None] | None = None,
+    batch: int | None = None,
 ) -> SweepResult:
     """Run the cells not already in ``out/cells``, then write ``table.csv`` and the figures.
 
@@ -89,12 +90,14 @@ def run_sweep(
         backend: One of :data:`omni_mj.sweep.backends.BACKENDS`.
         address: Ray cluster address (``ray`` only; default: a local instance).
         progress: Called with (cells done, cells to do, record) after each computed cell.
+        batch: Cells per batch (default: one batch per worker, at most
+            :data:`omni_mj.sweep.backends.MAX_BATCH`); a cell's numbers do not depend on it.
 
     Raises:
         ConfigError: ``out`` is a file or a non-empty folder without ``sweep.json``, or a bad
             backend option.
     """
-    check_options(backend, workers, address)
+    check_options(backend, workers, address, batch)
     out, t0 = Path(out), time.perf_counter()
     _, lock = storage.claim_folder(out, "sweep.json", "sweep")  # a second sweep is refused
     try:
@@ -108,7 +111,8 @@ def run_sweep(
             if progress is not None:
                 progress(next(count), len(todo), record)
 
-        execute(sweep.tasks(todo), save, backend=backend, workers=workers, address=address)
+        tasks = sweep.tasks(todo)
+        execute(tasks, save, backend=backend, workers=workers, address=address, batch=batch)
         records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
         if len(records) != len(sweep.cells):
             raise RuntimeError(f"a finished cell's file under {out / 'cells'} is missing or stale")
@@ -218,6 +222,11 @@ def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--address", help="Ray cluster address (default: start a local, loopback-only instance)"
     )
+    p.add_argument(
+        "--batch",
+        type=int,
+        help="cells stepped together per batch (default: one batch per worker, at most 32)",
+    )
     return p
 
 
@@ -233,7 +242,7 @@ def _has_randomness(document: dict) -> bool:
 def main_cli(args: argparse.Namespace) -> int:
     """Run ``omni-mj sweep``; 0 if every run completed, 1 otherwise (ConfigError propagates)."""
     sweep = load_sweep(args.file)
-    check_options(args.backend, args.workers, args.address)
+    check_options(args.backend, args.workers, args.address, args.batch)
     out = args.out or Path("runs") / "sweeps" / sweep.name
     print(
         f"omni-mj: sweep {sweep.name}: {len(sweep.cells)} cells ({args.file}) -> {out}",
@@ -261,6 +270,7 @@ def main_cli(args: argparse.Namespace) -> int:
         backend=args.backend,
         address=args.address,
         progress=report,
+        batch=args.batch,
     )
     statuses = [m["status"] for r in result.records for m in r["runs"].values()]
     done = f"{result.computed} cells computed, {result.skipped} already done"
