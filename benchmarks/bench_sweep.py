@@ -1,9 +1,16 @@
-"""Sweep speed-up: the same small sweep on one core, then on every local core (not a test).
+"""Sweep throughput (not a test): batched cells against a bare mj_step loop and the process pool.
 
-Three cells per core (at least six) of 2 s each (SPAC only, the paper's 1.5F robot at a few
-uncertainty levels), run with ``workers=1`` (in this process) and ``workers=cpu_count`` (the
-process pool); prints both wall times and their ratio, and checks that both tables are the same.
-Other load on the machine shrinks the ratio: run it on an otherwise idle machine.
+1. Speed-up of the process pool: three cells per core (at least six) of 2 s each (SPAC only, the
+   paper's 1.5F robot at a few uncertainty levels) with ``workers=1`` and ``workers=cores``,
+   one cell per task (``batch=1``, the pool as it was before batching).
+2. Issue 11's batched Monte Carlo: 16 such cells on the local cores (2 here), in batches that
+   step in ``mujoco.batch.Batch`` (one batch of 16 on ``cores`` threads in this process, and
+   one batch per worker process), against a single-threaded bare ``mj_step`` loop (target
+   ≥ 1.6×, ceiling ``cores``×) and against the process pool of the same cells one per task
+   (target ≥ 3.5×), in simulated physics steps per wall second (sweep start to table written:
+   compiling each cell's plant and the metrics are included). Every table must be identical.
+
+Other load on the machine shrinks the ratios: run it on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -12,10 +19,13 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_step import bench_mj_step
+
 from omni_mj.sweep.backends import cpu_count
 from omni_mj.sweep.run import parse_sweep, run_sweep
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+DURATION = 2.0
 
 
 def small_sweep(n_cells: int):
@@ -24,7 +34,7 @@ def small_sweep(n_cells: int):
     data = {
         "name": "bench",
         "base": "paper_b_uncertain.toml",
-        "duration": 2.0,
+        "duration": DURATION,
         "controllers": ["spac"],
         "override": {"metrics": {"settle_time": 1.0}},
         "axes": [{"field": "uncertainty", "values": values}],
@@ -32,28 +42,66 @@ def small_sweep(n_cells: int):
     return parse_sweep(data, "bench_sweep", EXPERIMENTS)
 
 
+def _timed(sweep, out: Path, **options) -> tuple[float, str]:
+    t0 = time.perf_counter()
+    run_sweep(sweep, out, **options)
+    return time.perf_counter() - t0, (out / "table.csv").read_text()
+
+
+def pool_speedup(cores: int) -> dict[str, float]:
+    sweep = small_sweep(max(6, 3 * cores))
+    with tempfile.TemporaryDirectory() as tmp:
+        serial, t1 = _timed(sweep, Path(tmp) / "serial", workers=1, batch=1)
+        parallel, t2 = _timed(sweep, Path(tmp) / "parallel", workers=cores, batch=1)
+    ratio = serial / parallel
+    print(
+        f"sweep of {len(sweep.cells)} cells x 2 s, one per task: 1 worker {serial:.1f} s, "
+        f"{cores} workers {parallel:.1f} s: speed-up {ratio:.2f}x on {cores} cores "
+        f"(ideal {cores}x); tables identical: {t1 == t2}"
+    )
+    return {"sweep_1_worker_s": serial, "sweep_all_cores_s": parallel, "speedup": ratio}
+
+
+def batched_throughput(cores: int, n_cells: int = 16) -> dict[str, float]:
+    """Physics steps per wall second of the batched sweep, the pool and a bare mj_step loop."""
+    sweep = small_sweep(n_cells)
+    cfg = sweep.cells[0]
+    steps = n_cells * round(DURATION / 1e-3)  # 1 kHz control, one physics step per period
+    bare = 1e6 / bench_mj_step()
+    rates, tables = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        runs = {
+            "pool": {"workers": cores, "batch": 1},
+            "batch_1x16": {"workers": 1, "batch": n_cells},
+            f"batch_{cores}x{n_cells // cores}": {"workers": cores},
+        }
+        for key, options in runs.items():
+            wall, tables[key] = _timed(sweep, Path(tmp) / key, **options)
+            rates[key] = steps / wall
+    best = max((k for k in rates if k != "pool"), key=rates.__getitem__)
+    print(f"{n_cells}-cell sweep ({DURATION:g} s each, {cfg.axes}…), physics steps per second:")
+    print(f"  bare mj_step loop, 1 thread: {bare:9.0f}")
+    for key, rate in rates.items():
+        print(
+            f"  {key:<24} {rate:9.0f}  = {rate / bare:4.2f}x bare, {rate / rates['pool']:4.2f}x pool"
+        )
+    print(
+        f"best batched ({best}) / bare mj_step: {rates[best] / bare:.2f}  (target ≥ 1.6, "
+        f"ceiling {cores}); / process pool: {rates[best] / rates['pool']:.2f}  (target ≥ 3.5); "
+        f"tables identical: {len(set(tables.values())) == 1}"
+    )
+    return {"bare_steps_per_s": bare, **{f"{k}_steps_per_s": v for k, v in rates.items()}}
+
+
 def main() -> dict[str, float]:
     cores = cpu_count()
-    sweep = small_sweep(max(6, 3 * cores))
-    times = {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for key, workers in (("serial", 1), ("parallel", cores)):
-            t0 = time.perf_counter()
-            run_sweep(sweep, Path(tmp) / key, workers=workers)
-            times[key] = time.perf_counter() - t0
-        tables = {key: (Path(tmp) / key / "table.csv").read_text() for key in times}
-    ratio = times["serial"] / times["parallel"]
-    print(
-        f"sweep of {len(sweep.cells)} cells x 2 s: 1 worker {times['serial']:.1f} s, "
-        f"{cores} workers {times['parallel']:.1f} s: speed-up {ratio:.2f}x on {cores} cores "
-        f"(ideal {cores}x); tables identical: {tables['serial'] == tables['parallel']}"
-    )
-    return {
-        "sweep_1_worker_s": times["serial"],
-        "sweep_all_cores_s": times["parallel"],
-        "speedup": ratio,
-    }
+    return {**pool_speedup(cores), **batched_throughput(cores)}
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    if "--batched" in sys.argv:
+        batched_throughput(cpu_count())
+    else:
+        main()

@@ -142,6 +142,11 @@ class BatchLoop:
             i for i, r in enumerate(rows) if r.plant.forces or r.plant.supply_changes
         ]
         self.active = np.ones(n, dtype=bool)
+        self.steps = np.zeros(n, dtype=int)
+        self._warn_before = b.warning[:, :, 0].copy()
+        self._force = b.bind("actuator_force")
+        self._max_z = np.array([r.limits.max_height for r in rows]) - 1e-9  # a screen: see
+        self._max_w = np.array([r.limits.max_wheel_speed for r in rows]) * (1 - 1e-9)  # runaway
         self._noise = [Noise(r.rng, r.noise_std) for r in rows]
         self._noisy = np.array([nz.active for nz in self._noise])[:, None]
         self._nz = np.zeros((NOISE_BLOCK, n, 10))
@@ -168,14 +173,12 @@ class BatchLoop:
                 self._steps()
             except KeyboardInterrupt:
                 for i in np.flatnonzero(self.active):
-                    r = self.rows[i]
-                    r.status, r.reason = (
-                        "interrupted",
-                        f"interrupted by the user at t = {r.steps * self.dt:.3f} s",
-                    )
+                    t = self.steps[i] * self.dt
+                    self.rows[i].status = "interrupted"
+                    self.rows[i].reason = f"interrupted by the user at t = {t:.3f} s"
                 self.active[:] = False
-        for i in np.flatnonzero(self.active):
-            self.rows[i].steps = self.trace.n
+        for r, steps in zip(self.rows, self.steps.tolist(), strict=True):
+            r.steps = steps
 
     def _steps(self) -> None:
         tr, n, dt, stride = self.trace, self.trace.n, self.dt, self.trace.frame_stride
@@ -259,45 +262,34 @@ class BatchLoop:
     def _advance(self, k: int) -> None:
         """Step the running rows; stop those that warned, failed or ran away."""
         b, tr, t_end = self.batch, self.trace, k * self.dt + self.dt
-        before = b.warning[:, :, 0].copy()
+        np.copyto(self._warn_before, b.warning[:, :, 0])
         ids = None if self.active.all() else np.flatnonzero(self.active)
         # a failed row is in status / error(i); the others have stepped
         with contextlib.suppress(mujoco.batch.SimulationError):
             b.step(ids=ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        np.copyto(tr.actuator_force[k], b.bind("actuator_force")[:, self._force_cols])
+        np.copyto(tr.actuator_force[k], self._force[:, self._force_cols])
         self.observe(k + 1)
-        raised = b.warning[:, :, 0] > before
-        for i in np.flatnonzero(self.active):
-            r = self.rows[i]
-            r.steps = k + 1
-            if b.status[i] or raised[i].any():
-                tr.actuator_force[k, i] = np.nan
-                why = b.error(i) if b.status[i] else ""
-                why = (
-                    f"MuJoCo error: {why}"
-                    if why
-                    else f"MuJoCo warning: {warning_message(raised[i])}"
-                )
-                self._stop(i, why, t_end)
+        self.steps[self.active] = k + 1
+        status = b.status
+        raised = b.warning[:, :, 0] > self._warn_before
+        bad = ((status != 0) | raised.any(axis=1)) & self.active
+        for i in np.flatnonzero(bad):
+            tr.actuator_force[k, i] = np.nan
+            why = b.error(i) if status[i] else ""
+            why = f"MuJoCo error: {why}" if why else f"MuJoCo warning: {warning_message(raised[i])}"
+            self._stop(i, why, t_end)
         self._check_runaway(k, t_end)
 
     def _check_runaway(self, k: int, t_end: float) -> None:
         """The single loop's runaway checks on the rows a cheap vectorised screen flags."""
-        tr = self.trace
-        qp, qv, om, wh = (
-            tr.base_qpos[k + 1],
-            tr.base_qvel[k + 1],
-            tr.omega[k + 1],
-            tr.wheel_speed[k + 1],
-        )
-        total = (
-            qp.sum(axis=1) + qv.sum(axis=1) + om[:, 2] + wh.sum(axis=1) + tr.command[k].sum(axis=1)
-        )
-        lim = np.array([[r.limits.max_height, r.limits.max_wheel_speed] for r in self.rows])
+        tr, j = self.trace, k + 1
+        qp, qv, om, wh = tr.base_qpos[j], tr.base_qvel[j], tr.omega[j], tr.wheel_speed[j]
+        total = qp.sum(axis=1) + qv.sum(axis=1) + om[:, 2] + wh.sum(axis=1)
+        total += tr.command[k].sum(axis=1)
         cos_tilt = 1.0 - 2.0 * (qp[:, 4] ** 2 + qp[:, 5] ** 2)
-        flag = ~np.isfinite(total) | (cos_tilt < COS_TILT_SCREEN) | (qp[:, 2] > lim[:, 0] - 1e-9)
+        flag = ~np.isfinite(total) | (cos_tilt < COS_TILT_SCREEN) | (qp[:, 2] > self._max_z)
         flag |= np.abs(qp[:, 0:2]).max(axis=1) > WORKSPACE - 1e-6
-        flag |= np.abs(wh).max(axis=1) > lim[:, 1] * (1 - 1e-9)
+        flag |= np.abs(wh).max(axis=1) > self._max_w
         for i in np.flatnonzero(flag & self.active):
             r = self.rows[i]
             state = qp[i].tolist() + qv[i].tolist() + [om.item(i, 2)]

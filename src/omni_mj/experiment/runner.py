@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -114,6 +115,13 @@ def nominal_params(
         return Params.table1()
     if cfg.nominal.params == "plant":
         return plant_params if plant_params is not None else params_from_model(plant_model)
+    return mjcf_nominal_params()
+
+
+@functools.cache
+def mjcf_nominal_params() -> Params:
+    """Parameters of the nominal MJCF robot, compiled once per process (every cell of a sweep
+    with ``nominal.params = "mjcf"`` asks for them)."""
     return params_from_model(plant_mod.load_model("nominal"))
 
 
