@@ -28,7 +28,7 @@ import numpy as np
 from bench_step import bench_mj_step
 
 from omni_mj import cli
-from omni_mj.controllers import RowwiseBatch
+from omni_mj.controllers import BatchLaw
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
 from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
@@ -62,22 +62,29 @@ def _spac_prepared(duration: float):
     return prepare(dataclasses.replace(cfg, controllers=spac)), spac[0]
 
 
-def _time_closed_loop(prepared, ctrl) -> tuple[float, np.ndarray]:
-    """µs per control step of run_controller (loop and post-run signals), and the voltages."""
+def _time_closed_loop(prepared, ctrl) -> tuple[float, np.ndarray, float]:
+    """µs per control step of run_controller (loop and post-run signals), the voltages, and
+    the controller's mean µs per step (its own clock, ``compute_us``)."""
     t0 = time.perf_counter()
     run = run_controller(prepared, ctrl)
     us = (time.perf_counter() - t0) / run.n_steps * 1e6
     assert run.status == "completed", run.reason
-    return us, run.voltage
+    return us, run.voltage, float(np.mean(run.compute_us))
 
 
-class _Replay(RowwiseBatch):
+class _Replay(BatchLaw):
     """A one-row law that costs nothing: it returns the voltages of a recorded run, in order."""
 
-    def __init__(self, voltages: np.ndarray) -> None:
-        super().__init__([])
-        self.voltages, self.k = voltages, -1
+    def __init__(self, voltages: np.ndarray) -> None:  # no nominal model, no allocation
+        self.voltages, self.k, self.n, self.diagnostics = voltages, -1, 1, {}
         self._voltage = np.zeros((1, 4))
+
+    @property
+    def voltage(self) -> np.ndarray:
+        return self._voltage
+
+    def reset(self) -> None:
+        self.k = -1
 
     def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d) -> np.ndarray:
         self.k += 1
@@ -116,10 +123,10 @@ def _time_constant_drive(prepared, n_steps: int) -> float:
 def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
     """Closed loop / replay and / constant drive, best of ``rounds`` interleaved rounds."""
     prepared, ctrl = _spac_prepared(duration)
-    best = {"loop": np.inf, "runner": np.inf, "replay": np.inf, "drive": np.inf}
+    best = {"loop": np.inf, "runner": np.inf, "replay": np.inf, "drive": np.inf, "law": np.inf}
     out = None
     for _ in range(rounds):
-        loop, voltages = _time_closed_loop(prepared, ctrl)
+        loop, voltages, law = _time_closed_loop(prepared, ctrl)
         if out is None:
             model = prepared.model
             n_state = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
@@ -132,10 +139,13 @@ def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
             ("runner", runner),
             ("replay", replay),
             ("drive", drive),
+            ("law", law),
         ):
             best[key] = min(best[key], value)
     return {
         "loop_us": best["loop"],
+        "runner_us": best["runner"],
+        "law_us": best["law"],
         "replay_us": best["replay"],
         "drive_us": best["drive"],
         "loop_over_replay": best["loop"] / best["replay"],
@@ -154,7 +164,11 @@ def print_engine_ratios(r: dict[str, float]) -> None:
         f"runner around a zero-cost controller / replay:                    "
         f"{r['runner_over_replay']:5.2f}  (the loop's own cost)\n"
         f"replay of SPAC's voltages / constant-drive mj_step:                "
-        f"{r['replay_over_drive']:5.2f}  (chattering costs physics)"
+        f"{r['replay_over_drive']:5.2f}  (chattering costs physics)\n"
+        f"per control step (best of the rounds): closed loop {r['loop_us']:.1f} µs = replay "
+        f"{r['replay_us']:.1f} + SPAC law.step {r['law_us']:.1f} + loop and signals "
+        f"{r['loop_us'] - r['replay_us'] - r['law_us']:.1f} µs (runner around a zero-cost law: "
+        f"{r['runner_us']:.1f} µs)"
     )
 
 
