@@ -25,6 +25,15 @@
           conaffinity="1" condim="3" friction="1 0.005 0.0001"/>
   </worldbody>
 
+  <!-- Wheel-floor contact, per wheel: the number of contacts between the wheel's subtree (hub
+       and rollers) and the floor. README.md, "Sensors". -->
+  <sensor>
+    <contact name="wheel1_contact" subtree1="wheel1" geom2="floor" data="found"/>
+    <contact name="wheel2_contact" subtree1="wheel2" geom2="floor" data="found"/>
+    <contact name="wheel3_contact" subtree1="wheel3" geom2="floor" data="found"/>
+    <contact name="wheel4_contact" subtree1="wheel4" geom2="floor" data="found"/>
+  </sensor>
+
   <keyframe>
     <!-- Settled rest height: README.md, number table; every joint but the free joint at 0. -->
     <key name="home" qpos="0 0 0.09975 1 0 0 0"/>

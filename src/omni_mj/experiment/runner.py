@@ -30,18 +30,20 @@ import mujoco
 import numpy as np
 
 from omni_mj.controllers import Controller, make_controller, make_gains
-from omni_mj.errors import InfeasibleReferenceError
+from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
 from omni_mj.experiment.feasibility import Feasibility, check_reference
 from omni_mj.experiment.loop import ClosedLoop, LoopLimits
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.trace import PlantFacts, ReferenceSamples, Trace
+from omni_mj.robot import ode
 from omni_mj.robot.dynamics import NominalModel, make_nominal
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant as plant_mod
 from omni_mj.sim.model_params import params_from_model
+from omni_mj.sim.ode_plant import OdePlant
 from omni_mj.sim.plant_step import PlantStep, forward_unactuated, place
 from omni_mj.sim.references import Trajectory
 
@@ -119,8 +121,11 @@ def nominal_params(
 def build_nominal(
     cfg: ExperimentConfig, plant_model: mujoco.MjModel, plant_params: Params | None = None
 ) -> NominalModel:
-    """The nominal model the controllers use (DESIGN §3)."""
+    """The nominal model the controllers use (DESIGN §3). With an unlimited supply (ode
+    plant) its ``Vs`` is ``inf`` whatever the parameter source: the controllers clip nothing."""
     params = nominal_params(cfg, plant_model, plant_params)
+    if cfg.plant.unlimited_supply:
+        params = params.replace(Vs=math.inf, source=params.source)
     return make_nominal(cfg.nominal.model, params, back_emf=cfg.nominal.back_emf)
 
 
@@ -154,9 +159,10 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
     model = plant_mod.load_model(cfg.plant)
     model.opt.timestep = cfg.timing.physics_step
     check_run_storage(cfg, model.nq)  # before anything the size of the run is allocated
-    plant_params = params_from_model(model)
+    plant_params = plant_parameters(cfg, model)
     reference = cfg.reference.build()
     feas = check_reference(reference, plant_params, cfg.timing.duration, cfg.plant.floor_friction)
+    feas = ode_limits(cfg, plant_params, feas)
     if not feas.feasible and not cfg.feasibility.run_anyway:
         raise InfeasibleReferenceError(
             f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
@@ -174,16 +180,61 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
     )
 
 
+def plant_parameters(cfg: ExperimentConfig, model: mujoco.MjModel) -> Params:
+    """The plant's parameters: read from the compiled variant, or Table I for an ode plant
+    with ``ode_params = "table1"``; ``Vs`` is ``inf`` with an unlimited supply."""
+    if cfg.plant.backend == "ode" and cfg.plant.ode_params == "table1":
+        params = Params.table1()
+    else:
+        params = params_from_model(model)
+    if cfg.plant.unlimited_supply:
+        params = params.replace(Vs=math.inf, source=params.source)
+    return params
+
+
+def ode_dynamics(cfg: ExperimentConfig, plant_params: Params) -> NominalModel:
+    """The ode plant's model (its input the axle torque: no folded back-EMF).
+
+    Raises:
+        ConfigError: RK4 at ``timing.physics_step`` would be unstable for this model.
+    """
+    dynamics = make_nominal(cfg.plant.ode_model, plant_params)
+    fastest = ode.fastest_time_constant(dynamics)
+    if cfg.timing.physics_step > ode.RK4_STABILITY * fastest:
+        raise ConfigError(
+            f"timing.physics_step = {cfg.timing.physics_step:g} s is too long for the ode plant "
+            f"({cfg.plant.ode_model} model, {cfg.plant.ode_params} parameters): its fastest time "
+            f"constant is {fastest:.3g} s and RK4 needs a step "
+            f"≤ {ode.RK4_STABILITY * fastest:.3g} s"
+        )
+    return dynamics
+
+
+def ode_limits(cfg: ExperimentConfig, params: Params, feas: Feasibility) -> Feasibility:
+    """The feasibility of an ode plant has no traction limit (no floor, no slip; an unlimited
+    supply already made ``Vs`` and the no-load speed infinite); checks the RK4 step too."""
+    if cfg.plant.backend != "ode":
+        return feas
+    ode_dynamics(cfg, params)
+    return dataclasses.replace(feas, traction_limit=math.inf)
+
+
 def start_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, PlantStep]:
     """A private copy of the plant placed at q0 (derived fields computed, warnings marked),
-    with its plant step: the runner's side of the plant before the first period."""
+    with its plant step (:class:`PlantStep`, or :class:`OdePlant` for ``backend = "ode"``):
+    the runner's side of the plant before the first period."""
     cfg = prepared.config
     model = copy.deepcopy(prepared.model)
     data = mujoco.MjData(model)
     dist = cfg.disturbances
-    plant = PlantStep(model, data, dist.forces, dist.supply_voltage_changes)
     place(model, data, cfg.initial.q)
     forward_unactuated(model, data)
+    if cfg.plant.backend == "ode":
+        dynamics = ode_dynamics(cfg, prepared.plant_params)
+        supply = cfg.plant.supply_voltage
+        plant = OdePlant(model, data, dynamics, dist.forces, dist.supply_voltage_changes, supply)
+    else:
+        plant = PlantStep(model, data, dist.forces, dist.supply_voltage_changes)
     plant.mark_warnings()
     return model, data, plant
 

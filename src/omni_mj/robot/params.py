@@ -46,6 +46,7 @@ class Params:
         n: Gear ratio (> 0).
         Ra: Armature resistance [Ω] (> 0).
         Vs: Supply (battery) voltage [V] (> 0); terminal voltage is ``Vs·u``, ``u ∈ [-1, 1]``.
+            ``math.inf`` is an unlimited supply (the ode plant's; nothing clips the voltage).
         source: Where the numbers come from, one of :data:`SOURCES`.
 
     Equality and hashing use every field (``alpha`` through a hidden tuple copy).
@@ -69,6 +70,8 @@ class Params:
     def __post_init__(self) -> None:
         for name in _POSITIVE + _NON_NEGATIVE:
             value = getattr(self, name)
+            if name == "Vs" and isinstance(value, (int, float)) and value == math.inf:
+                continue  # an unlimited supply
             x = checks.positive(f"Params.{name}", value, allow_zero=name in _NON_NEGATIVE)
             object.__setattr__(self, name, x)
         try:

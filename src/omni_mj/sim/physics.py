@@ -174,6 +174,15 @@ def wheel_ids(model: mujoco.MjModel) -> dict[str, np.ndarray]:
     }
 
 
+def wheel_contact_sensors(model: mujoco.MjModel) -> np.ndarray:
+    """Addresses in ``sensordata`` of the ``<contact>`` sensors ``wheel{k}_contact``, shape (4,).
+
+    Each reads the number of contacts between the wheel's subtree (hub and rollers) and the
+    floor (``data="found"``): > 0 means the wheel touches the floor (``models/omni4/README.md``).
+    """
+    return np.array([int(model.sensor(f"{w}_contact").adr[0]) for w in WHEEL_NAMES])
+
+
 def wheel_frames(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
     """Each wheel's centre and axle in the base frame: positions [m] and unit axles, (4, 3) each.
 

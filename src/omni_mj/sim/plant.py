@@ -9,6 +9,7 @@ strings: :func:`build_spec` loads the scene into an :class:`mujoco.MjSpec`, edit
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,7 @@ from omni_mj import checks, resources
 from omni_mj.errors import ConfigError
 
 __all__ = [
+    "BACKENDS",
     "PRESETS",
     "WORKSPACE",
     "ConfigError",
@@ -44,6 +46,24 @@ before anything physical happens)."""
 MAX_PAYLOAD_OFFSET = 1.0
 """Largest |coordinate| of the payload's position in the base frame [m]."""
 
+BACKENDS = ("mujoco", "ode")
+"""Plant backends: the MuJoCo contact plant (rollers, slip) or the paper's own world, the nominal
+model integrated by RK4 (:mod:`omni_mj.sim.ode_plant`)."""
+ODE_MODELS = ("derived", "paper")
+"""The ode plant's dynamic model (:mod:`omni_mj.robot.dynamics`)."""
+ODE_PARAMS = ("plant", "table1")
+"""Where the ode plant's parameters come from: this variant's compiled MJCF
+(``params_from_model``, so ×1.5 mass and the like carry over) or Table I verbatim."""
+BACKEND_KEYS = {
+    "floor_friction": ("mujoco",),
+    "inductance": ("mujoco",),
+    "ode_model": ("ode",),
+    "ode_params": ("ode",),
+}
+"""The ``[plant]`` keys that only one backend uses (given for the other, they are refused)."""
+UNLIMITED = "unlimited"
+"""``supply_voltage = "unlimited"`` (or ``inf``): no voltage limit, ode backend only."""
+
 WHEEL_NAMES = ("wheel1", "wheel2", "wheel3", "wheel4")
 """Wheel bodies and actuators; the hinge of wheel ``k`` is ``wheel{k}_joint``."""
 
@@ -63,7 +83,12 @@ class PlantVariant:
         payload_offset: Position of the payload in the base frame [m], 3 numbers.
         floor_friction: Sliding friction coefficient μ of floor and rollers (> 0).
         supply_voltage: Battery voltage Vs [V]; the actuators' control range is ±Vs (> 0).
-        inductance: Armature inductance La [H] of eq. (4); 0 uses eq. (5) (≥ 0).
+            ``math.inf`` (``"unlimited"`` in a file) is no limit: ode backend only (the MJCF then
+            keeps its own ±24 V control range, which nothing clips to).
+        inductance: Armature inductance La [H] of eq. (4); 0 uses eq. (5) (≥ 0; mujoco only).
+        backend: One of :data:`BACKENDS`.
+        ode_model: The ode plant's model, one of :data:`ODE_MODELS` (ode only).
+        ode_params: The ode plant's parameters, one of :data:`ODE_PARAMS` (ode only).
     """
 
     base_mass_scale: float = 1.0
@@ -75,15 +100,25 @@ class PlantVariant:
     floor_friction: float = 1.0
     supply_voltage: float = 24.0
     inductance: float = 0.0
+    backend: str = "mujoco"
+    ode_model: str = "derived"
+    ode_params: str = "plant"
 
     def __post_init__(self) -> None:
+        for name, allowed in (
+            ("backend", BACKENDS),
+            ("ode_model", ODE_MODELS),
+            ("ode_params", ODE_PARAMS),
+        ):
+            checks.choice(f"plant.{name}", getattr(self, name), allowed)
+        self._check_backend_keys()
+        self._check_supply()
         for name in (
             "base_mass_scale",
             "wheel_mass_scale",
             "armature_scale",
             "axle_friction_scale",
             "floor_friction",
-            "supply_voltage",
         ):
             object.__setattr__(self, name, checks.positive(f"plant.{name}", getattr(self, name)))
         for name in ("payload_mass", "inductance"):
@@ -102,6 +137,39 @@ class PlantVariant:
                 f"in each axis (the robot is 0.45 m across), got {list(offset)}"
             )
 
+    @property
+    def unlimited_supply(self) -> bool:
+        """True when the supply has no voltage limit (ode backend only)."""
+        return math.isinf(self.supply_voltage)
+
+    def _check_backend_keys(self) -> None:
+        """Fields that only the other backend uses must keep their defaults."""
+        for key, backends in BACKEND_KEYS.items():
+            if self.backend not in backends and getattr(self, key) != _DEFAULTS[key]:
+                raise ConfigError(
+                    f"plant.{key} is only used with plant.backend = {backends[0]!r}, not "
+                    f"{self.backend!r}; remove it"
+                )
+
+    def _check_supply(self) -> None:
+        value = self.supply_voltage
+        if value == UNLIMITED or (isinstance(value, float) and value == math.inf):
+            if self.backend != "ode":
+                raise ConfigError(
+                    f"plant.supply_voltage = {UNLIMITED!r} (no voltage limit) is only allowed "
+                    "with plant.backend = 'ode': a MuJoCo actuator needs a finite battery"
+                )
+            object.__setattr__(self, "supply_voltage", math.inf)
+            return
+        if isinstance(value, str):
+            raise ConfigError(
+                f"plant.supply_voltage must be a finite number > 0 [V] or {UNLIMITED!r} "
+                f"(ode backend only), got {value!r}"
+            )
+        object.__setattr__(self, "supply_voltage", checks.positive("plant.supply_voltage", value))
+
+
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(PlantVariant)}
 
 PRESETS: dict[str, PlantVariant] = {
     "nominal": PlantVariant(),
@@ -135,8 +203,19 @@ def variant(name: str = "nominal", **overrides: Any) -> PlantVariant:
 
 
 def variant_from_mapping(table: Mapping[str, Any]) -> PlantVariant:
-    """Build a variant from an experiment file's ``[plant]`` table (``variant`` = preset name)."""
+    """Build a variant from an experiment file's ``[plant]`` table (``variant`` = preset name).
+
+    A key that only the other backend uses (:data:`BACKEND_KEYS`) is refused even when it
+    repeats the default.
+    """
     table = dict(table)
+    backend = table.get("backend", "mujoco")
+    for key, backends in BACKEND_KEYS.items():
+        if key in table and backend in BACKENDS and backend not in backends:
+            raise ConfigError(
+                f"plant.{key} is only used with plant.backend = {backends[0]!r}, not "
+                f"{backend!r}; remove it"
+            )
     name = table.pop("variant", "nominal")
     if not isinstance(name, str):
         raise ConfigError(f"plant.variant must be one of {sorted(PRESETS)}, got {name!r}")
@@ -210,7 +289,8 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
             geom.friction = friction
 
     for act in spec.actuators:
-        act.ctrlrange = [-plant.supply_voltage, plant.supply_voltage]
+        if not plant.unlimited_supply:  # unlimited (ode only): the MJCF's range is drawn only
+            act.ctrlrange = [-plant.supply_voltage, plant.supply_voltage]
         if plant.inductance > 0:
             resistance = float(act.gainprm[0])
             act.dyntype = mujoco.mjtDyn.mjDYN_DCMOTOR

@@ -122,6 +122,9 @@ class PlantStep:
         data: Its data.
         forces: External wrench profiles (see :func:`force_at`), summed.
         supply_changes: Battery schedule, ``(time [s], value [V])`` pairs sorted by time.
+        supply: The battery as built [V] (default: the model's ``ctrlrange``); ``math.inf`` is
+            no limit (only a plant that does not step MuJoCo may ask for it: ``ctrl`` then
+            holds the unclipped voltage).
     """
 
     def __init__(
@@ -130,10 +133,13 @@ class PlantStep:
         data: mujoco.MjData,
         forces: Sequence[Force] = (),
         supply_changes: Sequence[tuple[float, float]] = (),
+        supply: float | None = None,
     ) -> None:
         self.model, self.data = model, data
         model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
         self.nominal_supply = model.actuator_ctrlrange[:, 1].copy()
+        if supply is not None:
+            self.nominal_supply[:] = supply
         self.supply_changes = tuple((float(t), float(v)) for t, v in supply_changes)
         self.applied_supply = self.nominal_supply
         """The battery Vs [V] per actuator, shape (4,), of the last :meth:`apply` (read-only)."""
