@@ -67,6 +67,11 @@ class NominalModel(ABC):
     def _terms(self, theta: float, thetadot: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(D, C, B)`` at heading θ [rad] and yaw rate θ̇ [rad/s]; shapes (3,3), (3,3), (3,4)."""
 
+    def terms(self, theta: float, thetadot: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(D, C, B)`` at heading θ [rad] and yaw rate θ̇ [rad/s], unvalidated (for integrators
+        that call it many times per step); shapes (3, 3), (3, 3), (3, 4)."""
+        return self._terms(theta, thetadot)
+
     def D(self, q: ArrayLike) -> np.ndarray:  # noqa: N802 (paper symbol)
         """Inertia matrix [kg, kg m, kg m²], shape (3, 3)."""
         return self._terms(_q(q, "q", c.N_DOF)[2], 0.0)[0]

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.dynamics import DerivedModel, NominalModel
-from omni_mj.robot.motor import back_emf_damping
+from omni_mj.robot.motor import back_emf_damping, motor_torque
 
 __all__ = [
     "STATE_SIZE",
@@ -49,24 +49,24 @@ def _check_model(model: NominalModel) -> None:
 
 
 def wheel_speeds(model: NominalModel, x: np.ndarray) -> np.ndarray:
-    """No-slip wheel speeds ``φ̇ = g(θ) q̇ / r`` (eq. 2) of state ``x`` [rad/s], shape (4,)."""
-    p = model.params
-    return kin.wheel_speeds(x[0:3], x[3:6], l=p.l, alpha=p.alpha, r=p.r)
+    """No-slip wheel speeds ``φ̇ = g(θ) q̇ / r = Bᵀ(θ) q̇`` (eq. 2) of state ``x`` [rad/s], (4,)."""
+    return model.terms(float(x[2]), 0.0)[2].T @ x[3:6]
 
 
 def wheel_torques(model: NominalModel, x: np.ndarray, voltage: ArrayLike) -> np.ndarray:
     """Axle torques ``τ`` of eq. (5) [N m], shape (4,), at state ``x`` for ``voltage`` [V]."""
-    return model.input_torque(voltage, wheel_speeds(model, x))
+    return motor_torque(voltage, wheel_speeds(model, x), model.params)
 
 
 def derivative(
     model: NominalModel, x: np.ndarray, voltage: ArrayLike, wrench: ArrayLike
 ) -> np.ndarray:
     """``ẋ = [q̇, q̈, φ̇]`` of the state ``x`` (10,) for voltages (4,) [V] and a wrench (3,)."""
-    q, qdot = x[0:3], x[3:6]
-    phid = wheel_speeds(model, x)
-    tau = model.input_torque(voltage, phid)
-    qddot = model.forward(q, qdot, model.B(q) @ tau + np.asarray(wrench, dtype=float))
+    qdot = x[3:6]
+    D, C, B = model.terms(float(x[2]), float(x[5]))
+    phid = B.T @ qdot
+    tau = motor_torque(voltage, phid, model.params)
+    qddot = np.linalg.solve(D, B @ tau + wrench - C @ qdot)
     return np.concatenate([qdot, qddot, phid])
 
 
@@ -89,6 +89,8 @@ def rk4_step(
     x = np.asarray(x, dtype=float)
     if x.shape != (STATE_SIZE,):
         raise ValueError(f"x must have shape ({STATE_SIZE},), got {x.shape}")
+    voltage = np.asarray(voltage, dtype=float)
+    wrench = np.asarray(wrench, dtype=float)
     k1 = derivative(model, x, voltage, wrench)
     k2 = derivative(model, x + 0.5 * h * k1, voltage, wrench)
     k3 = derivative(model, x + 0.5 * h * k2, voltage, wrench)
