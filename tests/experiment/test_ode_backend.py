@@ -52,7 +52,7 @@ def test_an_unlimited_supply_is_infinite_for_the_ode_backend(value):
 
 def test_table1_parameters_are_refused_for_their_stiffness_at_prepare():
     cfg = config.parse(_doc({"backend": "ode", "ode_params": "table1"}))
-    with pytest.raises(ConfigError, match="too long for the ode plant .*fastest time constant"):
+    with pytest.raises(ConfigError, match=r"too long for the ode plant .*fastest time constant"):
         runner.prepare(cfg)
 
 
