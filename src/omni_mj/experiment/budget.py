@@ -17,9 +17,9 @@ MAX_RUN_BYTES = 4 * 1024**3
 """Upper bound on the storage one controller's run may preallocate [bytes] (4 GiB: a one-hour
 run at a 1 ms control period needs about 2 GB)."""
 
-STEP_SIGNALS = 1 + 5 * 3 + 5 * 4 + 2
+STEP_SIGNALS = 1 + 5 * 3 + 6 * 4 + 3
 """Floats the recorder keeps per control step: t; q, q̇, q_d, q̇_d, q̈_d (3 each); wheel speed,
-voltage, torque, current, slip (4 each); compute time and supply voltage."""
+voltage, torque, current, slip, wheel contact (4 each); compute time, supply voltage, tilt."""
 
 DIAGNOSTIC_SIGNALS = 32
 """Upper bound on the diagnostic values a controller reports per step (the shipped ones: 24–30)."""

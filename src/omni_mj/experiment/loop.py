@@ -20,7 +20,7 @@ import numpy as np
 
 from omni_mj.controllers import Controller, Measurement, Reference
 from omni_mj.experiment.trace import ReferenceSamples, Trace
-from omni_mj.sim.physics import wheel_ids
+from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
 from omni_mj.sim.plant_step import PlantStep
 
@@ -117,6 +117,8 @@ class ClosedLoop:
         self._qpos7, self._quat = data.qpos[0:7], data.qpos[3:7]
         self._qvel6, self._omega_body = data.qvel[0:6], data.qvel[3:6]
         self._wheel = _contiguous(data.sensordata, ids["sensor"], "wheel-speed sensors")
+        contact = wheel_contact_sensors(model)
+        self._contact = _contiguous(data.sensordata, contact, "wheel-contact sensors")
         self._force = _contiguous(data.actuator_force, ids["actuator"], "wheel actuators")
         self._rot33 = trace.base_rot.reshape(-1, 3, 3)
 
@@ -131,6 +133,7 @@ class ClosedLoop:
         np.copyto(tr.base_qpos[j], self._qpos7)
         np.copyto(tr.base_qvel[j], self._qvel6)
         np.copyto(tr.wheel_speed[j], self._wheel)
+        np.copyto(tr.wheel_contact[j], self._contact)
         mujoco.mju_quat2Mat(tr.base_rot[j], self._quat)
         np.matmul(self._rot33[j], self._omega_body, out=tr.omega[j])
         state = self._qpos7.tolist() + self._qvel6.tolist()

@@ -125,6 +125,16 @@ class RunMetrics:
     """RMS slip speed per wheel [m/s], shape (4,)."""
     slip_fraction_per_wheel: tuple[float, ...]
     """Fraction of steps with |slip| > ``slip_threshold`` per wheel [-], shape (4,)."""
+    wheel_off_floor_fraction: float
+    """Fraction of steps with at least one wheel off the floor (its contact sensor reads no
+    contact) over the whole run [-] (NaN: contact not recorded; 0 for the ode plant)."""
+    wheel_off_floor_fraction_after_settle: float
+    """The same after settling [-]."""
+    max_tilt_deg: float
+    """Max chassis tilt (base z axis against the vertical) over the whole run [deg]
+    (NaN: not recorded; 0 for the ode plant)."""
+    max_tilt_after_settle_deg: float
+    """The same after settling [deg]."""
     s_norm_max_after_settle: float | None = None
     """Max ‖s‖ of the sliding variable after settling (None: no ``s``)."""
     s_norm_rms_after_settle: float | None = None
@@ -239,6 +249,24 @@ def _slip(run: RunResult, slip_threshold: float) -> dict[str, Any]:
     }
 
 
+def _contact(run: RunResult, after: np.ndarray) -> dict[str, float]:
+    """How often a wheel left the floor, and how far the chassis tilted."""
+    contact = np.asarray(run.wheel_contact, dtype=float)
+    known = run.n_steps > 0 and bool(np.all(np.isfinite(contact)))
+    off = (contact < 0.5).any(axis=1)
+    tilt = np.degrees(np.asarray(run.tilt, dtype=float))
+
+    def fraction(mask: np.ndarray) -> float:
+        return float(off[mask].mean()) if known and np.any(mask) else math.nan
+
+    return {
+        "wheel_off_floor_fraction": fraction(np.ones(run.n_steps, dtype=bool)),
+        "wheel_off_floor_fraction_after_settle": fraction(after),
+        "max_tilt_deg": _max(tilt),
+        "max_tilt_after_settle_deg": _max(tilt[after]),
+    }
+
+
 def _adaptation(run: RunResult, after: np.ndarray, gains: Any) -> dict[str, float]:
     """‖s‖ after settling against the eq. (31) bound, and the final φ̂ (what the law logs)."""
     m: dict[str, float] = {}
@@ -266,7 +294,7 @@ def compute_metrics(
     gains: Any = None,
     controller_type: str = "",
 ) -> RunMetrics:
-    """Tracking, effort, smoothness, saturation, slip and adaptation metrics of one run.
+    """Tracking, effort, smoothness, saturation, slip, contact and adaptation metrics of a run.
 
     Args:
         run: The run.
@@ -289,6 +317,7 @@ def compute_metrics(
         **_tracking(run, settle_time, after),
         **_effort(run, after, span),
         **_slip(run, slip_threshold),
+        **_contact(run, after),
         **_adaptation(run, after, gains),
     )
 

@@ -23,6 +23,8 @@ SAMPLED_FIELDS = (
     "slip",
     "compute_us",
     "supply_voltage",
+    "wheel_contact",
+    "tilt",
 )
 """Fields of :class:`RunResult` sampled once per logged control step (first axis N)."""
 
@@ -49,6 +51,11 @@ class RunResult:
         wheel_speed: True wheel speeds φ̇ [rad/s], shape (N, 4).
         voltage: Terminal voltages applied [V], shape (N, 4) (after delay and clipping).
         supply_voltage: Battery voltage Vs during the period [V], shape (N,).
+        wheel_contact: 1.0 where the wheel touches the floor (its ``wheel{k}_contact`` sensor
+            reads a contact), 0.0 where it does not, shape (N, 4); NaN if unknown (runs made
+            by hand). The ode plant has all four down by construction.
+        tilt: Chassis tilt, the angle between the base z axis and the vertical [rad], shape
+            (N,) (0 for the ode plant; NaN if unknown).
         torque: Wheel-axle torques produced by the motors [N m], shape (N, 4).
         current: Armature currents [A], shape (N, 4).
         slip: Wheel slip speed [m/s] (rim speed minus ground speed of the contact point along
@@ -86,10 +93,17 @@ class RunResult:
     reason: str = ""
     wall_time: float = 0.0
     supply_voltage: np.ndarray | None = None
+    wheel_contact: np.ndarray | None = None
+    tilt: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        n = len(self.t)
         if self.supply_voltage is None:  # runs made by hand (tests, other tools): unknown Vs
-            self.supply_voltage = np.full(len(self.t), np.nan)
+            self.supply_voltage = np.full(n, np.nan)
+        if self.wheel_contact is None:  # ... or files saved before contact was recorded
+            self.wheel_contact = np.full((n, 4), np.nan)
+        if self.tilt is None:
+            self.tilt = np.full(n, np.nan)
 
     def truncated(self, n: int) -> RunResult:
         """The first ``n`` samples (a run as it would be had it stopped after n steps)."""
@@ -106,6 +120,11 @@ class RunResult:
     def e(self) -> np.ndarray:
         """Tracking error e = q_d − q (eq. 9), shape (N, 3)."""
         return self.q_ref - self.q
+
+    @property
+    def wheels_down(self) -> np.ndarray:
+        """Number of wheels touching the floor per step, shape (N,) (NaN if unknown)."""
+        return np.asarray(self.wheel_contact, dtype=float).sum(axis=1)
 
     @property
     def n_steps(self) -> int:

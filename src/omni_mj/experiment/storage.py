@@ -187,7 +187,8 @@ def load_timeseries(path: Path) -> RunResult:
     """Read a run written by :func:`save_timeseries`."""
     with np.load(path, allow_pickle=False) as data:
         scalars = json.loads(str(data["meta_json"]))
-        fields = {name: data[name] for name in SAMPLED_FIELDS}
+        # files saved before a signal was recorded lack it: RunResult fills it with NaN
+        fields = {name: data[name] for name in SAMPLED_FIELDS if name in data.files}
         diagnostics = {k[5:]: data[k] for k in data.files if k.startswith("diag_")}
         return RunResult(
             **fields,

@@ -3,10 +3,11 @@
 The loop writes only what cannot be recomputed, straight from ``mjData`` into preallocated rows
 (numpy ``copyto``/``out=``: no per-step allocation): the free joint's ``qpos[0:7]`` and
 ``qvel[0:6]``, the base rotation matrix and world angular velocity (which the loop computes anyway
-for the measured yaw rate), the unwrapped heading, the wheel-speed sensors, the controller's
-voltages and diagnostics, the wheels' ``actuator_force`` after the period and every
+for the measured yaw rate), the unwrapped heading, the wheel-speed and wheel-contact sensors, the
+controller's voltages and diagnostics, the wheels' ``actuator_force`` after the period and every
 ``frame_stride``-th full ``qpos``. Everything else in a :class:`RunResult` — slip, torques,
-currents, the voltage the battery let through, the supply voltage — is computed vectorised by
+currents, the voltage the battery let through, the supply voltage, the chassis tilt — is computed
+vectorised by
 :meth:`Trace.result` after the run.
 
 The state arrays have one row more than the run has steps: row k + 1 is the state after step k,
@@ -24,6 +25,13 @@ import numpy as np
 from omni_mj.experiment.results import RunResult
 from omni_mj.sim.physics import motor_torque_and_current, wheel_slip_series
 from omni_mj.sim.plant_step import supply_series
+
+
+def base_tilt(quat: np.ndarray) -> np.ndarray:
+    """Angle between the base z axis and the vertical [rad], shape (N,), of free-joint
+    quaternions ``[w, x, y, z]`` (N, 4): ``cos tilt = 1 − 2 (x² + y²)``."""
+    cos_tilt = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2)
+    return np.arccos(np.clip(cos_tilt, -1.0, 1.0))
 
 
 def committed(shape: int | tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
@@ -77,6 +85,7 @@ class Trace:
         self.omega = committed((n + 1, 3))
         self.theta = committed(n + 1)
         self.wheel_speed = committed((n + 1, 4))
+        self.wheel_contact = committed((n + 1, 4))
         self.command = committed((n, 4))
         self.actuator_force = committed((n, 4))
         self.compute_us = committed(n)
@@ -130,6 +139,8 @@ class Trace:
             slip=wheel_slip_series(plant.model, rot, qvel, self.omega[:k], self.wheel_speed[:k]),
             compute_us=take(self.compute_us),
             supply_voltage=supply.min(axis=1),
+            wheel_contact=(self.wheel_contact[:k] > 0).astype(float),
+            tilt=base_tilt(self.base_qpos[:k, 3:7]),
             qpos=take(self.frames, f),
             qpos_t=take(self.frame_t, f),
             diagnostics={key: take(arr) for key, arr in self.diagnostics.items()},

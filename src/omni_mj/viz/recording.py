@@ -9,7 +9,8 @@ Entity layout, for each controller ``c`` (see ``controller_root``):
   ``/c/paths/reference_now`` (current reference point).
 * ``/c/series/...``: time series at every control step: ``e/{x,y,theta}``, ``s/{x,y,theta}``,
   ``T/{x,y,theta}``, ``phi_hat``, ``voltage``, ``saturated``, ``slip`` (4 scalars each, one per
-  wheel) and any other diagnostic under ``diag/<key>``.
+  wheel), ``wheels_down`` (wheels touching the floor), ``tilt_deg`` (chassis tilt [deg]) and any
+  other diagnostic under ``diag/<key>``.
 
 Everything lives on the ``sim_time`` (duration) timeline. Each controller has its own 3D view.
 The read-back (``read_scalar_series``, ``read_error_series``, ``recorded_entity_paths``) is in
@@ -69,6 +70,8 @@ AGGREGATION = rr.components.AggregationPolicy.MinMax
 default, the average, would show SPAC's ±24 V bang-bang voltages as a calm line near 0 V."""
 _AXIS_UNITS = {"e": ("m", "m", "rad")}
 _WHEEL_SERIES = {"voltage": "V [V]", "saturated": "saturated", "slip": "slip [m/s]"}
+_CONTACT_SERIES = {"wheels_down": "wheels on the floor", "tilt_deg": "chassis tilt [deg]"}
+"""One plot each (every controller in it): wheels touching the floor [-], chassis tilt [deg]."""
 _PALETTE = [0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
             0x8C564BFF, 0xE377C2FF, 0x7F7F7FFF, 0xBCBD22FF, 0x17BECFFF]  # fmt: skip
 """Controller colours (RGBA, matplotlib tab10)."""
@@ -79,6 +82,7 @@ def _series_plan(r: RunResult) -> list[tuple[str, str, np.ndarray, list[str], bo
     """The time series of one run: ``(group, entity, values (N,) or (N, k), names, colored)``."""
     base, n = f"{controller_root(r.controller)}/series", r.n_steps
     arrays: dict[str, np.ndarray] = {"e": r.e, "voltage": r.voltage, "slip": r.slip}
+    arrays.update(wheels_down=r.wheels_down, tilt_deg=np.degrees(np.asarray(r.tilt)))
     for key, value in r.diagnostics.items():
         arr = np.asarray(value)
         if key not in arrays and arr.shape[:1] == (n,) and arr.dtype.kind in "biuf":
@@ -92,8 +96,8 @@ def _series_plan(r: RunResult) -> list[tuple[str, str, np.ndarray, list[str], bo
         elif key in _WHEEL_SERIES:
             names = [f"wheel {i + 1}" for i in range(arr.shape[1])]
             plan.append((key, f"{base}/{key}", arr, names, False))
-        elif key == "phi_hat" and arr.shape[1] == 1:
-            plan.append((key, f"{base}/phi_hat", arr[:, 0], [r.controller], True))
+        elif key in _CONTACT_SERIES or (key == "phi_hat" and arr.shape[1] == 1):
+            plan.append((key, f"{base}/{key}", arr[:, 0], [r.controller], True))
         else:
             names = [key] if arr.shape[1] == 1 else [f"{key}[{i}]" for i in range(arr.shape[1])]
             entity = f"{base}/diag/{path_part(key)}"
@@ -218,6 +222,13 @@ def _blueprint(results: Sequence[RunResult], groups: set[str]) -> rrb.Blueprint:
             tabs.append(rrb.Vertical(*plots, name={"e": "error e"}.get(key, key)))
     if "phi_hat" in groups:
         tabs.append(rrb.TimeSeriesView(name="φ̂", contents=[f"{x}/series/phi_hat" for x in roots]))
+    contact = [
+        rrb.TimeSeriesView(name=label, contents=[f"{x}/series/{key}" for x in roots])
+        for key, label in _CONTACT_SERIES.items()
+        if key in groups
+    ]
+    if contact:
+        tabs.append(rrb.Vertical(*contact, name="contact"))
     for key, label in _WHEEL_SERIES.items():
         if key in groups:
             plots = [
