@@ -84,6 +84,8 @@ def _synthetic_run(controller: str, scale: float, with_spac: bool) -> RunResult:
         diagnostics=diagnostics,
         compute_us=np.ones(N),
         control_period=DT,
+        wheel_contact=(wheels > -0.95).astype(float),  # a wheel off now and then
+        tilt=0.01 * np.abs(np.sin(t)),
     )
 
 
@@ -126,6 +128,15 @@ def test_wheel_and_diagnostic_series(recording) -> None:
     np.testing.assert_allclose(phi, results[0].diagnostics["phi_hat"])
     with pytest.raises(KeyError):
         read_scalar_series(path, f"{controller_root('pid baseline')}/series/phi_hat")
+
+
+def test_contact_series_one_plot_each(recording) -> None:
+    path, results = recording
+    _, down = read_scalar_series(path, "/spac/series/wheels_down")
+    np.testing.assert_array_equal(down, results[0].wheels_down)
+    assert down.min() == 3 and down.max() == 4
+    _, tilt = read_scalar_series(path, "/spac/series/tilt_deg")
+    np.testing.assert_allclose(tilt, np.degrees(results[0].tilt), rtol=1e-12)
 
 
 def test_plots_draw_the_min_max_envelope(recording) -> None:
