@@ -288,15 +288,21 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
             friction[0] = plant.floor_friction
             geom.friction = friction
 
+    _edit_actuators(spec, plant)
+    return spec
+
+
+def _edit_actuators(spec: mujoco.MjSpec, plant: PlantVariant) -> None:
+    """The battery (``ctrlrange`` = ±Vs; an unlimited supply, ode only, keeps the MJCF's range,
+    which nothing clips to) and the inductance of eq. (4)."""
     for act in spec.actuators:
-        if not plant.unlimited_supply:  # unlimited (ode only): the MJCF's range is drawn only
+        if not plant.unlimited_supply:
             act.ctrlrange = [-plant.supply_voltage, plant.supply_voltage]
         if plant.inductance > 0:
             resistance = float(act.gainprm[0])
             act.dyntype = mujoco.mjtDyn.mjDYN_DCMOTOR
             act.dynprm = np.r_[plant.inductance / resistance, np.zeros(9)]
             act.actdim = 1
-    return spec
 
 
 def load_model(

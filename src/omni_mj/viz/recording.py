@@ -187,6 +187,16 @@ def _log_result_3d(
     )
 
 
+def _contact_tab(roots: list[str], groups: set[str]) -> list[rrb.Container]:
+    """The "contact" tab: one plot per signal of :data:`_CONTACT_SERIES`, every controller in it."""
+    plots = [
+        rrb.TimeSeriesView(name=label, contents=[f"{x}/series/{key}" for x in roots])
+        for key, label in _CONTACT_SERIES.items()
+        if key in groups
+    ]
+    return [rrb.Vertical(*plots, name="contact")] if plots else []
+
+
 def _blueprint(results: Sequence[RunResult], groups: set[str]) -> rrb.Blueprint:
     """3D view per controller (left) beside tabs of time-series plots (right)."""
     roots = [controller_root(r.controller) for r in results]
@@ -222,13 +232,7 @@ def _blueprint(results: Sequence[RunResult], groups: set[str]) -> rrb.Blueprint:
             tabs.append(rrb.Vertical(*plots, name={"e": "error e"}.get(key, key)))
     if "phi_hat" in groups:
         tabs.append(rrb.TimeSeriesView(name="φ̂", contents=[f"{x}/series/phi_hat" for x in roots]))
-    contact = [
-        rrb.TimeSeriesView(name=label, contents=[f"{x}/series/{key}" for x in roots])
-        for key, label in _CONTACT_SERIES.items()
-        if key in groups
-    ]
-    if contact:
-        tabs.append(rrb.Vertical(*contact, name="contact"))
+    tabs += _contact_tab(roots, groups)
     for key, label in _WHEEL_SERIES.items():
         if key in groups:
             plots = [
