@@ -103,6 +103,11 @@ def test_make_all_overwrites_and_handles_missing_diagnostics(
     _assert_pngs(paths, tmp_path)
 
 
+def test_an_unlimited_supply_draws_no_limit_lines(tmp_path: Path, runs: list[RunResult]) -> None:
+    paths = make_all(runs, tmp_path, vs=float("inf"), s_bounds={"spac": 0.122})  # the ode plant
+    _assert_pngs(paths, tmp_path)
+
+
 def test_no_runs_is_an_error(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="no runs"):
         plot_sliding([], tmp_path)

@@ -11,6 +11,10 @@ steps the plant — the same :class:`PlantStep` the dm_control Environment uses.
 what cannot be recomputed (:mod:`omni_mj.experiment.trace`); slip, torques, currents and the
 voltage the battery let through are derived after the run.
 
+With ``[plant] backend = "ode"`` the plant step is an :class:`~omni_mj.sim.ode_plant.OdePlant`
+instead: the paper's own world (the nominal model integrated by RK4 with the motors of eq. 5),
+which writes its state into the same ``mjData``, so that nothing downstream changes.
+
 A run stops early, with the reason, within one control period of:
 non-finite state or inputs, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
 more than 5 cm above its rest height), leaving the workspace (|X| or |Y| > 50 m), or a wheel

@@ -9,6 +9,7 @@ labels and explained in the figure title, and their last sample is marked with a
 
 from __future__ import annotations
 
+import math
 import os
 import textwrap
 from collections.abc import Mapping, Sequence
@@ -179,7 +180,7 @@ def plot_voltages(runs: Sequence[RunResult], out: str | os.PathLike[str], vs: fl
     Args:
         runs: The runs of one experiment.
         out: Output folder (created if missing).
-        vs: Supply voltage bound Vs [V].
+        vs: Supply voltage bound Vs [V] (``inf``: an unlimited supply, no limit lines).
 
     Returns:
         Path of ``voltages.png``.
@@ -190,21 +191,23 @@ def plot_voltages(runs: Sequence[RunResult], out: str | os.PathLike[str], vs: fl
         t, v = _finite(run.t), _finite(run.voltage)
         for k, wheel in enumerate(_WHEELS):
             ax.plot(t, v[:, k], color=f"C{k}", lw=0.9, label=wheel)
-        for sign in (-1.0, 1.0):
+        for sign in (-1.0, 1.0) if math.isfinite(vs) else ():
             ax.axhline(sign * vs, color="k", ls="--", lw=1.0, label="±Vs" if sign > 0 else None)
         title = _label(run)
         sat = run.diagnostics.get("saturated")
         if sat is not None and run.n_steps:
             title += f" — saturated in {100 * np.asarray(sat).any(axis=1).mean():.0f}% of steps"
         ax.set_title(title, loc="left", fontsize=10)
-        lo, hi = np.nanmin(v, initial=-vs), np.nanmax(v, initial=vs)
-        ax.set_ylim(1.1 * min(lo, -vs), 1.1 * max(hi, vs))
+        if math.isfinite(vs):
+            lo, hi = np.nanmin(v, initial=-vs), np.nanmax(v, initial=vs)
+            ax.set_ylim(1.1 * min(lo, -vs), 1.1 * max(hi, vs))
         ax.set_ylabel("voltage [V]")
         ax.grid(alpha=0.3)
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=5, fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    _title(fig, f"Wheel terminal voltages (Vs = {vs:g} V)", runs)
+    supply = f"Vs = {vs:g} V" if math.isfinite(vs) else "no supply limit"
+    _title(fig, f"Wheel terminal voltages ({supply})", runs)
     return _save(fig, out, "voltages.png")
 
 
