@@ -131,6 +131,7 @@ def _children_get_a_default_sigint():
         signal.signal(signal.SIGINT, old)
 
 
+@pytest.mark.slow  # a subprocess run
 def test_sigint_leaves_a_readable_incomplete_run_folder(tmp_path):
     cfg_path = tmp_path / "long.toml"
     cfg_path.write_text(

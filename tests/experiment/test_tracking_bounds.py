@@ -26,6 +26,8 @@ from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.metrics import sliding_bound
 from omni_mj.sim.model_params import params_from_model
 
+pytestmark = pytest.mark.slow  # the paper's 20 s scenarios, every controller
+
 STEADY = 10.0
 
 

@@ -25,6 +25,7 @@ def test_committed_report_exists_and_names_every_claim():
         assert (reproduce.REPORT_DIR / f"figures_{key}" / "paths.png").is_file()
 
 
+@pytest.mark.slow  # two 20 s runs
 def test_fast_check_reproduces_the_committed_numbers():
     """Scenario A's SPAC and TSMC recomputed now agree with claims.json within the tolerances."""
     assert reproduce.check(fast=True) == []

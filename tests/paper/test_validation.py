@@ -19,6 +19,8 @@ from omni_mj.sim import plant
 from omni_mj.sim.model_params import params_from_model
 from omni_mj.sim.physics import OmniPhysics
 
+pytestmark = pytest.mark.slow  # model validation excites the plant for seconds
+
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:

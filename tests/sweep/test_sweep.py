@@ -98,6 +98,7 @@ def test_stale_cell_file_is_recomputed(pool_run, tmp_path: Path, monkeypatch) ->
     assert (out / "table.csv").read_text() == first.table.read_text()
 
 
+@pytest.mark.slow  # starts a local Ray instance
 def test_ray_backend_gives_the_process_pool_table(pool_run, tmp_path: Path) -> None:
     import ray  # a missing ray fails this test on purpose (CI must have the 'ray' extra)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from omni_mj.experiment import config, pipeline, storage
 from omni_mj.viz import recording
@@ -29,6 +30,7 @@ type = "ctc"
 """
 
 
+@pytest.mark.slow  # a run with figures and a recording
 def test_rmse_from_recording_matches_metrics(tmp_path):
     path = tmp_path / "rec.toml"
     path.write_text(EXPERIMENT)
