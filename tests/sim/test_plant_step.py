@@ -75,7 +75,7 @@ def test_runner_and_environment_give_bitwise_identical_trajectories(tmp_path):
     for k in range(n):
         obs = ts.observation
         np.testing.assert_array_equal(env.physics.data.qpos, run.qpos[k])
-        np.testing.assert_array_equal(obs["q"][0:2], run.q[k, 0:2])
+        np.testing.assert_array_equal(obs["q"], run.q[k])  # θ unwrapped alike
         np.testing.assert_array_equal(obs["qdot"], run.qdot[k])
         np.testing.assert_array_equal(obs["wheel_speed"], run.wheel_speed[k])
         ts = env.step(voltages[k])

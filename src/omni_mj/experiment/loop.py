@@ -78,7 +78,7 @@ def runaway(
     return ""
 
 
-class _Noise:
+class MeasurementNoise:
     """Measurement noise [q (3), q̇ (3), φ̇ (4)] per step, drawn NOISE_BLOCK steps at a time."""
 
     def __init__(self, rng: np.random.Generator, std: np.ndarray) -> None:
@@ -148,7 +148,7 @@ class ClosedLoop:
     ) -> tuple[str, str]:
         """Run up to ``len(ref.time)`` steps; return (status, reason)."""
         try:
-            why, k = self._steps(controller, ref, _Noise(rng, noise_std), delay, progress)
+            why, k = self._steps(controller, ref, MeasurementNoise(rng, noise_std), delay, progress)
         except KeyboardInterrupt:
             t = self.trace.rows * self.dt
             return "interrupted", f"interrupted by the user at t = {t:.3f} s"
@@ -160,7 +160,7 @@ class ClosedLoop:
         self,
         controller: Controller,
         ref: ReferenceSamples,
-        noise: _Noise,
+        noise: MeasurementNoise,
         delay: int,
         progress: Callable[[float, bool], None] | None,
     ) -> tuple[str, int]:

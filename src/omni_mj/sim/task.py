@@ -4,9 +4,13 @@ Any dm_env agent can drive the testbed through :func:`make_environment`: observa
 measurable state (``q``, ``qdot``, ``wheel_speed``; plus the reference), the action is the four
 terminal voltages [V], and the control period is a whole multiple of the physics step
 (dm_control checks the ratio; :mod:`omni_mj.experiment.config` checks it first with a clearer
-message). What happens to the plant in a period is :class:`omni_mj.sim.plant_step.PlantStep`'s,
-the same code the experiment runner steps: ``before_step`` applies its inputs and
-:meth:`OmniPhysics.step` runs its substeps.
+message). The headings ``q[2]`` and ``q_ref[2]`` are continuous across ±π within an episode
+(:class:`omni_mj.sim.heading.ContinuousHeading`, as the runner reports θ): the first ``q[2]`` on
+the 2π-branch nearest the reference's heading at t = 0. :func:`make_environment` has no time
+limit unless given one; :func:`omni_mj.experiment.environment.tracking_environment` builds the
+Environment of an experiment, limited to its duration. What happens to the plant in a period is
+:class:`omni_mj.sim.plant_step.PlantStep`'s, the same code the experiment runner steps:
+``before_step`` applies its inputs and :meth:`OmniPhysics.step` runs its substeps.
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from dm_control.rl import control
 from dm_env import specs
 
 from omni_mj.sim.disturbances import DisturbanceConfig
+from omni_mj.sim.heading import ContinuousHeading, yaw
 from omni_mj.sim.physics import OmniPhysics
 from omni_mj.sim.plant_step import PlantStep, force_at, place
 from omni_mj.sim.references import Trajectory
@@ -49,6 +54,8 @@ class TrackingTask(control.Task):
         self._plant: PlantStep | None = None
         self._ref_time = float("nan")
         self._ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._theta, self._theta_ref = ContinuousHeading(), ContinuousHeading()
+        self._first_observation = True
 
     def reference_at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_d, q̇_d, q̈_d at time t (evaluated once per time: reward and observation share it)."""
@@ -60,6 +67,7 @@ class TrackingTask(control.Task):
         """Home keyframe, then the base moved and turned to q0 (wheels at rest)."""
         m, d = physics.model.ptr, physics.data.ptr
         place(m, d, self.q0)
+        self._first_observation = True  # the headings start again
         if self._plant is None or self._plant.data is not d:
             dist = self.disturbances
             self._plant = PlantStep(m, d, dist.forces, dist.supply_voltage_changes)
@@ -79,10 +87,24 @@ class TrackingTask(control.Task):
         return self._plant.applied_supply
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
-        """The measurable state and the reference at the current time."""
+        """The measurable state and the reference at the current time, headings unwrapped.
+
+        Called once per period (dm_control does); calling it again at the same state gives the
+        same headings.
+        """
         q_d, qdot_d, qddot_d = self.reference_at(physics.data.time)
+        qpos = physics.data.qpos
+        theta, theta_d = yaw(*qpos[3:7].tolist()), float(q_d[2])
+        if self._first_observation:
+            self._first_observation = False
+            theta_d = self._theta_ref.start(theta_d, theta_d)
+            theta = self._theta.start(theta, theta_d)
+        else:
+            theta_d = self._theta_ref.update(theta_d)
+            theta = self._theta.update(theta)
+        q_d = np.array([q_d[0], q_d[1], theta_d])
         return collections.OrderedDict(
-            q=physics.pose(),
+            q=np.array([qpos[0], qpos[1], theta]),
             qdot=physics.velocity(),
             wheel_speed=physics.wheel_speeds(),
             q_ref=q_d,

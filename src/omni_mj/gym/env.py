@@ -1,0 +1,286 @@
+"""``TrackingEnv``: the experiment's closed loop as a Gymnasium environment, the agent in place of
+the controller.
+
+The env runs the loop of :mod:`omni_mj.experiment.loop` one control period per :meth:`step`,
+from the same pieces: the plant copy of :func:`~omni_mj.experiment.runner.start_plant` stepped by
+:class:`~omni_mj.sim.plant_step.PlantStep` (battery clipping, disturbance wrench, substeps), the
+loop's :class:`~omni_mj.experiment.loop.MeasurementNoise` (the same stream, block by block) and
+delay line (whole control periods, zeros before the first command arrives), the loop's
+:func:`~omni_mj.experiment.loop.runaway` checks, and the unwrapped heading of
+:mod:`omni_mj.sim.heading`. The same voltages and seed give the runner's trajectory, bit for bit.
+
+Spaces (float64 throughout: the plant's own precision, so that nothing is rounded on the way in
+or out; wrap with ``gymnasium.wrappers.RescaleAction`` / ``DtypeObservation`` for [−1, 1] or
+float32):
+
+* **action**: Box(−Vs, Vs, (4,)): the four terminal voltages [V] within the nominal battery Vs.
+  The plant clips to the battery of the moment (a supply schedule may lower or raise it), not to
+  the Box.
+* **observation**: Box(−∞, ∞, (19,)), the fields of :data:`OBSERVATION_FIELDS` in order: the
+  measured q = [X, Y, θ] [m, m, rad] (θ unwrapped, continuous across ±π), q̇ (world frame)
+  [m/s, m/s, rad/s], wheel speeds φ̇ [rad/s] — each with the experiment's measurement noise —
+  and the reference q_d (heading unwrapped), q̇_d, q̈_d at the same time.
+
+Reward, per step, at the state the step reached: ``−(e_X² + e_Y² + w_θ·e_θ²)`` with ``e = q_d −
+q`` of the *true* (noise-free) state, in m and rad, and ``w_θ = heading_weight`` [m²/rad²]
+(default 1: −‖e‖²; 0: the position error alone).
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import os
+from typing import Any
+
+import gymnasium
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from omni_mj import resources
+from omni_mj.errors import ConfigError
+from omni_mj.experiment import config
+from omni_mj.experiment.config import ExperimentConfig
+from omni_mj.experiment.loop import NOISE_BLOCK, LoopLimits, MeasurementNoise, runaway
+from omni_mj.experiment.runner import Prepared, prepare, start_plant
+from omni_mj.robot.motor import max_wheel_speed
+from omni_mj.sim.heading import TWO_PI, ContinuousHeading, yaw
+from omni_mj.sim.physics import wheel_ids
+from omni_mj.sim.plant_step import forward_unactuated, place
+
+__all__ = ["OBSERVATION_FIELDS", "TrackingEnv", "load_experiment"]
+
+OBSERVATION_FIELDS = {
+    "q": slice(0, 3),
+    "qdot": slice(3, 6),
+    "wheel_speed": slice(6, 10),
+    "q_ref": slice(10, 13),
+    "qdot_ref": slice(13, 16),
+    "qddot_ref": slice(16, 19),
+}
+"""Where each quantity sits in the observation vector (``obs[OBSERVATION_FIELDS["q"]]``)."""
+
+Experiment = str | os.PathLike[str] | ExperimentConfig | Prepared
+
+
+def load_experiment(experiment: Experiment) -> ExperimentConfig | Prepared:
+    """An experiment from a bundled name (``"paper_a_exact"``), a file path, or as given.
+
+    Raises:
+        ConfigError: Neither a file nor a bundled name (the message lists the names), or an
+            invalid file.
+    """
+    if isinstance(experiment, ExperimentConfig | Prepared):
+        return experiment
+    if not isinstance(experiment, str | os.PathLike):
+        raise ConfigError(
+            "experiment must be a bundled experiment's name, a path to an experiment file or "
+            f"an ExperimentConfig, got {type(experiment).__name__}"
+        )
+    path = os.fspath(experiment)
+    if os.path.isfile(path):
+        return config.load(path)
+    bundled = resources.experiments_dir() / f"{path}.toml"
+    if os.path.basename(path) == path and bundled.is_file():
+        return config.load(bundled)
+    names = sorted(p.stem for p in resources.experiments_dir().glob("*.toml"))
+    raise ConfigError(
+        f"experiment {path!r} is neither an experiment file nor a bundled experiment; "
+        f"bundled: {names}"
+    )
+
+
+class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
+    """Track the experiment's reference with four wheel voltages (see the module doc).
+
+    Episodes start at the experiment's initial pose. ``terminated``: the runner would declare
+    the run diverged (non-finite state or input, tipped over, left the floor or the workspace,
+    a wheel beyond 3× its no-load speed) or MuJoCo raised a warning (it then reset ``mjData``);
+    ``info["reason"]`` says which. ``truncated``: the experiment's duration is reached (after
+    ``round(duration / control_period)`` steps, the runner's count).
+
+    ``info``: ``t`` (simulation time of the observation [s]), ``voltage`` (what reached the
+    motors in the step: the action, delayed, clipped to the battery [V], (4,)), ``supply`` (the
+    battery Vs of the step per motor [V], (4,)), ``q`` (the true pose, heading unwrapped) and
+    ``reason`` ("" unless terminated).
+
+    Args:
+        experiment: A bundled experiment's name, a path to an experiment file, an
+            ``ExperimentConfig``, or a ``Prepared`` one (:func:`omni_mj.experiment.runner.
+            prepare`; the plant is then not compiled again). Plant, reference, start pose,
+            timing, forces, supply schedule, measurement noise and delay all come from it; its
+            controllers are ignored.
+        heading_weight: w_θ of the reward [m²/rad²], ≥ 0.
+        render_mode: ``None`` or ``"rgb_array"`` (an offscreen ``mujoco.Renderer``, headless
+            through EGL; a camera follows the robot).
+        width: Width of a rendered frame [px] (≤ the model's offscreen buffer, 640).
+        height: Height of a rendered frame [px] (≤ 480).
+
+    Raises:
+        ConfigError: A bad experiment, an infeasible reference that the file does not
+            ``run_anyway``, a negative ``heading_weight`` or an unknown ``render_mode``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 30}  # noqa: RUF012
+
+    def __init__(
+        self,
+        experiment: Experiment = "paper_a_exact",
+        *,
+        heading_weight: float = 1.0,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        if not (math.isfinite(heading_weight) and heading_weight >= 0):
+            raise ConfigError(f"heading_weight must be finite and ≥ 0, got {heading_weight}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        loaded = load_experiment(experiment)
+        self.prepared = loaded if isinstance(loaded, Prepared) else prepare(loaded)
+        cfg = self.config = self.prepared.config
+        self.heading_weight, self.render_mode = float(heading_weight), render_mode
+        self.model, self.data, self.plant = start_plant(self.prepared)
+        self.control_period, self.substeps = cfg.timing.control_period, cfg.timing.substeps
+        self.n_steps = len(self.prepared.samples.time)
+        """Steps of an episode (the runner's): truncated after this many."""
+        self.limits = LoopLimits.of(self.model, max_wheel_speed(self.prepared.plant_params))
+        self._rest = float(self.model.key("home").qpos[2])
+        dist = cfg.disturbances
+        self._noise_std = np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)]
+        self._wheel_sensor = wheel_ids(self.model)["sensor"]
+        vs = self.plant.nominal_supply
+        self.action_space = spaces.Box(-vs, vs, shape=(4,), dtype=np.float64)
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(19,), dtype=np.float64)
+        self._size = (height, width)
+        self._renderer: mujoco.Renderer | None = None
+        self._k = -1  # no episode yet
+        self._heading = ContinuousHeading()
+        self._last_ref_heading = math.nan
+        self._pending: collections.deque[np.ndarray] = collections.deque()
+        self._noise = MeasurementNoise(np.random.default_rng(cfg.seed), self._noise_std)
+        self._block, self._block_w = self._noise.pose_rate, self._noise.wheel
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode at the initial pose; ``seed`` seeds the measurement noise.
+
+        The first reset without a seed uses the experiment's ``seed`` (the runner's noise);
+        later ones without a seed continue the generator. ``options`` is not used.
+        """
+        if seed is None and self._np_random is None:
+            seed = self.config.seed
+        super().reset(seed=seed)
+        place(self.model, self.data, self.config.initial.q)
+        forward_unactuated(self.model, self.data)
+        self.plant.mark_warnings()
+        self._noise = MeasurementNoise(self.np_random, self._noise_std)
+        delay = self.config.disturbances.delay_steps
+        self._pending = collections.deque(np.zeros(4) for _ in range(delay))
+        self._k = 0
+        obs, q, _, _ = self._observe()
+        zeros = np.zeros(4)
+        return obs, self._info(q, zeros, self.plant.supply_voltage(self.data.time), "")
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """One control period with the voltages ``action`` [V], shape (4,)."""
+        if self._k < 0:
+            raise gymnasium.error.ResetNeeded("call reset() before step()")
+        voltage = np.array(action, dtype=np.float64)  # a copy: the delay line keeps it
+        if voltage.shape != (4,):
+            raise ValueError(f"action must have shape (4,) (four voltages), got {voltage.shape}")
+        applied = voltage
+        if self._pending:  # delayed by whole control periods, as in the runner's loop
+            self._pending.append(voltage)
+            applied = self._pending.popleft()
+        self.plant(applied, self.substeps)
+        self._k += 1
+        warning = self.plant.new_warnings()
+        obs, q, state, wheel = self._observe()
+        if warning:
+            reason = f"MuJoCo warning: {warning}"
+        else:
+            reason = runaway(state, wheel, sum(voltage.tolist()), self.limits, self._rest)
+        e = obs[OBSERVATION_FIELDS["q_ref"]] - q
+        reward = -float(e[0] * e[0] + e[1] * e[1] + self.heading_weight * e[2] * e[2])
+        info = self._info(q, self.data.ctrl, self.plant.applied_supply, reason)
+        return obs, reward, bool(reason), self._k >= self.n_steps, info
+
+    def _observe(self) -> tuple[np.ndarray, np.ndarray, list[float], list[float]]:
+        """The observation of step ``self._k`` as the runner's loop measures it.
+
+        Returns:
+            The observation (19,), the true q (heading unwrapped) (3,), and for the runaway
+            checks ``qpos[0:7] + qvel[0:6]`` of the free joint and the world yaw rate (14
+            floats) and the wheel speeds (4 floats).
+        """
+        k, data = self._k, self.data
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, data.qpos[3:7])
+        state = data.qpos[0:7].tolist() + data.qvel[0:6].tolist()
+        state.append(float((rot.reshape(3, 3) @ data.qvel[3:6])[2]))
+        wheel = data.sensordata[self._wheel_sensor]
+        q_d, qdot_d, qddot_d = self._reference()
+        theta = yaw(*state[3:7])
+        theta = self._heading.start(theta, q_d[2]) if k == 0 else self._heading.update(theta)
+        if k % NOISE_BLOCK == 0:
+            self._block, self._block_w = self._noise.refill()
+        n0, n1, n2, n3, n4, n5 = self._block[k % NOISE_BLOCK].tolist()
+        obs = np.empty(19)
+        obs[0:3] = state[0] + n0, state[1] + n1, theta + n2
+        obs[3:6] = state[7] + n3, state[8] + n4, state[13] + n5
+        obs[6:10] = wheel + self._block_w[k % NOISE_BLOCK] if self._noise.active else wheel
+        obs[10:13], obs[13:16], obs[16:19] = q_d, qdot_d, qddot_d
+        return obs, np.array([state[0], state[1], theta]), state, wheel.tolist()
+
+    def _reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, q̇_d, q̈_d of step ``self._k``: the runner's samples, then (after the last step
+        of the duration) the trajectory at the current time, its heading continued."""
+        samples, k = self.prepared.samples, self._k
+        if k < len(samples.time):
+            q_d = samples.q[k]
+            self._last_ref_heading = float(q_d[2])
+            return q_d, samples.qdot[k], samples.qddot[k]
+        q_d, qdot_d, qddot_d = self.prepared.reference(self.data.time)
+        last = self._last_ref_heading
+        self._last_ref_heading = last + math.remainder(float(q_d[2]) - last, TWO_PI)
+        return np.array([q_d[0], q_d[1], self._last_ref_heading]), qdot_d, qddot_d
+
+    def _info(
+        self, q: np.ndarray, voltage: np.ndarray, supply: np.ndarray, reason: str
+    ) -> dict[str, Any]:
+        return {
+            "t": float(self.data.time),
+            "voltage": np.array(voltage, dtype=np.float64),
+            "supply": np.array(supply, dtype=np.float64),
+            "q": q,
+            "reason": reason,
+        }
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """The current frame, (height, width, 3) uint8, for ``render_mode="rgb_array"``."""
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            height, width = self._size
+            try:
+                self._renderer = mujoco.Renderer(self.model, height, width)
+            except mujoco.FatalError as exc:  # e.g. GLFW without a display
+                raise RuntimeError(
+                    f"cannot render offscreen ({exc}); set MUJOCO_GL=egl (or osmesa) before "
+                    "mujoco is first imported"
+                ) from exc
+            self._camera = mujoco.MjvCamera()
+            self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+            self._camera.trackbodyid = self.model.body("base").id
+            self._camera.distance, self._camera.elevation = 2.0, -35.0
+        self._renderer.update_scene(self.data, camera=self._camera)
+        return self._renderer.render()
+
+    def close(self) -> None:
+        """Free the renderer (safe to call twice)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
