@@ -96,8 +96,9 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     Episodes start at the experiment's initial pose. ``terminated``: the runner would declare
     the run diverged (non-finite state or input, tipped over, left the floor or the workspace,
-    a wheel beyond 3× its no-load speed) or MuJoCo raised a warning (it then reset ``mjData``);
-    ``info["reason"]`` says which. ``truncated``: the experiment's duration is reached (after
+    a wheel beyond 3× its no-load speed) or MuJoCo raised a warning (after a bad acceleration
+    it resets ``mjData``: the observation is then no continuation); ``info["reason"]`` says
+    which. ``truncated``: the experiment's duration is reached (after
     ``round(duration / control_period)`` steps, the runner's count).
 
     ``info``: ``t`` (simulation time of the observation [s]), ``voltage`` (what reached the
@@ -160,6 +161,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._last_ref_heading = math.nan
         self._pending: collections.deque[np.ndarray] = collections.deque()
         self._noise = MeasurementNoise(np.random.default_rng(cfg.seed), self._noise_std)
+        """The runner's noise; :meth:`reset` draws it anew from ``np_random``."""
         self._block, self._block_w = self._noise.pose_rate, self._noise.wheel
 
     def reset(
