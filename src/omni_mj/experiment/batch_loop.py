@@ -30,9 +30,15 @@ import mujoco.batch
 import numpy as np
 
 from omni_mj.controllers.batch import BatchLaw
-from omni_mj.experiment.loop import COS_TILT_LIMIT, NOISE_BLOCK, LoopLimits, Noise, runaway
+from omni_mj.experiment.loop import (
+    COS_TILT_LIMIT,
+    NOISE_BLOCK,
+    LoopLimits,
+    MeasurementNoise,
+    runaway,
+)
 from omni_mj.experiment.trace import BatchTrace, ReferenceSamples
-from omni_mj.sim.physics import wheel_ids
+from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
 from omni_mj.sim.plant_step import WARNING_NAMES, PlantStep, warning_message
 
@@ -132,6 +138,7 @@ class BatchLoop:
         ids = wheel_ids(rows[0].model)
         s0, a0 = int(ids["sensor"][0]), int(ids["actuator"][0])
         self._wheel = b.bind("sensordata")[:, s0 : s0 + 4]
+        self._sens, self._contact = b.bind("sensordata"), wheel_contact_sensors(rows[0].model)
         self._force_cols = slice(a0, a0 + 4)
         self._ctrl = b.bind("ctrl")
         self._omega_body = np.zeros((n, 3, 1))
@@ -147,7 +154,7 @@ class BatchLoop:
         self._force = b.bind("actuator_force")
         self._max_z = np.array([r.limits.max_height for r in rows]) - 1e-9  # a screen: see
         self._max_w = np.array([r.limits.max_wheel_speed for r in rows]) * (1 - 1e-9)  # runaway
-        self._noise = [Noise(r.rng, r.noise_std) for r in rows]
+        self._noise = [MeasurementNoise(r.rng, r.noise_std) for r in rows]
         self._noisy = np.array([nz.active for nz in self._noise])[:, None]
         self._nz = np.zeros((NOISE_BLOCK, n, 10))
         self._mq, self._mqd, self._mw = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
@@ -160,6 +167,7 @@ class BatchLoop:
         np.copyto(tr.base_qpos[j], self._qpos[:, 0:7])
         np.copyto(tr.base_qvel[j], self._qvel[:, 0:6])
         np.copyto(tr.wheel_speed[j], self._wheel)
+        np.take(self._sens, self._contact, axis=1, out=tr.wheel_contact[j])
         for i in range(len(self.rows)):
             mujoco.mju_quat2Mat(tr.base_rot[j, i], tr.base_qpos[j, i, 3:7])
         np.copyto(self._omega_body[:, :, 0], self._qvel[:, 3:6])

@@ -29,6 +29,12 @@ LAYOUT_SIZES = ("nq", "nv", "nu", "na", "nbody", "ngeom", "nsensordata", "njnt",
 """Model sizes that must agree for runs to share a batch (mjData's layout)."""
 
 
+def batchable(prepared: Prepared) -> bool:
+    """Whether the experiment's plant is MuJoCo's (an ``ode`` plant writes ``mjData`` itself,
+    outside any batch: it runs alone)."""
+    return prepared.config.plant.backend != "ode"
+
+
 def batch_key(prepared: Prepared) -> tuple:
     """What runs of one batch must share: mjData's layout, the steps and the frame stride."""
     cfg, model = prepared.config, prepared.model
@@ -69,6 +75,8 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
     """
     if len({batch_key(p) for p in prepareds}) > 1:
         raise ValueError("run_batched: the experiments differ in plant structure or timing")
+    if not all(batchable(p) for p in prepareds):
+        raise ValueError("run_batched: an ode plant runs alone (runner.run_experiment)")
     pairs = [(e, c) for e, p in enumerate(prepareds) for c in p.config.controllers]
     types = list(dict.fromkeys(c.type for _, c in pairs))
     pairs.sort(key=lambda ec: types.index(ec[1].type))  # each law's rows are contiguous

@@ -21,7 +21,7 @@ import numpy as np
 
 from omni_mj.controllers.batch import BatchLaw
 from omni_mj.experiment.trace import ReferenceSamples, Trace
-from omni_mj.sim.physics import wheel_ids
+from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
 from omni_mj.sim.plant_step import PlantStep
 
@@ -79,7 +79,7 @@ def runaway(
     return ""
 
 
-class Noise:
+class MeasurementNoise:
     """Measurement noise [q (3), q̇ (3), φ̇ (4)] per step, drawn NOISE_BLOCK steps at a time."""
 
     def __init__(self, rng: np.random.Generator, std: np.ndarray) -> None:
@@ -118,6 +118,8 @@ class ClosedLoop:
         self._qpos7, self._quat = data.qpos[0:7], data.qpos[3:7]
         self._qvel6, self._omega_body = data.qvel[0:6], data.qvel[3:6]
         self._wheel = _contiguous(data.sensordata, ids["sensor"], "wheel-speed sensors")
+        contact = wheel_contact_sensors(model)
+        self._contact = _contiguous(data.sensordata, contact, "wheel-contact sensors")
         self._force = _contiguous(data.actuator_force, ids["actuator"], "wheel actuators")
         self._rot33 = trace.base_rot.reshape(-1, 3, 3)
 
@@ -132,6 +134,7 @@ class ClosedLoop:
         np.copyto(tr.base_qpos[j], self._qpos7)
         np.copyto(tr.base_qvel[j], self._qvel6)
         np.copyto(tr.wheel_speed[j], self._wheel)
+        np.copyto(tr.wheel_contact[j], self._contact)
         mujoco.mju_quat2Mat(tr.base_rot[j], self._quat)
         np.matmul(self._rot33[j], self._omega_body, out=tr.omega[j])
         state = self._qpos7.tolist() + self._qvel6.tolist()
@@ -149,7 +152,7 @@ class ClosedLoop:
     ) -> tuple[str, str]:
         """Run up to ``len(ref.time)`` steps; return (status, reason)."""
         try:
-            why, k = self._steps(law, ref, Noise(rng, noise_std), delay, progress)
+            why, k = self._steps(law, ref, MeasurementNoise(rng, noise_std), delay, progress)
         except KeyboardInterrupt:
             t = self.trace.rows * self.dt
             return "interrupted", f"interrupted by the user at t = {t:.3f} s"
@@ -161,7 +164,7 @@ class ClosedLoop:
         self,
         law: BatchLaw,
         ref: ReferenceSamples,
-        noise: Noise,
+        noise: MeasurementNoise,
         delay: int,
         progress: Callable[[float, bool], None] | None,
     ) -> tuple[str, int]:

@@ -92,9 +92,13 @@ def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
             }
             records[i].update(status=status, reason=str(exc), runs=runs)
         else:
-            groups.setdefault(batched.batch_key(prepared), []).append((i, prepared))
-    for members in groups.values():
-        results = batched.run_batched([p for _, p in members], nthread)
+            key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
+            groups.setdefault(key, []).append((i, prepared))
+    for key, members in groups.items():
+        if key[0] == "alone":
+            results = [runner.run_experiment(members[0][1].config, prepared=members[0][1])]
+        else:
+            results = batched.run_batched([p for _, p in members], nthread)
         for (i, prepared), result in zip(members, results, strict=True):
             statuses = [r.status for r in result.runs]
             status = next((s for s in ("interrupted", "diverged") if s in statuses), "completed")
