@@ -21,7 +21,18 @@ from omni_mj.experiment import config, pipeline, runner
 from omni_mj.experiment.batched import batch_key, run_batched
 
 NOISE = {"q": [0.001, 0.001, 0.002], "qdot": [0.01, 0.01, 0.02], "wheel_speed": 0.05}
-ARRAYS = ("q", "qdot", "voltage", "wheel_speed", "torque", "current", "slip", "qpos")
+ARRAYS = (
+    "q",
+    "qdot",
+    "voltage",
+    "wheel_speed",
+    "wheel_contact",
+    "tilt",
+    "torque",
+    "current",
+    "slip",
+    "qpos",
+)
 
 
 def _cfg(
