@@ -128,15 +128,15 @@ class BatchAllocator:
         self.n = n
         self.back_emf = np.array([not bool(getattr(m, "back_emf", False)) for m in nominals])
         ps = [m.params for m in nominals]
-        self._kv = np.array([[float(motor_voltage(1.0, 0.0, p))] for p in ps])  # Ra/(Kt n)
-        self._kb = np.array(
-            [
-                [float(motor_voltage(0.0, 1.0, p)) if b else 0.0]
-                for p, b in zip(ps, self.back_emf, strict=True)
-            ]
-        )  # Kb n, or 0 when the model holds the back-EMF
-        self._vs = np.array([[float(p.Vs)] for p in ps])
+        # per-row coefficients at the full (N, 4) shape: same-shape operands take numpy's fast
+        # path (a broadcast costs ~3× a call on these tiny arrays)
+        self._kv = np.array([[float(motor_voltage(1.0, 0.0, p))] * 4 for p in ps])  # Ra/(Kt n)
+        self._kb = np.array([[float(motor_voltage(0.0, 1.0, p))] * 4 for p in ps])  # Kb n
+        self._vs = np.array([[float(p.Vs)] * 4 for p in ps])
         self._neg_vs = -self._vs
+        self._bemf_mode = (
+            "all" if self.back_emf.all() else "none" if not self.back_emf.any() else "some"
+        )
         self.rotational = all(_is_rotational(m) for m in nominals)
         B0 = [np.asarray(m.B(np.zeros(3)), dtype=float) for m in nominals]
         # (N, 4, 3), each row's B⁺(0) in the column-major layout min_norm_pinv returns it in:
@@ -169,8 +169,12 @@ class BatchAllocator:
                 self.tau[i] = wheel_torque(np.asarray(nominal.B(q[i]), dtype=float), T[i])
         request, voltage = self.voltage_request, self.voltage
         np.multiply(self._kv, self.tau, out=request)
-        np.multiply(self._kb, wheel_speed, out=self._bemf)
-        np.add(request, self._bemf, out=request, where=self.back_emf[:, None])
+        if (
+            self._bemf_mode != "none"
+        ):  # V = (Ra/(Kt n)) τ + Kb n φ̇ where the back-EMF is not modelled
+            np.multiply(self._kb, wheel_speed, out=self._bemf)
+            where = True if self._bemf_mode == "all" else self.back_emf[:, None]
+            np.add(request, self._bemf, out=request, where=where)
         np.maximum(request, self._neg_vs, out=voltage)
         np.minimum(voltage, self._vs, out=voltage)
         np.not_equal(voltage, request, out=self.saturated)

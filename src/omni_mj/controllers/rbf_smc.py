@@ -83,7 +83,7 @@ class RBFSMCLaw(BatchLaw):
         self.rbf = RBFLayer() if rbf is None else rbf
         m = self.rbf.n_centres
         self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
-        self._k_sw = np.array([[g.eps_N + g.b_d] for g in gs])
+        self._k_sw = np.array([[g.eps_N + g.b_d] * 3 for g in gs])
         self._gamma_dt = np.array([[[g.Gamma * self.dt]] for g in gs])
         self._switch = Switching(np.array([g.boundary_layer for g in gs]))
         self._work = RBFWork(self.rbf, (n, 3))

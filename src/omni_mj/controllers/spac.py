@@ -103,7 +103,7 @@ class SPACLaw(BatchLaw):
         n, gs = self.n, self.gains
         self.rbf = RBFLayer() if rbf is None else rbf
         self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
-        self._k_sw = np.array([[g.eps_N + g.b_d] for g in gs])
+        self._k_sw = np.array([[g.eps_N + g.b_d] * 3 for g in gs])
         self._half_gamma_dt = np.array([0.5 * g.gamma * self.dt for g in gs])
         self._decay = np.array([1.0 - g.leakage * g.gamma * self.dt for g in gs])
         self._phi0 = np.array([float(g.phi0) for g in gs])
@@ -114,7 +114,7 @@ class SPACLaw(BatchLaw):
         self.e, self.edot = x[:, :, 0], x[:, :, 1]  # the RBF inputs (eq. 15) hold e and ė
         self.diagnostics.update(e=self.e, edot=self.edot)
         self.phi_hat = self._phi0.copy()
-        self._phi_used = np.zeros(n)
+        self._phi_used, self._half_phi = np.zeros(n), np.zeros((n, 1))
         self._h2 = np.zeros_like(self._work.h)
         self._h_norm2 = np.zeros((n, 3))
         self._tmp, self._ss, self._dot = np.zeros((n, 3)), np.zeros((n, 1, 3)), np.zeros((n, 1, 1))
@@ -136,8 +136,8 @@ class SPACLaw(BatchLaw):
         np.sum(self._h2, axis=-1, out=self._h_norm2)
         phi = self._phi_used
         np.copyto(phi, self.phi_hat)
-        np.multiply(0.5, phi, out=self._dot[:, 0, 0])
-        np.multiply(self._dot[:, 0], self._h_norm2, out=tmp)
+        np.multiply(0.5, phi, out=self._half_phi[:, 0])
+        np.multiply(self._half_phi, self._h_norm2, out=tmp)
         np.add(tmp, self._K, out=tmp)
         np.multiply(tmp, s, out=T)
         np.multiply(self._k_sw, self._switch(s), out=tmp)

@@ -103,7 +103,7 @@ class TSMCLaw(BatchLaw):
         gs, n = self.gains, self.n
         self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
         self._LamI = gain_rows(gs, "Lambda_I")
-        self._k_sw = np.array([[g.k_sw] for g in gs])
+        self._k_sw = np.array([[g.k_sw] * 3 for g in gs])
         self._switch = Switching(np.array([g.boundary_layer for g in gs]))
         self._reaching_free = np.array([[g.reaching_free] for g in gs])
         self._anti_windup = np.array([g.anti_windup for g in gs])

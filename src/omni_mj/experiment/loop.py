@@ -197,7 +197,7 @@ class ClosedLoop:
                 np.copyto(tr.frames[tr.n_frames], self._qpos)
                 tr.frame_t[tr.n_frames] = k * dt
             c0 = clock()
-            step(k * dt, mq, mqd, mw, ref.q[k], ref.qdot[k], ref.qddot[k])
+            step(k * dt, mq, mqd, mw, ref.q[k : k + 1], ref.qdot[k : k + 1], ref.qddot[k : k + 1])
             tr.compute_us[k] = (clock() - c0) * 1e6
             if k == 0:
                 diag_rows = tr.diagnostics_rows(law.diagnostics)
