@@ -28,13 +28,13 @@ EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
 DURATION = 2.0
 
 
-def small_sweep(n_cells: int):
-    """A sweep of ``n_cells`` cells of 2 s each (one controller)."""
+def small_sweep(n_cells: int, duration: float = DURATION):
+    """A sweep of ``n_cells`` cells of ``duration`` s each (one controller)."""
     values = [1.0 + 0.1 * k for k in range(n_cells)]
     data = {
         "name": "bench",
         "base": "paper_b_uncertain.toml",
-        "duration": DURATION,
+        "duration": duration,
         "controllers": ["spac"],
         "override": {"metrics": {"settle_time": 1.0}},
         "axes": [{"field": "uncertainty", "values": values}],
@@ -62,11 +62,13 @@ def pool_speedup(cores: int) -> dict[str, float]:
     return {"sweep_1_worker_s": serial, "sweep_all_cores_s": parallel, "speedup": ratio}
 
 
-def batched_throughput(cores: int, n_cells: int = 16) -> dict[str, float]:
+def batched_throughput(
+    cores: int, n_cells: int = 16, duration: float = DURATION
+) -> dict[str, float]:
     """Physics steps per wall second of the batched sweep, the pool and a bare mj_step loop."""
-    sweep = small_sweep(n_cells)
+    sweep = small_sweep(n_cells, duration)
     cfg = sweep.cells[0]
-    steps = n_cells * round(DURATION / 1e-3)  # 1 kHz control, one physics step per period
+    steps = n_cells * round(duration / 1e-3)  # 1 kHz control, one physics step per period
     bare = 1e6 / bench_mj_step()
     rates, tables = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -79,7 +81,7 @@ def batched_throughput(cores: int, n_cells: int = 16) -> dict[str, float]:
             wall, tables[key] = _timed(sweep, Path(tmp) / key, **options)
             rates[key] = steps / wall
     best = max((k for k in rates if k != "pool"), key=rates.__getitem__)
-    print(f"{n_cells}-cell sweep ({DURATION:g} s each, {cfg.axes}…), physics steps per second:")
+    print(f"{n_cells}-cell sweep ({duration:g} s each, {cfg.axes}…), physics steps per second:")
     print(f"  bare mj_step loop, 1 thread: {bare:9.0f}")
     for key, rate in rates.items():
         print(
@@ -101,7 +103,9 @@ def main() -> dict[str, float]:
 if __name__ == "__main__":
     import sys
 
-    if "--batched" in sys.argv:
-        batched_throughput(cpu_count())
+    if "--batched" in sys.argv:  # [--duration S]
+        args = sys.argv[1:]
+        seconds = float(args[args.index("--duration") + 1]) if "--duration" in args else DURATION
+        batched_throughput(cpu_count(), duration=seconds)
     else:
         main()

@@ -289,9 +289,35 @@ def test_cells_batched_together_give_the_pool_table(pool_run, tmp_path: Path) ->
     for cell in sweep.cells:
         a = json.loads((pool.out / "cells" / f"{cell.cell_id}.json").read_text())
         b = json.loads((batched.out / "cells" / f"{cell.cell_id}.json").read_text())
-        assert a["runs"] == b["runs"] and a["status"] == b["status"]
+        assert json.dumps(a["runs"]) == json.dumps(b["runs"]) and a["status"] == b["status"]
 
 
 def test_batch_size_is_validated(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="the batch size must be a whole number ≥ 1, got 0"):
         run_sweep(load_sweep(SMOKE), tmp_path / "x", batch=0)
+
+
+@pytest.mark.slow
+def test_an_ode_cell_runs_alone_and_the_others_batched() -> None:
+    """An ode plant writes mjData itself (no mujoco.batch): its cell runs alone, the MuJoCo
+    cells around it share a batch; every record equals the cell run alone."""
+    import tomllib
+
+    source = Path(__file__).resolve().parents[2] / "experiments" / "paper_a_exact.toml"
+    base = tomllib.loads(source.read_text(encoding="utf-8"))
+    base["timing"]["duration"], base["metrics"] = 0.4, {"settle_time": 0.2}
+    base["controllers"] = [c for c in base["controllers"] if c["type"] in ("spac", "ctc")]
+    ode = {**base, "plant": {**base.get("plant", {}), "backend": "ode"}}
+    tasks = [
+        {"cell_id": f"c{i}", "fingerprint": "f", "seed": 0, "axes": {}, "document": d,
+         "source": str(source)}
+        for i, d in enumerate([base, ode, base])
+    ]  # fmt: skip
+    together = sweep_backends.run_cells(tasks)
+    for task, record in zip(tasks, together, strict=True):
+        alone = sweep_backends.run_cell(task)
+        same = json.dumps(record["runs"], sort_keys=True) == json.dumps(
+            alone["runs"], sort_keys=True
+        )
+        assert same and record["status"] == alone["status"]  # (as text: NaN equals NaN)
+    assert {r["status"] for r in together} == {"completed"}

@@ -95,7 +95,7 @@ def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
             key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
             groups.setdefault(key, []).append((i, prepared))
     for key, members in groups.items():
-        if key[0] == "alone":
+        if key[0] == "alone" or len(members) == 1:  # the single loop: the same bits, cheaper
             results = [runner.run_experiment(members[0][1].config, prepared=members[0][1])]
         else:
             results = batched.run_batched([p for _, p in members], nthread)
