@@ -30,7 +30,7 @@ DURATION = 2.0
 
 def small_sweep(n_cells: int, duration: float = DURATION):
     """A sweep of ``n_cells`` cells of ``duration`` s each (one controller)."""
-    values = [1.0 + 0.1 * k for k in range(n_cells)]
+    values = [1.0 + 0.05 * k for k in range(n_cells)]  # all feasible up to 2.1
     data = {
         "name": "bench",
         "base": "paper_b_uncertain.toml",
@@ -42,17 +42,23 @@ def small_sweep(n_cells: int, duration: float = DURATION):
     return parse_sweep(data, "bench_sweep", EXPERIMENTS)
 
 
-def _timed(sweep, out: Path, **options) -> tuple[float, str]:
+def _timed(sweep, out: Path, **options) -> tuple[float, str, int]:
     t0 = time.perf_counter()
-    run_sweep(sweep, out, **options)
-    return time.perf_counter() - t0, (out / "table.csv").read_text()
+    result = run_sweep(sweep, out, **options)
+    return time.perf_counter() - t0, (out / "table.csv").read_text(), _steps(result.records)
+
+
+def _steps(records) -> int:
+    """Physics steps the runs simulated (1 kHz, one physics step per control period)."""
+    ends = [m.get("t_end") for r in records for m in r["runs"].values()]
+    return sum(round(t / 1e-3) for t in ends if isinstance(t, (int, float)))
 
 
 def pool_speedup(cores: int) -> dict[str, float]:
     sweep = small_sweep(max(6, 3 * cores))
     with tempfile.TemporaryDirectory() as tmp:
-        serial, t1 = _timed(sweep, Path(tmp) / "serial", workers=1, batch=1)
-        parallel, t2 = _timed(sweep, Path(tmp) / "parallel", workers=cores, batch=1)
+        serial, t1, _ = _timed(sweep, Path(tmp) / "serial", workers=1, batch=1)
+        parallel, t2, _ = _timed(sweep, Path(tmp) / "parallel", workers=cores, batch=1)
     ratio = serial / parallel
     print(
         f"sweep of {len(sweep.cells)} cells x 2 s, one per task: 1 worker {serial:.1f} s, "
@@ -68,7 +74,6 @@ def batched_throughput(
     """Physics steps per wall second of the batched sweep, the pool and a bare mj_step loop."""
     sweep = small_sweep(n_cells, duration)
     cfg = sweep.cells[0]
-    steps = n_cells * round(duration / 1e-3)  # 1 kHz control, one physics step per period
     bare = 1e6 / bench_mj_step()
     rates, tables = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -78,7 +83,7 @@ def batched_throughput(
             f"batch_{cores}x{n_cells // cores}": {"workers": cores},
         }
         for key, options in runs.items():
-            wall, tables[key] = _timed(sweep, Path(tmp) / key, **options)
+            wall, tables[key], steps = _timed(sweep, Path(tmp) / key, **options)
             rates[key] = steps / wall
     best = max((k for k in rates if k != "pool"), key=rates.__getitem__)
     print(f"{n_cells}-cell sweep ({duration:g} s each, {cfg.axes}…), physics steps per second:")
