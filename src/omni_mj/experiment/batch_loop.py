@@ -95,7 +95,7 @@ class _RowData:
         return float(self._time[self._i])
 
 
-def make_batch(rows: Sequence[Row], nthread: int) -> mujoco.batch.Batch:
+def open_batch(rows: Sequence[Row], nthread: int) -> mujoco.batch.Batch:
     """A persistent batch over the rows' models, each row's state copied from its data."""
     batch = mujoco.batch.Batch(rows[0].model, len(rows), nthread, persistent=True)
     batch.set_models([r.model for r in rows])
@@ -133,7 +133,7 @@ class BatchLoop:
     ) -> None:
         self.rows, self.laws, self.trace = list(rows), list(laws), trace
         self.substeps, self.dt, n = substeps, control_period, len(rows)
-        self.batch = b = make_batch(rows, nthread)
+        self.batch = b = open_batch(rows, nthread)
         self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
         ids = wheel_ids(rows[0].model)
         s0, a0 = int(ids["sensor"][0]), int(ids["actuator"][0])
@@ -248,9 +248,9 @@ class BatchLoop:
             law.step(t, self._mq[rows], self._mqd[rows], self._mw[rows], *rr)
             tr.compute_us[k, rows] = (clock() - c0) * 1e6 / (rows.stop - rows.start)
             if k == 0:
-                tr.add_diagnostics(law.diagnostics, rows)
+                tr.add_diagnostics(rows, law.diagnostics)
             for key, arr in law.diagnostics.items():
-                tr.diagnostics[key][k, rows] = arr
+                tr.diagnostics[(rows.start, key)][k] = arr
             tr.command[k, rows] = law.voltage
 
     def _actuate(self, k: int) -> None:

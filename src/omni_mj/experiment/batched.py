@@ -98,8 +98,8 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
     wall = (time.perf_counter() - wall0) / len(rows)  # each run's share of the batch
     runs: list[list] = [[None] * len(p.config.controllers) for p in prepareds]
     for i, ((e, c), r) in enumerate(zip(pairs, rows, strict=True)):
-        law = next(law for sl, law in laws if sl.start <= i < sl.stop)
-        tr = trace.row(i, r.steps, list(law.diagnostics))
+        sl, law = next((sl, law) for sl, law in laws if sl.start <= i < sl.stop)
+        tr = trace.row(i, r.steps, sl, list(law.diagnostics))
         facts = PlantFacts(r.model, r.plant.nominal_supply, r.plant.supply_changes, r.delay)
         result = tr.result(c.label, first.control_period, r.samples, facts)
         result.status, result.reason, result.wall_time = r.status, r.reason, wall  # type: ignore[assignment]

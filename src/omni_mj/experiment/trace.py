@@ -181,18 +181,19 @@ class BatchTrace:
         self.compute_us = committed((n, n_rows))
         self.frames = committed((n // frame_stride + 1, n_rows, nq))
         self.frame_t = committed(n // frame_stride + 1)
-        self.diagnostics: dict[str, np.ndarray] = {}
+        self.diagnostics: dict[tuple[int, str], np.ndarray] = {}
 
-    def add_diagnostics(self, diagnostics: Mapping[str, np.ndarray], rows: slice) -> None:
-        """Allocate storage for a law's (len(rows), …) diagnostics (rows without a key get 0)."""
+    def add_diagnostics(self, rows: slice, diagnostics: Mapping[str, np.ndarray]) -> None:
+        """Allocate storage for the (len(rows), …) diagnostics of the law of ``rows``, under
+        ``(rows.start, key)`` (laws may give one key different shapes)."""
         for key, value in diagnostics.items():
             arr = np.asarray(value)
-            if key not in self.diagnostics:
-                shape = (self.n, self.n_rows, *arr.shape[1:])
-                self.diagnostics[key] = committed(shape, dtype=arr.dtype)
+            shape = (self.n, rows.stop - rows.start, *arr.shape[1:])
+            self.diagnostics[(rows.start, key)] = committed(shape, dtype=arr.dtype)
 
-    def row(self, i: int, rows: int, keys: Sequence[str]) -> Trace:
-        """Run ``i``'s :class:`Trace` (contiguous copies) after ``rows`` completed steps."""
+    def row(self, i: int, rows: int, law_rows: slice, keys: Sequence[str]) -> Trace:
+        """Run ``i``'s :class:`Trace` (contiguous copies) after ``rows`` completed steps; its
+        law steps ``law_rows`` and has the diagnostics ``keys``."""
         tr = Trace.__new__(Trace)
         tr.n, tr.rows, tr.frame_stride = self.n, rows, self.frame_stride
         tr.n_frames = (rows + self.frame_stride - 1) // self.frame_stride
@@ -203,5 +204,8 @@ class BatchTrace:
             setattr(tr, name, np.ascontiguousarray(getattr(self, name)[:rows, i]))
         tr.frames = np.ascontiguousarray(self.frames[: tr.n_frames, i])
         tr.frame_t = self.frame_t[: tr.n_frames].copy()
-        tr.diagnostics = {k: np.ascontiguousarray(self.diagnostics[k][:rows, i]) for k in keys}
+        at, j = law_rows.start, i - law_rows.start
+        tr.diagnostics = {
+            k: np.ascontiguousarray(self.diagnostics[(at, k)][:rows, j]) for k in keys
+        }
         return tr
