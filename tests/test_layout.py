@@ -14,7 +14,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "omni_mj"
 
 LAZY_ALLOWED: dict[tuple[str, str], str] = {
-    ("omni_mj.cli", "omni_mj.viz.recording"): "rerun (~0.3 s) loads only for replay",
+    ("omni_mj.cli.commands", "omni_mj.viz.recording"): "rerun (~0.3 s) loads only for replay",
     ("omni_mj.viz.artifacts", "omni_mj.viz.recording"): "rerun loads only when a run records",
 }
 """Function-local omni_mj imports that are allowed, (importer, imported) → why."""

@@ -421,7 +421,20 @@ def test_unreadable_file(tmp_path: Path, capsys):
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
-        (["run", "/no/such/file.toml"], "no such file: /no/such/file.toml"),
+        (
+            ["run", "/no/such/file.toml"],
+            "argument file: no such file nor bundled experiment: '/no/such/file.toml'; "
+            "bundled experiments: paper_a_exact, paper_b_uncertain",
+        ),
+        (
+            ["sweep", "/no/such/sweep.toml"],
+            "argument file: no such file nor bundled sweep: '/no/such/sweep.toml'; "
+            "bundled sweeps: smoke, uncertainty",
+        ),
+        (["check", "paper_c"], "no such file nor bundled experiment: 'paper_c'"),
+        (["sweep", "paper_a_exact"], "no such file nor bundled sweep: 'paper_a_exact'"),
+        (["replay", ".", "--web", "--port", "0"], "must be a port number from 1 to 65535"),
+        (["replay", ".", "--port", "http"], "must be a port number from 1 to 65535, got 'http'"),
         (["run"], "the following arguments are required: file"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
         (["run", "experiments/paper_a_exact.toml", "--bogus"], "unrecognized arguments: --bogus"),
@@ -459,12 +472,6 @@ def test_unknown_controller_flag(tmp_path: Path, capsys, monkeypatch):
         "labels: ['spac', 'tsmc', 'rbf_smc', 'ctc']\n"
     )
     assert list(tmp_path.iterdir()) == []  # refused before the run folder was made
-
-
-def test_missing_sweep_file(capsys):
-    code, _, err = run_cli(["sweep", "/no/such/sweep.toml"], capsys)
-    assert code == 2
-    assert "cannot read sweep file /no/such/sweep.toml" in err
 
 
 def test_validate_model_step_limit(capsys):

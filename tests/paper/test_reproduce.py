@@ -15,14 +15,14 @@ from omni_mj.robot.params import Params
 
 
 def test_committed_report_exists_and_names_every_claim():
-    claims = storage.read_json(reproduce.REPORT_DIR / "claims.json")["claims"]
-    text = (reproduce.REPORT_DIR / "REPORT.md").read_text(encoding="utf-8")
+    claims = storage.read_json(reproduce.report_dir() / "claims.json")["claims"]
+    text = (reproduce.report_dir() / "REPORT.md").read_text(encoding="utf-8")
     assert len(claims) >= 6
     for row in claims:
         assert row["verdict"] in ("confirmed", "refuted", "partly")
         assert row["claim"] in text
     for key in ("A", "B"):
-        assert (reproduce.REPORT_DIR / f"figures_{key}" / "paths.png").is_file()
+        assert (reproduce.report_dir() / f"figures_{key}" / "paths.png").is_file()
 
 
 def test_fast_check_reproduces_the_committed_numbers():
@@ -368,7 +368,7 @@ def test_each_branch_has_a_true_sentence(index, changes, verdict, says, not_says
 def test_report_prose_quotes_the_numbers():
     """The testbed section takes the plant's parameters and the friction limit from the numbers."""
     numbers = _all_confirmed()
-    committed = storage.read_json(reproduce.REPORT_DIR / "claims.json")
+    committed = storage.read_json(reproduce.report_dir() / "claims.json")
     numbers["validation"] = committed["validation"]  # the summary table needs a whole report
     plant = Params.table1().replace(J=0.7, Jw=0.02).to_dict()
     numbers["scenarios"]["A"]["_params"] = {"plant": plant, "table1": Params.table1().to_dict()}

@@ -165,11 +165,12 @@ def test_rejects_mismatched_qpos(model_path: Path, tmp_path: Path) -> None:
 
 def test_viewer_command(tmp_path: Path) -> None:
     rrd = tmp_path / "x.rrd"
-    native, web = viewer_command(rrd), viewer_command(rrd, web=True)
+    native, web = viewer_command(rrd), viewer_command(rrd, web=True, port=9191)
     assert Path(native[0]).name.lower().startswith("rerun") or native[0] == sys.executable
     local = [str(rrd.resolve()), "--bind", "127.0.0.1"]  # never listens on other interfaces
     assert native[-4:] == [*local, "--new"]
-    assert web[-4:] == [*local, "--serve-web"]
+    # the web viewer on the port asked for; its gRPC data port any free one if 9876 is taken
+    assert web[-8:] == [*local, "--serve-web", "--web-viewer-port", "9191", "--port", "auto"]
 
 
 SCENE = Path(__file__).resolve().parents[2] / "models" / "omni4" / "scene.xml"

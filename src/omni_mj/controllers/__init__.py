@@ -3,6 +3,13 @@
 ``make_controller("spac", nominal, dt)`` builds the paper's SPAC; :func:`available` lists the
 other names (:mod:`omni_mj.controllers.registry`), and each controller class names its gains
 dataclass in ``gains_type``.
+
+The public contract of a controller (for plugins; README "Bring your own controller"):
+:class:`Controller` (subclass it: ``reset()``, ``compute(t, meas, ref)``, ``gains_type``, and
+``self.output(meas, e, edot, s, T, extra)`` to turn a generalized force into clipped wheel
+voltages), :class:`Measurement` and :class:`Reference` (what ``compute`` gets),
+:class:`ControlOutput` (what it returns), :data:`COMMON_DIAGNOSTICS`, and the registry's
+:data:`ENTRY_POINT_GROUP`. Gains are validated with the helpers of :mod:`omni_mj.checks`.
 """
 
 from __future__ import annotations
@@ -22,7 +29,14 @@ from omni_mj.controllers.base import (
 from omni_mj.controllers.ctc import CTC, CTCGains
 from omni_mj.controllers.rbf import RBFLayer, rbf_inputs
 from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains
-from omni_mj.controllers.registry import available, controller_class, register
+from omni_mj.controllers.registry import (
+    ENTRY_POINT_GROUP,
+    available,
+    controller_class,
+    default_label,
+    refresh_plugins,
+    register,
+)
 from omni_mj.controllers.spac import SPAC, SPACGains
 from omni_mj.controllers.tsmc import TSMC, TSMCGains
 from omni_mj.errors import ConfigError
@@ -79,6 +93,7 @@ def make_controller(
 __all__ = [
     "COMMON_DIAGNOSTICS",
     "CTC",
+    "ENTRY_POINT_GROUP",
     "RBFSMC",
     "SPAC",
     "TSMC",
@@ -95,10 +110,12 @@ __all__ = [
     "allocate",
     "available",
     "controller_class",
+    "default_label",
     "make_controller",
     "make_gains",
     "min_norm_pinv",
     "rbf_inputs",
+    "refresh_plugins",
     "register",
     "wheel_torque",
 ]

@@ -154,6 +154,8 @@ class Controller(abc.ABC):
             diagnostics.update(extra)
         return ControlOutput(voltage=alloc.voltage, diagnostics=diagnostics)
 
+    output = _output  # the public name (issue 12); H7 makes `output` the definition
+
 
 def switching(s: np.ndarray, boundary_layer: float) -> np.ndarray:
     """Switching function: ``sgn(s)`` if ``boundary_layer == 0``, else ``sat(s/Φ)``.

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj import checks
-from omni_mj.controllers import available, controller_class, make_gains
+from omni_mj.controllers import available, controller_class, default_label, make_gains
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.schema import (
     ControllerConfig,
@@ -155,13 +155,16 @@ def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
     for i, item in enumerate(value):
         t = Table(item, f"controllers[{i}]")
         kind = t.get("type", "")
+        if not (isinstance(kind, str) and (":" in kind or kind in available())):
+            raise ConfigError(
+                f"controllers[{i}].type must be one of {list(available())} or "
+                f"'package.module:Class', got {kind!r}"
+            )
         try:  # the registry decides what names a controller (not a fixed list here)
             controller_class(kind)
-        except ConfigError:
-            raise ConfigError(
-                f"controllers[{i}].type must be one of {list(available())}, got {kind!r}"
-            ) from None
-        label = checks.name(f"controllers[{i}].label", t.get("label", kind))
+        except ConfigError as exc:  # a plugin that cannot be used: the registry says why
+            raise ConfigError(f"controllers[{i}].type: {exc}") from None
+        label = checks.name(f"controllers[{i}].label", t.get("label", default_label(kind)))
         if label.casefold() in (c.label.casefold() for c in out):
             raise ConfigError(
                 f"controllers[{i}].label {label!r} is used twice; labels must be unique "

@@ -4,7 +4,7 @@ Layout of a run folder::
 
     status.json        {"status": "running" | "complete" | "incomplete", "runs": {label: ...}}
     config.json        the experiment as parsed
-    meta.json          git commit, package versions, command line, start time
+    meta.json          omni_mj's version, git commit (in a checkout), package versions, argv, start
     feasibility.json   the reference's demands against the robot's limits
     metrics.json       per controller, deterministic (same file + seed ⇒ same bytes)
     timing.json        per controller, wall-clock numbers (vary between runs)
@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from omni_mj import resources
 from omni_mj.errors import ArgumentError, ConfigError, WriteError
 from omni_mj.experiment.results import SAMPLED_FIELDS, RunResult
 
@@ -205,50 +206,40 @@ def load_runs(run_dir: Path) -> list[RunResult]:
     return [load_timeseries(run_dir / "timeseries" / f"{label}.npz") for label in status["runs"]]
 
 
-def _git_commit() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-            check=True,
+def _git_commit() -> str | None:
+    """The checkout's commit (``-dirty`` with uncommitted changes); ``None`` for an installed
+    wheel, or where git is missing or the folder is not a repository."""
+    root = resources.checkout_root()
+    if root is None:
+        return None
+
+    def git(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            ["git", *args], cwd=root, capture_output=True, text=True, timeout=5, check=True
         )
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=5,
-        ).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "")
+
+    try:
+        commit = git("rev-parse", "HEAD").stdout.strip()
+        dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip()
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
+        return None
+    return commit + ("-dirty" if dirty else "") if commit else None
 
 
 def provenance() -> dict[str, Any]:
-    """Git commit, Python and package versions, command line."""
+    """omni_mj's version, the git commit (only in a checkout), Python and package versions,
+    command line."""
     versions = {}
-    for pkg in (
-        "omni_mj",
-        "mujoco",
-        "dm-control",
-        "numpy",
-        "rerun-sdk",
-        "rerun-loader-mjcf",
-        "matplotlib",
-    ):
+    for pkg in ("mujoco", "dm-control", "numpy", "rerun-sdk", "rerun-loader-mjcf", "matplotlib"):
         try:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             versions[pkg] = None
-    return {
-        "git_commit": _git_commit(),
-        "python": sys.version.split()[0],
-        "packages": versions,
-        "argv": sys.argv,
-    }
+    meta: dict[str, Any] = {"omni_mj_version": resources.version()}
+    commit = _git_commit()
+    if commit is not None:
+        meta["git_commit"] = commit
+    return {**meta, "python": sys.version.split()[0], "packages": versions, "argv": sys.argv}
 
 
 OUTPUTS = (

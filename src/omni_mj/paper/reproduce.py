@@ -41,12 +41,12 @@ __all__ = [
     "COST_VARIANTS",
     "FAST",
     "KEYS",
-    "REPORT_DIR",
     "SCENARIOS",
     "TOLERANCES",
     "VARIANTS",
     "check",
     "compare",
+    "report_dir",
     "reproduce",
     "run_cost",
     "run_drift",
@@ -55,8 +55,13 @@ __all__ = [
 ]
 
 EXPERIMENTS_DIR = resources.experiments_dir()
-_ROOT = resources.checkout_root()
-REPORT_DIR = (_ROOT / "docs" if _ROOT else Path.cwd()) / "reproduction"
+
+
+def report_dir() -> Path:
+    """Where the report goes by default: ``docs/reproduction`` of the checkout this package
+    runs from, else ``reproduction/`` under the current directory (an installed wheel)."""
+    root = resources.checkout_root()
+    return (root / "docs" if root is not None else Path.cwd()) / "reproduction"
 
 
 def _with_variants(
@@ -228,8 +233,10 @@ def compare(old: Any, new: Any, path: str = "", timing: bool = False) -> list[st
     return []
 
 
-def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
-    """Run everything and write the report, its figures and ``claims.json`` into ``out``."""
+def reproduce(out: Path | None = None) -> dict[str, Any]:
+    """Run everything and write the report, its figures and ``claims.json`` into ``out``
+    (default: :func:`report_dir`)."""
+    out = report_dir() if out is None else out
     out.mkdir(parents=True, exist_ok=True)
     numbers = {
         "scenarios": run_scenarios(out),
@@ -244,8 +251,10 @@ def reproduce(out: Path = REPORT_DIR) -> dict[str, Any]:
     return numbers
 
 
-def check(out: Path = REPORT_DIR, fast: bool = False) -> list[str]:
-    """Recompute and compare with the committed ``claims.json``; returns the differences."""
+def check(out: Path | None = None, fast: bool = False) -> list[str]:
+    """Recompute and compare with the committed ``claims.json`` in ``out`` (default:
+    :func:`report_dir`); returns the differences."""
+    out = report_dir() if out is None else out
     committed_path = out / "claims.json"
     if not committed_path.is_file():
         raise ConfigError(

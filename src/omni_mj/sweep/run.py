@@ -15,19 +15,17 @@ sweep loses only the cells in flight. Cells compute metrics only: no recording, 
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import json
 import re
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from omni_mj.experiment import storage
-from omni_mj.sweep.backends import BACKENDS, Record, check_options, execute
+from omni_mj.sweep.backends import Record, check_options, execute
 from omni_mj.sweep.spec import TABLE_METRICS, Axis, Cell, Sweep, load_sweep, parse_sweep
 
 __all__ = [
@@ -36,12 +34,12 @@ __all__ = [
     "Cell",
     "Sweep",
     "SweepResult",
-    "add_sweep_parser",
+    "has_randomness",
     "load_sweep",
-    "main_cli",
     "parse_sweep",
     "plot_sweep",
     "run_sweep",
+    "warnings",
     "write_table",
 ]
 
@@ -202,26 +200,7 @@ def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
     return paths
 
 
-def add_sweep_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add ``omni-mj sweep FILE [--out DIR] [--workers N] [--backend B] [--address A]``."""
-    p = subparsers.add_parser(
-        "sweep", help="run a sweep file: a grid of experiments × seeds, in parallel"
-    )
-    p.add_argument(
-        "file", type=Path, help="sweep file (TOML), e.g. experiments/sweeps/uncertainty.toml"
-    )
-    p.add_argument("--out", type=Path, help="output folder (default: runs/sweeps/<sweep name>)")
-    p.add_argument("--workers", type=int, help="parallel workers (default: all local cores)")
-    p.add_argument(
-        "--backend", default="process", help=f"one of {', '.join(BACKENDS)} (default: process)"
-    )
-    p.add_argument(
-        "--address", help="Ray cluster address (default: start a local, loopback-only instance)"
-    )
-    return p
-
-
-def _has_randomness(document: dict) -> bool:
+def has_randomness(document: dict) -> bool:
     """True when an experiment document has measurement noise (what its seed drives)."""
     noise = document.get("disturbances", {}).get("noise", {})
     return any(
@@ -230,42 +209,12 @@ def _has_randomness(document: dict) -> bool:
     )
 
 
-def main_cli(args: argparse.Namespace) -> int:
-    """Run ``omni-mj sweep``; 0 if every run completed, 1 otherwise (ConfigError propagates)."""
-    sweep = load_sweep(args.file)
-    check_options(args.backend, args.workers, args.address)
-    out = args.out or Path("runs") / "sweeps" / sweep.name
-    print(
-        f"omni-mj: sweep {sweep.name}: {len(sweep.cells)} cells ({args.file}) -> {out}",
-        file=sys.stderr,
-    )
-    if len(sweep.seeds) > 1 and not any(_has_randomness(c.document) for c in sweep.cells):
-        print(
-            "omni-mj: warning: the seeds only drive measurement noise, and no cell has any: "
-            "every seed gives the same numbers (the 5-95 % bands are degenerate); add "
-            "[override.disturbances.noise] or use seeds = 1",
-            file=sys.stderr,
-        )
-
-    def report(done: int, total: int, record: Record) -> None:
-        cell = f"{record['cell_id']} {record['axes']} seed {record['seed']}"
-        print(
-            f"  [{done}/{total}] {cell}: {record['status']} ({record['wall_time_s']:.1f} s)",
-            file=sys.stderr,
-        )
-
-    result = run_sweep(
-        sweep,
-        out,
-        workers=args.workers,
-        backend=args.backend,
-        address=args.address,
-        progress=report,
-    )
-    statuses = [m["status"] for r in result.records for m in r["runs"].values()]
-    done = f"{result.computed} cells computed, {result.skipped} already done"
-    print(f"sweep {sweep.name}: {done}, {result.wall_time_s:.1f} s")
-    print("  runs: " + ", ".join(f"{s} {statuses.count(s)}" for s in sorted(set(statuses))))
-    print(f"table:   {result.table}")
-    print(f"figures: {out / 'figures'} ({len(result.figures)} PNG)")
-    return 0 if all(s == "completed" for s in statuses) else 1
+def warnings(sweep: Sweep) -> list[str]:
+    """What is legal but probably not meant in a sweep (one sentence each)."""
+    if len(sweep.seeds) > 1 and not any(has_randomness(c.document) for c in sweep.cells):
+        return [
+            "the seeds only drive measurement noise, and no cell has any: every seed gives the "
+            "same numbers (the 5-95 % bands are degenerate); add [override.disturbances.noise] "
+            "or use seeds = 1"
+        ]
+    return []

@@ -3,6 +3,7 @@
 A sweep file (TOML) names a base experiment and the axes to vary::
 
     name = "uncertainty"                 # optional (default: the file's stem)
+    description = "..."                  # optional: what ``omni-mj experiments`` shows
     base = "../paper_b_uncertain.toml"   # relative to the sweep file
     seeds = 3                            # seeds 0, 1, 2 (or a list: [0, 7, 42])
     duration = 10.0                      # optional: timing.duration of every cell
@@ -46,6 +47,12 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
+
+SWEEP_KEYS = (
+    *("axes", "base", "controllers", "description", "duration"),
+    *("figure_metrics", "name", "override", "seeds"),
+)
+"""The keys of a sweep file."""
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
@@ -353,9 +360,8 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     figure_metrics = _figure_metrics(root.get("figure_metrics", ["position_rmse_after_settle"]))
     axes = _axes(root.get("axes"))
     _check_size(axes, seeds)
-    root.finish(
-        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
-    )
+    checks.text("description", root.get("description", ""))
+    root.finish(sorted(SWEEP_KEYS))
     _check_each_value(axes, doc, source)
     cells = _cells(axes, seeds, doc, source)
     return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells)

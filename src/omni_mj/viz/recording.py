@@ -21,6 +21,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import socket
 import subprocess
 import sys
 import uuid
@@ -33,6 +34,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun_loader_mjcf
 
+from omni_mj.errors import ArgumentError
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.storage import atomic_path
 from omni_mj.viz.recording_read import (  # the layout names, and the readers re-exported
@@ -51,6 +53,8 @@ __all__ = [
     "MAX_TRAIL_FRAMES",
     "POSE_RATE_HZ",
     "TIMELINE",
+    "WEB_PORT",
+    "check_port_free",
     "controller_root",
     "open_viewer",
     "read_error_series",
@@ -318,28 +322,59 @@ def _rerun_cli() -> list[str]:
     return [sys.executable, "-m", "rerun_cli"]
 
 
-def viewer_command(rrd_path: str | os.PathLike[str], web: bool = False) -> list[str]:
+WEB_PORT = 9090
+"""The web viewer's default HTTP port (Rerun's)."""
+
+
+def viewer_command(
+    rrd_path: str | os.PathLike[str], web: bool = False, port: int = WEB_PORT
+) -> list[str]:
     """Command that opens ``rrd_path`` in a new native viewer or serves it to the web viewer.
 
-    ``rerun FILE --new`` (a new native viewer on a free port) or ``rerun FILE --serve-web``
-    (web viewer on http://localhost:9090, data over gRPC on port 9876); both bind to
-    127.0.0.1, this machine only (forward the ports, e.g. over ssh, to view from elsewhere).
+    ``rerun FILE --new`` (a new native viewer on a free port) or ``rerun FILE --serve-web
+    --web-viewer-port PORT --port auto`` (the web viewer on http://127.0.0.1:PORT, its data over
+    gRPC on 9876 or, if that is taken, any free port); both bind to 127.0.0.1, this machine only
+    (forward the port, e.g. over ssh, to view from elsewhere).
     """
     cmd = [*_rerun_cli(), str(Path(rrd_path).resolve()), "--bind", "127.0.0.1"]
-    return [*cmd, "--serve-web"] if web else [*cmd, "--new"]
+    if web:
+        return [*cmd, "--serve-web", "--web-viewer-port", str(port), "--port", "auto"]
+    return [*cmd, "--new"]
 
 
-def open_viewer(rrd_path: str | os.PathLike[str], web: bool = False) -> subprocess.Popen[bytes]:
+def check_port_free(port: int) -> None:
+    """Raise ArgumentError (argument ``port``) if ``port`` on 127.0.0.1 cannot be listened on.
+
+    Checked before the viewer starts, because Rerun's own report of a taken port is a raw
+    "Address already in use" after it has started.
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        # as a server binds (a port held only by a closed connection is free; a listener not)
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind(("127.0.0.1", port))
+        except OSError as exc:
+            raise ArgumentError(
+                "port",
+                f"port {port} on 127.0.0.1 is taken ({exc.strerror or exc}; another viewer?); "
+                "choose a free one",
+            ) from None
+
+
+def open_viewer(
+    rrd_path: str | os.PathLike[str], web: bool = False, port: int = WEB_PORT
+) -> subprocess.Popen[bytes]:
     """Start the Rerun viewer on a recording without waiting for it.
 
     Args:
         rrd_path: The ``.rrd`` file.
         web: Serve the web viewer instead of opening a native window (see
             ``viewer_command``).
+        port: The web viewer's HTTP port (``web`` only); see :func:`check_port_free`.
 
     Returns:
         The viewer process (the caller owns it; ``terminate()`` it to stop a web server).
     """
     if not Path(rrd_path).is_file():
         raise FileNotFoundError(rrd_path)
-    return subprocess.Popen(viewer_command(rrd_path, web))
+    return subprocess.Popen(viewer_command(rrd_path, web, port))

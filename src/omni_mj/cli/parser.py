@@ -1,0 +1,194 @@
+"""The ``omni-mj`` argument parser: every command, flag and argument type, with help text.
+
+Argument types check what can be checked without reading a file (a number's range, a folder's
+existence, a bundled experiment's name) and raise ``argparse.ArgumentTypeError``, which argparse
+reports as one line with exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from omni_mj import resources
+from omni_mj.errors import ConfigError
+from omni_mj.sweep.backends import BACKENDS
+
+__all__ = ["DEFAULT_WEB_PORT", "build_parser"]
+
+DEFAULT_WEB_PORT = 9090
+"""The web viewer's HTTP port unless ``replay --web --port N`` (Rerun's own default)."""
+
+Commands = Any  # argparse's private _SubParsersAction
+
+
+def _bundled(kind: resources.Kind) -> Callable[[str], Path]:
+    """An existing file, else the bundled experiment (or sweep) of that name."""
+
+    def find(value: str) -> Path:
+        try:
+            return resources.find(value, kind)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    return find
+
+
+def _existing_dir(value: str) -> Path:
+    path = Path(value)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"no such run folder: {value}")
+    if not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{value} is not a folder, so not a run folder")
+    return path
+
+
+def _positive_float(value: str) -> float:
+    try:
+        x = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {value!r}") from None
+    if not (x > 0 and x != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {value!r}")
+    return x
+
+
+def _whole(value: str, low: int, high: int | None, what: str) -> int:
+    try:
+        x = int(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be {what}, got {value!r}") from None
+    if x < low or (high is not None and x > high):
+        raise argparse.ArgumentTypeError(f"must be {what}, got {value!r}")
+    return x
+
+
+def _seed(value: str) -> int:
+    return _whole(value, 0, None, "a whole number ≥ 0")
+
+
+def _port(value: str) -> int:
+    return _whole(value, 1, 65535, "a port number from 1 to 65535")
+
+
+def _quiet() -> argparse.ArgumentParser:
+    """``-q/--quiet``, accepted before and after the command (one value either way)."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument(
+        "-q",
+        "--quiet",
+        action="store_true",
+        default=argparse.SUPPRESS,  # a subcommand's default must not undo `omni-mj -q run`
+        help="no progress or notes on stderr (warnings and errors still go there)",
+    )
+    return parent
+
+
+def _add_run(command: Callable[..., argparse.ArgumentParser]) -> None:
+    run = command("run", "run an experiment file and write a run folder")
+    run.add_argument(
+        "file",
+        type=_bundled("experiment"),
+        help="experiment file (TOML), or the name of a bundled one (see: omni-mj experiments)",
+    )
+    run.add_argument("--out", type=Path, help="run folder (default: runs/<experiment name>)")
+    run.add_argument("--controller", help="run only the controller with this label or type")
+    run.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
+    run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.add_argument(
+        "--json", action="store_true", help="print one JSON object on stdout (status, metrics)"
+    )
+    demo = command("demo", "run the headline experiment (paper §IV.A, bundled paper_a_exact)")
+    demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="run folder")
+    check = command("check", "validate an experiment file and its reference's feasibility")
+    check.add_argument(
+        "file", type=_bundled("experiment"), help="experiment file (TOML) or bundled name"
+    )
+    check.add_argument(
+        "--json", action="store_true", help="print one JSON object on stdout (feasibility)"
+    )
+
+
+def _add_paper(command: Callable[..., argparse.ArgumentParser]) -> None:
+    val = command("validate-model", "nominal models against the MuJoCo plant")
+    val.add_argument("--out", type=Path, default=Path("runs/validate-model"), help="folder")
+    val.add_argument("--seed", type=_seed, default=0, help="seed of the excitation (default 0)")
+    val.add_argument("--duration", type=_positive_float, default=20.0, help="seconds of excitation")
+    val.add_argument(
+        "--physics-step", type=_positive_float, default=0.001, help="MuJoCo timestep [s]"
+    )
+    repro = command("reproduce", "check every claim of the paper; write the report")
+    repro.add_argument(
+        "--out",
+        type=Path,
+        help="report folder (default: docs/reproduction in a checkout, else ./reproduction)",
+    )
+    repro.add_argument(
+        "--check", action="store_true", help="recompute and compare with the committed numbers"
+    )
+    repro.add_argument(
+        "--fast", action="store_true", help="with --check: only scenario A's SPAC and TSMC"
+    )
+
+
+def _add_sweep(command: Callable[..., argparse.ArgumentParser]) -> None:
+    p = command("sweep", "run a sweep file: a grid of experiments × seeds, in parallel")
+    p.add_argument(
+        "file",
+        type=_bundled("sweep"),
+        help="sweep file (TOML), or the name of a bundled one (see: omni-mj experiments)",
+    )
+    p.add_argument("--out", type=Path, help="output folder (default: runs/sweeps/<sweep name>)")
+    p.add_argument("--workers", type=int, help="parallel workers (default: all local cores)")
+    p.add_argument(
+        "--backend", default="process", help=f"one of {', '.join(BACKENDS)} (default: process)"
+    )
+    p.add_argument(
+        "--address", help="Ray cluster address (default: start a local, loopback-only instance)"
+    )
+
+
+def _add_files(command: Callable[..., argparse.ArgumentParser]) -> None:
+    rep = command("replay", "open a run's recording in the Rerun viewer")
+    rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
+    rep.add_argument("--web", action="store_true", help="serve the web viewer instead")
+    rep.add_argument(
+        "--port",
+        type=_port,
+        default=DEFAULT_WEB_PORT,
+        help=f"with --web: the viewer's HTTP port on 127.0.0.1 (default {DEFAULT_WEB_PORT})",
+    )
+    command("experiments", "list the bundled experiments and sweeps with their descriptions")
+    init = command("init", "copy a bundled experiment (or sweep) into a folder, to edit")
+    init.add_argument("name", help="a name listed by 'omni-mj experiments'")
+    init.add_argument(
+        "dir", nargs="?", type=Path, default=Path("."), help="folder (default: the current one)"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for tests)."""
+    quiet = _quiet()
+    parser = argparse.ArgumentParser(
+        prog="omni-mj",
+        description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot "
+        "(SPAC and baselines).",
+        parents=[quiet],
+    )
+    parser.set_defaults(quiet=False)
+    parser.add_argument(
+        "--version",
+        action="version",
+        version=f"omni-mj {resources.version()}",
+        help="print omni-mj's version and exit",
+    )
+    sub: Commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=text, description=text, parents=[quiet])
+
+    for add in (_add_run, _add_paper, _add_sweep, _add_files):
+        add(command)
+    return parser
