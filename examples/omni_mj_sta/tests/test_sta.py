@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from omni_mj import resources
-from omni_mj.controllers import COMMON_DIAGNOSTICS, Measurement, Reference
+from omni_mj.controllers import COMMON_DIAGNOSTICS, Measurement, Reference, controller_class
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config, runner
 from omni_mj.robot.params import Params
@@ -178,6 +178,9 @@ def test_the_entry_point_names_this_class() -> None:
     module, _, name = target.partition(":")
     assert getattr(import_module(module), name) is SuperTwisting
     assert SuperTwisting.name == "sta"
+    # installed, omni_mj's registry finds it by that name, and by its module path
+    assert controller_class("sta") is SuperTwisting
+    assert controller_class("omni_mj_sta:SuperTwisting") is SuperTwisting
 
 
 # --- On the repository's plant: scenario A's circle -----------------------------------------
@@ -187,8 +190,8 @@ def test_the_entry_point_names_this_class() -> None:
 def scenario_a():
     cfg = config.load(resources.experiments_dir() / "paper_a_exact.toml")
     cfg = dataclasses.replace(cfg, timing=dataclasses.replace(cfg.timing, duration=3.0))
-    model, nominal, feasibility, _ = runner.prepare(cfg)
-    return cfg, model, nominal, feasibility
+    prepared = runner.prepare(cfg)
+    return cfg, prepared.model, prepared.nominal, prepared.feasibility
 
 
 def test_default_bound_covers_a_50_percent_model_error_on_the_circle(scenario_a) -> None:

@@ -73,14 +73,16 @@ def _port(value: str) -> int:
     return _whole(value, 1, 65535, "a port number from 1 to 65535")
 
 
-def _quiet() -> argparse.ArgumentParser:
-    """``-q/--quiet``, accepted before and after the command (one value either way)."""
+def _quiet(default: Any) -> argparse.ArgumentParser:
+    """``-q/--quiet``, accepted before and after the command: the main parser's default is
+    False, a command's is SUPPRESS, so that it does not undo ``omni-mj -q run`` (two parents:
+    argparse shares a parent's action objects, defaults included)."""
     parent = argparse.ArgumentParser(add_help=False)
     parent.add_argument(
         "-q",
         "--quiet",
         action="store_true",
-        default=argparse.SUPPRESS,  # a subcommand's default must not undo `omni-mj -q run`
+        default=default,
         help="no progress or notes on stderr (warnings and errors still go there)",
     )
     return parent
@@ -170,14 +172,12 @@ def _add_files(command: Callable[..., argparse.ArgumentParser]) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests)."""
-    quiet = _quiet()
     parser = argparse.ArgumentParser(
         prog="omni-mj",
         description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot "
         "(SPAC and baselines).",
-        parents=[quiet],
+        parents=[_quiet(False)],
     )
-    parser.set_defaults(quiet=False)
     parser.add_argument(
         "--version",
         action="version",
@@ -185,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="print omni-mj's version and exit",
     )
     sub: Commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    quiet = _quiet(argparse.SUPPRESS)
 
     def command(name: str, text: str) -> argparse.ArgumentParser:
         return sub.add_parser(name, help=text, description=text, parents=[quiet])

@@ -15,10 +15,8 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from omni_mj import checks
 from omni_mj.controllers import Controller, ControlOutput, Measurement, Reference
-from omni_mj.controllers.base import positive_diag
-
-_OWNER = "STAGains"
 
 DEFAULT_L: tuple[float, float, float] = (2.5, 2.5, 2.5)
 """Assumed bound L on |ρ̇| per axis [m/s³, m/s³, rad/s³]; why 2.5: see :class:`STAGains`."""
@@ -57,14 +55,16 @@ class STAGains:
     k2: float | Sequence[float] | None = None
 
     def __post_init__(self) -> None:
+        # frozen: set the validated values through object.__setattr__; each check's message
+        # names the field, e.g. "STAGains.k1 must be a scalar or 3 finite numbers > 0, got -1"
         set_ = object.__setattr__
-        set_(self, "Lambda", positive_diag(_OWNER, "Lambda", self.Lambda))
-        bound = positive_diag(_OWNER, "L", self.L)
+        set_(self, "Lambda", checks.positive_diag("STAGains.Lambda", self.Lambda))
+        bound = checks.positive_diag("STAGains.L", self.L)
         set_(self, "L", bound)
         k1 = tuple(1.5 * math.sqrt(x) for x in bound) if self.k1 is None else self.k1
         k2 = tuple(1.1 * x for x in bound) if self.k2 is None else self.k2
-        set_(self, "k1", positive_diag(_OWNER, "k1", k1))
-        set_(self, "k2", positive_diag(_OWNER, "k2", k2))
+        set_(self, "k1", checks.positive_diag("STAGains.k1", k1))
+        set_(self, "k2", checks.positive_diag("STAGains.k2", k2))
 
 
 class SuperTwisting(Controller):
@@ -152,6 +152,6 @@ class SuperTwisting(Controller):
         v = self._v
         T = F_hat + D @ (self._k1 * np.sqrt(np.abs(s)) * sgn + v)
         self._v = v + self._k2_dt * sgn
-        # _output: the base class's allocation helper (T → τ → clipped voltages, common
-        # diagnostics); protected today, to become public in omni_mj.
-        return self._output(meas, e, edot, s, T, {"v": v})
+        # the base class turns T into clipped voltages (allocation, motor inversion, clipping)
+        # and fills the common diagnostics; {"v": v} adds this controller's own
+        return self.output(meas, e, edot, s, T, {"v": v})
