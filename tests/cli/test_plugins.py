@@ -22,7 +22,8 @@ import pytest
 
 from omni_mj import cli
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "omni_mj_sta"
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLE = ROOT / "examples" / "omni_mj_sta"
 BASE = (cli.EXPERIMENTS_DIR / "paper_a_exact.toml").read_text(encoding="utf-8")
 STA = 'type = "sta"'
 BY_PATH = 'type = "omni_mj_sta:SuperTwisting"'
@@ -140,6 +141,31 @@ def test_the_example_passes_its_own_tests_once_installed(plugin_path: Path, tmp_
         timeout=600,
     )
     assert done.returncode == 0, done.stdout[-3000:]
+
+
+def readme_controller() -> str:
+    """The README's "Bring your own controller" example module, as printed there."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    after = text[text.index("Save this as `my_pd.py`") :]
+    return after[after.index("```python\n") + 10 : after.index("\n```\n")] + "\n"
+
+
+@pytest.mark.slow
+def test_the_readme_controller_runs_as_printed(tmp_path: Path):
+    """The README's steps: my_pd.py on PYTHONPATH, ``type = "my_pd:PD"``, check and run."""
+    (tmp_path / "my_pd.py").write_text(readme_controller(), encoding="utf-8")
+    path = experiment(tmp_path, 1.0, 0.5, 'type = "my_pd:PD"\ngains = { Kp = 64.0, Kd = 16.0 }')
+    done = omni_mj(tmp_path, "run", str(path), "--json", "--out", "r", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    runs = json.loads(done.stdout)["runs"]
+    assert list(runs) == ["PD"] and runs["PD"]["status"] == "completed"
+    path.write_text(path.read_text(encoding="utf-8").replace("Kp = 64.0", "Kp = -1"))
+    done = omni_mj(tmp_path, "check", str(path), cwd=tmp_path)
+    assert (done.returncode, done.stderr) == (
+        2,
+        "omni-mj: error: controllers[0].gains: PDGains.Kp must be a scalar or 3 finite numbers "
+        "> 0, got -1\n",
+    )
 
 
 def test_a_name_that_is_no_controller_lists_the_names_and_the_module_form(tmp_path, capsys):
