@@ -94,8 +94,12 @@ def test_run_builds_the_plugin_by_its_entry_point_name(plugin_path: Path, tmp_pa
     assert summary["status"] == "completed" and summary["run_folder"] == "r"
     assert list(summary["runs"]) == ["sta"] and summary["runs"]["sta"]["type"] == "sta"
     assert summary["runs"]["sta"]["position_rmse_after_settle"] <= math.sqrt(3 / 200) / 45.0
-    saved = json.loads((tmp_path / "r" / "config.json").read_text(encoding="utf-8"))
-    assert "sta" in json.dumps(saved)
+    meta = json.loads((tmp_path / "r" / "meta.json").read_text(encoding="utf-8"))
+    assert meta["controllers"]["sta"] == {  # the plugin's provenance, as for omni_mj itself
+        "class": "omni_mj_sta.super_twisting.SuperTwisting",
+        "distribution": "omni-mj-sta",
+        "version": "0.1.0",
+    }
 
 
 @pytest.mark.slow

@@ -36,6 +36,7 @@ from omni_mj.controllers.registry import (
     default_label,
     refresh_plugins,
     register,
+    source,
 )
 from omni_mj.controllers.spac import SPAC, SPACGains
 from omni_mj.controllers.tsmc import TSMC, TSMCGains
@@ -117,5 +118,6 @@ __all__ = [
     "rbf_inputs",
     "refresh_plugins",
     "register",
+    "source",
     "wheel_torque",
 ]

@@ -28,7 +28,7 @@ import functools
 import importlib
 from importlib import metadata
 
-from omni_mj import checks
+from omni_mj import checks, resources
 from omni_mj.controllers.base import Controller
 from omni_mj.controllers.ctc import CTC
 from omni_mj.controllers.rbf_smc import RBFSMC
@@ -43,6 +43,7 @@ __all__ = [
     "default_label",
     "refresh_plugins",
     "register",
+    "source",
 ]
 
 ENTRY_POINT_GROUP = "omni_mj.controllers"
@@ -185,6 +186,25 @@ def controller_class(name: str) -> type[Controller]:
                 "or 'package.module:Class'"
             )
     return _LOADED[name]
+
+
+def source(name: str) -> dict[str, str | None]:
+    """Where controller ``name``'s class comes from, for a run's provenance: ``{"class":
+    "package.module.Class", "distribution": …, "version": …}`` (the installed distribution that
+    holds its top-level package; both ``None`` for a module that is only on ``sys.path``)."""
+    cls = controller_class(name)
+    top = cls.__module__.partition(".")[0]
+    if top == "omni_mj":
+        dist, version = "omni_mj", resources.version()
+    else:
+        dists = metadata.packages_distributions().get(top, [])
+        dist = dists[0] if len(dists) == 1 else None
+        try:
+            version = metadata.version(dist) if dist else None
+        except metadata.PackageNotFoundError:
+            dist = version = None
+    where = f"{cls.__module__}.{cls.__qualname__}"
+    return {"class": where, "distribution": dist, "version": version}
 
 
 def default_label(name: str) -> str:

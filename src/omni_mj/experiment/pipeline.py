@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.controllers import make_gains
+from omni_mj.controllers import source as controller_source
 from omni_mj.errors import WriteError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
@@ -130,7 +131,11 @@ def _write_run(
     storage.write_json(folder.file("config.json"), cfg.as_dict())
     storage.write_json(
         folder.file("meta.json"),
-        {**storage.provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
+        {
+            **storage.provenance(),
+            "controllers": {c.label: controller_source(c.type) for c in cfg.select(only)},
+            "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        },
     )
     result = run_experiment(
         cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
