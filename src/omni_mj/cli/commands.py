@@ -80,8 +80,8 @@ def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
     for label, m in saved.metrics.items():
         sat = 100 * m.saturation_fraction_after_settle
         print(
-            f"  {label:<12} {m.status:<11} {m.position_rmse:>8.4f}m "
-            f"{m.position_rmse_after_settle:>12.4f}m {sat:>15.1f} %"
+            f"  {label:<12} {m.status:<11} {m.position_rmse:>8.3g}m "
+            f"{m.position_rmse_after_settle:>12.3g}m {sat:>15.1f} %"
         )
         if m.reason:
             print(f"    stopped: {m.reason}")
