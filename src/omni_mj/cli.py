@@ -19,7 +19,7 @@ from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
 from omni_mj.paper import reproduce, validation
 from omni_mj.sweep import run as sweep
 from omni_mj.sweep.run import add_sweep_parser
-from omni_mj.viz.artifacts import artifacts
+from omni_mj.viz.artifacts import artifacts, grpc_url, live_stream
 
 EXPERIMENTS_DIR = resources.experiments_dir()
 DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
@@ -84,6 +84,13 @@ def _positive_float(value: str) -> float:
     return x
 
 
+def _viewer_address(value: str) -> str:
+    try:
+        return grpc_url(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _seed(value: str) -> int:
     try:
         x = int(value)
@@ -109,6 +116,19 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", help="run only the controller with this label or type")
     run.add_argument("--no-record", action="store_true", help="skip the Rerun recording")
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.add_argument(
+        "--live",
+        action="store_true",
+        help="stream the run to a Rerun viewer while it goes (spawns one on 127.0.0.1:9876, or "
+        "uses the one there); the run folder's recording is written as without it",
+    )
+    run.add_argument(
+        "--connect",
+        type=_viewer_address,
+        metavar="ADDR",
+        help="with --live (implied): stream to the Rerun viewer at ADDR instead: PORT, HOST:PORT "
+        "or rerun+http://HOST:PORT/proxy",
+    )
 
     demo = sub.add_parser("demo", help="run the headline experiment (paper §IV.A)")
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="run folder")
@@ -145,12 +165,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figures: bool) -> int:
+def _cmd_run(
+    file: Path,
+    out: Path | None,
+    only: str | None,
+    record: bool,
+    figures: bool,
+    live: tuple[bool, str | None] = (False, None),
+) -> int:
 
     cfg = config.load(file)
-    cfg.select(only)  # an unknown --controller is refused before anything is announced
+    labels = [c.label for c in cfg.select(only)]  # an unknown --controller is refused first
     out = out or Path("runs") / cfg.name
-    print(f"omni-mj: running {cfg.name} ({file}) -> {out}", file=sys.stderr)
+    on_chunk = live_stream(labels, live[1]) if live[0] or live[1] else None
+    where = f", live to {live[1] or 'a viewer on 127.0.0.1:9876'}" if on_chunk else ""
+    print(f"omni-mj: running {cfg.name} ({file}) -> {out}{where}", file=sys.stderr)
     saved = pipeline.run_and_save(
         cfg,
         out,
@@ -159,6 +188,7 @@ def _cmd_run(file: Path, out: Path | None, only: str | None, record: bool, figur
             cfg, record=record and cfg.outputs.record, figures=figures and cfg.outputs.figures
         ),
         progress=_Progress(),
+        on_chunk=on_chunk,
     )
     result, folder = saved.result, saved.folder
     assert result is not None
@@ -271,7 +301,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _cmd_run(
-                args.file, args.out, args.controller, not args.no_record, not args.no_figures
+                args.file,
+                args.out,
+                args.controller,
+                not args.no_record,
+                not args.no_figures,
+                live=(args.live, args.connect),
             )
         if args.command == "demo":
             return _cmd_run(DEMO_FILE, args.out, None, True, True)

@@ -20,6 +20,7 @@ from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import RunMetrics, compute_metrics, timing_metrics
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
+from omni_mj.experiment.trace import OnChunk
 
 
 def experiment_metrics(
@@ -79,6 +80,7 @@ def run_and_save(
     only: str | None = None,
     artifacts: Sequence[Artifact] = (),
     progress: Callable[[str, float, bool], None] | None = None,
+    on_chunk: OnChunk | None = None,
 ) -> SavedRun:
     """Run ``cfg`` and write everything to the folder ``out``.
 
@@ -90,6 +92,8 @@ def run_and_save(
             :func:`omni_mj.viz.artifacts`), called in order after the data is written, unless a
             run was interrupted (Ctrl-C means "stop now").
         progress: Called with (label, fraction simulated, final).
+        on_chunk: Handed each run in progress (the live Rerun stream:
+            :func:`omni_mj.viz.artifacts.live_stream`); see :func:`runner.run_controller`.
 
     Returns:
         The result, the metrics written to ``metrics.json`` and the folder.
@@ -103,7 +107,7 @@ def run_and_save(
     prepared = prepare(cfg)
     folder = storage.RunFolder(out)  # locked: a second writer is refused (ConfigError)
     try:
-        return _write_run(cfg, folder, only, artifacts, progress, prepared)
+        return _write_run(cfg, folder, only, artifacts, progress, prepared, on_chunk)
     except KeyboardInterrupt:  # a Ctrl-C outside the loop (the loop's own is a run status)
         folder.mark_incomplete("interrupted by the user while writing the run folder")
         raise
@@ -124,6 +128,7 @@ def _write_run(
     artifacts: Sequence[Artifact],
     progress: Callable[[str, float, bool], None] | None,
     prepared: Any,
+    on_chunk: OnChunk | None = None,
 ) -> SavedRun:
     """Everything :func:`run_and_save` writes into the locked ``folder``, in order."""
     folder.set_status("running")
@@ -133,7 +138,12 @@ def _write_run(
         {**storage.provenance(), "started": time.strftime("%Y-%m-%dT%H:%M:%S%z")},
     )
     result = run_experiment(
-        cfg, only=only, progress=progress, on_run=folder.add_run, prepared=prepared
+        cfg,
+        only=only,
+        progress=progress,
+        on_run=folder.add_run,
+        prepared=prepared,
+        on_chunk=on_chunk,
     )
     metrics = _write_results(cfg, result, folder)
     interrupted = any(r.status == "interrupted" for r in result.runs)

@@ -36,7 +36,7 @@ from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
 from omni_mj.experiment.feasibility import Feasibility, check_reference
 from omni_mj.experiment.loop import ClosedLoop, LoopLimits
 from omni_mj.experiment.results import RunResult
-from omni_mj.experiment.trace import PlantFacts, ReferenceSamples, Trace
+from omni_mj.experiment.trace import OnChunk, PlantFacts, ReferenceSamples, RunInProgress, Trace
 from omni_mj.robot.dynamics import NominalModel, make_nominal
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.robot.params import Params
@@ -203,6 +203,7 @@ def run_controller(
     *,
     progress: Callable[[float, bool], None] | None = None,
     controller: Controller | None = None,
+    on_chunk: OnChunk | None = None,
 ) -> RunResult:
     """Run one controller of the experiment on a private copy of the plant.
 
@@ -212,7 +213,8 @@ def run_controller(
     Every controller sees the same noise realisation (its generator is seeded with the
     experiment seed alone), so that comparisons are paired. ``progress(fraction, final)`` is
     called every 100 control steps with ``final`` False, and once when the run ends with the
-    fraction actually simulated (1.0 only if it completed) and ``final`` True.
+    fraction actually simulated (1.0 only if it completed) and ``final`` True. ``on_chunk``
+    (e.g. the live Rerun stream) is called on the same ticks with the run so far.
     """
     cfg = prepared.config
     timing, dist = cfg.timing, cfg.disturbances
@@ -223,6 +225,9 @@ def run_controller(
     limits = LoopLimits.of(model, max_wheel_speed(prepared.plant_params))
     loop = ClosedLoop(model, data, plant, trace, limits, timing.substeps, timing.control_period)
     noise_std = np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)]
+    facts = PlantFacts(model, plant.nominal_supply, plant.supply_changes, dist.delay_steps)
+    view = RunInProgress(ctrl_cfg.label, trace, prepared.samples, facts, timing.control_period)
+    tick = progress if on_chunk is None else _with_chunks(progress, on_chunk, view)
     wall0 = time.perf_counter()
     status, reason = loop.run(
         controller or _controller(prepared, ctrl_cfg),
@@ -230,15 +235,29 @@ def run_controller(
         noise_std,
         np.random.default_rng(cfg.seed),
         dist.delay_steps,
-        progress,
+        tick,
     )
-    facts = PlantFacts(model, plant.nominal_supply, plant.supply_changes, dist.delay_steps)
+    if on_chunk is not None:
+        on_chunk(view, True)
     result = trace.result(ctrl_cfg.label, timing.control_period, prepared.samples, facts)
     wall = time.perf_counter() - wall0  # the loop and the signals derived after it
     result.status, result.reason, result.wall_time = status, reason, wall  # type: ignore[assignment]
     if progress is not None:
         progress(result.n_steps / n_steps, True)
     return result
+
+
+def _with_chunks(
+    progress: Callable[[float, bool], None] | None, on_chunk: OnChunk, view: RunInProgress
+) -> Callable[[float, bool], None]:
+    """The loop's progress tick (every 100 steps), also handing ``view`` to ``on_chunk``."""
+
+    def tick(fraction: float, final: bool) -> None:
+        on_chunk(view, False)
+        if progress is not None:
+            progress(fraction, final)
+
+    return tick
 
 
 def run_experiment(
@@ -248,6 +267,7 @@ def run_experiment(
     progress: Callable[[str, float, bool], None] | None = None,
     on_run: Callable[[RunResult], None] | None = None,
     prepared: Prepared | None = None,
+    on_chunk: OnChunk | None = None,
 ) -> ExperimentResult:
     """Run every controller of the experiment (or only the one labelled ``only``).
 
@@ -257,6 +277,7 @@ def run_experiment(
         progress: Called with (label, fraction simulated, final) as in :func:`run_controller`.
         on_run: Called with each finished run (the CLI saves it at once).
         prepared: The result of :func:`prepare`, if the caller has it already.
+        on_chunk: Handed each run in progress, as in :func:`run_controller`.
     """
     ctrl_cfgs = cfg.select(only)
     prepared = prepared or prepare(cfg)
@@ -267,7 +288,7 @@ def run_experiment(
             if progress is not None:
                 progress(label, fraction, final)
 
-        run = run_controller(prepared, c, progress=report)
+        run = run_controller(prepared, c, progress=report, on_chunk=on_chunk)
         runs.append(run)
         if on_run is not None:
             on_run(run)

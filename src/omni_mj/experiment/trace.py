@@ -16,7 +16,7 @@ which the runaway checks read.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import mujoco
 import numpy as np
@@ -135,3 +135,48 @@ class Trace:
             diagnostics={key: take(arr) for key, arr in self.diagnostics.items()},
             control_period=control_period,
         )
+
+
+@dataclasses.dataclass(frozen=True)
+class RunInProgress:
+    """What an observer sees of a run while its loop goes (the ``on_chunk`` of the runner).
+
+    ``trace.rows`` steps are complete; the rows past them are not written yet. Used by the live
+    Rerun stream (:mod:`omni_mj.viz.live`) to send the new rows as they come.
+    """
+
+    label: str
+    trace: Trace
+    ref: ReferenceSamples
+    plant: PlantFacts
+    control_period: float
+
+    def signals(self, k0: int, k1: int) -> dict[str, np.ndarray]:
+        """Steps ``k0 ≤ k < k1`` (complete rows) as :meth:`Trace.result` derives them.
+
+        Returns:
+            ``e`` = q_d − q (n, 3), ``voltage`` applied after the delay and the battery's clip
+            [V] (n, 4), ``slip`` [m/s] (n, 4), then each diagnostic's rows (under its key, unless
+            the key is one of those three): the values the finished run's :class:`RunResult`
+            holds for these steps (at times ``k · control_period``).
+        """
+        tr, d = self.trace, self.plant.delay_steps
+        q = np.column_stack([tr.base_qpos[k0:k1, 0:2], tr.theta[k0:k1]])
+        src = np.arange(k0, k1) - d  # the voltage applied at step k was requested at k − d
+        applied = np.where((src >= 0)[:, None], tr.command[np.maximum(src, 0)], 0.0)
+        supply = supply_series(self.plant.nominal_supply, self.plant.supply_changes,
+                               self.ref.time[k0:k1])  # fmt: skip
+        rot = tr.base_rot[k0:k1].reshape(-1, 3, 3)
+        slip = wheel_slip_series(
+            self.plant.model, rot, tr.base_qvel[k0:k1], tr.omega[k0:k1], tr.wheel_speed[k0:k1]
+        )
+        out = {"e": self.ref.q[k0:k1] - q, "voltage": np.clip(applied, -supply, supply)}
+        out["slip"] = slip
+        for key, arr in tr.diagnostics.items():
+            out.setdefault(key, arr[k0:k1])
+        return out
+
+
+OnChunk = Callable[[RunInProgress, bool], None]
+"""Called as ``on_chunk(run, final)`` every 100 control steps (``final`` False) and once when
+the run ends (``final`` True, after its last row)."""
