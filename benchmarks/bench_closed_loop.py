@@ -6,6 +6,11 @@ Reports, from one process each:
   open-loop replay of the very voltages it applied (``mujoco.rollout`` from the same initial
   state: the honest floor, since chattering voltages cost more to simulate than a steady
   drive) and against bare ``mj_step`` under a constant drive;
+* the recording ratios of issue 11, side by side (interleaved rounds, best of each, rerun
+  imported beforehand, a 20 s run): the loop plus writing the ``.rrd`` against the open-loop
+  replay, and the loop streaming live (``--live``) to a local headless gRPC server
+  (``rerun --serve-grpc`` on 127.0.0.1: the viewer's receiving end, without its rendering)
+  against the loop without recording;
 * closed-loop wall time per control step with SPAC / bare ``mj_step``;
 * the same with the Rerun recording written (recording time spread over the steps);
 * peak RSS of a 10-minute simulated run (control period 5 ms) and its RSS growth from 10 % of
@@ -17,6 +22,8 @@ from __future__ import annotations
 
 import dataclasses
 import resource
+import socket
+import subprocess
 import sys
 import tempfile
 import time
@@ -32,6 +39,7 @@ from omni_mj.controllers import ControlOutput
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
 from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
+from omni_mj.viz import live, recording  # imports rerun: before anything is timed
 from omni_mj.viz.artifacts import write_recording
 
 LEAK_LIMIT_MB = 5.0
@@ -155,6 +163,71 @@ def print_engine_ratios(r: dict[str, float]) -> None:
     )
 
 
+def _grpc_sink() -> tuple[subprocess.Popen[bytes], str]:
+    """A headless Rerun gRPC server on a free loopback port, listening: (process, its URL)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    cmd = [*live.rerun_cli(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return proc, f"rerun+http://127.0.0.1:{port}/proxy"
+        except OSError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("the Rerun gRPC server did not start")
+
+
+def recording_ratios(duration: float = 20.0, rounds: int = 3) -> dict[str, float]:
+    """Loop + .rrd / replay and live-streamed loop / loop, best of interleaved rounds [µs/step]."""
+    prepared, ctrl = _spac_prepared(duration)
+    substeps = prepared.config.timing.substeps
+    best = {"loop": np.inf, "replay": np.inf, "record": np.inf, "live": np.inf}
+    out = None
+    proc, url = _grpc_sink()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            for i in range(rounds):
+                loop, voltages = _time_closed_loop(prepared, ctrl)
+                if out is None:
+                    n_state = mujoco.mj_stateSize(
+                        prepared.model, mujoco.mjtState.mjSTATE_FULLPHYSICS
+                    )
+                    out = np.empty((1, len(voltages) * substeps, n_state))
+                replay = _time_replay(prepared, voltages, out) * substeps  # per control step
+                t0 = time.perf_counter()
+                run = run_controller(prepared, ctrl)
+                recording.write_recording(Path(tmp) / f"r{i}.rrd", prepared.model, [run])
+                record = (time.perf_counter() - t0) / run.n_steps * 1e6
+                t0 = time.perf_counter()
+                stream = live.open_live([ctrl.label], url)
+                run = run_controller(prepared, ctrl, on_chunk=stream)  # flushes at its end
+                live_us = (time.perf_counter() - t0) / run.n_steps * 1e6
+                stream.close()
+                for key, value in zip(best, (loop, replay, record, live_us), strict=True):
+                    best[key] = min(best[key], value)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    return {
+        **{f"{k}_us": v for k, v in best.items()},
+        "record_over_replay": best["record"] / best["replay"],
+        "live_over_loop": best["live"] / best["loop"],
+    }
+
+
+def print_recording_ratios(r: dict[str, float]) -> None:
+    print(
+        f"SPAC 20 s run + writing the .rrd (rerun imported) / open-loop replay:  "
+        f"{r['record_over_replay']:5.2f}  (target ≤ 1.5)\n"
+        f"SPAC loop streaming --live to a local gRPC server / no-record loop:   "
+        f"{r['live_over_loop']:5.2f}  (target ≤ 1.2)"
+    )
+
+
 def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
     cfg = config.load(cli.EXPERIMENTS_DIR / "paper_a_exact.toml")
     timing = dataclasses.replace(cfg.timing, duration=60.0 * minutes, control_period=0.005)
@@ -187,8 +260,10 @@ def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
 def main() -> dict[str, float]:
     ratios = engine_ratios()
     print_engine_ratios(ratios)
+    rec_ratios = recording_ratios()
+    print_recording_ratios(rec_ratios)
     if "--ratios" in sys.argv:
-        return ratios
+        return {**ratios, **rec_ratios}
     step = bench_mj_step()
     loop = closed_loop_us()
     loop_rec = closed_loop_us(record=True)

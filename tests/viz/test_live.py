@@ -121,6 +121,32 @@ def test_streamed_run_equals_the_saved_recording(tmp_path: Path, sink) -> None:
         np.testing.assert_allclose(v_live, v_saved, rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
+def test_a_lost_viewer_stops_the_stream_not_the_run(tmp_path: Path, sink, capsys) -> None:
+    """The sink dies after the first chunk: the run completes, with the results it has
+    without streaming (the stream only reads the trace), and the stream says why it stopped."""
+    url, _, proc = sink
+    path = tmp_path / "live.toml"
+    path.write_text(EXPERIMENT)
+    cfg = config.load(path)
+    stream = live.open_live(["spac"], url, min_interval=0.0)
+
+    def on_chunk(run, final: bool) -> None:
+        stream(run, final)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+
+    streamed = run_experiment(cfg, only="spac", on_chunk=on_chunk).runs[0]
+    stream.close()
+    plain = run_experiment(cfg, only="spac").runs[0]
+    assert streamed.status == "completed" and streamed.n_steps == STEPS
+    np.testing.assert_array_equal(streamed.e, plain.e)
+    np.testing.assert_array_equal(streamed.voltage, plain.voltage)
+    assert stream.error
+    assert "omni-mj: live stream stopped" in capsys.readouterr().err
+
+
 def test_streaming_to_a_file_sends_the_rest_when_the_run_ends(tmp_path: Path) -> None:
     """With a long interval only the first tick (nothing sent yet) and the end send."""
     path = tmp_path / "live.toml"

@@ -94,6 +94,9 @@ class _Sent:
 class LiveStream:
     """The ``on_chunk`` observer that streams runs to a recording stream.
 
+    A failure of the stream (the viewer closed, the connection lost) never stops the run: the
+    stream then stops, says so once on stderr and keeps the reason in ``error``.
+
     Args:
         rec: An open recording stream (its sink: a viewer, a gRPC server, a file…).
         labels: The experiment's controllers, in order (one 3D view each).
@@ -109,13 +112,34 @@ class LiveStream:
         self._last = -math.inf
         self.sends = 0
         """Chunks sent so far (the sends that carried new rows)."""
+        self.error = ""
+        """Why the stream stopped ("" while it goes)."""
 
     def __call__(self, run: RunInProgress, final: bool) -> None:
         """Send what ``run`` completed since the last send (if due, or ``final``)."""
         now = time.perf_counter()
-        if not final and now - self._last < self.min_interval:
+        if self.error or (not final and now - self._last < self.min_interval):
             return
         self._last = now
+        try:
+            self._send(run, final)
+        except RuntimeError as exc:  # what the SDK raises for a severed or failed sink
+            self._stop(exc)
+
+    def close(self) -> None:
+        """Flush what is pending and close the connection."""
+        try:
+            if not self.error:
+                self.rec.flush(timeout_sec=10.0)
+            self.rec.disconnect()
+        except RuntimeError as exc:
+            self._stop(exc)
+
+    def _stop(self, exc: Exception) -> None:
+        self.error = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        print(f"omni-mj: live stream stopped ({self.error}); the run goes on", file=sys.stderr)
+
+    def _send(self, run: RunInProgress, final: bool) -> None:
         sent = self._runs.get(run.label)
         if sent is None:
             sent = self._runs[run.label] = self._start(run)
@@ -128,11 +152,6 @@ class LiveStream:
             self.sends += 1
         if final:
             self.rec.flush(timeout_sec=10.0)
-
-    def close(self) -> None:
-        """Flush what is pending and close the connection."""
-        self.rec.flush(timeout_sec=10.0)
-        self.rec.disconnect()
 
     def _start(self, run: RunInProgress) -> _Sent:
         """The static part of a run: robot geometry, reference path, path styles."""
