@@ -17,6 +17,7 @@ import pytest
 import rerun as rr
 
 from omni_mj import cli
+from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.runner import run_experiment
 from omni_mj.viz import live, recording
@@ -214,3 +215,12 @@ def test_cli_live_without_a_display_says_where_to_look(tmp_path: Path, monkeypat
     assert code == 2
     assert len(err) == 1 and "no display" in err[0]
     assert "--connect" in err[0] and "omni-mj replay" in err[0] and "--web" in err[0]
+
+
+def test_a_viewer_that_cannot_start_is_reported(monkeypatch) -> None:
+    """A display that is not there: the spawned viewer exits, and open_live says so."""
+    monkeypatch.setenv("DISPLAY", ":4242")  # no X server has this display
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(live, "DEFAULT_PORT", _free_port())
+    with pytest.raises(ConfigError, match=r"the Rerun viewer did not start .* --connect"):
+        live.open_live(["spac"])
