@@ -215,6 +215,7 @@ def recording_ratios(duration: float = 20.0, rounds: int = 3) -> dict[str, float
     return {
         **{f"{k}_us": v for k, v in best.items()},
         "record_over_replay": best["record"] / best["replay"],
+        "record_over_loop": best["record"] / best["loop"],
         "live_over_loop": best["live"] / best["loop"],
     }
 
@@ -223,6 +224,8 @@ def print_recording_ratios(r: dict[str, float]) -> None:
     print(
         f"SPAC 20 s run + writing the .rrd (rerun imported) / open-loop replay:  "
         f"{r['record_over_replay']:5.2f}  (target ≤ 1.5)\n"
+        f"  of which the recording itself (run + .rrd / no-record run):        "
+        f"{r['record_over_loop']:5.2f}\n"
         f"SPAC loop streaming --live to a local gRPC server / no-record loop:   "
         f"{r['live_over_loop']:5.2f}  (target ≤ 1.2)"
     )

@@ -101,7 +101,7 @@ def test_streamed_run_equals_the_saved_recording(tmp_path: Path, sink) -> None:
     path.write_text(EXPERIMENT)
     cfg = config.load(path)
     labels = [c.label for c in cfg.controllers]
-    stream = live.open_live(labels, url, min_interval=0.0)  # a chunk every 100 steps
+    stream = live.open_live(labels, url, min_interval=0.0, max_share=None)  # every tick
     result = run_experiment(cfg, on_chunk=stream)
     stream.close()
     saved = recording.write_recording(tmp_path / "saved.rrd", result.model, result.runs)
@@ -130,7 +130,7 @@ def test_a_lost_viewer_stops_the_stream_not_the_run(tmp_path: Path, sink, capsys
     path = tmp_path / "live.toml"
     path.write_text(EXPERIMENT)
     cfg = config.load(path)
-    stream = live.open_live(["spac"], url, min_interval=0.0)
+    stream = live.open_live(["spac"], url, min_interval=0.0, max_share=None)
 
     def on_chunk(run, final: bool) -> None:
         stream(run, final)

@@ -2,7 +2,8 @@
 
 The runner hands a :class:`~omni_mj.experiment.trace.RunInProgress` to ``on_chunk`` every 100
 control steps; :class:`LiveStream` sends the rows completed since its last send, at most every
-``min_interval`` seconds of wall time (and the rest when the run ends), with ``send_columns``:
+``min_interval`` seconds of wall time and spending at most ``MAX_SHARE`` of it (and the rest
+when the run ends), with ``send_columns``:
 every time series of the saved recording (e, the applied voltages, the wheel slip — derived per
 chunk exactly as the finished run derives them — and the controller's diagnostics), the robot's
 body poses at ~``POSE_RATE_HZ`` and the paths. The entity paths, timeline and styles are those
@@ -50,12 +51,21 @@ from omni_mj.viz.recording_layout import (
 )
 from omni_mj.viz.recording_read import TIMELINE, controller_root
 
-__all__ = ["DEFAULT_PORT", "MAX_TRAIL_POINTS", "LiveStream", "open_live", "rerun_cli"]
+__all__ = [
+    "DEFAULT_PORT",
+    "MAX_SHARE",
+    "MAX_TRAIL_POINTS",
+    "LiveStream",
+    "open_live",
+    "rerun_cli",
+]
 
 DEFAULT_PORT = 9876
 """Port of the viewer that ``--live`` spawns, or reuses if one listens there already."""
 MAX_TRAIL_POINTS = 2000
 """Cap on the points of the streamed trail (it is re-sent whole at every chunk)."""
+MAX_SHARE = 0.05
+"""Default longest share of a run's wall time the live stream may take (see LiveStream)."""
 SPAWN_TIMEOUT = 15.0
 """Seconds a spawned viewer may take to listen [s]."""
 
@@ -101,15 +111,24 @@ class LiveStream:
         rec: An open recording stream (its sink: a viewer, a gRPC server, a file…).
         labels: The experiment's controllers, in order (one 3D view each).
         min_interval: Wall time between two sends [s] (0: at every tick, 100 steps).
+        max_share: Longest share of the wall time the sends may take: after a send that took
+            c seconds, the next waits at least c / max_share (None: no such limit). A send
+            costs ~0.3 ms per body of the robot (70 for omni4) and per series, so this is what
+            keeps a streamed run near the speed of an unstreamed one.
     """
 
     def __init__(
-        self, rec: rr.RecordingStream, labels: Sequence[str], min_interval: float = 0.25
+        self,
+        rec: rr.RecordingStream,
+        labels: Sequence[str],
+        min_interval: float = 0.25,
+        max_share: float | None = MAX_SHARE,
     ) -> None:
         self.rec, self.labels, self.min_interval = rec, list(labels), min_interval
+        self.max_share = max_share
         self._runs: dict[str, _Sent] = {}
         self._groups: set[str] = set()
-        self._last = -math.inf
+        self._next = -math.inf
         self.sends = 0
         """Chunks sent so far (the sends that carried new rows)."""
         self.error = ""
@@ -117,14 +136,16 @@ class LiveStream:
 
     def __call__(self, run: RunInProgress, final: bool) -> None:
         """Send what ``run`` completed since the last send (if due, or ``final``)."""
-        now = time.perf_counter()
-        if self.error or (not final and now - self._last < self.min_interval):
+        start = time.perf_counter()
+        if self.error or (not final and start < self._next):
             return
-        self._last = now
         try:
             self._send(run, final)
         except RuntimeError as exc:  # what the SDK raises for a severed or failed sink
             self._stop(exc)
+        cost = time.perf_counter() - start
+        wait = cost / self.max_share if self.max_share else 0.0
+        self._next = start + max(self.min_interval, wait)
 
     def close(self) -> None:
         """Flush what is pending and close the connection."""
@@ -258,10 +279,12 @@ def open_live(
     url: str | None = None,
     *,
     min_interval: float = 0.25,
+    max_share: float | None = MAX_SHARE,
     application_id: str = "omni_mj",
 ) -> LiveStream:
     """A :class:`LiveStream` connected to the viewer at ``url`` (a ``rerun+http://…/proxy``
-    URL), or to a spawned native viewer if ``url`` is None.
+    URL), or to a spawned native viewer if ``url`` is None; ``min_interval`` and ``max_share``
+    as in :class:`LiveStream`.
 
     Raises:
         ConfigError: No viewer can be spawned (no display) or nothing listens at ``url``.
@@ -280,4 +303,6 @@ def open_live(
     rec.set_log_tick_enabled(False)
     rec.set_log_time_enabled(False)
     rec.connect_grpc(url)
-    return LiveStream(rec, labels, min_interval=min_interval)
+    for label in labels:  # also loads what pyarrow imports on first use (~0.4 s), before the run
+        rec.log(controller_root(label), rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    return LiveStream(rec, labels, min_interval=min_interval, max_share=max_share)
