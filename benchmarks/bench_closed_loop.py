@@ -181,53 +181,79 @@ def _grpc_sink() -> tuple[subprocess.Popen[bytes], str]:
     raise RuntimeError("the Rerun gRPC server did not start")
 
 
+def _recording_round(prepared, ctrl, url: str, rrd: Path, out) -> dict[str, float]:
+    """One round, side by side [µs per control step]: the loop alone, streaming live, the
+    replay of its voltages, and the loop followed by writing the ``.rrd``; each as wall time
+    and as CPU time of this process (all its threads: rerun's batcher and gRPC client too)."""
+    n = len(prepared.samples.time)
+    clocks = (time.perf_counter, time.process_time)
+    marks = [tuple(c() for c in clocks)]
+
+    def mark() -> None:
+        marks.append(tuple(c() for c in clocks))
+
+    _, voltages = _time_closed_loop(prepared, ctrl)
+    mark()
+    stream = live.open_live([ctrl.label], url)
+    run_controller(prepared, ctrl, on_chunk=stream)  # flushes at its end
+    mark()
+    stream.close()
+    mark()
+    _time_replay(prepared, voltages, out)
+    mark()
+    run = run_controller(prepared, ctrl)
+    recording.write_recording(rrd, prepared.model, [run])
+    mark()
+    legs = {"loop": (0, 1), "live": (1, 2), "replay": (3, 4), "record": (4, 5)}
+    out_us = {}
+    for name, (i, j) in legs.items():
+        for c, suffix in ((0, ""), (1, "_cpu")):
+            out_us[name + suffix] = (marks[j][c] - marks[i][c]) / n * 1e6
+    return out_us
+
+
 def recording_ratios(duration: float = 20.0, rounds: int = 3) -> dict[str, float]:
-    """Loop + .rrd / replay and live-streamed loop / loop, best of interleaved rounds [µs/step]."""
+    """Loop + .rrd / replay and live-streamed loop / loop over interleaved rounds: the best
+    and the median of the rounds' ratios (each from measurements side by side), in wall
+    time and in CPU time."""
     prepared, ctrl = _spac_prepared(duration)
-    substeps = prepared.config.timing.substeps
-    best = {"loop": np.inf, "replay": np.inf, "record": np.inf, "live": np.inf}
-    out = None
+    n = len(prepared.samples.time) * prepared.config.timing.substeps
+    n_state = mujoco.mj_stateSize(prepared.model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    out = np.empty((1, n, n_state))
     proc, url = _grpc_sink()
     try:
         with tempfile.TemporaryDirectory() as tmp:
-            for i in range(rounds):
-                loop, voltages = _time_closed_loop(prepared, ctrl)
-                if out is None:
-                    n_state = mujoco.mj_stateSize(
-                        prepared.model, mujoco.mjtState.mjSTATE_FULLPHYSICS
-                    )
-                    out = np.empty((1, len(voltages) * substeps, n_state))
-                replay = _time_replay(prepared, voltages, out) * substeps  # per control step
-                t0 = time.perf_counter()
-                run = run_controller(prepared, ctrl)
-                recording.write_recording(Path(tmp) / f"r{i}.rrd", prepared.model, [run])
-                record = (time.perf_counter() - t0) / run.n_steps * 1e6
-                t0 = time.perf_counter()
-                stream = live.open_live([ctrl.label], url)
-                run = run_controller(prepared, ctrl, on_chunk=stream)  # flushes at its end
-                live_us = (time.perf_counter() - t0) / run.n_steps * 1e6
-                stream.close()
-                for key, value in zip(best, (loop, replay, record, live_us), strict=True):
-                    best[key] = min(best[key], value)
+            times = [_recording_round(prepared, ctrl, url, Path(tmp) / "r.rrd", out)
+                     for _ in range(rounds)]  # fmt: skip
     finally:
         proc.terminate()
         proc.wait(timeout=10)
-    return {
-        **{f"{k}_us": v for k, v in best.items()},
-        "record_over_replay": best["record"] / best["replay"],
-        "record_over_loop": best["record"] / best["loop"],
-        "live_over_loop": best["live"] / best["loop"],
-    }
+    pairs = {"record_over_replay": ("record", "replay"), "record_over_loop": ("record", "loop"),
+             "live_over_loop": ("live", "loop")}  # fmt: skip
+    result = {f"{k}_us": min(t[k] for t in times) for k in times[0]}
+    for key, (a, b) in pairs.items():
+        for suffix in ("", "_cpu"):
+            values = [t[a + suffix] / t[b + suffix] for t in times]
+            result[key + suffix] = min(values)
+            result[key + suffix + "_median"] = float(np.median(values))
+    return result
 
 
 def print_recording_ratios(r: dict[str, float]) -> None:
+    def line(key: str) -> str:
+        return (
+            f"{r[key]:5.2f} (median {r[key + '_median']:4.2f}; CPU time {r[key + '_cpu']:4.2f}, "
+            f"median {r[key + '_cpu_median']:4.2f})"
+        )
+
     print(
-        f"SPAC 20 s run + writing the .rrd (rerun imported) / open-loop replay:  "
-        f"{r['record_over_replay']:5.2f}  (target ≤ 1.5)\n"
+        "recording ratios, per round side by side, best of rounds (and median):\n"
+        f"SPAC 20 s run + writing the .rrd (rerun imported) / open-loop replay: "
+        f"{line('record_over_replay')}  target ≤ 1.5\n"
         f"  of which the recording itself (run + .rrd / no-record run):        "
-        f"{r['record_over_loop']:5.2f}\n"
-        f"SPAC loop streaming --live to a local gRPC server / no-record loop:   "
-        f"{r['live_over_loop']:5.2f}  (target ≤ 1.2)"
+        f"{line('record_over_loop')}\n"
+        f"SPAC loop streaming --live to a local gRPC server / no-record loop:  "
+        f"{line('live_over_loop')}  target ≤ 1.2"
     )
 
 

@@ -111,10 +111,11 @@ class LiveStream:
         rec: An open recording stream (its sink: a viewer, a gRPC server, a file…).
         labels: The experiment's controllers, in order (one 3D view each).
         min_interval: Wall time between two sends [s] (0: at every tick, 100 steps).
-        max_share: Longest share of the wall time the sends may take: after a send that took
-            c seconds, the next waits at least c / max_share (None: no such limit). A send
-            costs ~0.3 ms per body of the robot (70 for omni4) and per series, so this is what
-            keeps a streamed run near the speed of an unstreamed one.
+        max_share: Longest share of the wall time the stream may take: after a send that
+            cost c seconds (its own, plus the CPU time the SDK's threads spent since the last
+            one), the next waits at least c / max_share (None: no such limit). A send costs
+            ~0.3 ms per body of the robot (70 for omni4) and per series, so this is what keeps
+            a streamed run near the speed of an unstreamed one.
     """
 
     def __init__(
@@ -129,6 +130,7 @@ class LiveStream:
         self._runs: dict[str, _Sent] = {}
         self._groups: set[str] = set()
         self._next = -math.inf
+        self._background = time.process_time() - time.thread_time()
         self.sends = 0
         """Chunks sent so far (the sends that carried new rows)."""
         self.error = ""
@@ -143,7 +145,11 @@ class LiveStream:
             self._send(run, final)
         except RuntimeError as exc:  # what the SDK raises for a severed or failed sink
             self._stop(exc)
-        cost = time.perf_counter() - start
+        # the cost: this send, plus the CPU time of the other threads (the SDK's batcher and
+        # gRPC client, which encode and send what was logged) since the last send
+        background = time.process_time() - time.thread_time()
+        cost = time.perf_counter() - start + max(0.0, background - self._background)
+        self._background = background
         wait = cost / self.max_share if self.max_share else 0.0
         self._next = start + max(self.min_interval, wait)
 
