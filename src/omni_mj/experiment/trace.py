@@ -3,10 +3,11 @@
 The loop writes only what cannot be recomputed, straight from ``mjData`` into preallocated rows
 (numpy ``copyto``/``out=``: no per-step allocation): the free joint's ``qpos[0:7]`` and
 ``qvel[0:6]``, the base rotation matrix and world angular velocity (which the loop computes anyway
-for the measured yaw rate), the unwrapped heading, the wheel-speed sensors, the controller's
-voltages and diagnostics, the wheels' ``actuator_force`` after the period and every
+for the measured yaw rate), the unwrapped heading, the wheel-speed and wheel-contact sensors, the
+controller's voltages and diagnostics, the wheels' ``actuator_force`` after the period and every
 ``frame_stride``-th full ``qpos``. Everything else in a :class:`RunResult` — slip, torques,
-currents, the voltage the battery let through, the supply voltage — is computed vectorised by
+currents, the voltage the battery let through, the supply voltage, the chassis tilt — is computed
+vectorised by
 :meth:`Trace.result` after the run.
 
 The state arrays have one row more than the run has steps: row k + 1 is the state after step k,
@@ -24,6 +25,13 @@ import numpy as np
 from omni_mj.experiment.results import RunResult
 from omni_mj.sim.physics import motor_torque_and_current, wheel_slip_series
 from omni_mj.sim.plant_step import supply_series
+
+
+def base_tilt(quat: np.ndarray) -> np.ndarray:
+    """Angle between the base z axis and the vertical [rad], shape (N,), of free-joint
+    quaternions ``[w, x, y, z]`` (N, 4): ``cos tilt = 1 − 2 (x² + y²)``."""
+    cos_tilt = 1.0 - 2.0 * (quat[:, 1] ** 2 + quat[:, 2] ** 2)
+    return np.arccos(np.clip(cos_tilt, -1.0, 1.0))
 
 
 def committed(shape: int | tuple[int, ...], dtype: type | np.dtype = float) -> np.ndarray:
@@ -77,6 +85,7 @@ class Trace:
         self.omega = committed((n + 1, 3))
         self.theta = committed(n + 1)
         self.wheel_speed = committed((n + 1, 4))
+        self.wheel_contact = committed((n + 1, 4))
         self.command = committed((n, 4))
         self.actuator_force = committed((n, 4))
         self.compute_us = committed(n)
@@ -130,6 +139,8 @@ class Trace:
             slip=wheel_slip_series(plant.model, rot, qvel, self.omega[:k], self.wheel_speed[:k]),
             compute_us=take(self.compute_us),
             supply_voltage=supply.min(axis=1),
+            wheel_contact=(self.wheel_contact[:k] > 0).astype(float),
+            tilt=base_tilt(self.base_qpos[:k, 3:7]),
             qpos=take(self.frames, f),
             qpos_t=take(self.frame_t, f),
             diagnostics={key: take(arr) for key, arr in self.diagnostics.items()},
@@ -152,13 +163,13 @@ class RunInProgress:
     control_period: float
 
     def signals(self, k0: int, k1: int) -> dict[str, np.ndarray]:
-        """Steps ``k0 ≤ k < k1`` (complete rows) as :meth:`Trace.result` derives them.
+        """Steps ``k0 ≤ k < k1`` (complete rows) as :meth:`Trace.result` derives them: the
+        values the finished run's :class:`RunResult` holds for these steps (at the times
+        ``k · control_period``).
 
         Returns:
             ``e`` = q_d − q (n, 3), ``voltage`` applied after the delay and the battery's clip
-            [V] (n, 4), ``slip`` [m/s] (n, 4), then each diagnostic's rows (under its key, unless
-            the key is one of those three): the values the finished run's :class:`RunResult`
-            holds for these steps (at times ``k · control_period``).
+            [V] (n, 4), ``slip`` [m/s] (n, 4), ``wheels_down`` (n,) and ``tilt`` [rad] (n,).
         """
         tr, d = self.trace, self.plant.delay_steps
         q = np.column_stack([tr.base_qpos[k0:k1, 0:2], tr.theta[k0:k1]])
@@ -170,11 +181,17 @@ class RunInProgress:
         slip = wheel_slip_series(
             self.plant.model, rot, tr.base_qvel[k0:k1], tr.omega[k0:k1], tr.wheel_speed[k0:k1]
         )
-        out = {"e": self.ref.q[k0:k1] - q, "voltage": np.clip(applied, -supply, supply)}
-        out["slip"] = slip
-        for key, arr in tr.diagnostics.items():
-            out.setdefault(key, arr[k0:k1])
-        return out
+        return {
+            "e": self.ref.q[k0:k1] - q,
+            "voltage": np.clip(applied, -supply, supply),
+            "slip": slip,
+            "wheels_down": (tr.wheel_contact[k0:k1] > 0).astype(float).sum(axis=1),
+            "tilt": base_tilt(tr.base_qpos[k0:k1, 3:7]),
+        }
+
+    def diagnostics(self, k0: int, k1: int) -> dict[str, np.ndarray]:
+        """The controller's diagnostics at steps ``k0 ≤ k < k1``, by key."""
+        return {key: arr[k0:k1] for key, arr in self.trace.diagnostics.items()}
 
 
 OnChunk = Callable[[RunInProgress, bool], None]

@@ -197,7 +197,7 @@ class LiveStream:
 
     def _send_series(self, run: RunInProgress, sent: _Sent, k0: int, k1: int) -> None:
         """Every time series' rows ``k0 ≤ k < k1``; styles and plots with the first chunk."""
-        plan = series_plan(run.label, k1 - k0, run.signals(k0, k1))
+        plan = series_plan(run.label, k1 - k0, run.signals(k0, k1), run.diagnostics(k0, k1))
         send_series(self.rec, np.arange(k0, k1) * run.control_period, plan)
         if k0 > 0:
             return

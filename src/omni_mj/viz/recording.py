@@ -9,7 +9,8 @@ Entity layout, for each controller ``c`` (see ``controller_root``):
   ``/c/paths/reference_now`` (current reference point).
 * ``/c/series/...``: time series at every control step: ``e/{x,y,theta}``, ``s/{x,y,theta}``,
   ``T/{x,y,theta}``, ``phi_hat``, ``voltage``, ``saturated``, ``slip`` (4 scalars each, one per
-  wheel) and any other diagnostic under ``diag/<key>``.
+  wheel), ``wheels_down`` (wheels touching the floor), ``tilt_deg`` (chassis tilt [deg]) and any
+  other diagnostic under ``diag/<key>``.
 
 Everything lives on the ``sim_time`` (duration) timeline. Each controller has its own 3D view.
 The read-back (``read_scalar_series``, ``read_error_series``, ``recorded_entity_paths``) is in
@@ -79,7 +80,7 @@ __all__ = [
 
 def _log_series(rec: rr.RecordingStream, r: RunResult, color: int) -> None:
     """Log every time series of one run with ``send_columns`` (one call per entity)."""
-    plan = series_plan(r.controller, r.n_steps, run_signals(r))
+    plan = series_plan(r.controller, r.n_steps, run_signals(r), r.diagnostics)
     send_series(rec, r.t, plan)
     log_series_styles(rec, plan, color)
 
@@ -176,7 +177,8 @@ def write_recording(
     rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4())
     rec.set_log_tick_enabled(False)
     rec.set_log_time_enabled(False)
-    groups = {p[0] for r in results for p in series_plan(r.controller, r.n_steps, run_signals(r))}
+    plans = [series_plan(r.controller, r.n_steps, run_signals(r), r.diagnostics) for r in results]
+    groups = {p[0] for plan in plans for p in plan}
     xy = np.vstack([np.zeros((0, 2))] + [np.vstack([r.q_ref[:, :2], r.q[:, :2]]) for r in results])
     with atomic_path(path) as tmp:
         with rec:  # exiting flushes and finalizes the file sink (footer)

@@ -46,6 +46,8 @@ PATH_Z = 0.003
 """Lift of the path lines above the floor [m]."""
 _AXIS_UNITS = {"e": ("m", "m", "rad")}
 _WHEEL_SERIES = {"voltage": "V [V]", "saturated": "saturated", "slip": "slip [m/s]"}
+_CONTACT_SERIES = {"wheels_down": "wheels on the floor", "tilt_deg": "chassis tilt [deg]"}
+"""One plot each (every controller in it): wheels touching the floor [-], chassis tilt [deg]."""
 _PALETTE = [0x1F77B4FF, 0xFF7F0EFF, 0x2CA02CFF, 0xD62728FF, 0x9467BDFF,
             0x8C564BFF, 0xE377C2FF, 0x7F7F7FFF, 0xBCBD22FF, 0x17BECFFF]  # fmt: skip
 """Controller colours (RGBA, matplotlib tab10)."""
@@ -60,31 +62,43 @@ def controller_color(index: int) -> int:
 
 
 def run_signals(r: RunResult) -> dict[str, np.ndarray]:
-    """The recorded signals of a finished run: e, voltage, slip, then its diagnostics."""
-    out = {"e": r.e, "voltage": r.voltage, "slip": r.slip}
-    for key, value in r.diagnostics.items():
-        out.setdefault(key, np.asarray(value))
-    return out
+    """The signals of a finished run that are recorded (besides its diagnostics), as
+    :meth:`~omni_mj.experiment.trace.RunInProgress.signals` gives them during the run."""
+    return {
+        "e": r.e,
+        "voltage": r.voltage,
+        "slip": r.slip,
+        "wheels_down": r.wheels_down,
+        "tilt": np.asarray(r.tilt),
+    }
 
 
-def series_plan(controller: str, n: int, signals: Mapping[str, np.ndarray]) -> SeriesPlan:
-    """The time series of ``n`` steps of one run, from its signals (``run_signals`` or
-    :meth:`~omni_mj.experiment.trace.RunInProgress.signals`): numeric arrays with n rows."""
+def series_plan(
+    controller: str,
+    n: int,
+    signals: Mapping[str, np.ndarray],
+    diagnostics: Mapping[str, np.ndarray],
+) -> SeriesPlan:
+    """The time series of ``n`` steps of one run: its ``signals`` (:func:`run_signals`), the
+    tilt in degrees, then the numeric ``diagnostics`` with n rows and other keys."""
     base = f"{controller_root(controller)}/series"
-    plan: SeriesPlan = []
-    for key, value in signals.items():
+    arrays = {k: v for k, v in signals.items() if k != "tilt"}
+    arrays["tilt_deg"] = np.degrees(np.asarray(signals["tilt"]))
+    for key, value in diagnostics.items():
         arr = np.asarray(value)
-        if arr.shape[:1] != (n,) or arr.dtype.kind not in "biuf":
-            continue
-        arr = arr.astype(np.float64, copy=False).reshape(n, -1)
+        if key not in arrays and arr.shape[:1] == (n,) and arr.dtype.kind in "biuf":
+            arrays[key] = arr
+    plan: SeriesPlan = []
+    for key, value in arrays.items():
+        arr = np.asarray(value, dtype=np.float64).reshape(n, -1)
         if key in ("e", "s", "T") and arr.shape[1] == len(AXES):
             for i, axis in enumerate(AXES):
                 plan.append((key, f"{base}/{key}/{axis}", arr[:, i], [controller], True))
         elif key in _WHEEL_SERIES:
             names = [f"wheel {i + 1}" for i in range(arr.shape[1])]
             plan.append((key, f"{base}/{key}", arr, names, False))
-        elif key == "phi_hat" and arr.shape[1] == 1:
-            plan.append((key, f"{base}/phi_hat", arr[:, 0], [controller], True))
+        elif key in _CONTACT_SERIES or (key == "phi_hat" and arr.shape[1] == 1):
+            plan.append((key, f"{base}/{key}", arr[:, 0], [controller], True))
         else:
             names = [key] if arr.shape[1] == 1 else [f"{key}[{i}]" for i in range(arr.shape[1])]
             entity = f"{base}/diag/{path_part(key)}"
@@ -182,7 +196,8 @@ def blueprint(labels: Sequence[str], xy: np.ndarray, groups: set[str]) -> rrb.Bl
 
 
 def _plot_tabs(labels: Sequence[str], groups: set[str]) -> list[rrb.Container | rrb.View]:
-    """The tabs of time-series plots: e, s, T (one plot per axis), φ̂, per-wheel series, other."""
+    """The tabs of time-series plots: e, s, T (one plot per axis), φ̂, contact (wheels on the
+    floor, tilt), per-wheel series, other."""
     roots = [controller_root(c) for c in labels]
     tabs: list[rrb.Container | rrb.View] = []
     for key in ("e", "s", "T"):
@@ -198,6 +213,13 @@ def _plot_tabs(labels: Sequence[str], groups: set[str]) -> list[rrb.Container | 
             tabs.append(rrb.Vertical(*plots, name={"e": "error e"}.get(key, key)))
     if "phi_hat" in groups:
         tabs.append(rrb.TimeSeriesView(name="φ̂", contents=[f"{x}/series/phi_hat" for x in roots]))
+    contact = [
+        rrb.TimeSeriesView(name=label, contents=[f"{x}/series/{key}" for x in roots])
+        for key, label in _CONTACT_SERIES.items()
+        if key in groups
+    ]
+    if contact:
+        tabs.append(rrb.Vertical(*contact, name="contact"))
     for key, label in _WHEEL_SERIES.items():
         if key in groups:
             plots = [
