@@ -23,7 +23,7 @@ from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
 from omni_mj.paper import reproduce, validation
 from omni_mj.sweep import run as sweep
 from omni_mj.sweep.backends import Record, check_options
-from omni_mj.viz.artifacts import artifacts
+from omni_mj.viz.artifacts import artifacts, live_stream
 
 EXPERIMENTS_DIR = resources.experiments_dir()
 DEMO_FILE = EXPERIMENTS_DIR / "paper_a_exact.toml"
@@ -95,9 +95,13 @@ def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
 
 def _cmd_run(args: argparse.Namespace, file: Path, only: str | None) -> int:
     cfg = config.load(file)
-    cfg.select(only)  # an unknown --controller is refused before anything is announced
+    labels = [c.label for c in cfg.select(only)]  # an unknown --controller is refused first
     out = args.out or Path("runs") / cfg.name
-    _note(args, f"omni-mj: running {cfg.name} ({file}) -> {out}")
+    connect = getattr(args, "connect", None)
+    live = getattr(args, "live", False) or connect is not None
+    on_chunk = live_stream(labels, connect) if live else None
+    where = f", live to {connect or 'a viewer on 127.0.0.1:9876'}" if on_chunk else ""
+    _note(args, f"omni-mj: running {cfg.name} ({file}) -> {out}{where}")
     record = not getattr(args, "no_record", False) and cfg.outputs.record
     figures = not getattr(args, "no_figures", False) and cfg.outputs.figures
     saved = pipeline.run_and_save(
@@ -106,6 +110,7 @@ def _cmd_run(args: argparse.Namespace, file: Path, only: str | None) -> int:
         only=only,
         artifacts=artifacts(cfg, record=record, figures=figures),
         progress=None if args.quiet else _Progress(),
+        on_chunk=on_chunk,
     )
     result = saved.result
     assert result is not None

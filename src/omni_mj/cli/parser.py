@@ -15,6 +15,7 @@ from typing import Any
 from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.sweep.backends import BACKENDS
+from omni_mj.viz.artifacts import grpc_url
 
 __all__ = ["DEFAULT_WEB_PORT", "build_parser"]
 
@@ -53,6 +54,13 @@ def _positive_float(value: str) -> float:
     if not (x > 0 and x != float("inf")):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {value!r}")
     return x
+
+
+def _viewer_address(value: str) -> str:
+    try:
+        return grpc_url(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _whole(value: str, low: int, high: int | None, what: str) -> int:
@@ -101,6 +109,19 @@ def _add_run(command: Callable[..., argparse.ArgumentParser]) -> None:
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument(
         "--json", action="store_true", help="print one JSON object on stdout (status, metrics)"
+    )
+    run.add_argument(
+        "--live",
+        action="store_true",
+        help="stream the run to a Rerun viewer while it goes (spawns one on 127.0.0.1:9876, or "
+        "uses the one there); the run folder's recording is written as without it",
+    )
+    run.add_argument(
+        "--connect",
+        type=_viewer_address,
+        metavar="ADDR",
+        help="with --live (implied): stream to the Rerun viewer at ADDR instead: PORT, HOST:PORT "
+        "or rerun+http://HOST:PORT/proxy",
     )
     demo = command("demo", "run the headline experiment (paper §IV.A, bundled paper_a_exact)")
     demo.add_argument("--out", type=Path, default=Path("runs/demo"), help="run folder")
