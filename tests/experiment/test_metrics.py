@@ -108,6 +108,11 @@ def test_metrics_by_hand():
     assert m.s_norm_max_after_settle == pytest.approx(1.0, rel=1e-12)
     assert m.s_norm_rms_after_settle == pytest.approx(np.sqrt(0.6 * 0.09 + 0.4), rel=1e-12)
     assert m.phi_hat_final == pytest.approx(5.0, rel=1e-12)
+    # the second half starts at t_end / 2 = 5 s (sample 500): φ̂ there is 5·500/999
+    mid = 5 * 500 / 999
+    assert m.phi_hat_growth_last_half == pytest.approx((5 - mid) / mid, rel=1e-12)
+    pos_half = 0.1 * np.exp(-run.t[500:])
+    assert m.position_rmse_last_half == pytest.approx(np.sqrt(np.mean(pos_half**2)), rel=1e-12)
     assert m.convergence_time == pytest.approx(0.70, abs=0.011)  # 0.1 e^{-t} < 0.05 ⇔ t > ln 2
 
 

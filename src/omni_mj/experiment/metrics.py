@@ -87,6 +87,8 @@ class RunMetrics:
     """RMS of ‖e_xy‖ over the whole run [m]."""
     position_rmse_after_settle: float
     """RMS of ‖e_xy‖ after settling [m]."""
+    position_rmse_last_half: float
+    """RMS of ‖e_xy‖ over the second half of the run, t ≥ t_end / 2 [m] (the steady state)."""
     heading_rmse: float
     """RMS of |e_θ| over the whole run [rad]."""
     heading_rmse_after_settle: float
@@ -135,6 +137,9 @@ class RunMetrics:
     """Fraction of steps after settling with ‖s‖ within ``s_norm_bound`` [-] (None: no bound)."""
     phi_hat_final: float | None = None
     """φ̂ at the end of the run (None: the controller has no φ̂)."""
+    phi_hat_growth_last_half: float | None = None
+    """Growth of φ̂ over the second half of the run relative to φ̂ at its middle,
+    (φ̂(end) − φ̂(t_end/2)) / max(φ̂(t_end/2), 1) [-]; ≤ 0.01 means levelled off (None: no φ̂)."""
 
     def as_dict(self) -> dict[str, Any]:
         """The ``metrics.json`` entry: every field, without those that are None."""
@@ -165,6 +170,11 @@ def metric_names(names: Iterable[str], *, field: str = "metrics") -> tuple[str, 
     return names
 
 
+def _t_end(run: RunResult) -> float:
+    """End of the last control period run [s] (0 for a run without steps)."""
+    return float(run.t[-1] + run.control_period) if run.n_steps else 0.0
+
+
 def _after_settle_window(run: RunResult, settle_time: float) -> tuple[np.ndarray, float]:
     """Mask of the samples after settling, and the window's span [s] (NaN if empty)."""
     after = run.t >= settle_time
@@ -181,6 +191,7 @@ def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> dict[str
     return {
         "position_rmse": position_rmse(run.t, e),
         "position_rmse_after_settle": position_rmse(run.t, e, settle_time),
+        "position_rmse_last_half": position_rmse(run.t, e, _t_end(run) / 2),
         "heading_rmse": _rms(head),
         "heading_rmse_after_settle": _rms(head[after]),
         "position_max_error_after_settle": _max(pos[after]),
@@ -254,7 +265,11 @@ def _adaptation(run: RunResult, after: np.ndarray, gains: Any) -> dict[str, floa
                 float(np.mean(s_norm[after] <= bound)) if np.any(after) else math.nan
             )
     if "phi_hat" in run.diagnostics:
-        m["phi_hat_final"] = float(np.asarray(run.diagnostics["phi_hat"])[-1])
+        phi = np.asarray(run.diagnostics["phi_hat"], dtype=float)
+        m["phi_hat_final"] = float(phi[-1])
+        half = min(int(np.searchsorted(run.t, _t_end(run) / 2)), phi.size - 1)
+        mid = float(phi[half]) if phi.size else math.nan
+        m["phi_hat_growth_last_half"] = (float(phi[-1]) - mid) / max(mid, 1.0)
     return m
 
 
@@ -284,7 +299,7 @@ def compute_metrics(
         type=controller_type,
         status=run.status,
         reason=run.reason,
-        t_end=float(run.t[-1] + run.control_period) if run.n_steps else 0.0,
+        t_end=_t_end(run),
         settle_time=settle_time,
         **_tracking(run, settle_time, after),
         **_effort(run, after, span),
