@@ -28,7 +28,15 @@ from typing import Any
 
 from omni_mj.experiment import storage
 from omni_mj.sweep.backends import BACKENDS, Record, check_options, execute
-from omni_mj.sweep.spec import TABLE_METRICS, Axis, Cell, Sweep, load_sweep, parse_sweep
+from omni_mj.sweep.spec import (
+    TABLE_METRICS,
+    TABLE_UNITS,
+    Axis,
+    Cell,
+    Sweep,
+    load_sweep,
+    parse_sweep,
+)
 
 __all__ = [
     "TABLE_METRICS",
@@ -188,7 +196,7 @@ def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
                 ax.set_yscale("log")  # e.g. one controller 10× worse than the others
             if not numeric:
                 ax.set_xticks(x, [json.dumps(v) for v in axis.values], rotation=20)
-            ax.set(xlabel=axis.name, ylabel=metric)
+            ax.set(xlabel=axis.name, ylabel=f"{metric} [{TABLE_UNITS[metric]}]")
             ax.set_title(
                 f"{sweep.name}: median, 5–95 % band over {len(sweep.seeds)} seed(s)", fontsize=10
             )
@@ -239,11 +247,13 @@ def main_cli(args: argparse.Namespace) -> int:
         f"omni-mj: sweep {sweep.name}: {len(sweep.cells)} cells ({args.file}) -> {out}",
         file=sys.stderr,
     )
-    if len(sweep.seeds) > 1 and not any(_has_randomness(c.document) for c in sweep.cells):
+    randomness = sweep.scatter is not None or any(_has_randomness(c.document) for c in sweep.cells)
+    if len(sweep.seeds) > 1 and not randomness:
         print(
-            "omni-mj: warning: the seeds only drive measurement noise, and no cell has any: "
+            "omni-mj: warning: the seeds drive measurement noise and [scatter], and no cell "
+            "has any: "
             "every seed gives the same numbers (the 5-95 % bands are degenerate); add "
-            "[override.disturbances.noise] or use seeds = 1",
+            "[override.disturbances.noise] or [scatter], or use seeds = 1",
             file=sys.stderr,
         )
 

@@ -16,6 +16,10 @@ A sweep file (TOML) names a base experiment and the axes to vary::
     field = "uncertainty"                # plant.{base_mass,wheel_mass,armature,axle_friction}_scale
     values = [1.0, 1.5, 2.0]             # mode = "set" | "scale"; name = table column (optional)
 
+    [scatter]                            # optional: drawn per seed (see Scatter)
+    pose = [0.1, 0.1, 0.1]               # ± m, m, rad added to initial.q
+    params = 0.05                        # ± fraction: each of the four plant scales × (1 + u)
+
 An axis ``field`` is a dotted path into the experiment document (``plant.payload_mass``,
 ``disturbances.forces[0].value``) or ``uncertainty`` (the paper's F → kF). With ``mode =
 "scale"`` each value multiplies the base value (a number or a list of numbers, e.g. the noise
@@ -24,7 +28,8 @@ field). The grid is the cartesian product of the axes × the seeds.
 
 A cell's document is built in this order: the base file, ``[override]`` merged in (tables merge,
 other values replace), ``duration``, the kept ``controllers``, outputs off (cells record
-nothing), then the axis values, then ``seed``. Every cell is validated by
+nothing), then the axis values, then the seed's ``[scatter]`` (:class:`Scatter`), then
+``seed``. Every cell is validated by
 :func:`omni_mj.experiment.config.parse` before anything runs; an error names the sweep field
 (``axes[1].field 'plant.payload_mass' = -1.0: plant.payload_mass must be ...``).
 """
@@ -41,11 +46,14 @@ import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from omni_mj import checks
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.sim.plant import variant as plant_variant
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
@@ -71,6 +79,24 @@ TABLE_METRICS = metric_names(
 )
 """Metric columns of ``table.csv`` (and the metrics a figure may show): :class:`RunMetrics`
 fields."""
+TABLE_UNITS = {
+    "position_rmse_after_settle": "m",
+    "position_max_error_after_settle": "m",
+    "heading_rmse_after_settle": "rad",
+    "saturation_fraction": "fraction of wheel-steps",
+    "chattering_v_per_s": "V/s",
+    "control_effort_v2s": "V² s",
+    "s_norm_max_after_settle": "m/s on x, y; rad/s on θ",
+    "phi_hat_final": "N·s/m on x, y; N·m·s/rad on θ",
+}
+"""The unit of each :data:`TABLE_METRICS` column, for the figures' axis labels."""
+SCATTER_STREAM = 0x5CA7
+"""First word of the scatter Generator's seed, ``[SCATTER_STREAM, seed]``: a stream apart from
+the measurement noise's (which the runner seeds with ``seed`` alone)."""
+MAX_SCATTER_POSE = (1.0, 1.0, math.pi)
+"""Largest pose scatter half-widths [m, m, rad]."""
+MAX_SCATTER_PARAMS = 0.5
+"""Largest relative parameter scatter (a scale must stay > 0)."""
 MAX_CELLS = 100_000
 """Most cells (grid points × seeds) a sweep may have; each is validated before anything runs."""
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
@@ -107,6 +133,66 @@ class Axis:
 
 
 @dataclasses.dataclass(frozen=True)
+class Scatter:
+    """Initial-pose and plant-parameter scatter, drawn from the seed alone.
+
+    Every seed draws, from ``numpy.random.default_rng([SCATTER_STREAM, seed])`` and in this
+    order, three uniforms u ∈ [−1, 1] for the pose (``initial.q += pose · u``) and four for the
+    plant (``plant.<f>_scale *= 1 + params · u`` for f in base_mass, wheel_mass, armature,
+    axle_friction). The draws do not depend on the cell's axis values, so a seed is the same
+    scatter in every cell and for every controller of a cell: comparisons are paired (and
+    conditions see common random numbers). Zero widths still draw, so the stream stays aligned.
+
+    Attributes:
+        pose: Half-widths [m, m, rad] of the start-pose scatter (each ≥ 0).
+        params: Relative half-width of the parameter scatter (0 ≤ params ≤ 0.5).
+    """
+
+    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    params: float = 0.0
+
+    def __post_init__(self) -> None:
+        pose = checks.vector("scatter.pose", self.pose, 3)
+        for value, limit in zip(pose, MAX_SCATTER_POSE, strict=True):
+            if not 0 <= value <= limit:
+                raise ConfigError(
+                    f"scatter.pose half-widths must be within [0, {list(MAX_SCATTER_POSE)}] "
+                    f"(m, m, rad), got {list(pose)}"
+                )
+        params = checks.nonnegative("scatter.params", self.params)
+        if params > MAX_SCATTER_PARAMS:
+            raise ConfigError(
+                f"scatter.params must be ≤ {MAX_SCATTER_PARAMS:g} (a relative half-width), "
+                f"got {params}"
+            )
+        object.__setattr__(self, "pose", pose)
+        object.__setattr__(self, "params", params)
+
+    def apply(self, doc: dict[str, Any], seed: int) -> None:
+        """Draw this seed's scatter and write it into the experiment document ``doc``."""
+        rng = np.random.default_rng([SCATTER_STREAM, seed])
+        u_pose, u_params = rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.0, 1.0, 4)
+        initial = doc.setdefault("initial", {})
+        q0 = initial.get("q", list(config.InitialConfig.q))
+        initial["q"] = [float(q + w * u) for q, w, u in zip(q0, self.pose, u_pose, strict=True)]
+        plant = doc.setdefault("plant", {})
+        preset = plant.get("variant", "nominal")  # its scales where the document sets none
+        base = plant_variant(preset, **{f: plant[f] for f in UNCERTAINTY_FIELDS if f in plant})
+        for field, u in zip(UNCERTAINTY_FIELDS, u_params, strict=True):
+            plant[field] = float(getattr(base, field) * (1.0 + self.params * u))
+
+
+def scatter_from_table(value: Any) -> Scatter | None:
+    """The sweep file's ``[scatter]`` table (None when absent)."""
+    if value is None:
+        return None
+    t = Table(value, "scatter")
+    out = Scatter(t.vector("pose", (0.0, 0.0, 0.0), 3), t.number("params", 0.0))  # type: ignore[arg-type]
+    t.finish()
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
 class Cell:
     """One grid point × seed: the experiment ``document`` it runs, and its stable id."""
 
@@ -134,6 +220,7 @@ class Sweep:
     controllers: tuple[str, ...]
     figure_metrics: tuple[str, ...]
     cells: tuple[Cell, ...]
+    scatter: Scatter | None = None
 
     def tasks(self, cells: list[Cell] | None = None) -> list[Task]:
         """Plain-data tasks for :func:`omni_mj.sweep.backends.run_cell`."""
@@ -321,7 +408,11 @@ def _check_each_value(axes: tuple[Axis, ...], doc: dict[str, Any], source: str) 
 
 
 def _cells(
-    axes: tuple[Axis, ...], seeds: tuple[int, ...], doc: dict[str, Any], source: str
+    axes: tuple[Axis, ...],
+    seeds: tuple[int, ...],
+    doc: dict[str, Any],
+    source: str,
+    scatter: Scatter | None = None,
 ) -> tuple[Cell, ...]:
     """Every grid point × seed, each document validated."""
     cells = []
@@ -331,6 +422,8 @@ def _cells(
             cell_doc = copy.deepcopy(doc)
             for axis, j in zip(axes, index, strict=True):
                 axis.apply(cell_doc, axis.values[j])
+            if scatter is not None:
+                scatter.apply(cell_doc, seed)
             cell_doc["seed"] = seed
             try:
                 config.parse(cell_doc, source)
@@ -352,13 +445,15 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     keep = _keep_controllers(root.get("controllers"), doc, base_path)
     figure_metrics = _figure_metrics(root.get("figure_metrics", ["position_rmse_after_settle"]))
     axes = _axes(root.get("axes"))
+    scatter = scatter_from_table(root.get("scatter"))
     _check_size(axes, seeds)
     root.finish(
-        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override", "seeds"]
-    )
+        ["axes", "base", "controllers", "duration", "figure_metrics", "name", "override",
+         "scatter", "seeds"]
+    )  # fmt: skip
     _check_each_value(axes, doc, source)
-    cells = _cells(axes, seeds, doc, source)
-    return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells)
+    cells = _cells(axes, seeds, doc, source, scatter)
+    return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells, scatter)
 
 
 def load_sweep(path: str | Path) -> Sweep:
