@@ -7,7 +7,8 @@ import pytest
 
 from omni_mj import resources
 from omni_mj.errors import ConfigError
-from omni_mj.sweep.spec import SCATTER_STREAM, TABLE_METRICS, TABLE_UNITS, Scatter, parse_sweep
+from omni_mj.sweep.scatter import SCATTER_STREAM, Scatter
+from omni_mj.sweep.spec import TABLE_METRICS, TABLE_UNITS, parse_sweep
 
 
 def _sweep(scatter, values=(1.0, 1.5), seeds=3):

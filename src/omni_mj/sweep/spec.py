@@ -46,24 +46,16 @@ import re
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from omni_mj import checks
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
-from omni_mj.sim.plant import variant as plant_variant
+from omni_mj.sweep.scatter import UNCERTAINTY_FIELDS, Scatter, scatter_from_table
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
 
-UNCERTAINTY_FIELDS = (
-    "base_mass_scale",
-    "wheel_mass_scale",
-    "armature_scale",
-    "axle_friction_scale",
-)
 TABLE_METRICS = metric_names(
     (
         "position_rmse_after_settle",
@@ -90,13 +82,6 @@ TABLE_UNITS = {
     "phi_hat_final": "N·s/m on x, y; N·m·s/rad on θ",
 }
 """The unit of each :data:`TABLE_METRICS` column, for the figures' axis labels."""
-SCATTER_STREAM = 0x5CA7
-"""First word of the scatter Generator's seed, ``[SCATTER_STREAM, seed]``: a stream apart from
-the measurement noise's (which the runner seeds with ``seed`` alone)."""
-MAX_SCATTER_POSE = (1.0, 1.0, math.pi)
-"""Largest pose scatter half-widths [m, m, rad]."""
-MAX_SCATTER_PARAMS = 0.5
-"""Largest relative parameter scatter (a scale must stay > 0)."""
 MAX_CELLS = 100_000
 """Most cells (grid points × seeds) a sweep may have; each is validated before anything runs."""
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
@@ -130,66 +115,6 @@ class Axis:
         """Write ``value`` (or base × ``value`` in scale mode) into the document ``doc``."""
         for path in self.paths():
             _assign(doc, path, value if self.mode == "set" else lambda old: _scaled(old, value))
-
-
-@dataclasses.dataclass(frozen=True)
-class Scatter:
-    """Initial-pose and plant-parameter scatter, drawn from the seed alone.
-
-    Every seed draws, from ``numpy.random.default_rng([SCATTER_STREAM, seed])`` and in this
-    order, three uniforms u ∈ [−1, 1] for the pose (``initial.q += pose · u``) and four for the
-    plant (``plant.<f>_scale *= 1 + params · u`` for f in base_mass, wheel_mass, armature,
-    axle_friction). The draws do not depend on the cell's axis values, so a seed is the same
-    scatter in every cell and for every controller of a cell: comparisons are paired (and
-    conditions see common random numbers). Zero widths still draw, so the stream stays aligned.
-
-    Attributes:
-        pose: Half-widths [m, m, rad] of the start-pose scatter (each ≥ 0).
-        params: Relative half-width of the parameter scatter (0 ≤ params ≤ 0.5).
-    """
-
-    pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    params: float = 0.0
-
-    def __post_init__(self) -> None:
-        pose = checks.vector("scatter.pose", self.pose, 3)
-        for value, limit in zip(pose, MAX_SCATTER_POSE, strict=True):
-            if not 0 <= value <= limit:
-                raise ConfigError(
-                    f"scatter.pose half-widths must be within [0, {list(MAX_SCATTER_POSE)}] "
-                    f"(m, m, rad), got {list(pose)}"
-                )
-        params = checks.nonnegative("scatter.params", self.params)
-        if params > MAX_SCATTER_PARAMS:
-            raise ConfigError(
-                f"scatter.params must be ≤ {MAX_SCATTER_PARAMS:g} (a relative half-width), "
-                f"got {params}"
-            )
-        object.__setattr__(self, "pose", pose)
-        object.__setattr__(self, "params", params)
-
-    def apply(self, doc: dict[str, Any], seed: int) -> None:
-        """Draw this seed's scatter and write it into the experiment document ``doc``."""
-        rng = np.random.default_rng([SCATTER_STREAM, seed])
-        u_pose, u_params = rng.uniform(-1.0, 1.0, 3), rng.uniform(-1.0, 1.0, 4)
-        initial = doc.setdefault("initial", {})
-        q0 = initial.get("q", list(config.InitialConfig.q))
-        initial["q"] = [float(q + w * u) for q, w, u in zip(q0, self.pose, u_pose, strict=True)]
-        plant = doc.setdefault("plant", {})
-        preset = plant.get("variant", "nominal")  # its scales where the document sets none
-        base = plant_variant(preset, **{f: plant[f] for f in UNCERTAINTY_FIELDS if f in plant})
-        for field, u in zip(UNCERTAINTY_FIELDS, u_params, strict=True):
-            plant[field] = float(getattr(base, field) * (1.0 + self.params * u))
-
-
-def scatter_from_table(value: Any) -> Scatter | None:
-    """The sweep file's ``[scatter]`` table (None when absent)."""
-    if value is None:
-        return None
-    t = Table(value, "scatter")
-    out = Scatter(t.vector("pose", (0.0, 0.0, 0.0), 3), t.number("params", 0.0))  # type: ignore[arg-type]
-    t.finish()
-    return out
 
 
 @dataclasses.dataclass(frozen=True)
