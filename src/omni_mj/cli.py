@@ -16,7 +16,7 @@ from omni_mj import resources
 from omni_mj.errors import ArgumentError, ConfigError
 from omni_mj.experiment import config, pipeline, runner
 from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
-from omni_mj.paper import reproduce, validation
+from omni_mj.paper import map_run, reproduce, validation
 from omni_mj.sweep import run as sweep
 from omni_mj.sweep.run import add_sweep_parser
 from omni_mj.viz.artifacts import artifacts
@@ -136,6 +136,12 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument(
         "--fast", action="store_true", help="with --check: only scenario A's SPAC and TSMC"
     )
+    repro.add_argument(
+        "--map",
+        action="store_true",
+        help="the claim map (experiments/map/claim_map.toml): MAP.md, map.json, heat maps; "
+        "with --fast its stated subset",
+    )
 
     rep = sub.add_parser("replay", help="open a run's recording in the Rerun viewer")
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
@@ -230,6 +236,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     out = args.out or reproduce.REPORT_DIR
+    if args.map:
+        return map_run.main_map(args.check, args.fast, out)
     if args.fast and not args.check:
         raise ConfigError("--fast goes with --check (the committed report is always the full one)")
     if args.check:

@@ -1,0 +1,124 @@
+"""Verdicts of the claim map: each measure of each claim judged in each condition over seeds.
+
+Reads the sweep cell records (``cells/<id>.json``: per controller label the
+:class:`~omni_mj.experiment.metrics.RunMetrics` document) and applies
+:mod:`omni_mj.paper.stats`: a paired measure on the per-seed differences (bootstrap interval,
+verdict), a fraction measure on the per-seed events (Wilson interval, verdict). The result is
+plain data (``map.json``'s ``rows``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from omni_mj.paper import stats
+from omni_mj.paper.map_spec import MapCells, MapSpec, Measure, Predicate
+from omni_mj.paper.prose import num
+
+__all__ = ["judge", "measure_values"]
+
+Record = dict[str, Any]
+
+
+def _metric(run: dict[str, Any], measure: Measure) -> float:
+    """One controller's value of the measure's metric in one run (NaN if undefined)."""
+    value = run.get(measure.metric)
+    if isinstance(value, list):
+        parts = [value[i] for i in measure.components] if measure.components else value
+        value = math.nan if any(p is None for p in parts) else float(sum(parts))
+    x = num(value)
+    if math.isnan(x) and measure.never_as_end and run.get("status") == "completed":
+        x = float(run["t_end"])  # "never" within the run: at least its end
+    return x
+
+
+def _transform(x: np.ndarray, compare: str) -> np.ndarray:
+    if compare == "log_ratio":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(x > 0, np.log(np.where(x > 0, x, 1.0)), np.nan)
+    return x
+
+
+def _holds(run: dict[str, Any], p: Predicate) -> float:
+    """1.0 / 0.0 if the predicate holds / not; NaN if its metric is undefined."""
+    v = run.get(p.metric)
+    if not isinstance(v, (int, float)) or isinstance(v, bool) or math.isnan(float(v)):
+        return math.nan
+    return float(v >= p.at_least) if p.at_least is not None else float(v <= p.at_most)
+
+
+def measure_values(measure: Measure, runs: list[dict[str, dict[str, Any]]]) -> np.ndarray:
+    """Per seed: the paired difference g(than) − g(lower), or the event (1, 0, NaN)."""
+    if measure.kind == "fraction":
+        out = []
+        for r in runs:
+            parts = [_holds(r.get(p.controller, {}), p) for p in measure.holds]
+            out.append(math.nan if any(map(math.isnan, parts)) else float(all(parts)))
+        return np.array(out, dtype=float)
+    than = np.array([_metric(r.get(measure.than, {}), measure) for r in runs])
+    lower = np.array([_metric(r.get(measure.lower, {}), measure) for r in runs])
+    return _transform(than, measure.compare) - _transform(lower, measure.compare)
+
+
+def _judged(measure: Measure, values: np.ndarray) -> dict[str, Any]:
+    """One cell of the map: verdict, interval and the per-seed values (NaN → None)."""
+    per_seed = [None if math.isnan(v) else float(v) for v in values]
+    if measure.kind == "fraction":
+        f = stats.fraction_of_seeds(values)
+        return {"verdict": f.verdict, "k": f.k, "n": f.n, "n_seeds": f.n_seeds,
+                "interval": list(f.wilson), "values": per_seed}  # fmt: skip
+    p = stats.paired_comparison(values, np.zeros_like(values), claimed=1)
+    return {"verdict": p.verdict, "mean": p.mean, "n": p.n, "n_seeds": p.n_seeds,
+            "interval": list(p.bootstrap), "t_interval": list(p.t), "values": per_seed}  # fmt: skip
+
+
+def judge(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> list[dict[str, Any]]:
+    """One row per claim measure: its claim, window, kind and the judged cell per condition.
+
+    Args:
+        spec: The map.
+        cells: The map's cells and their index.
+        records: Cell records by cell id (every cell of ``cells``).
+    """
+    settle = {
+        key: cells.settle_time if cells.settle_time is not None else _settle_of(records, cells, key)
+        for key in spec.scenarios
+    }
+    rows = []
+    for claim in spec.claims:
+        for i, m in enumerate(claim.measures):
+            row: dict[str, Any] = {
+                "claim_id": claim.id,
+                "claim": claim.claim,
+                "measure": i,
+                "window": m.window_text(settle[m.scenario], cells.duration),
+                "short": m.short_text(settle[m.scenario], cells.duration),
+                "scenario": m.scenario,
+                "kind": m.kind,
+                "compare": m.compare if m.kind == "paired" else "",
+                "cells": {},
+            }
+            for cond in cells.conditions:
+                if cond.id in cells.unavailable:
+                    row["cells"][cond.id] = {"verdict": "not available"}
+                    continue
+                runs = [
+                    records[cells.index[(cond.id, m.scenario, seed)]]["runs"]
+                    for seed in cells.seeds
+                ]
+                row["cells"][cond.id] = _judged(m, measure_values(m, runs))
+            rows.append(row)
+    return rows
+
+
+def _settle_of(records: dict[str, Record], cells: MapCells, key: str) -> float:
+    """The settling time of a scenario's cells (from any of its run documents)."""
+    for (_, scenario, _), cid in cells.index.items():
+        if scenario == key:
+            for run in records[cid]["runs"].values():
+                if "settle_time" in run:
+                    return float(run["settle_time"])
+    return math.nan

@@ -1,0 +1,176 @@
+"""``docs/reproduction/MAP.md`` and the heat maps, generated from ``map.json``'s numbers.
+
+Every verdict and interval comes from :mod:`omni_mj.paper.map_judge`; this module only writes
+them out: one table and one heat map per group of conditions (the operating point with the
+ladder, each axis, each grid), the claims' windows, where two windows of a claim disagree, and
+which verdicts change away from the operating point.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from omni_mj.paper import stats
+from omni_mj.paper.map_spec import OPERATING_POINT
+from omni_mj.paper.prose import fmt
+from omni_mj.viz.heatmap import verdict_heatmap
+
+__all__ = ["cell_text", "render_map", "write_heatmaps"]
+
+
+def cell_text(row: dict[str, Any], cell: dict[str, Any], markdown: bool = True) -> str:
+    """``"**confirmed** TSMC/SPAC ×[1.2, 3.4]"``, ``"**refuted** 0/16 [0, 0.19]"``, …"""
+    v = cell["verdict"]
+    head = f"**{v}**" if markdown else v
+    if v in ("not available", "not measured") or "interval" not in cell:
+        return head
+    lo, hi = cell["interval"]
+    if row["kind"] == "fraction":
+        body = f"{cell['k']}/{cell['n']} [{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
+    elif row.get("compare") == "log_ratio":
+        body = f"×[{fmt(math.exp(lo), digits=2)}, {fmt(math.exp(hi), digits=2)}]"
+    else:
+        body = f"[{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
+    return f"{head} {body}" if markdown else body
+
+
+def _groups(result: dict[str, Any]) -> dict[str, list[str]]:
+    """Condition ids by group, in map order (the operating point opens the ladder's group)."""
+    groups: dict[str, list[str]] = {}
+    for c in result["conditions"]:
+        group = "ladder" if c["group"] in ("ladder", OPERATING_POINT) else c["group"]
+        groups.setdefault(group, []).append(c["id"])
+    return groups
+
+
+def _label(row: dict[str, Any]) -> str:
+    """``"smaller_error (A, t ≥ 5 s)"``: the claim, the scenario and the window's short name."""
+    short = f", {row['short']}" if row.get("short") else ""
+    return f"{row['claim_id']} ({row['scenario']}{short})"
+
+
+def _table(result: dict[str, Any], ids: list[str]) -> list[str]:
+    rows = result["rows"]
+    head = "| condition | " + " | ".join(_label(r) for r in rows) + " |"
+    lines = [head, "|" + "---|" * (len(rows) + 1)]
+    for cid in ids:
+        lines.append(f"| {cid} | " + " | ".join(cell_text(r, r["cells"][cid]) for r in rows) + " |")
+    return lines
+
+
+def _disagreements(result: dict[str, Any]) -> list[str]:
+    """Per claim with several windows: the conditions where their verdicts differ."""
+    out = []
+    by_claim: dict[str, list[dict[str, Any]]] = {}
+    for r in result["rows"]:
+        by_claim.setdefault(r["claim_id"], []).append(r)
+    for claim_id, rows in by_claim.items():
+        if len(rows) < 2:
+            continue
+        differ = [
+            cid
+            for cid in rows[0]["cells"]
+            if len({r["cells"][cid]["verdict"] for r in rows} - {"not available"}) > 1
+        ]
+        windows = "; ".join(f"{r['window']}" for r in rows)
+        where = f"disagree at {', '.join(differ)}" if differ else "agree in every condition run"
+        out.append(f"- **{claim_id}** ({windows}): the windows {where}.")
+    return out
+
+
+def _changes(result: dict[str, Any]) -> list[str]:
+    """Per measure: its verdict at the operating point and every condition where it differs."""
+    out = []
+    for r in result["rows"]:
+        at_op = r["cells"].get(OPERATING_POINT, {}).get("verdict", "not measured")
+        flips = [
+            f"{cid} ({c['verdict']})"
+            for cid, c in r["cells"].items()
+            if c["verdict"] not in (at_op, "not available")
+        ]
+        out.append(
+            f"- {_label(r)}: **{at_op}** at the operating point; "
+            + (f"differs at {', '.join(flips)}." if flips else "the same in every condition run.")
+        )
+    return out
+
+
+def _statistics(result: dict[str, Any]) -> list[str]:
+    s = result["setup"]
+    return [
+        f"{s['seeds']} seeds per condition and scenario, {fmt(s['duration'])} s runs. A seed is "
+        "the same measurement-noise realisation, start-pose scatter "
+        f"(±{', ±'.join(fmt(x) for x in s['scatter']['pose'])} m, m, rad on q(0)) and parameter "
+        f"scatter (±{100 * s['scatter']['params']:g} % on the plant's base mass, wheel mass, "
+        "armature and axle friction) for both controllers and in every condition: comparisons "
+        "are paired.",
+        "",
+        "- **Paired measures**: per seed d = g(TSMC) − g(SPAC) (g = ln for ratios, shown as "
+        "TSMC/SPAC ×[interval]; g = identity for times, in s); the 95 % percentile-bootstrap "
+        f"interval of the mean d ({stats.N_RESAMPLES} resamples, numpy Generator seed "
+        f"{stats.BOOTSTRAP_SEED}) decides: **confirmed** if it lies above 0 (SPAC better), "
+        "**refuted** if below, **undecided** if it contains 0. The Student-t interval is in "
+        "`map.json` beside it.",
+        "- **Fraction measures** (claims about one controller, or an event per seed): k/n seeds "
+        "in which it holds, 95 % Wilson interval; **confirmed** if above "
+        f"{stats.FRACTION_THRESHOLD:g}, **refuted** if below, **undecided** if it contains it.",
+        f'- "1×" measurement noise: per-sample σ of q = {s["sensor"]["q"]} (m, m, rad) and of '
+        f"q̇ = {s['sensor']['qdot']} (m/s, m/s, rad/s).",
+    ]
+
+
+def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> str:
+    """The Markdown of MAP.md from one map result (the full map, or the fast subset)."""
+    s, rows = result["setup"], result["rows"]
+    out = [
+        "# The claim map: where the paper's claims hold, with confidence",
+        "",
+        f"Generated by `omni-mj reproduce --map` from `{s['source']}` (numbers in `map.json`);",
+        "`omni-mj reproduce --map --check --fast` recomputes the fast subset and compares it.",
+        "",
+    ]
+    if not full:
+        out += [
+            "**This is the fast subset only** (a few conditions, few seeds, short runs: the "
+            "machinery's check, not the claims' verdicts); the full map has not been run yet: "
+            f"`omni-mj reproduce --map` (estimated {result.get('estimate', '—')}).",
+            "",
+        ]
+    out += ["## Operating point", "", s["operating_point"], "", "## Seeds and statistics", ""]
+    out += _statistics(result)
+    out += ["", "## Claims and their windows", ""]
+    out += [f"- **{_label(r)}**: {r['claim']} — {r['window']} ({r['kind']})" for r in rows]
+    for group, ids in _groups(result).items():
+        out += ["", f"## {group}", "", *_table(result, ids), ""]
+        if group in figures:
+            out += [f"![{group}]({figures[group]})"]
+    out += ["", "## Where two windows of a claim disagree", "", *_disagreements(result)]
+    out += ["", "## Verdicts that change across the map", "", *_changes(result)]
+    if result["unavailable"]:
+        out += ["", "## Conditions not available in this installation", ""]
+        out += [f"- {cid}: {msg}" for cid, msg in result["unavailable"].items()]
+    out += ["", "## Run", "", result.get("timing_sentence", "")]
+    return "\n".join(out) + "\n"
+
+
+def write_heatmaps(result: dict[str, Any], folder: Path) -> dict[str, str]:
+    """One heat map per group of conditions; returns group → file name (relative to MAP.md)."""
+    made = {}
+    rows = result["rows"]
+    for group, ids in _groups(result).items():
+        slug = re.sub(r"[^A-Za-z0-9]+", "_", group).strip("_").lower()
+        path = folder / f"{slug}.png"
+        verdict_heatmap(
+            path,
+            [_label(r) for r in rows],
+            ids,
+            [[r["cells"][cid]["verdict"] for cid in ids] for r in rows],
+            [[cell_text(r, r["cells"][cid], markdown=False) for cid in ids] for r in rows],
+            f"{group}\ncolour = verdict; text = 95 % interval (TSMC/SPAC ratio, difference [s] "
+            "or fraction of seeds)",
+        )
+        made[group] = f"{folder.name}/{path.name}"
+    return made

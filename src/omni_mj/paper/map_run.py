@@ -1,0 +1,191 @@
+"""``omni-mj reproduce --map``: run the claim map, judge it, write MAP.md, map.json, heat maps.
+
+The map's cells run through the sweep machinery (:func:`omni_mj.sweep.run.run_sweep`): one
+sweep whose two axes are the condition and the scenario, its cells the map's
+(:func:`omni_mj.paper.map_spec.map_cells`), so a run is resumable (``runs/map/<name>/cells``:
+a finished cell is never recomputed; an interrupted run loses only the cells in flight) and
+reports its progress per cell. ``map.json`` keeps two results: ``full`` (the whole map) and
+``fast`` (the stated subset of ``--check --fast``); ``--fast`` alone recomputes and writes the
+fast subset, keeping a committed full map.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from omni_mj.errors import ConfigError
+from omni_mj.experiment import storage
+from omni_mj.paper.map_judge import judge
+from omni_mj.paper.map_report import render_map, write_heatmaps
+from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
+from omni_mj.paper.reproduce import REPORT_DIR, compare
+from omni_mj.sweep.backends import Record
+from omni_mj.sweep.run import run_sweep
+from omni_mj.sweep.spec import Axis, Sweep
+
+__all__ = ["RUNS_DIR", "check_map", "estimate_seconds", "main_map", "run_map", "write_map"]
+
+RUNS_DIR = Path("runs") / "map"
+"""Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
+STEP_COST_S = {"physics": 70e-6, "control": 89e-6}
+"""Wall time per physics step and per control step of one controller's run [s], measured on
+this project's 2-core machine (MuJoCo 4.0.1, 4 s runs of SPAC and TSMC at control periods of
+1 ms and 5 ms with a 1 ms physics step: 0.64 s and 0.35 s per controller-run, solved for the
+two costs); :func:`estimate_seconds` uses them."""
+OPERATING_POINT_TEXT = (
+    "The paper's scenarios as in REPORT.md: circle R = 1 m at 0.5 rad/s from q(0) = [0.5, 0.5, "
+    "0.5] (scattered per seed), 1 kHz control with a 1 ms MuJoCo step, 24 V supply, floor "
+    "friction μ = 1, no measurement noise, no delay, no motor inductance, the paper's gains; "
+    "A: the nominal model is the plant's (model known exactly), B: the plant is 1.5F against "
+    "the nominal robot's model (mass scale k = 1.5). Conditions change one field (or two, on "
+    "the grids); a control period below 1 ms makes the physics step the period. Every cell runs "
+    "even where the feasibility check refuses its reference (at 12 V the wheels' no-load speed "
+    "is below the circle's peak): its verdicts are then about a path the robot cannot follow."
+)
+
+
+def _setup(spec: MapSpec, cells: MapCells) -> dict[str, Any]:
+    return {
+        "source": _rel(spec.source),
+        "seeds": len(cells.seeds),
+        "duration": cells.duration,
+        "settle_time": cells.settle_time,
+        "controllers": list(spec.controllers),
+        "scatter": {"pose": list(spec.scatter.pose), "params": spec.scatter.params},
+        "sensor": {k: list(v) for k, v in spec.sensor.items()},
+        "operating_point": OPERATING_POINT_TEXT,
+    }
+
+
+def _rel(source: str) -> str:
+    parts = Path(source).parts
+    return "/".join(parts[parts.index("experiments") :]) if "experiments" in parts else source
+
+
+def estimate_seconds(cells: MapCells, n_controllers: int, workers: int) -> float:
+    """Predicted wall time of running ``cells`` on ``workers`` cores [s] (:data:`STEP_COST_S`)."""
+    total = 0.0
+    for cell in cells.cells:
+        timing = cell.document["timing"]
+        n_phys = timing["duration"] / timing["physics_step"]
+        n_ctrl = timing["duration"] / timing["control_period"]
+        total += n_controllers * (n_phys * STEP_COST_S["physics"] + n_ctrl * STEP_COST_S["control"])
+    return total / workers
+
+
+def _sweep_of(spec: MapSpec, cells: MapCells) -> Sweep:
+    """The map's cells as one sweep: axes condition × scenario, no figures."""
+    axes = (
+        Axis("condition", "condition", "set", tuple(c.id for c in cells.conditions)),
+        Axis("scenario", "scenario", "set", tuple(spec.scenarios)),
+    )
+    first = next(iter(spec.scenarios.values()))
+    return Sweep(spec.name, spec.source, first, axes, cells.seeds, spec.controllers, (),
+                 cells.cells)  # fmt: skip
+
+
+def run_map(
+    spec: MapSpec,
+    runs: Path,
+    *,
+    fast: bool = False,
+    workers: int | None = None,
+    progress: Callable[[int, int, Record], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or resume) the map or its fast subset in ``runs`` and judge it.
+
+    Returns:
+        The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
+        measure, per condition: verdict, interval, per-seed values), ``cells``, ``wall_time_s``.
+    """
+    cells = map_cells(spec, fast=fast)
+    swept = run_sweep(_sweep_of(spec, cells), runs, workers=workers, progress=progress)
+    records = {r["cell_id"]: r for r in swept.records}
+    cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in swept.records)
+    return {
+        "setup": _setup(spec, cells),
+        "conditions": [{"id": c.id, "group": c.group} for c in cells.conditions],
+        "unavailable": cells.unavailable,
+        "rows": judge(spec, cells, records),
+        "cells": len(cells.cells),
+        "wall_time_s": swept.wall_time_s,
+        "cell_time_s": cell_s,
+        "timing_sentence": (
+            f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed); "
+            f"{cell_s:.0f} s of cell time, {swept.wall_time_s:.0f} s wall in this invocation."
+        ),
+    }
+
+
+def _numbers(result: dict[str, Any]) -> dict[str, Any]:
+    """What ``--check`` compares: the judged rows and which conditions were not available."""
+    return {"rows": result["rows"], "unavailable": sorted(result["unavailable"])}
+
+
+def check_map(spec: MapSpec, out: Path = REPORT_DIR, fast: bool = True) -> list[str]:
+    """Recompute the fast subset (or the full map) and compare with the committed map.json."""
+    path = out / "map.json"
+    key = "fast" if fast else "full"
+    committed = storage.read_json(path).get(key) if path.is_file() else None
+    if committed is None:
+        raise ConfigError(f"no committed {key} map in {path}; run 'omni-mj reproduce --map'")
+    with tempfile.TemporaryDirectory() as tmp:
+        new = run_map(spec, Path(tmp) / "cells", fast=fast, workers=None if not fast else 1)
+    return compare(storage.jsonable(_numbers(committed)), storage.jsonable(_numbers(new)))
+
+
+def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> Path:
+    """Write map.json (both results), the heat maps and MAP.md (from the full map if any)."""
+    out.mkdir(parents=True, exist_ok=True)
+    storage.write_json(out / "map.json", {"full": full, "fast": fast})
+    shown = full if full is not None else fast
+    figures = write_heatmaps(shown, out / "map_figures")
+    with storage.atomic_path(out / "MAP.md") as tmp:
+        tmp.write_text(render_map(shown, figures, full is not None), encoding="utf-8")
+    return out / "MAP.md"
+
+
+def _progress(done: int, total: int, record: Record) -> None:
+    axes = record["axes"]
+    print(
+        f"  [{done}/{total}] {axes['condition']} / {axes['scenario']} seed {record['seed']}: "
+        f"{record['status']} ({record['wall_time_s']:.1f} s)",
+        file=sys.stderr,
+    )
+
+
+def main_map(check: bool, fast: bool, out: Path = REPORT_DIR, workers: int | None = None) -> int:
+    """``omni-mj reproduce --map [--check] [--fast]``; 0 when written / reproduced, else 1."""
+    spec = load_map()
+    if check:
+        diffs = check_map(spec, out, fast=fast)
+        for line in diffs:
+            print(f"  differs: {line}")
+        print(f"{len(diffs)} map numbers differ" if diffs else "map numbers reproduced")
+        return 1 if diffs else 0
+    t0 = time.perf_counter()
+    cells = map_cells(spec)
+    print(
+        f"omni-mj: claim map: {len(cells.cells)} cells; estimated "
+        f"{estimate_seconds(cells, len(spec.controllers), 2) / 60:.0f} min on 2 cores",
+        file=sys.stderr,
+    )
+    fast_result = run_map(spec, RUNS_DIR / f"{spec.name}-fast", fast=True, workers=workers,
+                          progress=_progress)  # fmt: skip
+    path = out / "map.json"
+    old = storage.read_json(path) if path.is_file() else {}
+    full = old.get("full") if fast else None
+    if not fast:
+        full = run_map(spec, RUNS_DIR / spec.name, workers=workers, progress=_progress)
+    fast_result["estimate"] = (
+        f"{estimate_seconds(cells, len(spec.controllers), 2) / 60:.0f} min on 2 cores "
+        f"({len(cells.cells)} cells; omni_mj.paper.map_run.estimate_seconds)"
+    )
+    written = write_map(out, full, fast_result)
+    print(f"map: {written} ({time.perf_counter() - t0:.0f} s)")
+    return 0

@@ -1,0 +1,389 @@
+"""The claim map's definition: ``experiments/map/claim_map.toml`` parsed and turned into cells.
+
+The file (annotated; a user reads and edits it) holds the operating point (the paper's two
+scenario files), the seeds and the scatter, the stated sensor of "1× noise", the claims and the
+measures that judge them, the ladder, the one-axis-at-a-time axes, the grids and the fast
+subset of ``--check --fast``. :func:`map_cells` makes one sweep cell per condition × scenario ×
+seed (each validated by :func:`omni_mj.experiment.config.parse`); a condition that this
+installation cannot express (e.g. the ``ode`` backend before it exists) is reported as not
+available, with the parser's message, instead of failing the map.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from omni_mj import checks, resources
+from omni_mj.errors import ConfigError
+from omni_mj.experiment import config
+from omni_mj.experiment.metrics import metric_names
+from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.sweep.scatter import Scatter, scatter_from_table
+from omni_mj.sweep.spec import Axis, Cell
+
+__all__ = [
+    "MAP_FILE",
+    "OPERATING_POINT",
+    "Claim",
+    "Condition",
+    "FastSubset",
+    "MapCells",
+    "MapSpec",
+    "Measure",
+    "Predicate",
+    "load_map",
+    "map_cells",
+]
+
+MAP_FILE = resources.experiments_dir() / "map" / "claim_map.toml"
+"""The committed map definition."""
+OPERATING_POINT = "operating point"
+"""Id of the condition that changes nothing (the scenario files as they are)."""
+SPECIAL_FIELDS = ("control_period_ms", "noise_x", "mass_scale", "inductance_mH")
+"""``set`` keys that are not dotted experiment fields (see the map file's comments)."""
+MAX_PHYSICS_STEP = 0.001
+"""The physics step of the map's cells: min(1 ms, control period) [s]."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Predicate:
+    """One part of a per-seed event: ``controller``'s ``metric`` ≥ ``at_least`` / ≤ ``at_most``."""
+
+    controller: str
+    metric: str
+    at_least: float | None
+    at_most: float | None
+
+
+@dataclasses.dataclass(frozen=True)
+class Measure:
+    """How one window of a claim is judged (see the map file's comments)."""
+
+    scenario: str
+    kind: str
+    window: str
+    metric: str = ""
+    components: tuple[int, ...] = ()
+    compare: str = "difference"
+    never_as_end: bool = False
+    lower: str = ""
+    than: str = ""
+    holds: tuple[Predicate, ...] = ()
+    short: str = ""
+    """A short name of the window for table headers (``{settle}`` etc. filled in too)."""
+
+    def window_text(self, settle: float, duration: float) -> str:
+        """The window with its times filled in (``{settle}``, ``{half}``, ``{end}``)."""
+        return _times(self.window, settle, duration)
+
+    def short_text(self, settle: float, duration: float) -> str:
+        """The short name with its times filled in."""
+        return _times(self.short, settle, duration)
+
+
+def _times(text: str, settle: float, duration: float) -> str:
+    return text.format(settle=f"{settle:g}", half=f"{duration / 2:g}", end=f"{duration:g}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+    """A claim of the paper and the measures (windows) that judge it."""
+
+    id: str
+    claim: str
+    measures: tuple[Measure, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """A column of the map: the operating point with the fields ``settings`` changed."""
+
+    id: str
+    group: str
+    settings: tuple[tuple[str, Any], ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class FastSubset:
+    """What ``--check --fast`` recomputes: a few conditions, few seeds, short runs."""
+
+    seeds: int
+    duration: float
+    settle_time: float
+    conditions: tuple[str, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class MapSpec:
+    """A parsed map file."""
+
+    name: str
+    source: str
+    seeds: int
+    duration: float
+    controllers: tuple[str, ...]
+    scenarios: dict[str, Path]
+    scatter: Scatter
+    sensor: dict[str, tuple[float, ...]]
+    claims: tuple[Claim, ...]
+    conditions: tuple[Condition, ...]
+    fast: FastSubset
+
+    def condition(self, cid: str) -> Condition:
+        """The condition ``cid``; ConfigError naming the known ones otherwise."""
+        for c in self.conditions:
+            if c.id == cid:
+                return c
+        raise ConfigError(
+            f"no map condition {cid!r}; conditions: {[c.id for c in self.conditions]}"
+        )
+
+
+def _predicate(value: Any, where: str, controllers: tuple[str, ...]) -> Predicate:
+    t = Table(value, where)
+    p = Predicate(
+        t.choice("controller", "", controllers),
+        metric_names([t.get("metric", "")], field=f"{where}.metric")[0],
+        t.number("at_least", None) if t.has("at_least") else None,
+        t.number("at_most", None) if t.has("at_most") else None,
+    )
+    t.finish()
+    if (p.at_least is None) == (p.at_most is None):
+        raise ConfigError(f"{where} needs exactly one of at_least, at_most")
+    return p
+
+
+def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[str, ...]) -> Measure:
+    t = Table(value, where)
+    kind = t.choice("kind", "paired", ("paired", "fraction"))
+    scenario = t.choice("scenario", "", tuple(scenarios))
+    window = checks.text(f"{where}.window", t.get("window", ""))
+    short = checks.text(f"{where}.short", t.get("short", ""))
+    if kind == "fraction":
+        holds = t.get("holds", [])
+        if not isinstance(holds, list) or not holds:
+            raise ConfigError(f"{where}.holds must be a non-empty list of tables")
+        preds = tuple(_predicate(h, f"{where}.holds[{i}]", ctrls) for i, h in enumerate(holds))
+        t.finish()
+        return Measure(scenario, kind, window, holds=preds, short=short)
+    m = Measure(
+        scenario,
+        kind,
+        window,
+        metric=metric_names([t.get("metric", "")], field=f"{where}.metric")[0],
+        components=tuple(checks.whole(f"{where}.components", c) for c in t.get("components", [])),
+        compare=t.choice("compare", "difference", ("difference", "log_ratio")),
+        never_as_end=t.boolean("never_as_end", False),
+        lower=t.choice("lower", "", ctrls),
+        than=t.choice("than", "", ctrls),
+        short=short,
+    )
+    t.finish()
+    if m.lower == m.than:
+        raise ConfigError(f"{where}: lower and than must be two controllers, got {m.lower!r} twice")
+    return m
+
+
+def _claims(value: Any, scenarios: dict[str, Path], ctrls: tuple[str, ...]) -> tuple[Claim, ...]:
+    if not isinstance(value, list) or not value:
+        raise ConfigError("claims must be a non-empty list of [[claims]] tables")
+    out = []
+    for i, item in enumerate(value):
+        t = Table(item, f"claims[{i}]")
+        measures = t.get("measures", [])
+        if not isinstance(measures, list) or not measures:
+            raise ConfigError(f"claims[{i}].measures must be a non-empty list of tables")
+        out.append(
+            Claim(
+                checks.name(f"claims[{i}].id", t.get("id", "")),
+                checks.text(f"claims[{i}].claim", t.get("claim", "")),
+                tuple(
+                    _measure(m, f"claims[{i}].measures[{j}]", scenarios, ctrls)
+                    for j, m in enumerate(measures)
+                ),
+            )
+        )
+        t.finish()
+    return tuple(out)
+
+
+def _axes(value: Any) -> list[tuple[str, str, list[Any]]]:
+    """``[[axes]]``: (field, display name, values)."""
+    out = []
+    for i, item in enumerate(value if isinstance(value, list) else []):
+        t = Table(item, f"axes[{i}]")
+        field, values = t.get("field", ""), t.get("values", [])
+        name = checks.text(f"axes[{i}].name", t.get("name", field))
+        t.finish()
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"axes[{i}].values must be a non-empty list")
+        out.append((checks.text(f"axes[{i}].field", field), name, values))
+    return out
+
+
+def _conditions(root: Table) -> tuple[Condition, ...]:
+    """The operating point, the ladder's rungs, each axis value, each grid point (no repeats of
+    the same settings: the first name wins)."""
+    conds = [Condition(OPERATING_POINT, OPERATING_POINT, ())]
+    for i, rung in enumerate(root.get("ladder", [])):
+        t = Table(rung, f"ladder[{i}]")
+        settings = t.get("set", {})
+        name = checks.text(f"ladder[{i}].name", t.get("name", f"rung {i}"))
+        t.finish()
+        conds.append(Condition(f"ladder {name}", "ladder", tuple(sorted(settings.items()))))
+    axes = _axes(root.get("axes", []))
+    by_field = {field: (name, values) for field, name, values in axes}
+    for field, name, values in axes:
+        conds += [Condition(f"{name} = {v:g}", name, ((field, v),)) for v in values]
+    for i, grid in enumerate(root.get("grids", [])):
+        t = Table(grid, f"grids[{i}]")
+        pair = t.get("axes", [])
+        t.finish()
+        if not isinstance(pair, list) or len(pair) != 2 or any(p not in by_field for p in pair):
+            raise ConfigError(f"grids[{i}].axes must name two fields of [[axes]], got {pair!r}")
+        (n1, v1), (n2, v2) = by_field[pair[0]], by_field[pair[1]]
+        group = f"{n1} × {n2}"
+        conds += [
+            Condition(f"{n1} = {a:g}, {n2} = {b:g}", group, ((pair[0], a), (pair[1], b)))
+            for a in v1
+            for b in v2
+        ]
+    return tuple(conds)
+
+
+def _fast(value: Any, conditions: tuple[Condition, ...]) -> FastSubset:
+    t = Table(value, "fast")
+    ids = [c.id for c in conditions]
+    fast = FastSubset(
+        t.whole("seeds", 3, minimum=2),
+        t.positive("duration", 4.0),
+        t.positive("settle_time", 1.0),
+        tuple(t.get("conditions", [OPERATING_POINT])),
+    )
+    t.finish()
+    unknown = [c for c in fast.conditions if c not in ids]
+    if unknown:
+        raise ConfigError(f"fast.conditions {unknown} are not conditions of the map: {ids}")
+    return fast
+
+
+def load_map(path: str | Path = MAP_FILE) -> MapSpec:
+    """Read and validate a map file (scenario paths relative to it)."""
+    path = Path(path)
+    root = Table(read_toml(path, "map file"), "map")
+    scen = root.get("scenarios", {})
+    if not isinstance(scen, dict) or not scen:
+        raise ConfigError("scenarios must be a table of scenario key = experiment file")
+    scenarios = {k: (path.parent / v).resolve() for k, v in scen.items()}
+    ctrls = tuple(root.get("controllers", ["spac", "tsmc"]))
+    sensor_t = Table(root.get("sensor", {}), "sensor")
+    sensor = {k: sensor_t.vector(k, (0.0, 0.0, 0.0), 3) for k in ("q", "qdot")}
+    sensor_t.finish()
+    conditions = _conditions(root)
+    spec = MapSpec(
+        name=checks.name("name", root.get("name", path.stem)),
+        source=str(path),
+        seeds=root.whole("seeds", 16, minimum=2),
+        duration=root.positive("duration", 20.0),
+        controllers=ctrls,
+        scenarios=scenarios,
+        scatter=scatter_from_table(root.get("scatter", {})) or Scatter(),
+        sensor=sensor,
+        claims=_claims(root.get("claims"), scenarios, ctrls),
+        conditions=conditions,
+        fast=_fast(root.get("fast", {}), conditions),
+    )
+    root.finish()
+    return spec
+
+
+def _apply(doc: dict[str, Any], field: str, value: Any, spec: MapSpec) -> None:
+    """Write one ``set`` entry of a condition into an experiment document."""
+    if field == "control_period_ms":
+        period = float(value) / 1000
+        doc.setdefault("timing", {}).update(
+            control_period=period, physics_step=min(MAX_PHYSICS_STEP, period)
+        )
+    elif field == "noise_x":
+        noise = {k: [float(value) * s for s in spec.sensor[k]] for k in ("q", "qdot")}
+        doc.setdefault("disturbances", {})["noise"] = noise
+    elif field == "mass_scale":
+        Axis("k", "uncertainty", "set", (value,)).apply(doc, value)
+    elif field == "inductance_mH":
+        doc.setdefault("plant", {})["inductance"] = float(value) / 1000
+    else:
+        Axis(field, field, "set", (value,)).apply(doc, value)
+
+
+def _base(spec: MapSpec, key: str, duration: float, settle: float | None) -> dict[str, Any]:
+    """A scenario's document with the map's duration, controllers and outputs off."""
+    doc = read_toml(spec.scenarios[key], "experiment file")
+    doc.setdefault("timing", {})["duration"] = duration
+    if settle is not None:
+        doc.setdefault("metrics", {})["settle_time"] = settle
+    doc["controllers"] = [
+        c for c in doc["controllers"] if c.get("label", c.get("type")) in spec.controllers
+    ]
+    doc["outputs"] = {**doc.get("outputs", {}), "record": False, "figures": False}
+    doc["feasibility"] = {"run_anyway": True}  # a refused reference is a result of the map too
+    return doc
+
+
+@dataclasses.dataclass(frozen=True)
+class MapCells:
+    """The cells of a map run and where each (condition, scenario, seed) finds its cell."""
+
+    cells: tuple[Cell, ...]
+    """Unique cells (the same settings in two conditions give one cell)."""
+    index: dict[tuple[str, str, int], str]
+    """(condition id, scenario, seed) → cell id."""
+    unavailable: dict[str, str]
+    """Condition id → why this installation cannot run it."""
+    conditions: tuple[Condition, ...]
+    """The conditions in map order (available or not)."""
+    seeds: tuple[int, ...]
+    duration: float
+    settle_time: float | None
+    """The settling time of every cell (None: each scenario file's own)."""
+
+
+def _condition_document(
+    spec: MapSpec, cond: Condition, key: str, duration: float, settle: float | None
+) -> dict[str, Any]:
+    """The (validated) experiment document of one condition and scenario, before the seed."""
+    doc = _base(spec, key, duration, settle)
+    for field, value in cond.settings:
+        _apply(doc, field, value, spec)
+    config.parse(doc, f"{spec.source} {cond.id}")
+    return doc
+
+
+def map_cells(spec: MapSpec, *, fast: bool = False) -> MapCells:
+    """The cells of the map (``fast``: of its fast subset), one per available condition ×
+    scenario × seed, each document validated; ``cell.axes`` = ``{"condition", "scenario"}``."""
+    conds = tuple(spec.condition(c) for c in spec.fast.conditions) if fast else spec.conditions
+    seeds = tuple(range(spec.fast.seeds if fast else spec.seeds))
+    duration = spec.fast.duration if fast else spec.duration
+    settle = spec.fast.settle_time if fast else None
+    cells: dict[str, Cell] = {}
+    index: dict[tuple[str, str, int], str] = {}
+    unavailable: dict[str, str] = {}
+    for i, cond in enumerate(conds):
+        try:
+            docs = {k: _condition_document(spec, cond, k, duration, settle) for k in spec.scenarios}
+        except ConfigError as exc:
+            unavailable[cond.id] = str(exc)
+            continue
+        for j, (key, doc) in enumerate(docs.items()):
+            for seed in seeds:
+                cell_doc = copy.deepcopy(doc)
+                spec.scatter.apply(cell_doc, seed)
+                cell_doc["seed"] = seed
+                cell = Cell("", seed, (i, j), {"condition": cond.id, "scenario": key}, cell_doc)
+                cid = cell.fingerprint
+                cells.setdefault(cid, dataclasses.replace(cell, cell_id=cid))
+                index[(cond.id, key, seed)] = cid
+    return MapCells(tuple(cells.values()), index, unavailable, conds, seeds, duration, settle)
