@@ -1,0 +1,133 @@
+"""The claim map: its definition file, its cells (paired, scattered), its verdicts and outputs."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from omni_mj import cli
+from omni_mj.paper import map_run, stats
+from omni_mj.paper.map_judge import measure_values
+from omni_mj.paper.map_report import cell_text, render_map
+from omni_mj.paper.map_spec import OPERATING_POINT, Measure, Predicate, load_map, map_cells
+
+SPEC = load_map()
+
+
+def test_the_map_has_every_axis_value_grid_point_and_rung():
+    ids = [c.id for c in SPEC.conditions]
+    assert ids[0] == OPERATING_POINT
+    assert SPEC.seeds >= 16
+    groups = {c.group for c in SPEC.conditions}
+    assert {"ladder", "control period [ms]", "supply [V]", "floor friction μ"} <= groups
+    axis_points = [c for c in SPEC.conditions if len(c.settings) == 1 and c.group != "ladder"]
+    assert len(axis_points) == 5 + 4 + 3 + 4 + 3 + 3 + 3
+    grid_points = [c for c in SPEC.conditions if len(c.settings) == 2 and c.group != "ladder"]
+    assert len(grid_points) == 5 * 4 + 4 * 3
+    rungs = [c for c in SPEC.conditions if c.group == "ladder"]
+    assert len(rungs) == 5 and dict(rungs[0].settings)["plant.backend"] == "ode"
+    assert "plant.backend" not in dict(rungs[-1].settings)  # the MuJoCo rung
+    claims = {c.id: len(c.measures) for c in SPEC.claims}
+    assert claims["smaller_error"] == 2  # both windows of §IV.A
+
+
+def test_cells_are_paired_and_the_scatter_is_the_seeds():
+    cells = map_cells(SPEC)
+    by_id = {c.cell_id: c for c in cells.cells}
+    op = by_id[cells.index[(OPERATING_POINT, "A", 3)]].document
+    slow = by_id[cells.index[("control period [ms] = 5", "A", 3)]].document
+    assert [c["type"] for c in op["controllers"]] == ["spac", "tsmc"]  # one document: paired
+    assert op["initial"] == slow["initial"] and op["plant"] == slow["plant"]
+    assert op["initial"] != by_id[cells.index[(OPERATING_POINT, "A", 4)]].document["initial"]
+    assert slow["timing"]["control_period"] == 0.005 and slow["timing"]["physics_step"] == 0.001
+    fine = by_id[cells.index[("control period [ms] = 0.2", "B", 0)]].document["timing"]
+    assert fine["physics_step"] == pytest.approx(0.0002)
+    # B's operating point is mass scale 1.5: the same cell
+    assert (
+        cells.index[("plant mass scale k (F → kF) = 1.5", "B", 0)]
+        == cells.index[(OPERATING_POINT, "B", 0)]
+    )
+    for cid, msg in cells.unavailable.items():  # only rungs this installation cannot express
+        assert cid.startswith("ladder") and msg
+
+
+def _runs(spac, tsmc, key="position_rmse_after_settle", **extra):
+    return [
+        {
+            "spac": {key: s, "status": "completed", **extra},
+            "tsmc": {key: t, "status": "completed", **extra},
+        }
+        for s, t in zip(spac, tsmc, strict=True)
+    ]
+
+
+def test_paired_log_ratio_by_hand():
+    m = Measure("A", "paired", "w", metric="position_rmse_after_settle", compare="log_ratio",
+                lower="spac", than="tsmc")  # fmt: skip
+    d = measure_values(m, _runs([0.01, 0.02, 0.0], [0.1, 0.02, 0.1]))
+    assert d[:2] == pytest.approx([math.log(10), 0.0])
+    assert math.isnan(d[2])  # a zero error has no logarithm: the pair is left out
+
+
+def test_never_counts_as_the_end_of_the_run():
+    m = Measure("A", "paired", "w", metric="convergence_time", never_as_end=True,
+                lower="spac", than="tsmc")  # fmt: skip
+    d = measure_values(m, _runs([2.0, None], [None, 3.0], key="convergence_time", t_end=20.0))
+    assert d == pytest.approx([18.0, -17.0])
+
+
+def test_components_are_summed():
+    m = Measure("A", "paired", "w", metric="chattering_T_per_s", components=(0, 1),
+                lower="spac", than="tsmc")  # fmt: skip
+    d = measure_values(m, _runs([[1.0, 2.0, 100.0]], [[5.0, 7.0, 0.0]], key="chattering_T_per_s"))
+    assert d == pytest.approx([12.0 - 3.0])
+
+
+def test_fraction_events_need_every_predicate():
+    m = Measure("B", "fraction", "w", holds=(
+        Predicate("tsmc", "position_max_error_after_settle", 0.5, None),
+        Predicate("spac", "position_max_error_after_settle", None, 0.1),
+    ))  # fmt: skip
+    runs = _runs(
+        [0.05, 0.05, 0.2, None], [1.0, 0.3, 1.0, 1.0], key="position_max_error_after_settle"
+    )
+    events = measure_values(m, runs)
+    assert events[:3].tolist() == [1.0, 0.0, 0.0] and math.isnan(events[3])
+    f = stats.fraction_of_seeds(events)
+    assert (f.k, f.n) == (1, 3)
+
+
+def test_cell_text_states_the_interval_in_the_measure_s_units():
+    paired = {"kind": "paired", "compare": "log_ratio"}
+    assert cell_text(paired, {"verdict": "confirmed", "interval": [0.0, math.log(2)]}) == (
+        "**confirmed** ×[1, 2]"
+    )
+    frac = {"kind": "fraction"}
+    cell = {"verdict": "refuted", "interval": [0.0, 0.19], "k": 0, "n": 16}
+    assert cell_text(frac, cell) == "**refuted** 0/16 [0, 0.19]"
+    assert cell_text(frac, {"verdict": "not available"}) == "**not available**"
+
+
+@pytest.mark.slow
+def test_fast_map_check_reproduces_the_committed_subset(capsys):
+    """``omni-mj reproduce --map --check --fast``: the stated subset agrees with map.json."""
+    assert cli.main(["reproduce", "--map", "--check", "--fast"]) == 0
+    assert "map numbers reproduced" in capsys.readouterr().out
+
+
+def test_committed_map_names_every_condition_and_claim():
+    from omni_mj.experiment import storage
+
+    committed = storage.read_json(map_run.REPORT_DIR / "map.json")
+    shown = committed["full"] or committed["fast"]
+    text = (map_run.REPORT_DIR / "MAP.md").read_text(encoding="utf-8")
+    assert render_map(shown, {}, committed["full"] is not None).splitlines()[0] in text
+    for c in shown["conditions"]:
+        assert f"| {c['id']} |" in text
+    for row in shown["rows"]:
+        assert row["claim"] in text
+        for cell in row["cells"].values():
+            assert cell["verdict"] in (*stats.VERDICTS, "not available")
+    if committed["full"] is None:
+        assert "fast subset only" in text
