@@ -204,8 +204,13 @@ def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> dict[str
     }
 
 
-def _saturated(run: RunResult) -> np.ndarray:
-    """Per wheel-step: was the voltage clipped? Shape (N, 4)."""
+def saturated_wheel_steps(run: RunResult) -> np.ndarray:
+    """Per wheel-step: was the voltage clipped to the battery? Shape (N, 4).
+
+    The one saturation definition of the testbed: ``saturation_fraction_after_settle`` is the
+    mean of this over t ≥ settle_time (the fraction of wheel-steps after settling), and the
+    figures and report tables quote that same fraction.
+    """
     vs = np.asarray(run.supply_voltage, dtype=float)
     if run.n_steps and np.all(np.isfinite(vs)):  # clipped by the battery during the period
         return np.abs(run.voltage) >= vs[:, None] * (1.0 - 1e-12)
@@ -218,7 +223,7 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
     dt, volts = run.control_period, run.voltage
     several = int(np.count_nonzero(after)) > 1
     T = run.diagnostics.get("T")
-    saturated = _saturated(run)
+    saturated = saturated_wheel_steps(run)
     return {
         "control_effort_v2s": float(np.sum(volts**2) * dt),
         "electrical_energy_j": float(np.sum(volts * run.current) * dt),

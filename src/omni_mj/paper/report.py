@@ -34,7 +34,7 @@ def _metrics_table(scenario: dict[str, Any]) -> list[str]:
         f"| controller | status | RMSE {after} [m] | RMSE {last_half(scenario).replace('for ', '')} [m] "
         f"| max ‖e‖ {after} [m] | settle time [s] "
         "| chattering V [V/s] | chattering T x / y / θ [N/s, N/s, N·m/s] "
-        f"| saturated {after} | max ‖s‖ {after} | final φ̂ | compute in the loop [µs] |"
+        f"| saturated wheel-steps {after} | max ‖s‖ {after} | final φ̂ | compute in the loop [µs] |"
     )
     lines = [head, "|" + "---|" * 12]
     cost = scenario["_cost_us"]

@@ -34,6 +34,8 @@ def write_figures(result: ExperimentResult, folder: RunFolder) -> None:
         folder.file("figures"),
         vs=result.config.plant.supply_voltage,
         s_bounds=sliding_bounds(result.prepared.gains),
+        settle_time=result.config.metrics.settle_time,
+        params=result.plant_params,
     )
 
 

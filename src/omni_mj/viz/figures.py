@@ -18,12 +18,45 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from omni_mj.experiment.metrics import saturated_wheel_steps
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.storage import atomic_path, inside
+from omni_mj.robot import kinematics
+from omni_mj.robot.params import Params
 
 DPI = 120
 _AXES = ("x", "y", "θ")
 _WHEELS = ("wheel 1", "wheel 2", "wheel 3", "wheel 4")
+PHI_UNIT = "N·s/m on x, y; N·m·s on θ"
+"""Unit of φ̂: T_i = ½ φ̂ s_i ‖h_i‖² with ‖h_i‖ dimensionless (eq. 20)."""
+
+
+def _percent(x: float) -> str:
+    """``"84 %"``; below 1 % (or above 99 %) with two significant digits, never a false 0/100."""
+    if 0 < x < 0.01 or 0.99 < x < 1:
+        return f"{100 * x:.2g} %"
+    return f"{100 * x:.0f} %"
+
+
+def _window(settle_time: float | None) -> str:
+    """``"for t ≥ 5 s"`` (or ``"over the whole run"``): the window of "after settling"."""
+    return "over the whole run" if not settle_time else f"for t ≥ {settle_time:g} s"
+
+
+def saturation_after_settling(run: RunResult, settle_time: float | None) -> float:
+    """Fraction of wheel-steps clipped at ±Vs for t ≥ ``settle_time`` (NaN if none): the
+    metrics' ``saturation_fraction_after_settle``, the one definition everywhere."""
+    after = run.t >= (settle_time or 0.0)
+    sat = saturated_wheel_steps(run)[after]
+    return float(sat.mean()) if sat.size else float("nan")
+
+
+def applied_generalized_force(run: RunResult, params: Params) -> np.ndarray:
+    """T = B(θ) τ of the torque the motors actually applied [N, N, N·m], shape (N, 3)."""
+    theta, tau = np.asarray(run.q)[:, 2], np.asarray(run.torque, dtype=float)
+    return np.array(
+        [kinematics.B(th, l=params.l, r=params.r) @ tk for th, tk in zip(theta, tau, strict=True)]
+    ).reshape(-1, 3)
 
 
 def _finite(x: np.ndarray) -> np.ndarray:
@@ -112,35 +145,74 @@ def plot_paths(runs: Sequence[RunResult], out: str | os.PathLike[str]) -> Path:
     return _save(fig, out, "paths.png")
 
 
-def plot_errors(runs: Sequence[RunResult], out: str | os.PathLike[str]) -> Path:
-    """Tracking errors e = q_d − q (true state) against time, controllers overlaid.
+def plot_errors(
+    runs: Sequence[RunResult], out: str | os.PathLike[str], settle_time: float | None = None
+) -> Path:
+    """Tracking errors e = q_d − q (true state) against time, controllers overlaid, and
+    ‖e_xy‖ on a log scale (the mm-level steady state a linear axis hides).
 
     Args:
         runs: The runs of one experiment.
         out: Output folder (created if missing).
+        settle_time: Start of "after settling" [s], marked on the log panel (None: not marked).
 
     Returns:
         Path of ``errors.png``.
     """
-    fig = _new_figure(runs, 9.0, 7.0)
-    axes = fig.subplots(3, 1, sharex=True)
+    fig = _new_figure(runs, 9.0, 9.0)
+    axes = fig.subplots(4, 1, sharex=True, height_ratios=(1, 1, 1, 1.4))
     for i, run in enumerate(runs):
         t, e = _finite(run.t), _finite(run.e)
-        for j, ax in enumerate(axes):
+        for j, ax in enumerate(axes[:3]):
             ax.plot(t, e[:, j], color=f"C{i}", lw=1.2, label=_label(run))
             _mark_end(ax, run, t, e[:, j], f"C{i}")
-    for ax, axis, unit in zip(axes, _AXES, ("m", "m", "rad"), strict=True):
+        norm = np.linalg.norm(e[:, :2], axis=1)
+        norm[norm <= 0] = np.nan  # log scale
+        axes[3].plot(t, norm, color=f"C{i}", lw=1.0)
+        _mark_end(axes[3], run, t, norm, f"C{i}")
+    for ax, axis, unit in zip(axes, _AXES, ("m", "m", "rad"), strict=False):
         ax.axhline(0.0, color="0.6", lw=0.8)
         ax.set_ylabel(f"$e_{{{axis}}}$ [{unit}]")
-        ax.grid(alpha=0.3)
+    if settle_time:
+        axes[3].axvline(settle_time, color="0.3", ls=":", lw=1.0, label=f"t = {settle_time:g} s")
+        _legend(axes[3], fontsize=8)
+    axes[3].set_yscale("log")
+    axes[3].set_ylabel("‖e_xy‖ [m] (log)")
+    for ax in axes:
+        ax.grid(alpha=0.3, which="both" if ax is axes[3] else "major")
     _legend(axes[0], fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    _title(fig, "Tracking error e = q_d − q", runs)
+    _title(fig, "Tracking error e = q_d − q; below: ‖e_xy‖ on a log scale", runs)
     return _save(fig, out, "errors.png")
 
 
-def plot_generalized_forces(runs: Sequence[RunResult], out: str | os.PathLike[str]) -> Path:
-    """Generalized forces T = [T_x, T_y, T_θ] commanded by each controller (paper Figs. 3, 5).
+def _force_panel(ax: Axes, run: RunResult, j: int, color: str, applied: np.ndarray | None) -> None:
+    """One axis of T: the commanded T and, where known, the applied B(θ)τ; when the commanded
+    T dwarfs what the motors deliver, the y range follows the applied T and says so."""
+    T = run.diagnostics.get("T")
+    if T is None or not run.n_steps:
+        note = "no samples" if not run.n_steps else "no T recorded"
+        ax.text(0.5, 0.5, note, ha="center", va="center", transform=ax.transAxes)
+        return
+    t, y = _finite(run.t), _finite(T[:, j])
+    ax.plot(t, y, color=color, lw=0.8, alpha=0.55, label="commanded T")
+    _mark_end(ax, run, t, y, color)
+    if applied is None:
+        return
+    a = _finite(applied[:, j])
+    ax.plot(t, a, color="k", lw=0.8, label="applied T = B(θ)τ")
+    span_a, span_c = np.nanmax(np.abs(a), initial=0.0), np.nanmax(np.abs(y), initial=0.0)
+    if span_a > 0 and span_c > 3 * span_a:
+        ax.set_ylim(-1.6 * span_a, 1.6 * span_a)
+        ax.text(0.99, 0.97, f"commanded |T| up to {span_c:.3g} (off scale)", ha="right",
+                va="top", fontsize=7, transform=ax.transAxes)  # fmt: skip
+
+
+def plot_generalized_forces(
+    runs: Sequence[RunResult], out: str | os.PathLike[str], params: Params | None = None
+) -> Path:
+    """Generalized forces: the T each controller commands (paper Figs. 3, 5) and, given the
+    plant's ``params``, the T = B(θ)τ the motors actually applied (τ: the run's torque signal).
 
     One row per controller, one column per axis. Runs without a ``"T"`` diagnostic get an
     empty row saying so.
@@ -148,6 +220,7 @@ def plot_generalized_forces(runs: Sequence[RunResult], out: str | os.PathLike[st
     Args:
         runs: The runs of one experiment.
         out: Output folder (created if missing).
+        params: The plant's parameters (r, l of B(θ) = gᵀ(θ)/r); None draws the commanded T only.
 
     Returns:
         Path of ``generalized_forces.png``.
@@ -155,31 +228,36 @@ def plot_generalized_forces(runs: Sequence[RunResult], out: str | os.PathLike[st
     fig = _new_figure(runs, 12.0, 2.3 * len(runs) + 0.8)
     axes = fig.subplots(len(runs), 3, sharex=True, squeeze=False)
     for i, (row, run) in enumerate(zip(axes, runs, strict=True)):
-        T = run.diagnostics.get("T")
+        applied = applied_generalized_force(run, params) if params and run.n_steps else None
         for j, (ax, axis, unit) in enumerate(zip(row, _AXES, ("N", "N", "N·m"), strict=True)):
-            if T is None or not run.n_steps:
-                note = "no samples" if not run.n_steps else "no T recorded"
-                ax.text(0.5, 0.5, note, ha="center", va="center", transform=ax.transAxes)
-            else:
-                t, y = _finite(run.t), _finite(T[:, j])
-                ax.plot(t, y, color=f"C{i}", lw=0.9)
-                _mark_end(ax, run, t, y, f"C{i}")
+            _force_panel(ax, run, j, f"C{i}", applied)
             ax.set_ylabel(f"$T_{{{axis}}}$ [{unit}]")
             ax.grid(alpha=0.3)
         row[0].set_title(_label(run), loc="left", fontsize=10)
+        _legend(row[0], fontsize=7, loc="lower left")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    _title(fig, "Generalized forces T = B τ", runs)
+    what = "commanded T and applied T = B(θ)τ" if params else "commanded T (controller output)"
+    _title(fig, f"Generalized forces: {what}", runs)
     return _save(fig, out, "generalized_forces.png")
 
 
-def plot_voltages(runs: Sequence[RunResult], out: str | os.PathLike[str], vs: float = 24.0) -> Path:
+def plot_voltages(
+    runs: Sequence[RunResult],
+    out: str | os.PathLike[str],
+    vs: float = 24.0,
+    settle_time: float | None = None,
+) -> Path:
     """Applied wheel voltages against time, one row per controller, with the ±Vs limits dashed.
+
+    Each row states the saturation as everywhere in the testbed: the fraction of wheel-steps
+    clipped at ±Vs after settling (:func:`saturation_after_settling`).
 
     Args:
         runs: The runs of one experiment.
         out: Output folder (created if missing).
         vs: Supply voltage bound Vs [V].
+        settle_time: Start of "after settling" [s] (None: the whole run).
 
     Returns:
         Path of ``voltages.png``.
@@ -193,9 +271,11 @@ def plot_voltages(runs: Sequence[RunResult], out: str | os.PathLike[str], vs: fl
         for sign in (-1.0, 1.0):
             ax.axhline(sign * vs, color="k", ls="--", lw=1.0, label="±Vs" if sign > 0 else None)
         title = _label(run)
-        sat = run.diagnostics.get("saturated")
-        if sat is not None and run.n_steps:
-            title += f" — saturated in {100 * np.asarray(sat).any(axis=1).mean():.0f}% of steps"
+        sat = saturation_after_settling(run, settle_time) if run.n_steps else float("nan")
+        if np.isfinite(sat):
+            title += (
+                f" — clipped at ±Vs in {_percent(sat)} of the wheel-steps {_window(settle_time)}"
+            )
         ax.set_title(title, loc="left", fontsize=10)
         lo, hi = np.nanmin(v, initial=-vs), np.nanmax(v, initial=vs)
         ax.set_ylim(1.1 * min(lo, -vs), 1.1 * max(hi, vs))
@@ -204,7 +284,7 @@ def plot_voltages(runs: Sequence[RunResult], out: str | os.PathLike[str], vs: fl
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=5, fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    _title(fig, f"Wheel terminal voltages (Vs = {vs:g} V)", runs)
+    _title(fig, f"Wheel terminal voltages (Vs = {vs:g} V); saturation = wheel-steps clipped", runs)
     return _save(fig, out, "voltages.png")
 
 
@@ -253,7 +333,7 @@ def plot_sliding(
             t, phi = _finite(run.t), _finite(run.diagnostics["phi_hat"])
             axes[1].plot(t, phi, color=f"C{i}", lw=1.2, label=_label(run))
             _mark_end(axes[1], run, t, phi, f"C{i}")
-        axes[1].set_ylabel("φ̂")
+        axes[1].set_ylabel(f"φ̂ [{PHI_UNIT}]")
         axes[1].grid(alpha=0.3)
         _legend(axes[1], fontsize=8)
     axes[-1].set_xlabel("time [s]")
@@ -269,6 +349,8 @@ def make_all(
     *,
     vs: float = 24.0,
     s_bounds: Mapping[str, float] | None = None,
+    settle_time: float | None = None,
+    params: Params | None = None,
 ) -> list[Path]:
     """Draw every figure of an experiment into ``out``.
 
@@ -277,14 +359,16 @@ def make_all(
         out: Output folder (created if missing).
         vs: Supply voltage bound Vs [V] for the voltage figure.
         s_bounds: Optional label → bound on ‖s‖ for the sliding figure.
+        settle_time: Start of "after settling" [s] (saturation window, error panel).
+        params: The plant's parameters, for the applied T = B(θ)τ.
 
     Returns:
         Paths of the PNGs written.
     """
     return [
         plot_paths(runs, out),
-        plot_errors(runs, out),
-        plot_generalized_forces(runs, out),
-        plot_voltages(runs, out, vs=vs),
+        plot_errors(runs, out, settle_time=settle_time),
+        plot_generalized_forces(runs, out, params=params),
+        plot_voltages(runs, out, vs=vs, settle_time=settle_time),
         plot_sliding(runs, out, s_bounds=s_bounds),
     ]
