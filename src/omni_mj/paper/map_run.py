@@ -32,11 +32,11 @@ __all__ = ["RUNS_DIR", "check_map", "estimate_seconds", "main_map", "run_map", "
 
 RUNS_DIR = Path("runs") / "map"
 """Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
-STEP_COST_S = {"physics": 70e-6, "control": 89e-6}
-"""Wall time per physics step and per control step of one controller's run [s], measured on
-this project's 2-core machine (MuJoCo 4.0.1, 4 s runs of SPAC and TSMC at control periods of
-1 ms and 5 ms with a 1 ms physics step: 0.64 s and 0.35 s per controller-run, solved for the
-two costs); :func:`estimate_seconds` uses them."""
+STEP_COST_S = {"physics": 59e-6, "control": 66e-6}
+"""CPU time per physics step and per control step of one controller's run [s], measured on
+this project's 2-core machine (MuJoCo 4.0.1): map cells of SPAC and TSMC, 20 s each, took 5.0 s
+of CPU at a 1 ms control period and 2.9 s at 5 ms (1 ms physics step both), solved for the two
+costs; 23.7 s at 0.2 ms (predicted 25 s). :func:`estimate_seconds` uses them."""
 OPERATING_POINT_TEXT = (
     "The paper's scenarios as in REPORT.md: circle R = 1 m at 0.5 rad/s from q(0) = [0.5, 0.5, "
     "0.5] (scattered per seed), 1 kHz control with a 1 ms MuJoCo step, 24 V supply, floor "
