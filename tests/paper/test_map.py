@@ -131,3 +131,23 @@ def test_committed_map_names_every_condition_and_claim():
             assert cell["verdict"] in (*stats.VERDICTS, "not available")
     if committed["full"] is None:
         assert "fast subset only" in text
+
+
+def test_mechanisms_are_medians_over_seeds():
+    from omni_mj.paper.map_judge import mechanisms
+    from omni_mj.paper.map_spec import Condition, MapCells
+
+    runs = [
+        {"spac": {"status": "completed", "saturation_fraction_after_settle": s,
+                  "slip_fraction_per_wheel": [0.0, w, 0.1, 0.0]},
+         "tsmc": {"status": st, "saturation_fraction_after_settle": None}}
+        for s, w, st in ((0.1, 0.5, "completed"), (0.3, 0.2, "diverged"), (0.9, 0.3, "completed"))
+    ]  # fmt: skip
+    records = {f"c{i}": {"runs": r} for i, r in enumerate(runs)}
+    index = {("op", k, i): f"c{i}" for k in SPEC.scenarios for i in range(3)}
+    cells = MapCells((), index, {}, (Condition("op", "op", ()),), (0, 1, 2), 20.0, None)
+    got = mechanisms(SPEC, cells, records)["op"]["A"]
+    assert got["spac"] == {"saturation_fraction_after_settle": 0.3, "slip_fraction_max": 0.3,
+                           "not_completed": 0}  # fmt: skip
+    assert got["tsmc"]["saturation_fraction_after_settle"] is None
+    assert got["tsmc"]["not_completed"] == 1

@@ -18,7 +18,7 @@ from omni_mj.paper import stats
 from omni_mj.paper.map_spec import MapCells, MapSpec, Measure, Predicate
 from omni_mj.paper.prose import num
 
-__all__ = ["judge", "measure_values"]
+__all__ = ["MECHANISMS", "judge", "measure_values", "mechanisms"]
 
 Record = dict[str, Any]
 
@@ -122,3 +122,42 @@ def _settle_of(records: dict[str, Record], cells: MapCells, key: str) -> float:
                 if "settle_time" in run:
                     return float(run["settle_time"])
     return math.nan
+
+
+MECHANISMS = (
+    ("saturation_fraction_after_settle", "saturated wheel-steps after settling"),
+    ("slip_fraction_max", "largest per-wheel fraction of steps slipping (whole run)"),
+)
+"""Per condition, scenario and controller, the median over seeds of these (what a cause
+sentence may name): ``slip_fraction_max`` is the max over wheels of ``slip_fraction_per_wheel``."""
+
+
+def _mechanism(run: dict[str, Any], key: str) -> float:
+    if key == "slip_fraction_max":
+        per_wheel = run.get("slip_fraction_per_wheel") or []
+        return max((num(v) for v in per_wheel), default=math.nan)
+    return num(run.get(key))
+
+
+def mechanisms(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> dict[str, Any]:
+    """Condition → scenario → controller → {mechanism: median over seeds, ``not_completed``:
+    how many seeds' runs did not complete} (NaN medians → None)."""
+    out: dict[str, Any] = {}
+    for cond in cells.conditions:
+        if cond.id in cells.unavailable:
+            continue
+        per_scenario: dict[str, Any] = {}
+        for key in spec.scenarios:
+            runs = [records[cells.index[(cond.id, key, s)]]["runs"] for s in cells.seeds]
+            per_scenario[key] = {}
+            for label in spec.controllers:
+                mine = [r.get(label, {}) for r in runs]
+                entry: dict[str, Any] = {}
+                for name, _ in MECHANISMS:
+                    vals = np.array([_mechanism(r, name) for r in mine], dtype=float)
+                    vals = vals[np.isfinite(vals)]
+                    entry[name] = float(np.median(vals)) if vals.size else None
+                entry["not_completed"] = sum(r.get("status") != "completed" for r in mine)
+                per_scenario[key][label] = entry
+        out[cond.id] = per_scenario
+    return out

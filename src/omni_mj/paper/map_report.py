@@ -15,7 +15,7 @@ from typing import Any
 
 from omni_mj.paper import stats
 from omni_mj.paper.map_spec import OPERATING_POINT
-from omni_mj.paper.prose import fmt
+from omni_mj.paper.prose import fmt, pct
 from omni_mj.viz.heatmap import verdict_heatmap
 
 __all__ = ["cell_text", "render_map", "write_heatmaps"]
@@ -122,6 +122,25 @@ def _statistics(result: dict[str, Any]) -> list[str]:
     ]
 
 
+def _mechanism_table(result: dict[str, Any]) -> list[str]:
+    """Per condition: each controller's median saturation and slip, per scenario."""
+    mech = result.get("mechanisms", {})
+    if not mech:
+        return []
+    cols = [(k, c) for k in result["setup"]["scenarios"] for c in result["setup"]["controllers"]]
+    head = " | ".join(f"{k} {c.upper()} sat. / slip" for k, c in cols)
+    lines = [f"| condition | {head} | runs not completed |", "|" + "---|" * (len(cols) + 2)]
+    for cid, per in mech.items():
+        cells = [
+            f"{pct(per[k][c]['saturation_fraction_after_settle'])} / "
+            f"{pct(per[k][c]['slip_fraction_max'])}"
+            for k, c in cols
+        ]
+        failed = sum(per[k][c]["not_completed"] for k, c in cols)
+        lines.append(f"| {cid} | " + " | ".join(cells) + f" | {failed} |")
+    return lines
+
+
 def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> str:
     """The Markdown of MAP.md from one map result (the full map, or the fast subset)."""
     s, rows = result["setup"], result["rows"]
@@ -147,6 +166,16 @@ def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> s
         out += ["", f"## {group}", "", *_table(result, ids), ""]
         if group in figures:
             out += [f"![{group}]({figures[group]})"]
+    out += [
+        "",
+        "## Mechanisms: saturation and slip",
+        "",
+        "Median over seeds: the fraction of wheel-steps clipped at ±Vs after settling, and the "
+        "largest per-wheel fraction of steps slipping (|slip| above the metrics' threshold, "
+        "whole run).",
+        "",
+        *_mechanism_table(result),
+    ]
     out += ["", "## Where two windows of a claim disagree", "", *_disagreements(result)]
     out += ["", "## Verdicts that change across the map", "", *_changes(result)]
     if result["unavailable"]:

@@ -20,7 +20,7 @@ from typing import Any
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
-from omni_mj.paper.map_judge import judge
+from omni_mj.paper.map_judge import judge, mechanisms
 from omni_mj.paper.map_report import render_map, write_heatmaps
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
 from omni_mj.paper.reproduce import REPORT_DIR, compare
@@ -56,6 +56,7 @@ def _setup(spec: MapSpec, cells: MapCells) -> dict[str, Any]:
         "duration": cells.duration,
         "settle_time": cells.settle_time,
         "controllers": list(spec.controllers),
+        "scenarios": list(spec.scenarios),
         "scatter": {"pose": list(spec.scatter.pose), "params": spec.scatter.params},
         "sensor": {k: list(v) for k, v in spec.sensor.items()},
         "operating_point": OPERATING_POINT_TEXT,
@@ -112,6 +113,7 @@ def run_map(
         "conditions": [{"id": c.id, "group": c.group} for c in cells.conditions],
         "unavailable": cells.unavailable,
         "rows": judge(spec, cells, records),
+        "mechanisms": mechanisms(spec, cells, records),
         "cells": len(cells.cells),
         "wall_time_s": swept.wall_time_s,
         "cell_time_s": cell_s,
@@ -123,8 +125,12 @@ def run_map(
 
 
 def _numbers(result: dict[str, Any]) -> dict[str, Any]:
-    """What ``--check`` compares: the judged rows and which conditions were not available."""
-    return {"rows": result["rows"], "unavailable": sorted(result["unavailable"])}
+    """What ``--check`` compares: the judged rows, the mechanisms and the unavailable ones."""
+    return {
+        "rows": result["rows"],
+        "mechanisms": result["mechanisms"],
+        "unavailable": sorted(result["unavailable"]),
+    }
 
 
 def check_map(spec: MapSpec, out: Path = REPORT_DIR, fast: bool = True) -> list[str]:
