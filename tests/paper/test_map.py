@@ -151,3 +151,20 @@ def test_mechanisms_are_medians_over_seeds():
                            "not_completed": 0}  # fmt: skip
     assert got["tsmc"]["saturation_fraction_after_settle"] is None
     assert got["tsmc"]["not_completed"] == 1
+
+
+def test_estimate_counts_physics_and_control_steps():
+    """One MuJoCo cell of 20 s at 5 ms control / 1 ms physics, two controllers, one worker:
+    2 · (20000 · c_phys + 4000 · c_ctrl); an ode cell at 1 ms: 2 · 20000 · c_ode."""
+    from omni_mj.paper.map_spec import MapCells
+    from omni_mj.sweep.spec import Cell
+
+    timing = {"duration": 20.0, "physics_step": 0.001, "control_period": 0.005}
+    mj = Cell("a", 0, (0,), {}, {"timing": timing})
+    ode = Cell("b", 0, (0,), {}, {"timing": {**timing, "control_period": 0.001},
+                                  "plant": {"backend": "ode"}})  # fmt: skip
+    cells = MapCells((mj, ode), {}, {}, (), (0,), 20.0, None)
+    c = map_run.STEP_COST_S
+    expect = 2 * (20000 * c["physics"] + 4000 * c["control"]) + 2 * 20000 * map_run.ODE_STEP_COST_S
+    assert map_run.estimate_seconds(cells, 2, 1) == pytest.approx(expect)
+    assert map_run.estimate_seconds(cells, 2, 2) == pytest.approx(expect / 2)

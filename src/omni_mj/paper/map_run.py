@@ -73,13 +73,19 @@ def _rel(source: str) -> str:
 
 
 def estimate_seconds(cells: MapCells, n_controllers: int, workers: int) -> float:
-    """Predicted wall time of running ``cells`` on ``workers`` cores [s] (:data:`STEP_COST_S`)."""
+    """Predicted wall time of running ``cells`` on ``workers`` free cores [s]
+    (:data:`STEP_COST_S`, :data:`ODE_STEP_COST_S`; cells spread evenly over the workers)."""
     total = 0.0
     for cell in cells.cells:
         timing = cell.document["timing"]
         n_phys = timing["duration"] / timing["physics_step"]
         n_ctrl = timing["duration"] / timing["control_period"]
-        total += n_controllers * (n_phys * STEP_COST_S["physics"] + n_ctrl * STEP_COST_S["control"])
+        if cell.document.get("plant", {}).get("backend") == "ode":
+            total += n_controllers * n_phys * ODE_STEP_COST_S
+        else:
+            total += n_controllers * (
+                n_phys * STEP_COST_S["physics"] + n_ctrl * STEP_COST_S["control"]
+            )
     return total / workers
 
 
