@@ -147,8 +147,9 @@ def test_mechanisms_are_medians_over_seeds():
     index = {("op", k, i): f"c{i}" for k in SPEC.scenarios for i in range(3)}
     cells = MapCells((), index, {}, (Condition("op", "op", ()),), (0, 1, 2), 20.0, None)
     got = mechanisms(SPEC, cells, records)["op"]["A"]
-    assert got["spac"] == {"saturation_fraction_after_settle": 0.3, "slip_fraction_max": 0.3,
-                           "not_completed": 0}  # fmt: skip
+    assert got["spac"]["saturation_fraction_after_settle"] == 0.3
+    assert got["spac"]["slip_fraction_max"] == 0.3  # max over wheels, then the median
+    assert got["spac"]["not_completed"] == 0
     assert got["tsmc"]["saturation_fraction_after_settle"] is None
     assert got["tsmc"]["not_completed"] == 1
 

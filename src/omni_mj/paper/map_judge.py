@@ -127,6 +127,8 @@ def _settle_of(records: dict[str, Record], cells: MapCells, key: str) -> float:
 MECHANISMS = (
     ("saturation_fraction_after_settle", "saturated wheel-steps after settling"),
     ("slip_fraction_max", "largest per-wheel fraction of steps slipping (whole run)"),
+    ("wheel_off_floor_fraction_after_settle", "steps with a wheel off the floor after settling"),
+    ("max_tilt_after_settle_deg", "max chassis tilt after settling [deg]"),
 )
 """Per condition, scenario and controller, the median over seeds of these (what a cause
 sentence may name): ``slip_fraction_max`` is the max over wheels of ``slip_fraction_per_wheel``."""

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.paper import stats
+from omni_mj.paper.map_judge import MECHANISMS
 from omni_mj.paper.map_spec import OPERATING_POINT
 from omni_mj.paper.prose import fmt, pct
 from omni_mj.viz.heatmap import verdict_heatmap
@@ -122,18 +123,27 @@ def _statistics(result: dict[str, Any]) -> list[str]:
     ]
 
 
+def _mechanism_text(entry: dict[str, Any], name: str) -> str:
+    value = entry.get(name)
+    return fmt(value, "°", 2) if name.endswith("_deg") else pct(value)
+
+
 def _mechanism_table(result: dict[str, Any]) -> list[str]:
     """Per condition: each controller's median saturation and slip, per scenario."""
     mech = result.get("mechanisms", {})
     if not mech:
         return []
     cols = [(k, c) for k in result["setup"]["scenarios"] for c in result["setup"]["controllers"]]
-    head = " | ".join(f"{k} {c.upper()} sat. / slip" for k, c in cols)
+    head = " | ".join(f"{k} {c.upper()}" for k, c in cols)
     lines = [f"| condition | {head} | runs not completed |", "|" + "---|" * (len(cols) + 2)]
     for cid, per in mech.items():
         cells = [
-            f"{pct(per[k][c]['saturation_fraction_after_settle'])} / "
-            f"{pct(per[k][c]['slip_fraction_max'])}"
+            " / ".join(
+                fmt(per[k][c].get(name), "°", 2)
+                if name.endswith("_deg")
+                else pct(per[k][c].get(name))
+                for name, _ in MECHANISMS
+            )
             for k, c in cols
         ]
         failed = sum(per[k][c]["not_completed"] for k, c in cols)
@@ -168,11 +178,11 @@ def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> s
             out += [f"![{group}]({figures[group]})"]
     out += [
         "",
-        "## Mechanisms: saturation and slip",
+        "## Mechanisms: saturation, slip and contact",
         "",
-        "Median over seeds: the fraction of wheel-steps clipped at ±Vs after settling, and the "
-        "largest per-wheel fraction of steps slipping (|slip| above the metrics' threshold, "
-        "whole run).",
+        "Median over seeds, per scenario and controller, in this order: "
+        + "; ".join(text for _, text in MECHANISMS)
+        + " (slip: |slip| above the metrics' threshold).",
         "",
         *_mechanism_table(result),
     ]
