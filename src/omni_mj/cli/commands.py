@@ -20,7 +20,7 @@ from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config, pipeline, runner, storage
 from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
-from omni_mj.paper import reproduce, validation
+from omni_mj.paper import map_run, reproduce, validation
 from omni_mj.sweep import run as sweep
 from omni_mj.sweep.backends import Record, check_options
 from omni_mj.viz.artifacts import artifacts, live_stream
@@ -177,6 +177,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     out = args.out or reproduce.report_dir()
+    if args.map:
+        return map_run.main_map(args.check, args.fast, out)
     if args.fast and not args.check:
         raise ConfigError("--fast goes with --check (the committed report is always the full one)")
     if args.check:

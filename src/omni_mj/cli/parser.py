@@ -154,6 +154,12 @@ def _add_paper(command: Callable[..., argparse.ArgumentParser]) -> None:
     repro.add_argument(
         "--fast", action="store_true", help="with --check: only scenario A's SPAC and TSMC"
     )
+    repro.add_argument(
+        "--map",
+        action="store_true",
+        help="the claim map (experiments/map/claim_map.toml): MAP.md, map.json, heat maps; "
+        "with --fast its stated subset",
+    )
 
 
 def _add_sweep(command: Callable[..., argparse.ArgumentParser]) -> None:

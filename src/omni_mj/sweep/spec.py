@@ -17,6 +17,10 @@ A sweep file (TOML) names a base experiment and the axes to vary::
     field = "uncertainty"                # plant.{base_mass,wheel_mass,armature,axle_friction}_scale
     values = [1.0, 1.5, 2.0]             # mode = "set" | "scale"; name = table column (optional)
 
+    [scatter]                            # optional: drawn per seed (see Scatter)
+    pose = [0.1, 0.1, 0.1]               # ± m, m, rad added to initial.q
+    params = 0.05                        # ± fraction: each of the four plant scales × (1 + u)
+
 An axis ``field`` is a dotted path into the experiment document (``plant.payload_mass``,
 ``disturbances.forces[0].value``) or ``uncertainty`` (the paper's F → kF). With ``mode =
 "scale"`` each value multiplies the base value (a number or a list of numbers, e.g. the noise
@@ -25,7 +29,8 @@ field). The grid is the cartesian product of the axes × the seeds.
 
 A cell's document is built in this order: the base file, ``[override]`` merged in (tables merge,
 other values replace), ``duration``, the kept ``controllers``, outputs off (cells record
-nothing), then the axis values, then ``seed``. Every cell is validated by
+nothing), then the axis values, then the seed's ``[scatter]`` (:class:`Scatter`), then
+``seed``. Every cell is validated by
 :func:`omni_mj.experiment.config.parse` before anything runs; an error names the sweep field
 (``axes[1].field 'plant.payload_mass' = -1.0: plant.payload_mass must be ...``).
 """
@@ -47,22 +52,17 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.sweep.scatter import UNCERTAINTY_FIELDS, Scatter, scatter_from_table
 
 SWEEP_KEYS = (
     *("axes", "base", "controllers", "description", "duration"),
-    *("figure_metrics", "name", "override", "seeds"),
+    *("figure_metrics", "name", "override", "scatter", "seeds"),
 )
 """The keys of a sweep file."""
 
 Task = dict[str, Any]
 """A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
 
-UNCERTAINTY_FIELDS = (
-    "base_mass_scale",
-    "wheel_mass_scale",
-    "armature_scale",
-    "axle_friction_scale",
-)
 TABLE_METRICS = metric_names(
     (
         "position_rmse_after_settle",
@@ -78,6 +78,17 @@ TABLE_METRICS = metric_names(
 )
 """Metric columns of ``table.csv`` (and the metrics a figure may show): :class:`RunMetrics`
 fields."""
+TABLE_UNITS = {
+    "position_rmse_after_settle": "m",
+    "position_max_error_after_settle": "m",
+    "heading_rmse_after_settle": "rad",
+    "saturation_fraction": "fraction of wheel-steps",
+    "chattering_v_per_s": "V/s",
+    "control_effort_v2s": "V² s",
+    "s_norm_max_after_settle": "m/s on x, y; rad/s on θ",
+    "phi_hat_final": "N·s/m on x, y; N·m·s/rad on θ",
+}
+"""The unit of each :data:`TABLE_METRICS` column, for the figures' axis labels."""
 MAX_CELLS = 100_000
 """Most cells (grid points × seeds) a sweep may have; each is validated before anything runs."""
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
@@ -141,6 +152,7 @@ class Sweep:
     controllers: tuple[str, ...]
     figure_metrics: tuple[str, ...]
     cells: tuple[Cell, ...]
+    scatter: Scatter | None = None
 
     def tasks(self, cells: list[Cell] | None = None) -> list[Task]:
         """Plain-data tasks for :func:`omni_mj.sweep.backends.run_cell`."""
@@ -328,7 +340,11 @@ def _check_each_value(axes: tuple[Axis, ...], doc: dict[str, Any], source: str) 
 
 
 def _cells(
-    axes: tuple[Axis, ...], seeds: tuple[int, ...], doc: dict[str, Any], source: str
+    axes: tuple[Axis, ...],
+    seeds: tuple[int, ...],
+    doc: dict[str, Any],
+    source: str,
+    scatter: Scatter | None = None,
 ) -> tuple[Cell, ...]:
     """Every grid point × seed, each document validated."""
     cells = []
@@ -338,6 +354,8 @@ def _cells(
             cell_doc = copy.deepcopy(doc)
             for axis, j in zip(axes, index, strict=True):
                 axis.apply(cell_doc, axis.values[j])
+            if scatter is not None:
+                scatter.apply(cell_doc, seed)
             cell_doc["seed"] = seed
             try:
                 config.parse(cell_doc, source)
@@ -359,12 +377,13 @@ def parse_sweep(data: dict[str, Any], source: str, base_dir: Path) -> Sweep:
     keep = _keep_controllers(root.get("controllers"), doc, base_path)
     figure_metrics = _figure_metrics(root.get("figure_metrics", ["position_rmse_after_settle"]))
     axes = _axes(root.get("axes"))
+    scatter = scatter_from_table(root.get("scatter"))
     _check_size(axes, seeds)
     checks.text("description", root.get("description", ""))
     root.finish(sorted(SWEEP_KEYS))
     _check_each_value(axes, doc, source)
-    cells = _cells(axes, seeds, doc, source)
-    return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells)
+    cells = _cells(axes, seeds, doc, source, scatter)
+    return Sweep(name, source, base_path, axes, seeds, keep, figure_metrics, cells, scatter)
 
 
 def load_sweep(path: str | Path) -> Sweep:
