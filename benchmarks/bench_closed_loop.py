@@ -6,6 +6,11 @@ Reports, from one process each:
   open-loop replay of the very voltages it applied (``mujoco.rollout`` from the same initial
   state: the honest floor, since chattering voltages cost more to simulate than a steady
   drive) and against bare ``mj_step`` under a constant drive;
+* the recording ratios of issue 11, side by side (interleaved rounds, best of each, rerun
+  imported beforehand, a 20 s run): the loop plus writing the ``.rrd`` against the open-loop
+  replay, and the loop streaming live (``--live``) to a local headless gRPC server
+  (``rerun --serve-grpc`` on 127.0.0.1: the viewer's receiving end, without its rendering)
+  against the loop without recording;
 * closed-loop wall time per control step with SPAC / bare ``mj_step``;
 * the same with the Rerun recording written (recording time spread over the steps);
 * peak RSS of a 10-minute simulated run (control period 5 ms) and its RSS growth from 10 % of
@@ -17,6 +22,8 @@ from __future__ import annotations
 
 import dataclasses
 import resource
+import socket
+import subprocess
 import sys
 import tempfile
 import time
@@ -32,6 +39,7 @@ from omni_mj.controllers import BatchLaw
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
 from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
+from omni_mj.viz import live, recording  # imports rerun: before anything is timed
 from omni_mj.viz.artifacts import write_recording
 
 LEAK_LIMIT_MB = 5.0
@@ -172,6 +180,100 @@ def print_engine_ratios(r: dict[str, float]) -> None:
     )
 
 
+def _grpc_sink() -> tuple[subprocess.Popen[bytes], str]:
+    """A headless Rerun gRPC server on a free loopback port, listening: (process, its URL)."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    cmd = [*live.rerun_cli(), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+            return proc, f"rerun+http://127.0.0.1:{port}/proxy"
+        except OSError:
+            time.sleep(0.1)
+    proc.kill()
+    raise RuntimeError("the Rerun gRPC server did not start")
+
+
+def _recording_round(prepared, ctrl, url: str, rrd: Path, out) -> dict[str, float]:
+    """One round, side by side [µs per control step]: the loop alone, streaming live, the
+    replay of its voltages, and the loop followed by writing the ``.rrd``; each as wall time
+    and as CPU time of this process (all its threads: rerun's batcher and gRPC client too)."""
+    n = len(prepared.samples.time)
+    clocks = (time.perf_counter, time.process_time)
+    marks = [tuple(c() for c in clocks)]
+
+    def mark() -> None:
+        marks.append(tuple(c() for c in clocks))
+
+    _, voltages = _time_closed_loop(prepared, ctrl)
+    mark()
+    stream = live.open_live([ctrl.label], url)
+    run_controller(prepared, ctrl, on_chunk=stream)  # flushes at its end
+    mark()
+    stream.close()
+    mark()
+    _time_replay(prepared, voltages, out)
+    mark()
+    run = run_controller(prepared, ctrl)
+    recording.write_recording(rrd, prepared.model, [run])
+    mark()
+    legs = {"loop": (0, 1), "live": (1, 2), "replay": (3, 4), "record": (4, 5)}
+    out_us = {}
+    for name, (i, j) in legs.items():
+        for c, suffix in ((0, ""), (1, "_cpu")):
+            out_us[name + suffix] = (marks[j][c] - marks[i][c]) / n * 1e6
+    return out_us
+
+
+def recording_ratios(duration: float = 20.0, rounds: int = 3) -> dict[str, float]:
+    """Loop + .rrd / replay and live-streamed loop / loop over interleaved rounds: the best
+    and the median of the rounds' ratios (each from measurements side by side), in wall
+    time and in CPU time."""
+    prepared, ctrl = _spac_prepared(duration)
+    n = len(prepared.samples.time) * prepared.config.timing.substeps
+    n_state = mujoco.mj_stateSize(prepared.model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    out = np.empty((1, n, n_state))
+    proc, url = _grpc_sink()
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            times = [_recording_round(prepared, ctrl, url, Path(tmp) / "r.rrd", out)
+                     for _ in range(rounds)]  # fmt: skip
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    pairs = {"record_over_replay": ("record", "replay"), "record_over_loop": ("record", "loop"),
+             "live_over_loop": ("live", "loop")}  # fmt: skip
+    result = {f"{k}_us": min(t[k] for t in times) for k in times[0]}
+    for key, (a, b) in pairs.items():
+        for suffix in ("", "_cpu"):
+            values = [t[a + suffix] / t[b + suffix] for t in times]
+            result[key + suffix] = min(values)
+            result[key + suffix + "_median"] = float(np.median(values))
+    return result
+
+
+def print_recording_ratios(r: dict[str, float]) -> None:
+    def line(key: str) -> str:
+        return (
+            f"{r[key]:5.2f} (median {r[key + '_median']:4.2f}; CPU time {r[key + '_cpu']:4.2f}, "
+            f"median {r[key + '_cpu_median']:4.2f})"
+        )
+
+    print(
+        "recording ratios, per round side by side, best of rounds (and median):\n"
+        f"SPAC 20 s run + writing the .rrd (rerun imported) / open-loop replay: "
+        f"{line('record_over_replay')}  target ≤ 1.5\n"
+        f"  of which the recording itself (run + .rrd / no-record run):        "
+        f"{line('record_over_loop')}\n"
+        f"SPAC loop streaming --live to a local gRPC server / no-record loop:  "
+        f"{line('live_over_loop')}  target ≤ 1.2"
+    )
+
+
 def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
     cfg = config.load(cli.EXPERIMENTS_DIR / "paper_a_exact.toml")
     timing = dataclasses.replace(cfg.timing, duration=60.0 * minutes, control_period=0.005)
@@ -204,8 +306,10 @@ def long_run_memory(minutes: float = 10.0) -> dict[str, float]:
 def main() -> dict[str, float]:
     ratios = engine_ratios()
     print_engine_ratios(ratios)
+    rec_ratios = recording_ratios()
+    print_recording_ratios(rec_ratios)
     if "--ratios" in sys.argv:
-        return ratios
+        return {**ratios, **rec_ratios}
     step = bench_mj_step()
     loop = closed_loop_us()
     loop_rec = closed_loop_us(record=True)

@@ -4,6 +4,13 @@
 other names (:mod:`omni_mj.controllers.registry`), and each controller class names its gains
 dataclass in ``gains_type``. ``make_batch("spac", nominals, dt, gains)`` builds a law over N rows
 (:mod:`omni_mj.controllers.batch`), which is what the engine steps.
+
+The public contract of a controller (for plugins; README "Bring your own controller"):
+:class:`Controller` (subclass it: ``reset()``, ``compute(t, meas, ref)``, ``gains_type``, and
+``self.output(meas, e, edot, s, T, extra)`` to turn a generalized force into clipped wheel
+voltages), :class:`Measurement` and :class:`Reference` (what ``compute`` gets),
+:class:`ControlOutput` (what it returns), :data:`COMMON_DIAGNOSTICS`, and the registry's
+:data:`ENTRY_POINT_GROUP`. Gains are validated with the helpers of :mod:`omni_mj.checks`.
 """
 
 from __future__ import annotations
@@ -24,7 +31,15 @@ from omni_mj.controllers.batch import BatchedController, BatchLaw, RowwiseBatch,
 from omni_mj.controllers.ctc import CTC, CTCGains, CTCLaw
 from omni_mj.controllers.rbf import RBFLayer, rbf_inputs
 from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains, RBFSMCLaw
-from omni_mj.controllers.registry import available, controller_class, register
+from omni_mj.controllers.registry import (
+    ENTRY_POINT_GROUP,
+    available,
+    controller_class,
+    default_label,
+    refresh_plugins,
+    register,
+    source,
+)
 from omni_mj.controllers.spac import SPAC, SPACGains, SPACLaw
 from omni_mj.controllers.tsmc import TSMC, TSMCGains, TSMCLaw
 from omni_mj.errors import ConfigError
@@ -96,6 +111,7 @@ def make_batch(
 __all__ = [
     "COMMON_DIAGNOSTICS",
     "CTC",
+    "ENTRY_POINT_GROUP",
     "RBFSMC",
     "SPAC",
     "TSMC",
@@ -119,12 +135,15 @@ __all__ = [
     "allocate",
     "available",
     "controller_class",
+    "default_label",
     "make_batch",
     "make_controller",
     "make_gains",
     "make_law",
     "min_norm_pinv",
     "rbf_inputs",
+    "refresh_plugins",
     "register",
+    "source",
     "wheel_torque",
 ]
