@@ -14,11 +14,13 @@ import pytest
 
 from omni_mj.controllers import (
     CTC,
+    CTCGains,
     Measurement,
     Reference,
     RowwiseBatch,
     make_batch,
     make_controller,
+    make_law,
 )
 from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
@@ -129,3 +131,10 @@ def test_rows_need_one_nominal_and_one_gains_each() -> None:
     nominal = make_nominal("derived", P)
     with pytest.raises(ValueError, match="one nominal model and one gains per row, got 2 and 1"):
         make_batch("ctc", [nominal] * 2, DT, [{}])
+
+
+def test_a_subclass_of_a_built_in_that_overrides_compute_runs_row_by_row() -> None:
+    nominal = make_nominal("derived", P)
+    law = make_law(PlainCTC, [nominal] * 2, DT, [CTCGains()] * 2)
+    assert isinstance(law, RowwiseBatch)
+    assert not isinstance(make_law(CTC, [nominal], DT, [CTCGains()]), RowwiseBatch)

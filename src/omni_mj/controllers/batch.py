@@ -53,6 +53,8 @@ class BatchLaw(abc.ABC):
     """
 
     name: ClassVar[str] = "law"
+    gains_type: ClassVar[type] = object
+    """The gains dataclass of one row."""
     scalar_diagnostics: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[Any]) -> None:
@@ -153,7 +155,7 @@ class BatchedController(Controller):
 
     def __init__(self, nominal: Any, dt: float, gains: Any = None, **law_options: Any) -> None:
         super().__init__(nominal, dt)
-        self.gains = self.gains_type() if gains is None else gains
+        self.gains = self.law_type.gains_type() if gains is None else gains
         self.law = self.law_type([nominal], self.dt, [self.gains], **law_options)
         self._in = np.zeros((5, 1, 3))
         self._wheel = np.zeros((1, 4))
@@ -223,13 +225,23 @@ class RowwiseBatch(BatchLaw):
         self.scalar_diagnostics = tuple(k for k, v in first.items() if np.ndim(v) == 0)
 
 
+def _runs_its_law(cls: type[Controller]) -> bool:
+    """Whether ``cls`` is its batch law and nothing else: a subclass that overrides
+    ``compute`` or changes the gains (a plugin built on a built-in) runs row by row."""
+    return (
+        issubclass(cls, BatchedController)
+        and cls.compute is BatchedController.compute
+        and cls.gains_type is cls.law_type.gains_type
+    )
+
+
 def make_law(
     cls: type[Controller], nominals: Sequence[Any], dt: float, gains: Sequence[Any]
 ) -> BatchLaw:
     """The batch law of controller class ``cls`` for one row per (nominal, gains) pair: its
-    own law if it has one (:class:`BatchedController`), else a :class:`RowwiseBatch` of
-    per-row instances."""
-    if issubclass(cls, BatchedController):
+    own law if it is one (:class:`BatchedController`, not overridden), else a
+    :class:`RowwiseBatch` of per-row instances."""
+    if _runs_its_law(cls):
         law = cls.law_type(nominals, dt, gains)
     else:
         law = RowwiseBatch([cls(m, dt, g) for m, g in zip(nominals, gains, strict=True)])

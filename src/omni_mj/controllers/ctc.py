@@ -51,6 +51,7 @@ class CTCLaw(BatchLaw):
     """
 
     name = "ctc"
+    gains_type = CTCGains
 
     def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[CTCGains]) -> None:
         super().__init__(nominals, dt, gains)

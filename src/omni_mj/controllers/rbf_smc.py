@@ -70,6 +70,7 @@ class RBFSMCLaw(BatchLaw):
     """
 
     name = "rbf_smc"
+    gains_type = RBFSMCGains
 
     def __init__(
         self,

@@ -83,6 +83,7 @@ class SPACLaw(BatchLaw):
     """
 
     name = "spac"
+    gains_type = SPACGains
     scalar_diagnostics = ("phi_hat",)
 
     def __init__(

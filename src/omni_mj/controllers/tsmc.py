@@ -97,6 +97,7 @@ class TSMCLaw(BatchLaw):
     """
 
     name = "tsmc"
+    gains_type = TSMCGains
 
     def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[TSMCGains]) -> None:
         super().__init__(nominals, dt, gains)
