@@ -209,7 +209,7 @@ def _recording_round(prepared, ctrl, url: str, rrd: Path, out) -> dict[str, floa
     def mark() -> None:
         marks.append(tuple(c() for c in clocks))
 
-    _, voltages = _time_closed_loop(prepared, ctrl)
+    _, voltages, _ = _time_closed_loop(prepared, ctrl)
     mark()
     stream = live.open_live([ctrl.label], url)
     run_controller(prepared, ctrl, on_chunk=stream)  # flushes at its end
