@@ -30,7 +30,7 @@ test-fast: $(DEV)
 	$(PY) -m pytest -m "not slow"
 
 fuzz: $(DEV)
-	OMNI_MJ_FUZZ_EXAMPLES=5000 $(PY) -m pytest tests/fuzz -p no:randomly
+	OMNI_MJ_FUZZ_EXAMPLES=5000 $(PY) -m pytest tests/fuzz -p no:cacheprovider --hypothesis-show-statistics
 
 bench: $(DEV)
 	$(PY) benchmarks/run_all.py

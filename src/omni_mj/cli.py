@@ -11,6 +11,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 from omni_mj import resources
 from omni_mj.errors import ArgumentError, ConfigError
@@ -94,9 +95,19 @@ def _seed(value: str) -> int:
     return x
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, like every other error of the CLI."""
+
+    def error(self, message: str) -> NoReturn:
+        where = self.prog.removeprefix("omni-mj").strip()
+        hint = f"omni-mj {where} --help" if where else "omni-mj --help"
+        message = " ".join(message.split())  # argparse's own messages may span lines
+        self.exit(2, f"omni-mj: error: {where + ': ' if where else ''}{message} (see {hint})\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="omni-mj",
         description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot "
         "(SPAC and baselines).",

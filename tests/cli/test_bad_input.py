@@ -366,6 +366,46 @@ CASES = [
         edit('kind = "circle"', 'kind = "circle"\nheading_mode = "spin"\nspin_rate = -1e300'),
         "reference.spin_rate must be within ±1000 rad/s, got -1e+300",
     ),
+    # --- found by the fuzzer (tests/fuzz) ---
+    (
+        "fuzz-wheel-mass-scale-tiny",  # MuJoCo's compiler raised ValueError: a traceback
+        edit('variant = "nominal"', 'variant = "nominal"\nwheel_mass_scale = 1e-9'),
+        "plant.wheel_mass_scale must be within [0.001, 1000] (a factor on the nominal robot's "
+        "value), got 1e-09",
+    ),
+    (
+        "fuzz-base-mass-scale-huge",
+        edit('variant = "nominal"', 'variant = "nominal"\nbase_mass_scale = 1e300'),
+        "plant.base_mass_scale must be within [0.001, 1000]",
+    ),
+    (
+        "fuzz-gain-huge",  # the run overflowed: numpy RuntimeWarnings on stderr, then diverged
+        BASE + "[controllers.gains]\nLambda = [1e300, 1e300, 1e300]\n",
+        "controllers[0].gains: SPACGains.Lambda must be within ±1e+06 (larger gains only "
+        "saturate the motors), got [1e+300, 1e+300, 1e+300]",
+    ),
+    (
+        "fuzz-adaptation-gain-huge",
+        BASE + "[controllers.gains]\ngamma = 1e300\n",
+        "controllers[0].gains: SPACGains.gamma must be within ±1e+06",
+    ),
+    (
+        "fuzz-noise-huge",  # the controllers overflowed: RuntimeWarnings, then diverged
+        BASE + "[disturbances.noise]\nq = [1e300, 0.0, 0.0]\n",
+        "disturbances.noise.q standard deviations must be ≤ 50 (the workspace's half-width in "
+        "m: more is no measurement), got [1e+300, 0.0, 0.0]",
+    ),
+    (
+        "fuzz-wheel-noise-huge",
+        BASE + "[disturbances.noise]\nwheel_speed = 1e300\n",
+        "disturbances.noise.wheel_speed standard deviations must be ≤ 50",
+    ),
+    (
+        "fuzz-leakage-unstable",  # check said valid, run refused it: now check builds them too
+        BASE + "[controllers.gains]\nleakage = 1e3\n",
+        "controllers[0] ('spac'): SPACGains.leakage: sigma*gamma*dt must be <= 1 for the "
+        "forward-Euler update",
+    ),
     # --- nesting (issue 14) ---
     (
         "nested-deeper-than-the-limit",
@@ -439,6 +479,7 @@ def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
     _, err = capsys.readouterr()
     assert fragment in err
     assert "Traceback" not in err
+    assert err.startswith("omni-mj: error: ") and len(err.splitlines()) == 1, err  # the fuzzer
 
 
 def test_unknown_controller_flag(tmp_path: Path, capsys, monkeypatch):

@@ -27,6 +27,18 @@ from omni_mj.controllers.spac import SPAC, SPACGains
 from omni_mj.controllers.tsmc import TSMC, TSMCGains
 from omni_mj.errors import ConfigError
 
+MAX_GAIN = 1e6
+"""Largest magnitude of a gain given by name (every entry of a diagonal one): 10⁴ times the
+paper's largest (K = 100); beyond it a gain only saturates the motors at every step, and near
+1e300 the control law's arithmetic overflows."""
+
+
+def _too_large(value: Any) -> bool:
+    items = value if isinstance(value, (list, tuple)) else [value]
+    return any(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > MAX_GAIN for v in items
+    )
+
 
 def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
     """Build controller ``name``'s gains from a mapping of overrides (defaults for the rest).
@@ -37,8 +49,8 @@ def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
             dataclass (returned as is).
 
     Raises:
-        ConfigError: (a ValueError) unknown controller name, unknown gain key, or an invalid
-            gain value.
+        ConfigError: (a ValueError) unknown controller name, unknown gain key, an invalid
+            gain value, or a given gain beyond :data:`MAX_GAIN`.
     """
     cls = controller_class(name).gains_type
     if gains is None:
@@ -55,7 +67,14 @@ def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
             raise ConfigError(
                 f"unknown gain {key!r} for {cls.__name__}; allowed: {', '.join(fields)}"
             )
-    return cls(**dict(gains))
+    made = cls(**dict(gains))
+    for key in gains:
+        if _too_large(getattr(made, key)):
+            raise ConfigError(
+                f"{cls.__name__}.{key} must be within ±{MAX_GAIN:g} (larger gains only saturate "
+                f"the motors), got {gains[key]!r}"
+            )
+    return made
 
 
 def make_controller(

@@ -89,6 +89,9 @@ MAX_RATE = 1e3
 """Largest |rate| and |spin_rate| of a reference [rad/s]: about a thousand times what the
 wheels' no-load speed allows on the paper's 1 m circle (~0.9 rad/s); values near 1e308 made the
 feasibility check overflow."""
+MAX_NOISE = WORKSPACE
+"""Largest standard deviation of a measurement's noise (in its units: m, rad, m/s, rad/s);
+near 1e300 the controllers' arithmetic overflowed."""
 MAX_HEADING = 1e4
 """Largest |θ| [rad] accepted for the start pose and the reference heading: every heading is
 equivalent to one in (−π, π], so more than ~1600 turns can only be a mistake."""
@@ -196,12 +199,17 @@ def _noise(t: Table) -> tuple[tuple[float, ...], tuple[float, ...], float]:
     """``[disturbances.noise]``: standard deviations of q, q̇ and the wheel speeds."""
     nq = t.vector("q", (0.0, 0.0, 0.0), 3)
     nqd = t.vector("qdot", (0.0, 0.0, 0.0), 3)
-    for field, vec in (("q", nq), ("qdot", nqd)):
+    nw = t.positive("wheel_speed", 0.0, allow_zero=True)
+    for field, vec in (("q", nq), ("qdot", nqd), ("wheel_speed", (nw,))):
         if min(vec) < 0:
             raise ConfigError(
                 f"disturbances.noise.{field} standard deviations must be ≥ 0, got {list(vec)}"
             )
-    nw = t.positive("wheel_speed", 0.0, allow_zero=True)
+        if max(vec) > MAX_NOISE:
+            raise ConfigError(
+                f"disturbances.noise.{field} standard deviations must be ≤ {MAX_NOISE:g} (the "
+                f"workspace's half-width in m: more is no measurement), got {list(vec)}"
+            )
     t.finish()
     return nq, nqd, nw
 

@@ -157,7 +157,8 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
 
     Raises:
         ConfigError: A run would preallocate more than
-            :data:`~omni_mj.experiment.budget.MAX_RUN_BYTES`, a gain is invalid, or the
+            :data:`~omni_mj.experiment.budget.MAX_RUN_BYTES`, a gain is invalid (alone or with
+            the control period: every controller is built once), or the
             reference is infeasible and the file does not say ``run_anyway``.
     """
     model = plant_mod.load_model(cfg.plant)
@@ -172,15 +173,22 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
             f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
             "or set [feasibility] run_anyway = true"
         )
+    nominal = build_nominal(cfg, model, plant_params)
+    gains = {c.label: make_gains(c.type, c.gains) for c in cfg.controllers}
+    for i, c in enumerate(cfg.controllers):  # what a run builds is refused now, not mid-run
+        try:
+            make_controller(c.type, nominal, cfg.timing.control_period, gains[c.label])
+        except ConfigError as exc:
+            raise ConfigError(f"controllers[{i}] ({c.label!r}): {exc}") from None
     return Prepared(
         config=cfg,
         model=model,
         plant_params=plant_params,
-        nominal=build_nominal(cfg, model, plant_params),
+        nominal=nominal,
         reference=reference,
         samples=sample_reference(reference, cfg),
         feasibility=feas,
-        gains={c.label: make_gains(c.type, c.gains) for c in cfg.controllers},
+        gains=gains,
     )
 
 

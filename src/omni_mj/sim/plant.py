@@ -43,6 +43,10 @@ stopped as a runaway (:mod:`omni_mj.experiment.runner`)."""
 MAX_FRICTION = 10.0
 """Largest floor friction coefficient μ accepted (beyond it the contact forces overflow long
 before anything physical happens)."""
+SCALE_RANGE = (1e-3, 1e3)
+"""Accepted range of the ``*_scale`` factors: a thousandth of a wheel's mass is below what
+MuJoCo can simulate (the rollers' masses fall under ``mjMINVAL``), a thousand times any of them
+only makes every reference infeasible."""
 MAX_PAYLOAD_OFFSET = 1.0
 """Largest |coordinate| of the payload's position in the base frame [m]."""
 
@@ -121,6 +125,12 @@ class PlantVariant:
             "floor_friction",
         ):
             object.__setattr__(self, name, checks.positive(f"plant.{name}", getattr(self, name)))
+            low, high = SCALE_RANGE
+            if name.endswith("_scale") and not low <= getattr(self, name) <= high:
+                raise ConfigError(
+                    f"plant.{name} must be within [{low:g}, {high:g}] (a factor on the nominal "
+                    f"robot's value), got {getattr(self, name)}"
+                )
         for name in ("payload_mass", "inductance"):
             value = checks.nonnegative(f"plant.{name}", getattr(self, name))
             object.__setattr__(self, name, value)
@@ -308,7 +318,18 @@ def _edit_actuators(spec: mujoco.MjSpec, plant: PlantVariant) -> None:
 def load_model(
     plant: PlantVariant | str | None = None, scene: Path | str = SCENE_PATH
 ) -> mujoco.MjModel:
-    """Compile the scene with a variant (a :class:`PlantVariant` or a preset name)."""
+    """Compile the scene with a variant (a :class:`PlantVariant` or a preset name).
+
+    Raises:
+        ConfigError: MuJoCo's compiler refuses the edited model (its message, on one line).
+    """
     if isinstance(plant, str):
         plant = variant(plant)
-    return build_spec(plant, scene).compile()
+    spec = build_spec(plant, scene)
+    try:
+        return spec.compile()
+    except ValueError as exc:  # MuJoCo's compiler refuses the edited model
+        message = str(exc).replace("\n", " ").strip()
+        raise ConfigError(
+            f"[plant]: MuJoCo cannot compile the robot with these values: {message}"
+        ) from None
