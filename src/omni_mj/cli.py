@@ -61,14 +61,21 @@ def _existing_file(value: str) -> Path:
     """A path that exists; what else is wrong with it (a directory, a device…) the library says
     in one line when it reads the file."""
     path = Path(value)
-    if not path.exists():
-        raise argparse.ArgumentTypeError(f"no such file: {value}")
+    try:
+        if not path.exists():
+            raise argparse.ArgumentTypeError(f"no such file: {value}")
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise argparse.ArgumentTypeError(f"cannot read {value}: {exc.strerror}") from None
     return path
 
 
 def _existing_dir(value: str) -> Path:
     path = Path(value)
-    if not path.exists():
+    try:
+        exists = path.exists()
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise argparse.ArgumentTypeError(f"cannot read {value}: {exc.strerror}") from None
+    if not exists:
         raise argparse.ArgumentTypeError(f"no such run folder: {value}")
     if not path.is_dir():
         raise argparse.ArgumentTypeError(f"{value} is not a folder, so not a run folder")

@@ -470,7 +470,11 @@ def test_unreadable_file(tmp_path: Path, capsys):
         (["replay", "/no/such/run"], "no such run folder: /no/such/run"),
         (["replay", "/dev/null"], "/dev/null is not a folder, so not a run folder"),
         (["replay", __file__], f"{__file__} is not a folder, so not a run folder"),
+        # found by the fuzzer: Path.exists() raised OSError (ENAMETOOLONG) through argparse
+        (["check", "a" * 5000], f"cannot read {'a' * 5000}: File name too long"),
+        (["replay", "a" * 5000], f"cannot read {'a' * 5000}: File name too long"),
     ],
+    ids=lambda v: " ".join(v)[:40] if isinstance(v, list) else None,
 )
 def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -480,6 +484,26 @@ def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
     assert fragment in err
     assert "Traceback" not in err
     assert err.startswith("omni-mj: error: ") and len(err.splitlines()) == 1, err  # the fuzzer
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", str(cli.EXPERIMENTS_DIR / "paper_a_exact.toml"), "--no-record", "--out"],
+        ["validate-model", "--duration", "1", "--out"],
+        ["sweep", str(cli.EXPERIMENTS_DIR / "sweeps" / "smoke.toml"), "--out"],
+    ],
+    ids=["run", "validate-model", "sweep"],
+)
+def test_output_folder_name_too_long(tmp_path: Path, capsys, monkeypatch, argv: list[str]):
+    """Found by the fuzzer: an --out name too long for the file system was an OSError
+    traceback (Path.exists raises ENAMETOOLONG)."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli([*argv, "x" * 5000], capsys)
+    assert code == 2, (out, err)
+    last = err.splitlines()[-1]  # run and sweep announce themselves first
+    assert last == f"omni-mj: error: --out: {'x' * 5000}: File name too long", err[-200:]
+    assert "Traceback" not in err and list(tmp_path.iterdir()) == []
 
 
 def test_unknown_controller_flag(tmp_path: Path, capsys, monkeypatch):

@@ -156,9 +156,9 @@ def check_files(
     """Nothing new or changed under ``root`` outside ``allowed`` (folders, absolute or relative
     to ``root``); the shipped experiments untouched; every complete-looking folder complete."""
     after = listing(root)
-    rel = [
-        str(a.resolve().relative_to(root.resolve())) if a.is_absolute() else str(a) for a in allowed
-    ]
+    base = os.path.realpath(root)
+    rel = [os.path.relpath(os.path.normpath(os.path.join(base, a)), base) for a in allowed]
+    rel = [r for r in rel if not r.startswith("..")]  # outside root: not listed anyway
 
     def inside(p: str) -> bool:
         return any(p == a or p.startswith(a.rstrip("/") + "/") for a in rel)

@@ -282,9 +282,13 @@ def output_folder(path: Path, marker: str, kind: str) -> bool:
         ArgumentError: (argument ``out``) ``path`` is a file, a non-empty folder of something
             else (never written into), or cannot be created.
     """
-    if path.exists() and not path.is_dir():
-        raise ArgumentError("out", f"{path} is a file, not a folder")
-    earlier = path.is_dir() and any(p.name != LOCK_NAME for p in path.iterdir())
+    try:
+        is_dir = path.is_dir()
+        if path.exists() and not is_dir:
+            raise ArgumentError("out", f"{path} is a file, not a folder")
+        earlier = is_dir and any(p.name != LOCK_NAME for p in path.iterdir())
+    except OSError as exc:  # a name too long for the file system, a folder not readable
+        raise ArgumentError("out", f"{path}: {_os_error_text(exc)}") from None
     if earlier and not (path / marker).is_file():
         raise ArgumentError(
             "out",
