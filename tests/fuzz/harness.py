@@ -33,6 +33,8 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
+from hypothesis import event
+from hypothesis.control import currently_in_test_context
 
 from omni_mj import cli
 from omni_mj.experiment import storage
@@ -111,6 +113,8 @@ def invoke(argv: list[str], cwd: Path) -> Outcome:
             except BaseException:  # any escape is the failure looked for
                 crash = traceback.format_exc()
     shown = [f"{w.filename}:{w.lineno}: {w.category.__name__}: {w.message}" for w in warned]
+    if currently_in_test_context():  # counted by --hypothesis-show-statistics
+        event(f"{argv[0] if argv else '(none)'} exit {code}")
     return Outcome(list(argv), code, out.getvalue(), err.getvalue(), crash, shown)
 
 
