@@ -406,6 +406,18 @@ CASES = [
         "controllers[0] ('spac'): SPACGains.leakage: sigma*gamma*dt must be <= 1 for the "
         "forward-Euler update",
     ),
+    (
+        "fuzz-force-huge",  # the ode plant's RK4 overflowed: a ValueError traceback
+        BASE.replace('variant = "nominal"', 'variant = "nominal"\nbackend = "ode"')
+        + '[[disturbances.forces]]\nkind = "constant"\nvalue = [1e300, 0, 0]\n',
+        "disturbances.forces[0].value must be within ±10000 (N, N, N m: ~45 times the robot's "
+        "weight), got [1e+300, 0.0, 0.0]",
+    ),
+    (
+        "fuzz-payload-huge",  # with run_anyway on the ode plant: RuntimeWarnings in the metrics
+        edit('variant = "nominal"', 'variant = "nominal"\npayload_mass = 1e300'),
+        "plant.payload_mass must be ≤ 1000 kg, got 1e+300",
+    ),
     # --- nesting (issue 14) ---
     (
         "nested-deeper-than-the-limit",

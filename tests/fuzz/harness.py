@@ -33,7 +33,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-from hypothesis import event
+from hypothesis import event, note
 from hypothesis.control import currently_in_test_context
 
 from omni_mj import cli
@@ -116,6 +116,12 @@ def invoke(argv: list[str], cwd: Path) -> Outcome:
     if currently_in_test_context():  # counted by --hypothesis-show-statistics
         event(f"{argv[0] if argv else '(none)'} exit {code}")
     return Outcome(list(argv), code, out.getvalue(), err.getvalue(), crash, shown)
+
+
+def note_case(text: str) -> None:
+    """``hypothesis.note`` inside a test, nothing outside (a case run by hand)."""
+    if currently_in_test_context():
+        note(text)
 
 
 def check_outcome(o: Outcome) -> None:

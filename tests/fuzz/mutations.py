@@ -156,6 +156,9 @@ CHOICES: dict[Path_, list[Any]] = {
     ("plant", "variant"): sorted(PRESETS),
     ("nominal", "model"): ["derived", "paper"],
     ("nominal", "params"): ["mjcf", "plant", "table1"],
+    ("plant", "backend"): ["mujoco", "ode", "ode", "ode"],  # the ode plant: half of the cases
+    ("plant", "ode_model"): ["derived", "paper"],
+    ("plant", "ode_params"): ["plant", "table1"],
 }
 """Fields with a fixed set of valid strings (a swap to another valid one)."""
 FIELDS: dict[Path_, list[Any]] = {
@@ -196,7 +199,7 @@ FIELDS: dict[Path_, list[Any]] = {
     ("plant", "payload_mass"): [0.0, 1.0],
     ("plant", "payload_offset"): [[0.0, 0.0, 0.08], [0.05, 0.0, 0.1]],
     ("plant", "floor_friction"): [1.0, 0.5],
-    ("plant", "supply_voltage"): [24.0, 12.0],
+    ("plant", "supply_voltage"): [24.0, 12.0, "unlimited", float("inf")],
     ("plant", "inductance"): [0.0, 0.001],
 }
 """Every field an experiment file may have (beyond the controllers), with valid values."""

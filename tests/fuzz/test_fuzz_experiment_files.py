@@ -1,11 +1,11 @@
 """Fuzzing experiment files: mutated shipped files through ``omni-mj check`` and a short ``run``.
 
-The bases are the shipped experiment files with ``timing.duration`` = 0.05 s and
-``metrics.settle_time`` = 0.01 s (a case that edits them may make them long: such a run is
-checked only, see :data:`budget.RUN_STEPS`). Each case is written to a file, as TOML (mutated
-documents) or as mutated bytes of the file text, then run through ``check`` and ``run
---no-record --no-figures`` in this process; :mod:`harness` checks the invariants, and that
-``check`` and ``run`` agree on whether the file is valid.
+The bases are the shipped experiment files (and the first on the ``ode`` plant) with
+``timing.duration`` = 0.05 s and ``metrics.settle_time`` = 0.01 s (a case that edits them may
+make them long: such a run is checked only, see :data:`budget.RUN_STEPS`). Each case is written
+to a file, as TOML (mutated documents) or as mutated bytes of the file text, then run through
+``check`` and ``run --no-record --no-figures`` in this process; :mod:`harness` checks the
+invariants, and that ``check`` and ``run`` agree on whether the file is valid.
 """
 
 from __future__ import annotations
@@ -34,7 +34,13 @@ def _short_text(path: Path) -> bytes:
     return text.encode()
 
 
+def _ode(text: bytes) -> bytes:
+    """The same experiment on the ode plant (the paper's own world)."""
+    return text.replace(b"[plant]\n", b'[plant]\nbackend = "ode"\n', 1)
+
+
 TEXTS = [_short_text(p) for p in SHIPPED_FILES]
+TEXTS.append(_ode(TEXTS[0]))
 BASES = [tomllib.loads(t.decode()) for t in TEXTS]
 SHIPPED_LISTING = harness.listing(harness.SHIPPED)
 
@@ -66,7 +72,7 @@ def run_experiment_case(data: bytes) -> tuple[object, object]:
             doc = None
         ran_code = None
         if checked.code == 0 and _steps(doc) > budget.RUN_STEPS:
-            note("valid but long: checked only")
+            harness.note_case("valid but long: checked only")
         else:
             out = work / "out"
             argv = ["run", str(path), "--no-record", "--no-figures", "--out", str(out)]

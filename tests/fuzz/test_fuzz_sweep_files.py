@@ -71,7 +71,7 @@ def run_sweep_case(data: bytes) -> object:
             assert (outcome.code == 2) == refused, outcome.describe()
             code = outcome.code
         else:
-            note("valid but long: parsed only")
+            harness.note_case("valid but long: parsed only")
         harness.check_files(root, before, [work / "out"], SHIPPED_LISTING)
     return code
 

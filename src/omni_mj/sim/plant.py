@@ -47,6 +47,8 @@ SCALE_RANGE = (1e-3, 1e3)
 """Accepted range of the ``*_scale`` factors: a thousandth of a wheel's mass is below what
 MuJoCo can simulate (the rollers' masses fall under ``mjMINVAL``), a thousand times any of them
 only makes every reference infeasible."""
+MAX_PAYLOAD = 1e3
+"""Largest payload [kg] (~43 times the 23 kg robot; 1e300 overflowed the metrics)."""
 MAX_PAYLOAD_OFFSET = 1.0
 """Largest |coordinate| of the payload's position in the base frame [m]."""
 
@@ -134,6 +136,10 @@ class PlantVariant:
         for name in ("payload_mass", "inductance"):
             value = checks.nonnegative(f"plant.{name}", getattr(self, name))
             object.__setattr__(self, name, value)
+        if self.payload_mass > MAX_PAYLOAD:
+            raise ConfigError(
+                f"plant.payload_mass must be ≤ {MAX_PAYLOAD:g} kg, got {self.payload_mass}"
+            )
         offset = checks.vector("plant.payload_offset", self.payload_offset, 3)
         object.__setattr__(self, "payload_offset", offset)
         if self.floor_friction > MAX_FRICTION:
