@@ -410,8 +410,7 @@ CASES = [
         "fuzz-force-huge",  # the ode plant's RK4 overflowed: a ValueError traceback
         BASE.replace('variant = "nominal"', 'variant = "nominal"\nbackend = "ode"')
         + '[[disturbances.forces]]\nkind = "constant"\nvalue = [1e300, 0, 0]\n',
-        "disturbances.forces[0].value must be within ±10000 (N, N, N m: ~45 times the robot's "
-        "weight), got [1e+300, 0.0, 0.0]",
+        "disturbances.forces[0].value must be within ±1e+12 (N, N, N m), got [1e+300, 0.0, 0.0]",
     ),
     (
         "fuzz-payload-huge",  # with run_anyway on the ode plant: RuntimeWarnings in the metrics

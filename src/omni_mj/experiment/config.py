@@ -89,9 +89,9 @@ MAX_RATE = 1e3
 """Largest |rate| and |spin_rate| of a reference [rad/s]: about a thousand times what the
 wheels' no-load speed allows on the paper's 1 m circle (~0.9 rad/s); values near 1e308 made the
 feasibility check overflow."""
-MAX_FORCE = 1e4
-"""Largest |entry| of a disturbance wrench [N, N, N m]; 1e300 overflowed the ode plant's RK4
-in one period (a traceback) and made MuJoCo's state invalid."""
+MAX_FORCE = 1e12
+"""Largest |entry| of a disturbance wrench [N, N, N m]: far beyond any physical shove (a test
+makes MuJoCo's state invalid with 1e12); 1e300 overflowed the ode plant's RK4 in one period."""
 MAX_NOISE = WORKSPACE
 """Largest standard deviation of a measurement's noise (in its units: m, rad, m/s, rad/s);
 near 1e300 the controllers' arithmetic overflowed."""
@@ -197,8 +197,7 @@ def _force(t: Table) -> ForceConfig:
     t.unused_by("kind", cfg.kind, FORCE_KEYS)
     if max(map(abs, cfg.value)) > MAX_FORCE:
         raise ConfigError(
-            f"{t.path}.value must be within ±{MAX_FORCE:g} (N, N, N m: ~45 times the robot's "
-            f"weight), got {list(cfg.value)}"
+            f"{t.path}.value must be within ±{MAX_FORCE:g} (N, N, N m), got {list(cfg.value)}"
         )
     return cfg
 
