@@ -366,6 +366,57 @@ CASES = [
         edit('kind = "circle"', 'kind = "circle"\nheading_mode = "spin"\nspin_rate = -1e300'),
         "reference.spin_rate must be within ±1000 rad/s, got -1e+300",
     ),
+    # --- found by the fuzzer (tests/fuzz) ---
+    (
+        "fuzz-wheel-mass-scale-tiny",  # MuJoCo's compiler raised ValueError: a traceback
+        edit('variant = "nominal"', 'variant = "nominal"\nwheel_mass_scale = 1e-9'),
+        "plant.wheel_mass_scale must be within [0.001, 1000] (a factor on the nominal robot's "
+        "value), got 1e-09",
+    ),
+    (
+        "fuzz-base-mass-scale-huge",
+        edit('variant = "nominal"', 'variant = "nominal"\nbase_mass_scale = 1e300'),
+        "plant.base_mass_scale must be within [0.001, 1000]",
+    ),
+    (
+        "fuzz-gain-huge",  # the run overflowed: numpy RuntimeWarnings on stderr, then diverged
+        BASE + "[controllers.gains]\nLambda = [1e300, 1e300, 1e300]\n",
+        "controllers[0].gains: SPACGains.Lambda must be within ±1e+06 (larger gains only "
+        "saturate the motors), got [1e+300, 1e+300, 1e+300]",
+    ),
+    (
+        "fuzz-adaptation-gain-huge",
+        BASE + "[controllers.gains]\ngamma = 1e300\n",
+        "controllers[0].gains: SPACGains.gamma must be within ±1e+06",
+    ),
+    (
+        "fuzz-noise-huge",  # the controllers overflowed: RuntimeWarnings, then diverged
+        BASE + "[disturbances.noise]\nq = [1e300, 0.0, 0.0]\n",
+        "disturbances.noise.q standard deviations must be ≤ 50 (the workspace's half-width in "
+        "m: more is no measurement), got [1e+300, 0.0, 0.0]",
+    ),
+    (
+        "fuzz-wheel-noise-huge",
+        BASE + "[disturbances.noise]\nwheel_speed = 1e300\n",
+        "disturbances.noise.wheel_speed standard deviations must be ≤ 50",
+    ),
+    (
+        "fuzz-leakage-unstable",  # check said valid, run refused it: now check builds them too
+        BASE + "[controllers.gains]\nleakage = 1e3\n",
+        "controllers[0] ('spac'): SPACGains.leakage: sigma*gamma*dt must be <= 1 for the "
+        "forward-Euler update",
+    ),
+    (
+        "fuzz-force-huge",  # the ode plant's RK4 overflowed: a ValueError traceback
+        BASE.replace('variant = "nominal"', 'variant = "nominal"\nbackend = "ode"')
+        + '[[disturbances.forces]]\nkind = "constant"\nvalue = [1e300, 0, 0]\n',
+        "disturbances.forces[0].value must be within ±1e+12 (N, N, N m), got [1e+300, 0.0, 0.0]",
+    ),
+    (
+        "fuzz-payload-huge",  # with run_anyway on the ode plant: RuntimeWarnings in the metrics
+        edit('variant = "nominal"', 'variant = "nominal"\npayload_mass = 1e300'),
+        "plant.payload_mass must be ≤ 1000 kg, got 1e+300",
+    ),
     # --- nesting (issue 14) ---
     (
         "nested-deeper-than-the-limit",
@@ -443,7 +494,11 @@ def test_unreadable_file(tmp_path: Path, capsys):
         (["replay", "/no/such/run"], "no such run folder: /no/such/run"),
         (["replay", "/dev/null"], "/dev/null is not a folder, so not a run folder"),
         (["replay", __file__], f"{__file__} is not a folder, so not a run folder"),
+        # found by the fuzzer: Path.exists() raised OSError (ENAMETOOLONG) through argparse
+        (["check", "a" * 5000], f"cannot read {'a' * 5000}: File name too long"),
+        (["replay", "a" * 5000], f"cannot read {'a' * 5000}: File name too long"),
     ],
+    ids=lambda v: " ".join(v)[:40] if isinstance(v, list) else None,
 )
 def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -452,6 +507,27 @@ def test_bad_cli_flags(argv: list[str], fragment: str, capsys):
     _, err = capsys.readouterr()
     assert fragment in err
     assert "Traceback" not in err
+    assert err.startswith("omni-mj: error: ") and len(err.splitlines()) == 1, err  # the fuzzer
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["run", str(cli.EXPERIMENTS_DIR / "paper_a_exact.toml"), "--no-record", "--out"],
+        ["validate-model", "--duration", "1", "--out"],
+        ["sweep", str(cli.EXPERIMENTS_DIR / "sweeps" / "smoke.toml"), "--out"],
+    ],
+    ids=["run", "validate-model", "sweep"],
+)
+def test_output_folder_name_too_long(tmp_path: Path, capsys, monkeypatch, argv: list[str]):
+    """Found by the fuzzer: an --out name too long for the file system was an OSError
+    traceback (Path.exists raises ENAMETOOLONG)."""
+    monkeypatch.chdir(tmp_path)
+    code, out, err = run_cli([*argv, "x" * 5000], capsys)
+    assert code == 2, (out, err)
+    last = err.splitlines()[-1]  # run and sweep announce themselves first
+    assert last == f"omni-mj: error: --out: {'x' * 5000}: File name too long", err[-200:]
+    assert "Traceback" not in err and list(tmp_path.iterdir()) == []
 
 
 def test_unknown_controller_flag(tmp_path: Path, capsys, monkeypatch):
