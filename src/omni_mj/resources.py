@@ -125,8 +125,11 @@ def find(value: str | os.PathLike[str], kind: Kind = "experiment") -> Path:
             paper_a_exact, paper_b_uncertain (omni-mj experiments describes them)"``.
     """
     path = Path(value)
-    if path.exists():
-        return path
+    try:
+        if path.exists():
+            return path
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise ConfigError(f"cannot read {value}: {exc.strerror}") from None
     names = {b.name: b.path for b in bundled(kind)}
     if str(value) in names:
         return names[str(value)]

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from omni_mj import resources
 from omni_mj.errors import ConfigError
@@ -39,7 +39,11 @@ def _bundled(kind: resources.Kind) -> Callable[[str], Path]:
 
 def _existing_dir(value: str) -> Path:
     path = Path(value)
-    if not path.exists():
+    try:
+        exists = path.exists()
+    except OSError as exc:  # e.g. a name too long for the file system
+        raise argparse.ArgumentTypeError(f"cannot read {value}: {exc.strerror}") from None
+    if not exists:
         raise argparse.ArgumentTypeError(f"no such run folder: {value}")
     if not path.is_dir():
         raise argparse.ArgumentTypeError(f"{value} is not a folder, so not a run folder")
@@ -202,9 +206,19 @@ def _add_files(command: Callable[..., argparse.ArgumentParser]) -> None:
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line, like every other error of the CLI."""
+
+    def error(self, message: str) -> NoReturn:
+        where = self.prog.removeprefix("omni-mj").strip()
+        hint = f"omni-mj {where} --help" if where else "omni-mj --help"
+        message = " ".join(message.split())  # argparse's own messages may span lines
+        self.exit(2, f"omni-mj: error: {where + ': ' if where else ''}{message} (see {hint})\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for tests)."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="omni-mj",
         description="MuJoCo testbed for trajectory tracking of a four-omniwheel robot "
         "(SPAC and baselines).",
