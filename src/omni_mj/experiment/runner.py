@@ -34,7 +34,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from omni_mj.controllers import Controller, controller_class, make_gains
+from omni_mj.controllers import Controller, controller_class, make_controller, make_gains
 from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment.budget import check_run_storage, frame_stride
