@@ -147,3 +147,19 @@ def test_metric_names_are_checked_against_the_fields():
     assert metric_names(["iae", "phi_hat_final"], field="f") == ("iae", "phi_hat_final")
     with pytest.raises(ConfigError, match=r"^f must be names from \['type', .*got \['speed'\]$"):
         metric_names(["iae", "speed"], field="f")
+
+
+def test_slip_fraction_before_and_after_settling_counts_wheel_steps():
+    """Wheel 1 slips (20 mm/s > 5 mm/s) for t ∈ [0, 1), wheel 3 for t ∈ [6, 10): before settling
+    100 of the 2000 wheel-steps slip, after settling 400 of 2000; the per-wheel fractions of the
+    whole run are 100 / 1000 and 400 / 1000."""
+    run = synthetic()
+    slip = np.zeros((run.n_steps, 4))
+    slip[:100, 0] = -0.02  # the sign does not matter: |slip| is compared
+    slip[600:, 2] = 0.02
+    m = compute_metrics(dataclasses.replace(run, slip=slip), settle_time=5.0, slip_threshold=0.005)
+    assert m.slip_fraction_before_settle == pytest.approx(100 / 2000, rel=1e-12)
+    assert m.slip_fraction_after_settle == pytest.approx(400 / 2000, rel=1e-12)
+    assert m.slip_fraction_per_wheel == pytest.approx([0.1, 0.0, 0.4, 0.0], rel=1e-12)
+    late = compute_metrics(run, settle_time=20.0, slip_threshold=0.005)  # nothing after settling
+    assert late.slip_fraction_before_settle == 1.0 and np.isnan(late.slip_fraction_after_settle)

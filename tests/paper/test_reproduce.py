@@ -44,7 +44,8 @@ def test_check_detects_a_disagreement():
 def _m(**kw):
     base = dict.fromkeys(reproduce.KEYS, 0.0)
     base.update(status="completed", convergence_time=math.nan, chattering_T_per_s=[0.0] * 3,
-                s_norm_bound=math.sqrt(3 / 200), position_rmse_last_half=math.nan)  # fmt: skip
+                s_norm_bound=math.sqrt(3 / 200), position_rmse_last_half=math.nan,
+                slip_threshold=0.02)  # fmt: skip
     base.update(kw)
     return base
 
@@ -353,7 +354,117 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize(("index", "changes", "verdict", "says", "not_says"), CASES)
+# The contact mechanisms in the cause sentences (omni_mj.paper.causes): slip against the
+# traction limit (Table I's stall force: Kt n Vs / (Ra r) = 0.0259·22·24 / (0.611·0.1) = 224 N),
+# wind-up under saturation, a wheel off the floor.
+_B_AW_TRACKS = {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.001}
+_B_SLIPS = {
+    "scenarios.B.tsmc.slip_fraction_before_settle": 0.4,
+    "scenarios.B.tsmc.slip_fraction_after_settle": 0.1,
+}
+_B_SATURATED = {"scenarios.B.tsmc.saturation_fraction_after_settle": 0.9}
+_A_HOPS = {
+    "scenarios.A.spac.wheel_off_floor_fraction_after_settle": 0.92,
+    "scenarios.A.tsmc.wheel_off_floor_fraction_after_settle": 0.08,
+    "scenarios.A.spac.max_tilt_after_settle_deg": 0.48,
+}
+_HOP = (
+    "a wheel is off the floor in 92 % of the control steps for t ≥ 5 s (TSMC's: 8 %), "
+    "tilt at most 0.48°"
+)
+CONTACT_CASES = [
+    (
+        2,
+        {**_B_AW_TRACKS, **_B_SLIPS, **_B_SATURATED,
+         "scenarios.B.tsmc_aw.slip_fraction_before_settle": 0.05},
+        "partly",
+        [
+            "TSMC's wheels slip on 40 % of the wheel-steps for t < 5 s and 10 % for t ≥ 5 s "
+            "(|slip| > 20 mm/s; the traction limit of the wheel closest to slipping is 40 N "
+            "(μ N_k) against a stall force of 224 N per wheel, so the motors can break traction)",
+            "its integrator winds up while its voltage request is clipped at ±24 V in 90 % of the "
+            "wheel-steps for t ≥ 5 s",
+            "and a wheel is off the floor in 0 % of the control steps for t ≥ 5 s",
+            "so the loss is wind-up under saturation and slip together (with anti-windup the "
+            "wheels slip on 5 % of the wheel-steps for t < 5 s and 0 % for t ≥ 5 s",
+        ],
+        ["hopping", "not slip"],
+    ),
+    (
+        2,
+        {**_B_AW_TRACKS, **_B_SATURATED, "scenarios.B.tsmc.slip_fraction_before_settle": 0.01},
+        "partly",
+        ["TSMC's wheels slip on 1 % of the wheel-steps",
+         "so the loss is TSMC's integrator wind-up under saturation, not slip"],
+        ["traction limit", "together"],
+    ),
+    (
+        2,
+        {**_B_AW_TRACKS, **_B_SLIPS, "scenarios.A._feasibility.traction_limit": 300.0,
+         "scenarios.B._feasibility": {"traction_limit": 300.0, "peak_traction": 2.0},
+         "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": 0.5},
+        "partly",
+        ["300 N (μ N_k) against a stall force of 224 N per wheel, so the motors cannot break",
+         "its integrator winds up, and a wheel is off the floor in 50 %",
+         "so the loss is wind-up and slip together", "with the chassis hopping on its contacts"],
+        ["clipped", "under saturation"],
+    ),
+    (
+        2,
+        _B_SLIPS,
+        "confirmed",  # anti-windup loses the path too (max 1 m): wind-up is not the mechanism
+        ["loses it too (max 1 m)",
+         "so the loss is not wind-up alone (anti-windup does not keep the path); slip is what"],
+        ["winds up"],
+    ),
+    (2, {}, "confirmed", ["TSMC's wheels slip on 0 %"], ["so the loss"]),
+    (
+        2,
+        {**_B_AW_TRACKS, "scenarios.B.tsmc.slip_fraction_before_settle": None,
+         "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": None},
+        "partly",  # a claims.json without the contact numbers: only what is measured is said
+        ["stays within 0.001 m. TSMC's integrator winds up — so the loss is TSMC's integrator "
+         "wind-up."],
+        ["slip", "floor"],
+    ),
+    (
+        1,
+        {**_A_HOPS, "scenarios.A.spac.chattering_T_per_s": [50.0, 60.0, 1.0],
+         "scenarios.A.spac.saturation_fraction_after_settle": 0.9},
+        "refuted",
+        [f"Its ±24 V bang-bang makes the chassis hop: {_HOP}."],
+        [],
+    ),
+    (
+        1,
+        {**_A_HOPS, "scenarios.A.spac.chattering_T_per_s": [50.0, 60.0, 1.0],
+         "scenarios.A.spac.saturation_fraction_after_settle": 0.9,
+         "scenarios.A.spac.wheel_off_floor_fraction_after_settle": 0.2},
+        "refuted",
+        ["clipped at ±24 V in 90 %"],
+        ["hop"],  # 20 % of the steps is not hopping (HOPS = 25 %)
+    ),
+    (
+        0,
+        {**_A_HOPS, "scenarios.A.spac.position_rmse_last_half": 0.03,
+         "scenarios.A.tsmc.position_rmse_last_half": 0.0001},
+        "partly",
+        ["SPAC's larger steady-state error comes with its chattering command making the "
+         f"chassis hop: {_HOP}."],
+        [],
+    ),
+    (
+        0,
+        {**_A_HOPS, "scenarios.A.spac.position_rmse_last_half": 0.001,
+         "scenarios.A.tsmc.position_rmse_last_half": 0.002},
+        "confirmed",
+        ["smaller too"],
+        ["hop"],  # SPAC's steady state is the smaller one: its hopping explains nothing
+    ),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("index", "changes", "verdict", "says", "not_says"), CASES + CONTACT_CASES)
 def test_each_branch_has_a_true_sentence(index, changes, verdict, says, not_says):
     numbers = _all_confirmed()
     for path, value in changes.items():
@@ -416,3 +527,29 @@ def test_controller_costs_time_every_variant():
     assert sorted(costs) == ["rbf_smc", "spac"]
     for c in costs.values():
         assert 0 < c["median_us"] <= c["p90_us"] < 1e5  # µs: finite, ordered
+
+
+def test_report_tables_carry_the_contact_metrics_with_their_definitions():
+    """Slip before/after settling, the wheel-off-floor fraction and the max tilt, defined once."""
+    numbers = _all_confirmed()
+    committed = storage.read_json(reproduce.report_dir() / "claims.json")
+    numbers["validation"] = committed["validation"]
+    for path, value in {**_B_SLIPS, **_B_AW_TRACKS, **_A_HOPS,
+                        "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": 0.125,
+                        "scenarios.B.tsmc.max_tilt_after_settle_deg": 0.12}.items():  # fmt: skip
+        _set(numbers, path, value)
+    numbers["claims"] = verdicts(numbers)
+    text = render(numbers)
+    assert (
+        "| saturated wheel-steps t ≥ 5 s | slipping wheel-steps t < 5 s / t ≥ 5 s "
+        "| steps with a wheel off the floor t ≥ 5 s | max tilt t ≥ 5 s [°] |" in text
+    )
+    assert "| 0 % | 40 % / 10 % | 12 % | 0.12 |" in text  # TSMC in B (12.5 % → "12 %")
+    assert text.count("Saturated and slipping are fractions of wheel-steps") == 2
+    assert "slipping: |slip| > 20 mm/s), before settling (t < 5 s) or after (t ≥ 5 s)" in text
+    header = next(line for line in text.splitlines() if line.startswith("| controller | status"))
+    row = next(line for line in text.splitlines() if line.startswith("| tsmc |"))
+    assert header.count("|") == row.count("|")
+    # "What the testbed adds" names the same mechanisms: TSMC's slip beside its wind-up, SPAC's hop
+    assert "it loses the path because the integral winds up, and its wheels slip on 40 %" in text
+    assert f"In A, SPAC's chattering ±24 V makes the chassis hop: {_HOP}." in text

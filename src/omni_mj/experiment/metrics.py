@@ -127,6 +127,11 @@ class RunMetrics:
     """RMS slip speed per wheel [m/s], shape (4,)."""
     slip_fraction_per_wheel: tuple[float, ...]
     """Fraction of steps with |slip| > ``slip_threshold`` per wheel [-], shape (4,)."""
+    slip_fraction_before_settle: float
+    """Fraction of wheel-steps with |slip| > ``slip_threshold`` before settling, t < settle_time
+    (the first seconds, where the transient asks most of the contact) [-] (NaN if none)."""
+    slip_fraction_after_settle: float
+    """The same after settling, t ≥ settle_time [-] (NaN if none)."""
     wheel_off_floor_fraction: float
     """Fraction of steps with at least one wheel off the floor (its contact sensor reads no
     contact) over the whole run [-] (NaN: contact not recorded; 0 for the ode plant)."""
@@ -253,10 +258,18 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
     }
 
 
-def _slip(run: RunResult, slip_threshold: float) -> dict[str, Any]:
-    """RMS slip speed and the fraction of steps slipping, per wheel."""
+def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str, Any]:
+    """RMS slip speed and the fraction of steps slipping, per wheel; the fraction of
+    wheel-steps slipping before and after settling."""
     wheels = range(run.slip.shape[1])
+    slipping = np.abs(run.slip) > slip_threshold
+
+    def fraction(mask: np.ndarray) -> float:
+        return float(slipping[mask].mean()) if slipping[mask].size else math.nan
+
     return {
+        "slip_fraction_before_settle": fraction(~after),
+        "slip_fraction_after_settle": fraction(after),
         "slip_threshold": slip_threshold,
         "slip_rms_per_wheel": tuple(_rms(run.slip[:, k]) for k in wheels),
         "slip_fraction_per_wheel": tuple(
@@ -336,7 +349,7 @@ def compute_metrics(
         settle_time=settle_time,
         **_tracking(run, settle_time, after),
         **_effort(run, after, span),
-        **_slip(run, slip_threshold),
+        **_slip(run, slip_threshold, after),
         **_contact(run, after),
         **_adaptation(run, after, gains),
     )

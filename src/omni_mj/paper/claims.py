@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 from omni_mj.experiment.metrics import CONVERGENCE_BAND
+from omni_mj.paper.causes import hop_sentence, loss_cause
 from omni_mj.paper.prose import (
     after_settling,
     any_nan,
@@ -67,6 +68,16 @@ def _convergence_sentence(A: dict[str, Any], spac_t: float, tsmc_t: float, band:
     return f"TSMC stays within {band} first ({fmt(tsmc_t, 's')} against SPAC's {fmt(spac_t, 's')})"
 
 
+def _steady_state_hop(A: dict[str, Any], spac_l: float, tsmc_l: float) -> str:
+    """SPAC's larger steady-state error, with its chassis hopping (when the numbers show it)."""
+    if not spac_l > tsmc_l:
+        return ""
+    lead = (
+        "SPAC's larger steady-state error comes with its chattering command making the chassis hop"
+    )
+    return hop_sentence(A, "spac", "tsmc", lead)
+
+
 def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
     spac_t, tsmc_t = num(A["spac"]["convergence_time"]), num(A["tsmc"]["convergence_time"])
     spac_e = num(A["spac"]["position_rmse_after_settle"])
@@ -119,7 +130,7 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
         "verdict": "confirmed"
         if faster and smaller
         else ("refuted" if not (faster or smaller) else "partly"),
-        "why": f"{timing}; {error}.",
+        "why": f"{timing}; {error}." + _steady_state_hop(A, spac_l, tsmc_l),
     }
 
 
@@ -150,6 +161,7 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
             and num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES
         ):
             why += f" SPAC's gain ½φ̂‖h‖² has grown with φ̂ (final {fmt(phi)}), and {clipped(A, 'spac')}."
+            why += hop_sentence(A, "spac", "tsmc", "Its ±24 V bang-bang makes the chassis hop")
     return {
         "claim": "§IV.A: TSMC's control inputs chatter after t = 5 s; SPAC's are smoother",
         "metric": f"A: total variation per second of the generalized force T (x, y; the paper's Figs. 3, 5) {after}; of the wheel voltages (summed) too",
@@ -175,10 +187,8 @@ def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
         if aw_b < TRACKS:
             why += (
                 f"; but the same TSMC with conditional integration (anti-windup) stays within "
-                f"{fmt(aw_b, 'm')}, so the loss is TSMC's integrator winding up"
+                f"{fmt(aw_b, 'm')}"
             )
-            if num(B["tsmc"]["saturation_fraction_after_settle"]) > 0:
-                why += f" while the motors saturate ({clipped(B, 'tsmc')})"
         elif aw_b > LOST:
             why += f"; TSMC with anti-windup loses it too (max {fmt(aw_b, 'm')})"
         elif not math.isnan(aw_b):
@@ -186,6 +196,7 @@ def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
                 f"; TSMC with anti-windup does not lose it but does not track within "
                 f"{TRACKS:g} m either (max {fmt(aw_b, 'm')})"
             )
+        why += loss_cause(B, aw_tracks=aw_b < TRACKS)
     else:
         parts = []
         if not tsmc_b > LOST:

@@ -10,6 +10,7 @@ import math
 from typing import Any
 
 from omni_mj.paper import validation
+from omni_mj.paper.causes import before_settling, hop_sentence, slip_clause, slips
 from omni_mj.paper.claims import LOST, SATURATES, TRACKS, verdicts
 from omni_mj.paper.prose import (
     after_settling,
@@ -34,9 +35,11 @@ def _metrics_table(scenario: dict[str, Any]) -> list[str]:
         f"| controller | status | RMSE {after} [m] | RMSE {last_half(scenario).replace('for ', '')} [m] "
         f"| max ‖e‖ {after} [m] | settle time [s] "
         "| chattering V [V/s] | chattering T x / y / θ [N/s, N/s, N·m/s] "
-        f"| saturated wheel-steps {after} | max ‖s‖ {after} | final φ̂ | compute in the loop [µs] |"
+        f"| saturated wheel-steps {after} | slipping wheel-steps {before_settling(scenario).replace('for ', '')} / {after} "
+        f"| steps with a wheel off the floor {after} | max tilt {after} [°] "
+        f"| max ‖s‖ {after} | final φ̂ | compute in the loop [µs] |"
     )
-    lines = [head, "|" + "---|" * 12]
+    lines = [head, "|" + "---|" * 15]
     cost = scenario["_cost_us"]
     for label, m in scenario.items():
         if label.startswith("_"):
@@ -47,9 +50,27 @@ def _metrics_table(scenario: dict[str, Any]) -> list[str]:
             f"{fmt(m['position_rmse_last_half'])} | "
             f"{fmt(m['position_max_error_after_settle'])} | {fmt(m['convergence_time'], 's')} | "
             f"{fmt(m['chattering_v_per_s'])} | {chat_t} | {pct(m['saturation_fraction_after_settle'])} | "
+            f"{pct(m.get('slip_fraction_before_settle'))} / {pct(m.get('slip_fraction_after_settle'))} | "
+            f"{pct(m.get('wheel_off_floor_fraction_after_settle'))} | "
+            f"{fmt(m.get('max_tilt_after_settle_deg'), digits=2)} | "
             f"{fmt(m['s_norm_max_after_settle'])} | {fmt(m['phi_hat_final'])} | {fmt(cost[label])} |"
         )
-    return lines
+    return [*lines, "", _definitions(scenario)]
+
+
+def _definitions(scenario: dict[str, Any]) -> str:
+    """What the table's fractions count (one definition, also the figures' and the claims')."""
+    vs = num(scenario["_params"]["plant"]["Vs"])
+    thresholds = [num(m.get("slip_threshold")) for k, m in scenario.items() if k[0] != "_"]
+    threshold = next((t for t in thresholds if not math.isnan(t)), math.nan)
+    return (
+        "Saturated and slipping are fractions of wheel-steps (one wheel in one control step; "
+        f"saturated: the voltage request clipped at ±{vs:g} V; slipping: |slip| > "
+        f"{fmt(threshold * 1000, 'mm/s')}), before settling ({before_settling(scenario)[4:]}) or "
+        f"after ({after_settling(scenario)[4:]}); a wheel off the floor: the fraction "
+        "of control steps after settling in which at least one of the four wheels has no "
+        "contact; tilt: the base's z axis against the vertical."
+    )
 
 
 def _setup_sentence(A: dict[str, Any]) -> str:
@@ -130,6 +151,11 @@ def _contact_item(numbers: dict[str, Any]) -> str:
         f"slipping can pass {friction:.3g} N (μ N_k) to the floor, scenario A's reference asks "
         f"at most {demand:.3g} N of it; the no-slip derived model predicts q̈ with NRMSE "
         f"{fmt(dm)} (validation table)."
+    ) + hop_sentence(
+        numbers["scenarios"]["A"],
+        "spac",
+        "tsmc",
+        "In A, SPAC's chattering ±24 V makes the chassis hop",
     )
 
 
@@ -148,6 +174,7 @@ def _windup_item(B: dict[str, Any]) -> str:
         item
         + ", it loses the path because the integral winds up"
         + (f" while {clipped(B, 'tsmc')}" if saturated else "")
+        + (f", and {slip_clause(B, 'tsmc')}; see the §IV.B row)" if slips(B, "tsmc") else "")
         + f"; with conditional integration it stays within {fmt(aw_b, 'm')}."
     )
 

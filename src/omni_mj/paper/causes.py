@@ -1,0 +1,165 @@
+"""Contact mechanisms in the report's cause sentences: wheel slip, the traction limit, hopping.
+
+The verdict rules (:mod:`omni_mj.paper.claims`) name a mechanism only when the numbers of
+``claims.json`` support it: slip when a controller's wheels slip on more than :data:`SLIPS` of
+the wheel-steps in a window, hopping when a wheel is off the floor in more than :data:`HOPS` of
+the control steps after settling. Each clause quotes its numbers and their definitions; a clause
+whose numbers are missing (NaN, or a ``claims.json`` written before they existed) is ``""``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from omni_mj.paper.prose import after_settling, any_nan, clipped, fmt, num, pct
+from omni_mj.robot.motor import stall_torque
+from omni_mj.robot.params import Params
+
+SLIPS = 0.05
+"""Fraction of wheel-steps with |slip| above the threshold beyond which slip is named [-]."""
+HOPS = 0.25
+"""Fraction of control steps after settling with a wheel off the floor beyond which the
+chassis is said to hop [-] (TSMC's smooth command in §IV.A: 8 %; SPAC's ±24 V: 92 %)."""
+
+
+def before_settling(scenario: dict[str, Any]) -> str:
+    """``"for t < 5 s"``: the window of the metrics "before settling" (the first seconds)."""
+    return f"for t < {num(scenario['_setup']['settle_time']):g} s"
+
+
+def slips(scenario: dict[str, Any], label: str) -> bool:
+    """Do ``label``'s wheels slip on more than :data:`SLIPS` of the wheel-steps in a window?"""
+    m = scenario[label]
+    early, late = (
+        num(m.get("slip_fraction_before_settle")),
+        num(m.get("slip_fraction_after_settle")),
+    )
+    return (early > SLIPS or late > SLIPS) and not any_nan(early, late)
+
+
+def slip_clause(scenario: dict[str, Any], label: str, subject: str = "its wheels") -> str:
+    """``"its wheels slip on 41 % of the wheel-steps for t < 5 s and 12 % for t ≥ 5 s (|slip| >
+    5 mm/s"`` (the parenthesis left open for more; "" if not measured)."""
+    m = scenario[label]
+    early, late = (
+        num(m.get("slip_fraction_before_settle")),
+        num(m.get("slip_fraction_after_settle")),
+    )
+    if any_nan(early, late):
+        return ""
+    threshold = num(m.get("slip_threshold")) * 1000
+    return (
+        f"{subject} slip on {pct(early)} of the wheel-steps {before_settling(scenario)} and "
+        f"{pct(late)} {after_settling(scenario)} (|slip| > {fmt(threshold, 'mm/s')}"
+    )
+
+
+def stall_force(scenario: dict[str, Any]) -> float:
+    """Rim force of a stalled wheel at the supply voltage [N]: stall torque / wheel radius."""
+    plant = Params(**scenario["_params"]["plant"])
+    return stall_torque(plant) / plant.r
+
+
+def traction_clause(scenario: dict[str, Any]) -> str:
+    """``"the traction limit of the wheel closest to slipping is 93.2 N against a stall force of
+    224 N, so the motors can break traction"`` ("" if not measured)."""
+    limit = num(scenario["_feasibility"].get("traction_limit"))
+    stall = stall_force(scenario)
+    if any_nan(limit, stall):
+        return ""
+    can = "can" if limit < stall else "cannot"
+    return (
+        f"the traction limit of the wheel closest to slipping is {fmt(limit, 'N')} (μ N_k) "
+        f"against a stall force of {fmt(stall, 'N')} per wheel, so the motors {can} break traction"
+    )
+
+
+def off_floor(scenario: dict[str, Any], label: str) -> float:
+    """``label``'s fraction of control steps after settling with a wheel off the floor (NaN)."""
+    return num(scenario[label].get("wheel_off_floor_fraction_after_settle"))
+
+
+def hops(scenario: dict[str, Any], label: str) -> bool:
+    """Is a wheel of ``label`` off the floor in more than :data:`HOPS` of the steps?"""
+    return off_floor(scenario, label) > HOPS
+
+
+def contact_clause(scenario: dict[str, Any], label: str, other: str | None = None) -> str:
+    """``"a wheel is off the floor in 92 % of the control steps for t ≥ 5 s (TSMC's: 7.8 %),
+    tilt at most 0.48°"`` ("" if not measured); ``other`` is quoted beside it."""
+    frac = off_floor(scenario, label)
+    if any_nan(frac):
+        return ""
+    text = (
+        f"a wheel is off the floor in {pct(frac)} of the control steps {after_settling(scenario)}"
+    )
+    if other is not None and not any_nan(off_floor(scenario, other)):
+        text += f" ({other.upper()}'s: {pct(off_floor(scenario, other))})"
+    tilt = num(scenario[label].get("max_tilt_after_settle_deg"))
+    return text + ("" if any_nan(tilt) else f", tilt at most {fmt(tilt, digits=2)}°")
+
+
+def hop_sentence(scenario: dict[str, Any], label: str, other: str, lead: str) -> str:
+    """``" {lead}: a wheel is off the floor in 92 % of …."`` if ``label``'s chassis hops, else
+    ""; ``other``'s fraction is quoted beside it."""
+    if not hops(scenario, label):
+        return ""
+    return f" {lead}: {contact_clause(scenario, label, other)}."
+
+
+def _loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip: bool | None, saturated: bool) -> str:
+    """What the mechanisms add up to (the branch the numbers choose; ``slip`` None: not
+    measured)."""
+    windup = "wind-up under saturation" if saturated else "wind-up"
+    if aw_tracks and slip:
+        what = f"{windup} and slip together"
+        aw = B["tsmc_aw"]
+        early, late = (
+            num(aw.get("slip_fraction_before_settle")),
+            num(aw.get("slip_fraction_after_settle")),
+        )
+        if not any_nan(early, late):
+            what += (
+                f" (with anti-windup the wheels slip on {pct(early)} of the wheel-steps "
+                f"{before_settling(B)} and {pct(late)} {after_settling(B)}, and the path is kept)"
+            )
+    elif aw_tracks:
+        what = f"TSMC's integrator {windup}" + ("" if slip is None else ", not slip")
+    elif slip:
+        what = (
+            "not wind-up alone (anti-windup does not keep the path); slip is what the numbers show"
+        )
+    else:
+        return ""
+    if hops(B, "tsmc"):
+        what += ", with the chassis hopping on its contacts"
+    return f" — so the loss is {what}"
+
+
+def loss_cause(B: dict[str, Any], aw_tracks: bool) -> str:
+    """Why TSMC loses the path under 1.5F (§IV.B): slip against the traction limit, wind-up
+    while saturated (when anti-windup keeps the path), wheel contact; ``". TSMC's wheels slip
+    on … — so the loss is wind-up under saturation and slip together"`` ("" if nothing is
+    measured)."""
+    slip = slips(B, "tsmc")
+    saturated = num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+    parts: list[tuple[bool, str]] = []  # (TSMC's own: "TSMC's"/"its" before it, text)
+    wheels = slip_clause(B, "tsmc", subject="wheels")
+    if wheels:
+        traction = traction_clause(B)
+        parts.append((True, wheels + (f"; {traction})" if slip and traction else ")")))
+    if aw_tracks:
+        clip = f" while {clipped(B, 'tsmc')}" if saturated else ""
+        parts.append((True, f"integrator winds up{clip}"))
+    contact = contact_clause(B, "tsmc")
+    if contact:
+        parts.append((False, contact))
+    if not parts:
+        return ""
+    said = [
+        (("TSMC's " if i == 0 else "its ") if own else ("" if i else "For TSMC, ")) + text
+        for i, (own, text) in enumerate(parts)
+    ]
+    listed = said[0] if len(said) == 1 else ", ".join(said[:-1]) + ", and " + said[-1]
+    measured = slip if wheels else None
+    return f". {listed}{_loss_conclusion(B, aw_tracks, measured, saturated)}"
