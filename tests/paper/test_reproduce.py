@@ -404,7 +404,7 @@ CONTACT_CASES = [
          "scenarios.B._feasibility": {"traction_limit": 300.0, "peak_traction": 2.0},
          "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": 0.5},
         "partly",
-        ["300 N (μ N_k) against a stall force of 224 N per wheel, so the motors cannot break",
+        ["300 N (μ N_k) against a stall force of 224 N per wheel, so a stalled motor alone cannot",
          "its integrator winds up, and a wheel is off the floor in 50 %",
          "so the loss is wind-up and slip together", "with the chassis hopping on its contacts"],
         ["clipped", "under saturation"],

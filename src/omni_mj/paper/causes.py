@@ -61,16 +61,16 @@ def stall_force(scenario: dict[str, Any]) -> float:
 
 
 def traction_clause(scenario: dict[str, Any]) -> str:
-    """``"the traction limit of the wheel closest to slipping is 93.2 N against a stall force of
-    224 N, so the motors can break traction"`` ("" if not measured)."""
+    """``"the traction limit of the wheel closest to slipping is 93.2 N (μ N_k) against a stall
+    force of 224 N per wheel, so the motors can break traction"`` ("" if not measured)."""
     limit = num(scenario["_feasibility"].get("traction_limit"))
     stall = stall_force(scenario)
     if any_nan(limit, stall):
         return ""
-    can = "can" if limit < stall else "cannot"
+    can = "the motors can break traction" if limit < stall else "a stalled motor alone cannot"
     return (
         f"the traction limit of the wheel closest to slipping is {fmt(limit, 'N')} (μ N_k) "
-        f"against a stall force of {fmt(stall, 'N')} per wheel, so the motors {can} break traction"
+        f"against a stall force of {fmt(stall, 'N')} per wheel, so {can}"
     )
 
 
@@ -113,16 +113,6 @@ def _loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip: bool | None, satu
     windup = "wind-up under saturation" if saturated else "wind-up"
     if aw_tracks and slip:
         what = f"{windup} and slip together"
-        aw = B["tsmc_aw"]
-        early, late = (
-            num(aw.get("slip_fraction_before_settle")),
-            num(aw.get("slip_fraction_after_settle")),
-        )
-        if not any_nan(early, late):
-            what += (
-                f" (with anti-windup the wheels slip on {pct(early)} of the wheel-steps "
-                f"{before_settling(B)} and {pct(late)} {after_settling(B)}, and the path is kept)"
-            )
     elif aw_tracks:
         what = f"TSMC's integrator {windup}" + ("" if slip is None else ", not slip")
     elif slip:
@@ -133,6 +123,13 @@ def _loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip: bool | None, satu
         return ""
     if hops(B, "tsmc"):
         what += ", with the chassis hopping on its contacts"
+    aw = B["tsmc_aw"]
+    early, late = (num(aw.get(f"slip_fraction_{w}_settle")) for w in ("before", "after"))
+    if aw_tracks and slip and not any_nan(early, late):
+        what += (
+            f" (with anti-windup the wheels slip on {pct(early)} of the wheel-steps "
+            f"{before_settling(B)} and {pct(late)} {after_settling(B)}, and the path is kept)"
+        )
     return f" — so the loss is {what}"
 
 
