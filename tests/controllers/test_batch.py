@@ -124,7 +124,6 @@ def test_a_per_row_plugin_is_batched_by_a_loop_over_its_rows() -> None:
         np.testing.assert_array_equal(rows.diagnostics["T"], law.diagnostics["T"])
     np.testing.assert_array_equal(rows.diagnostics["c"], [1.5, 1.5])
     assert rows.scalar_diagnostics == ("c",)
-    assert PlainCTC._output is PlainCTC.output  # the former name stays an alias
 
 
 def test_rows_need_one_nominal_and_one_gains_each() -> None:

@@ -22,6 +22,7 @@ FLAGS = {
     "workers": "--workers",
     "address": "--address",
     "port": "--port",
+    "batch": "--batch",
 }
 """The option of each library argument that the CLI passes on (see ArgumentError)."""
 

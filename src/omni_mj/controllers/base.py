@@ -167,9 +167,6 @@ class Controller(abc.ABC):
             diagnostics.update(extra)
         return ControlOutput(voltage=alloc.voltage, diagnostics=diagnostics)
 
-    _output = output
-    """Alias of :meth:`output` (its former name)."""
-
 
 def switching(s: np.ndarray, boundary_layer: float) -> np.ndarray:
     """Switching function: ``sgn(s)`` if ``boundary_layer == 0``, else ``sat(s/Φ)``.

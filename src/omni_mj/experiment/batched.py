@@ -53,7 +53,7 @@ def _row(prepared: Prepared) -> Row:
         data=data,
         plant=plant,
         limits=LoopLimits.of(model, max_wheel_speed(prepared.plant_params)),
-        noise_std=np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)],
+        noise_std=dist.noise_std(),
         rng=np.random.default_rng(cfg.seed),
         delay=dist.delay_steps,
         samples=prepared.samples,

@@ -68,7 +68,7 @@ def runaway(
     cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)  # cos of the base z axis' tilt
     if cos_tilt < COS_TILT_LIMIT:
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
-        return f"robot tipped over (tilt {tilt:.0f}° > 30°)"
+        return f"robot tipped over (tilt {tilt:.0f}° > {math.degrees(TILT_LIMIT):.0f}°)"
     if z > limits.max_height:
         return f"robot left the floor (axle {z - rest:.3f} m above rest)"
     if max(abs(x), abs(y)) > WORKSPACE:

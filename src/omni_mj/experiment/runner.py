@@ -301,7 +301,7 @@ def run_controller(
     trace = Trace(n_steps, model.nq, stride)
     limits = LoopLimits.of(model, max_wheel_speed(prepared.plant_params))
     loop = ClosedLoop(model, data, plant, trace, limits, timing.substeps, timing.control_period)
-    noise_std = np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)]
+    noise_std = dist.noise_std()
     facts = PlantFacts(model, plant.nominal_supply, plant.supply_changes, dist.delay_steps)
     view = RunInProgress(ctrl_cfg.label, trace, prepared.samples, facts, timing.control_period)
     tick = progress if on_chunk is None else _with_chunks(progress, on_chunk, view)

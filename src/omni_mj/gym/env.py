@@ -149,7 +149,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.limits = LoopLimits.of(self.model, max_wheel_speed(self.prepared.plant_params))
         self._rest = float(self.model.key("home").qpos[2])
         dist = cfg.disturbances
-        self._noise_std = np.r_[dist.noise_q, dist.noise_qdot, np.full(4, dist.noise_wheel_speed)]
+        self._noise_std = dist.noise_std()
         self._wheel_sensor = wheel_ids(self.model)["sensor"]
         vs = self.plant.nominal_supply
         self.action_space = spaces.Box(-vs, vs, shape=(4,), dtype=np.float64)

@@ -138,13 +138,7 @@ def _mechanism_table(result: dict[str, Any]) -> list[str]:
     lines = [f"| condition | {head} | runs not completed |", "|" + "---|" * (len(cols) + 2)]
     for cid, per in mech.items():
         cells = [
-            " / ".join(
-                fmt(per[k][c].get(name), "°", 2)
-                if name.endswith("_deg")
-                else pct(per[k][c].get(name))
-                for name, _ in MECHANISMS
-            )
-            for k, c in cols
+            " / ".join(_mechanism_text(per[k][c], name) for name, _ in MECHANISMS) for k, c in cols
         ]
         failed = sum(per[k][c]["not_completed"] for k, c in cols)
         lines.append(f"| {cid} | " + " | ".join(cells) + f" | {failed} |")

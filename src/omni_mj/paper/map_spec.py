@@ -42,8 +42,6 @@ MAP_FILE = resources.experiments_dir() / "map" / "claim_map.toml"
 """The committed map definition."""
 OPERATING_POINT = "operating point"
 """Id of the condition that changes nothing (the scenario files as they are)."""
-SPECIAL_FIELDS = ("control_period_ms", "noise_x", "mass_scale", "inductance_mH")
-"""``set`` keys that are not dotted experiment fields (see the map file's comments)."""
 MAX_PHYSICS_STEP = 0.001
 """The physics step of the map's cells: min(1 ms, control period) [s]."""
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 __all__ = ["DisturbanceConfig", "ForceConfig"]
 
 
@@ -38,3 +40,7 @@ class DisturbanceConfig:
     noise_wheel_speed: float = 0.0
     delay_steps: int = 0
     supply_voltage_changes: tuple[tuple[float, float], ...] = ()
+
+    def noise_std(self) -> np.ndarray:
+        """Standard deviations of the measurement noise [q (3), q̇ (3), φ̇ (4)], shape (10,)."""
+        return np.r_[self.noise_q, self.noise_qdot, np.full(4, self.noise_wheel_speed)]

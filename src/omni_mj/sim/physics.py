@@ -20,6 +20,7 @@ import numpy as np
 from dm_control import mujoco as dm_mujoco
 
 from omni_mj.robot.constants import WHEEL_RADIUS
+from omni_mj.sim import heading
 from omni_mj.sim.plant import WHEEL_NAMES
 from omni_mj.sim.plant_step import substeps
 
@@ -70,8 +71,7 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def yaw(self) -> float:
         """Heading θ [rad] in (-π, π]: the angle of the base x axis projected on the floor."""
-        w, x, y, z = self.data.qpos[3:7]
-        return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+        return heading.yaw(*self.data.qpos[3:7])
 
     def pose(self) -> np.ndarray:
         """q = [X, Y, θ] [m, m, rad], shape (3,)."""
