@@ -8,6 +8,7 @@ from __future__ import annotations
 import signal
 import socket
 import subprocess
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -218,9 +219,12 @@ def test_cli_live_without_a_display_says_where_to_look(tmp_path: Path, monkeypat
 
 
 def test_a_viewer_that_cannot_start_is_reported(monkeypatch) -> None:
-    """A display that is not there: the spawned viewer exits, and open_live says so."""
+    """A viewer that exits before it listens (as Rerun's does on a display that is not there):
+    open_live says so. The stand-in exits at once; the real viewer may bind its port for a
+    moment before it fails, which made this test depend on its start-up order."""
     monkeypatch.setenv("DISPLAY", ":4242")  # no X server has this display
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(live, "DEFAULT_PORT", _free_port())
+    monkeypatch.setattr(live, "rerun_cli", lambda: [sys.executable, "-c", "raise SystemExit(1)"])
     with pytest.raises(ConfigError, match=r"the Rerun viewer did not start .* --connect"):
         live.open_live(["spac"])
