@@ -27,6 +27,7 @@ import numpy as np
 from omni_mj import checks
 from omni_mj.controllers.allocation import BatchAllocator
 from omni_mj.controllers.base import Controller, ControlOutput, Measurement, Reference
+from omni_mj.robot.batch_dynamics import BatchTerms
 
 __all__ = ["BatchLaw", "BatchedController", "RowwiseBatch", "gain_rows", "make_law"]
 
@@ -68,6 +69,7 @@ class BatchLaw(abc.ABC):
         n = self.n
         self.e, self.edot, self.s, self.T = (np.zeros((n, 3)) for _ in range(4))
         self.allocation = BatchAllocator(nominals)
+        self._terms: BatchTerms | None = None  # the nominal models at once, made on first use
         a = self.allocation
         self.diagnostics: dict[str, np.ndarray] = {
             "e": self.e,
@@ -117,9 +119,11 @@ class BatchLaw(abc.ABC):
         np.subtract(qdot_d, qdot, out=self.edot)
 
     def _inverse(self, q: np.ndarray, qdot: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
-        """``out[i] = D̂_i(q_i) a_i + Ĉ_i(q_i, q̇_i) q̇_i`` (each row's nominal model)."""
-        for i, nominal in enumerate(self.nominals):
-            out[i] = nominal.inverse(q[i], qdot[i], a[i])
+        """``out[i] = D̂_i(q_i) a_i + Ĉ_i(q_i, q̇_i) q̇_i`` (each row's nominal model, all rows at
+        once: :class:`~omni_mj.robot.batch_dynamics.BatchTerms`)."""
+        if self._terms is None:
+            self._terms = BatchTerms(self.nominals)
+        self._terms.inverse(q, qdot, a, out)
 
 
 class Switching:
