@@ -107,11 +107,19 @@ def hop_sentence(scenario: dict[str, Any], label: str, other: str, lead: str) ->
     return f" {lead}: {contact_clause(scenario, label, other)}."
 
 
-def _loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip: bool | None, saturated: bool) -> str:
+def _loss_conclusion(
+    B: dict[str, Any],
+    aw_tracks: bool,
+    slip: bool | None,
+    saturated: bool,
+    slip_needed: bool | None = None,
+) -> str:
     """What the mechanisms add up to (the branch the numbers choose; ``slip`` None: not
-    measured)."""
+    measured; ``slip_needed`` from the claim map's ladder, None: not known)."""
     windup = "wind-up under saturation" if saturated else "wind-up"
-    if aw_tracks and slip:
+    if aw_tracks and slip and slip_needed is False:
+        what = f"{windup}; slip comes with it on the contact plant but is not needed for it"
+    elif aw_tracks and slip:
         what = f"{windup} and slip together"
     elif aw_tracks:
         what = f"TSMC's integrator {windup}" + ("" if slip is None else ", not slip")
@@ -133,11 +141,12 @@ def _loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip: bool | None, satu
     return f" — so the loss is {what}"
 
 
-def loss_cause(B: dict[str, Any], aw_tracks: bool) -> str:
+def loss_cause(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None = None) -> str:
     """Why TSMC loses the path under 1.5F (§IV.B): slip against the traction limit, wind-up
     while saturated (when anti-windup keeps the path), wheel contact; ``". TSMC's wheels slip
     on … — so the loss is wind-up under saturation and slip together"`` ("" if nothing is
-    measured)."""
+    measured). ``slip_needed``: what the claim map's ladder says
+    (:func:`omni_mj.paper.ladder_evidence.slip_needed`), None where it is not known."""
     slip = slips(B, "tsmc")
     saturated = num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
     parts: list[tuple[bool, str]] = []  # (TSMC's own: "TSMC's"/"its" before it, text)
@@ -159,4 +168,5 @@ def loss_cause(B: dict[str, Any], aw_tracks: bool) -> str:
     ]
     listed = said[0] if len(said) == 1 else ", ".join(said[:-1]) + ", and " + said[-1]
     measured = slip if wheels else None
-    return f". {listed}{_loss_conclusion(B, aw_tracks, measured, saturated)}"
+    conclusion = _loss_conclusion(B, aw_tracks, measured, saturated, slip_needed)
+    return f". {listed}{conclusion}"

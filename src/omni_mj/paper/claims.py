@@ -13,6 +13,7 @@ from typing import Any
 
 from omni_mj.experiment.metrics import CONVERGENCE_BAND
 from omni_mj.paper.causes import hop_sentence, loss_cause
+from omni_mj.paper.ladder_evidence import ladder_sentence, slip_needed
 from omni_mj.paper.prose import (
     after_settling,
     any_nan,
@@ -174,7 +175,7 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
+def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[str, str]:
     spac_b = num(B["spac"]["position_max_error_after_settle"])
     tsmc_b = num(B["tsmc"]["position_max_error_after_settle"])
     aw_b = num(B["tsmc_aw"]["position_max_error_after_settle"])
@@ -196,7 +197,7 @@ def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
                 f"; TSMC with anti-windup does not lose it but does not track within "
                 f"{TRACKS:g} m either (max {fmt(aw_b, 'm')})"
             )
-        why += loss_cause(B, aw_tracks=aw_b < TRACKS)
+        why += loss_cause(B, aw_tracks=aw_b < TRACKS, slip_needed=slip_needed(ladder))
     else:
         parts = []
         if not tsmc_b > LOST:
@@ -209,7 +210,7 @@ def _claim_uncertain(B: dict[str, Any]) -> dict[str, str]:
         "metric": f"B: max ‖e_xy‖ {after_settling(B)}",
         "measured": f"SPAC {fmt(spac_b, 'm')}; TSMC {fmt(tsmc_b, 'm')}; TSMC with anti-windup {fmt(aw_b, 'm')}",
         "verdict": ("partly" if aw_b < TRACKS else "confirmed") if literal else "refuted",
-        "why": why + ".",
+        "why": why + "." + ladder_sentence(ladder),
     }
 
 
@@ -382,7 +383,7 @@ def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
     return [
         _claim_speed(A),
         _claim_chattering(A),
-        _claim_uncertain(B),
+        _claim_uncertain(B, numbers.get("map_ladder") or []),
         _claim_bound(A, B, validation),
         _claim_cost(A, numbers["cost"]),
         _claim_model(validation["models"]),

@@ -99,6 +99,39 @@ def _changes(result: dict[str, Any]) -> list[str]:
     return out
 
 
+def _ladder_flips(result: dict[str, Any]) -> list[str]:
+    """Per measure: its verdict on rung 0 and each rung where it changes from the rung below
+    (the non-ideality that flips it), then whether the operating point (no noise) agrees with
+    the last rung."""
+    rungs = [c["id"] for c in result["conditions"] if c["group"] == "ladder"]
+    if not rungs:
+        return []
+    out = []
+    for r in result["rows"]:
+        verdicts = [r["cells"][cid]["verdict"] for cid in rungs]
+        steps, before = [], None
+        for cid, v in zip(rungs, verdicts, strict=True):
+            if v == "not available":
+                continue
+            if before is None:
+                steps.append(f"**{v}** on {_rung(cid)}")
+            elif v != before:
+                steps.append(f"**{v}** from {_rung(cid)}")
+            before = v
+        if not steps:
+            continue
+        flipped = len(steps) > 1
+        tail = "" if flipped else " and on every rung above it"
+        out.append(f"- {_label(r)}: " + "; ".join(steps) + tail + ".")
+    return out
+
+
+def _rung(cid: str) -> str:
+    """``"ladder 2: + 1 ms sampling"`` → ``"rung 2 (+ 1 ms sampling)"``."""
+    m = re.match(r"ladder (\d+): (.*)", cid)
+    return f"rung {m.group(1)} ({m.group(2)})" if m else cid
+
+
 def _statistics(result: dict[str, Any]) -> list[str]:
     s = result["setup"]
     return [
@@ -180,6 +213,9 @@ def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> s
         "",
         *_mechanism_table(result),
     ]
+    flips = _ladder_flips(result)
+    if flips:
+        out += ["", "## The ladder: the rung that flips each claim", "", *flips]
     out += ["", "## Where two windows of a claim disagree", "", *_disagreements(result)]
     out += ["", "## Verdicts that change across the map", "", *_changes(result)]
     if result["unavailable"]:

@@ -120,7 +120,10 @@ def run_map(
     cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in swept.records)
     return {
         "setup": _setup(spec, cells),
-        "conditions": [{"id": c.id, "group": c.group} for c in cells.conditions],
+        "conditions": [
+            {"id": c.id, "group": c.group, "plant": dict(c.settings).get("plant.backend", "mujoco")}
+            for c in cells.conditions
+        ],
         "unavailable": cells.unavailable,
         "rows": judge(spec, cells, records),
         "mechanisms": mechanisms(spec, cells, records),

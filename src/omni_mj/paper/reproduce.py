@@ -26,6 +26,7 @@ from omni_mj.experiment.metrics import RunMetrics, position_rmse
 from omni_mj.experiment.runner import ExperimentResult, run_experiment
 from omni_mj.paper import claims, report, validation
 from omni_mj.paper.cost import controller_costs
+from omni_mj.paper.ladder_evidence import ladder_evidence
 from omni_mj.paper.settings import (
     COST_VARIANTS,
     FAST,
@@ -243,12 +244,20 @@ def reproduce(out: Path | None = None) -> dict[str, Any]:
         "drift": run_drift(out),
         "validation": run_validation(out),
         "cost": run_cost(),
+        "map_ladder": ladder_evidence(_committed_map(out)),
     }
     numbers["claims"] = claims.verdicts(numbers)
     storage.write_json(out / "claims.json", numbers)
     with storage.atomic_path(out / "REPORT.md") as tmp:
         tmp.write_text(report.render(numbers), encoding="utf-8")
     return numbers
+
+
+def _committed_map(out: Path) -> dict[str, Any] | None:
+    """The full claim map committed beside the report (``map.json``'s ``full``), if any: its
+    ladder is evidence for the §IV.B cause sentence (:mod:`omni_mj.paper.ladder_evidence`)."""
+    path = out / "map.json"
+    return storage.read_json(path).get("full") if path.is_file() else None
 
 
 def check(out: Path | None = None, fast: bool = False) -> list[str]:
