@@ -8,7 +8,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-MODULES = ["model_report", "bench_step", "bench_controllers", "bench_closed_loop", "bench_sweep"]
+MODULES = [
+    "model_report",
+    "bench_step",
+    "bench_controllers",
+    "bench_closed_loop",
+    "bench_sweep",
+    "bench_ode",
+]
 
 if __name__ == "__main__":
     for name in MODULES:

@@ -1,4 +1,4 @@
-"""The dm_control Environment's headings and time limit.
+"""The headings (the dm_control Environment's, the batched unwrapper's) and the time limit.
 
 The observed θ and θ_d are continuous across ±π (as the runner reports θ), each equal to the
 wrapped angle up to whole turns; an experiment's Environment
@@ -19,6 +19,7 @@ from omni_mj.experiment.config import ReferenceConfig
 from omni_mj.experiment.environment import tracking_environment
 from omni_mj.experiment.runner import prepare
 from omni_mj.sim import plant
+from omni_mj.sim.heading import ContinuousHeading, ContinuousHeadings
 from omni_mj.sim.task import TrackingTask, make_environment
 
 
@@ -100,3 +101,23 @@ def test_make_environment_without_a_duration_has_no_time_limit():
     for _ in range(3000):  # 12 s: far beyond any default
         ts = env.step(np.zeros(4))
         assert ts.mid()
+
+
+def test_batched_headings_are_the_single_unwrapper_bit_for_bit() -> None:
+    """ContinuousHeadings over N rows gives each row the bits ContinuousHeading gives it alone,
+    including rows whose yaw crosses ±π and steps of more than half a turn (the fallback)."""
+    rng = np.random.default_rng(7)
+    n, steps = 5, 400
+    rates = np.array([0.0, 0.3, -0.3, 2.9, -3.3])  # rad per step: rows 3, 4 jump > π
+    yaw_true = rng.uniform(-3, 3, n) + np.cumsum(rates + 0.01 * rng.normal(size=(steps, n)), 0)
+    wrapped = np.arctan2(np.sin(yaw_true), np.cos(yaw_true))
+    near = rng.uniform(-10, 10, n)
+    batch = ContinuousHeadings(n)
+    singles = [ContinuousHeading() for _ in range(n)]
+    got = [batch.start(wrapped[0], near).copy()]
+    want = [[h.start(float(wrapped[0, i]), float(near[i])) for i, h in enumerate(singles)]]
+    for k in range(1, steps):
+        got.append(batch.update(wrapped[k]).copy())
+        want.append([h.update(float(wrapped[k, i])) for i, h in enumerate(singles)])
+    assert np.array_equal(np.array(got), np.array(want))
+    assert np.abs(np.diff(np.array(got)[:, 1])).max() < 0.5  # unwrapped: continuous across ±π

@@ -37,7 +37,7 @@ from omni_mj.experiment.loop import (
     runaway,
 )
 from omni_mj.experiment.trace import BatchTrace, ReferenceSamples
-from omni_mj.sim.heading import ContinuousHeading
+from omni_mj.sim.heading import ContinuousHeadings
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
 from omni_mj.sim.plant_step import WARNING_NAMES, PlantStep, warning_message
@@ -190,12 +190,12 @@ class BatchLoop:
 
     def _steps(self) -> None:
         tr, n, dt, stride = self.trace, self.trace.n, self.dt, self.trace.frame_stride
-        headings = [ContinuousHeading() for _ in self.rows]
-        theta_u = np.zeros(len(self.rows))
+        headings = ContinuousHeadings(len(self.rows))
+        start = np.array([r.samples.q[0, 2] for r in self.rows])
         self.observe(0)
         n_frames = 0
         for k in range(n):
-            self._measure(k, headings, theta_u)
+            self._measure(k, headings, start)
             if k % stride == 0:
                 np.copyto(tr.frames[n_frames], self._qpos)
                 tr.frame_t[n_frames] = k * dt
@@ -206,17 +206,14 @@ class BatchLoop:
             if not self.active.any():
                 return
 
-    def _measure(self, k: int, headings: list[ContinuousHeading], theta_u: np.ndarray) -> None:
+    def _measure(self, k: int, headings: ContinuousHeadings, start: np.ndarray) -> None:
         """Every row's measurement at step k (the single loop's arithmetic, row by row)."""
         tr = self.trace
         qp = tr.base_qpos[k]
         qw, qx, qy, qz = qp[:, 3], qp[:, 4], qp[:, 5], qp[:, 6]
-        theta = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)).tolist()
-        for i, (r, heading) in enumerate(zip(self.rows, headings, strict=True)):
-            if k == 0:  # the first θ on the 2π-branch nearest the reference
-                theta_u[i] = heading.start(theta[i], r.samples.q[0, 2])
-            else:
-                theta_u[i] = heading.update(theta[i])
+        theta = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        # the first θ on the 2π-branch nearest the reference, then unwrapped
+        theta_u = headings.start(theta, start) if k == 0 else headings.update(theta)
         tr.theta[k] = theta_u
         if k % NOISE_BLOCK == 0:
             for i, noise in enumerate(self._noise):

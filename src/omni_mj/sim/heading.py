@@ -4,7 +4,8 @@ MuJoCo's pose gives the yaw in (−π, π]; a robot that turns more than half a 
 near ±π) would see its heading jump by 2π. Every front door reports θ unwrapped instead,
 continuous across ±π: the experiment loop (:mod:`omni_mj.experiment.loop`, which inlines the same
 two formulas in its hot path), the dm_control Environment (:mod:`omni_mj.sim.task`) and the
-Gymnasium env (:mod:`omni_mj.gym`). The same yaws give the same unwrapped headings, bit for bit.
+Gymnasium env (:mod:`omni_mj.gym`); the batched engine unwraps N rows at once
+(:class:`ContinuousHeadings`). The same yaws give the same unwrapped headings, bit for bit.
 
 * The first heading of an episode is put on the 2π-branch nearest a target (the reference's
   heading at t = 0): ``θ + 2π·round((θ_target − θ) / 2π)``.
@@ -50,4 +51,41 @@ class ContinuousHeading:
         """The next heading: the last one plus the wrapped change to ``theta`` [rad]."""
         self.value += math.remainder(theta - self.previous, TWO_PI)
         self.previous = theta
+        return self.value
+
+
+class ContinuousHeadings:
+    """:class:`ContinuousHeading` for N rows at once (the batched engine), the same bits per row.
+
+    ``remainder(d, 2π)`` is ``d`` itself whenever ``|d| ≤ π`` (IEEE remainder: the nearest
+    multiple of 2π is 0, ties to even), which is every step of a robot turning less than half a
+    turn per period; the other rows take :func:`math.remainder` one by one.
+
+    Args:
+        n: Rows.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.previous = np.full(n, math.nan)
+        """The last wrapped headings seen [rad], (N,)."""
+        self.value = np.full(n, math.nan)
+        """The last unwrapped headings [rad], (N,)."""
+        self._change = np.zeros(n)
+
+    def start(self, theta: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """The first headings: each ``theta[i]`` on the 2π-branch nearest ``near[i]`` [rad]."""
+        one = ContinuousHeading()
+        for i, (t, target) in enumerate(zip(theta.tolist(), near.tolist(), strict=True)):
+            self.value[i] = one.start(t, target)
+        np.copyto(self.previous, theta)
+        return self.value
+
+    def update(self, theta: np.ndarray) -> np.ndarray:
+        """The next headings (N,): the last ones plus the wrapped changes to ``theta`` [rad]."""
+        d = self._change
+        np.subtract(theta, self.previous, out=d)
+        for i in np.flatnonzero(np.abs(d) > math.pi).tolist():
+            d[i] = math.remainder(d[i], TWO_PI)
+        np.add(self.value, d, out=self.value)
+        np.copyto(self.previous, theta)
         return self.value
