@@ -66,7 +66,8 @@ class BatchTerms:
         self._rate = np.zeros((n, 3, 3))
 
     def __call__(self, theta: np.ndarray, thetadot: np.ndarray) -> tuple[np.ndarray, ...]:
-        """``(D, C, B)`` at headings ``theta`` (N,) [rad] and yaw rates ``thetadot`` (N,) [rad/s]."""
+        """``(D, C, B)`` at headings ``theta`` (N,) [rad] and yaw rates ``thetadot`` (N,)
+        [rad/s]."""
         if not self.vectorised:
             for i, m in enumerate(self.models):
                 self.D[i], self.C[i], self.B[i] = m.terms(float(theta[i]), float(thetadot[i]))
