@@ -18,15 +18,19 @@ No MuJoCo here (the robot layer); :mod:`omni_mj.sim.ode_plant` writes the state 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_mj.robot import kinematics as kin
+from omni_mj.robot.batch_dynamics import BatchTerms
 from omni_mj.robot.dynamics import DerivedModel, NominalModel
-from omni_mj.robot.motor import back_emf_damping, motor_torque
+from omni_mj.robot.motor import back_emf_damping
 
 __all__ = [
     "STATE_SIZE",
+    "BatchRK4",
     "derivative",
     "fastest_time_constant",
     "rk4_step",
@@ -48,32 +52,102 @@ def _check_model(model: NominalModel) -> None:
         )
 
 
+class BatchRK4:
+    """RK4 of N plants at once, one nominal model per row (the arithmetic of every ode run).
+
+    Every operation is row by row (elementwise ufuncs, stacked ``matmul`` and
+    ``np.linalg.solve``, :class:`~omni_mj.robot.batch_dynamics.BatchTerms`), so a row's
+    result is the same bits whatever N and whatever the other rows hold: a run alone (N = 1,
+    :func:`rk4_step`) and the same run in a batch agree bit for bit.
+
+    Args:
+        models: One model per row, each taking the axle torque as its input.
+
+    Raises:
+        ValueError: A model folds the back-EMF in (see the module docstring).
+    """
+
+    def __init__(self, models: Sequence[NominalModel]) -> None:
+        for model in models:
+            _check_model(model)
+        self.n = len(models)
+        self.terms = BatchTerms(models)
+        ps = [m.params for m in models]
+        self._ktn = np.array([[p.Kt * p.n] * 4 for p in ps])
+        self._kbn = np.array([[p.Kb * p.n] * 4 for p in ps])
+        self._ra = np.array([[float(p.Ra)] * 4 for p in ps])
+        self._zeros = np.zeros(self.n)
+
+    def wheel_speeds(self, x: np.ndarray) -> np.ndarray:
+        """No-slip wheel speeds ``φ̇ = Bᵀ(θ) q̇`` (eq. 2) [rad/s] of states ``x`` (N, 10): (N, 4)."""
+        B = self.terms(x[:, 2], self._zeros)[2]
+        return np.matmul(B.transpose(0, 2, 1), x[:, 3:6, None])[:, :, 0]
+
+    def motor_torques(self, voltage: np.ndarray, phid: np.ndarray) -> np.ndarray:
+        """Axle torques ``τ = (Kt n / Ra)(V − Kb n φ̇)`` of eq. (5) [N m], (N, 4)."""
+        return self._ktn * ((voltage - self._kbn * phid) / self._ra)
+
+    def derivative(self, x: np.ndarray, voltage: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """``ẋ = [q̇, q̈, φ̇]`` (N, 10) of states (N, 10), voltages (N, 4) [V], wrenches (N, 3)."""
+        qdot = x[:, 3:6, None]
+        D, C, B = self.terms(x[:, 2], x[:, 5])
+        phid = np.matmul(B.transpose(0, 2, 1), qdot)[:, :, 0]
+        tau = self.motor_torques(voltage, phid)
+        force = np.matmul(B, tau[:, :, None])[:, :, 0] + wrench - np.matmul(C, qdot)[:, :, 0]
+        qddot = np.linalg.solve(D, force[:, :, None])[:, :, 0]
+        return np.concatenate([x[:, 3:6], qddot, phid], axis=1)
+
+    def step(self, x: np.ndarray, voltage: np.ndarray, wrench: np.ndarray, h: float) -> np.ndarray:
+        """One classical RK4 step of length ``h`` [s] of every row, inputs held.
+
+        Args:
+            x: States ``[q, q̇, φ]``, (N, 10).
+            voltage: Terminal voltages [V], (N, 4) (already clipped to the supply, if any).
+            wrench: External generalized forces [Fx, Fy, Mz] [N, N, N m], (N, 3).
+            h: Step [s] (> 0).
+
+        Returns:
+            The states after the step, (N, 10) (a new array).
+        """
+        k1 = self.derivative(x, voltage, wrench)
+        k2 = self.derivative(x + 0.5 * h * k1, voltage, wrench)
+        k3 = self.derivative(x + 0.5 * h * k2, voltage, wrench)
+        k4 = self.derivative(x + h * k3, voltage, wrench)
+        return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _row(x: ArrayLike, size: int, name: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    return arr[None, :]
+
+
 def wheel_speeds(model: NominalModel, x: np.ndarray) -> np.ndarray:
     """No-slip wheel speeds ``φ̇ = g(θ) q̇ / r = Bᵀ(θ) q̇`` (eq. 2) of state ``x`` [rad/s], (4,)."""
-    return model.terms(float(x[2]), 0.0)[2].T @ x[3:6]
+    return BatchRK4([model]).wheel_speeds(_row(x, STATE_SIZE, "x"))[0]
 
 
 def wheel_torques(model: NominalModel, x: np.ndarray, voltage: ArrayLike) -> np.ndarray:
     """Axle torques ``τ`` of eq. (5) [N m], shape (4,), at state ``x`` for ``voltage`` [V]."""
-    return motor_torque(voltage, wheel_speeds(model, x), model.params)
+    rk4 = BatchRK4([model])
+    phid = rk4.wheel_speeds(_row(x, STATE_SIZE, "x"))
+    return rk4.motor_torques(_row(voltage, 4, "voltage"), phid)[0]
 
 
 def derivative(
     model: NominalModel, x: np.ndarray, voltage: ArrayLike, wrench: ArrayLike
 ) -> np.ndarray:
     """``ẋ = [q̇, q̈, φ̇]`` of the state ``x`` (10,) for voltages (4,) [V] and a wrench (3,)."""
-    qdot = x[3:6]
-    D, C, B = model.terms(float(x[2]), float(x[5]))
-    phid = B.T @ qdot
-    tau = motor_torque(voltage, phid, model.params)
-    qddot = np.linalg.solve(D, B @ tau + wrench - C @ qdot)
-    return np.concatenate([qdot, qddot, phid])
+    rows = (_row(x, STATE_SIZE, "x"), _row(voltage, 4, "voltage"), _row(wrench, 3, "wrench"))
+    return BatchRK4([model]).derivative(*rows)[0]
 
 
 def rk4_step(
     model: NominalModel, x: ArrayLike, voltage: ArrayLike, wrench: ArrayLike, h: float
 ) -> np.ndarray:
-    """One classical RK4 step of length ``h`` [s] with ``voltage`` and ``wrench`` held.
+    """One classical RK4 step of length ``h`` [s] with ``voltage`` and ``wrench`` held: the
+    one-row case of :class:`BatchRK4` (same bits as that state's row in any batch).
 
     Args:
         model: The plant's model (input = axle torque; see the module docstring).
@@ -85,17 +159,8 @@ def rk4_step(
     Returns:
         The state after the step, shape (10,) (a new array).
     """
-    _check_model(model)
-    x = np.asarray(x, dtype=float)
-    if x.shape != (STATE_SIZE,):
-        raise ValueError(f"x must have shape ({STATE_SIZE},), got {x.shape}")
-    voltage = np.asarray(voltage, dtype=float)
-    wrench = np.asarray(wrench, dtype=float)
-    k1 = derivative(model, x, voltage, wrench)
-    k2 = derivative(model, x + 0.5 * h * k1, voltage, wrench)
-    k3 = derivative(model, x + 0.5 * h * k2, voltage, wrench)
-    k4 = derivative(model, x + h * k3, voltage, wrench)
-    return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    rows = (_row(x, STATE_SIZE, "x"), _row(voltage, 4, "voltage"), _row(wrench, 3, "wrench"))
+    return BatchRK4([model]).step(*rows, h)[0]
 
 
 def fastest_time_constant(model: NominalModel) -> float:
