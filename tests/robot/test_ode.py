@@ -106,3 +106,40 @@ def test_a_wrench_accelerates_the_robot_at_rest_by_d_inverse_w(params):
     x = ode.rk4_step(model, np.zeros(10), np.zeros(4), w, 1e-6)
     expected = np.linalg.solve(model.D(np.zeros(3)), w)
     assert x[3:6] / 1e-6 == pytest.approx(expected, rel=1e-4)
+
+
+def _rows(params: Params, n: int, seed: int = 3) -> tuple[list, np.ndarray, np.ndarray, np.ndarray]:
+    """``n`` plants of scattered mass and friction (derived and paper models, mixed) at
+    scattered states, voltages and wrenches."""
+    rng = np.random.default_rng(seed)
+    models = [
+        make_nominal(
+            "derived" if i % 3 else "paper",
+            params.replace(m=params.m * rng.uniform(0.8, 1.5), Fv=params.Fv * rng.uniform(0.5, 2)),
+        )
+        for i in range(n)
+    ]
+    x = np.c_[rng.normal(size=(n, 6)), np.zeros((n, 4))]
+    return models, x, rng.uniform(-24, 24, (n, 4)), rng.normal(0, 5, (n, 3))
+
+
+def test_a_row_of_the_batched_rk4_is_that_state_stepped_alone_bit_for_bit(params):
+    # Every operation is row by row: a row's bits depend neither on N nor on the other rows.
+    models, x, volts, wrench = _rows(params, 32)
+    for picked in (list(range(32)), [i for i in range(32) if i % 3]):  # mixed, all derived
+        batch = ode.BatchRK4([models[i] for i in picked]).step(x[picked], volts[picked],
+                                                               wrench[picked], 2e-4)  # fmt: skip
+        alone = [ode.rk4_step(models[i], x[i], volts[i], wrench[i], 2e-4) for i in picked]
+        np.testing.assert_array_equal(batch, np.asarray(alone))
+
+
+def test_the_batched_derivative_is_the_equation_of_motion_row_by_row(params):
+    # q̈ = D⁻¹ (B τ + w − C q̇) with τ of eq. (5) at φ̇ = Bᵀ q̇, from each model's own D, C, B.
+    models, x, volts, wrench = _rows(params, 8)
+    xdot = ode.BatchRK4(models).derivative(x, volts, wrench)
+    for model, xi, v, w, d in zip(models, x, volts, wrench, xdot, strict=True):
+        q, qdot = xi[0:3], xi[3:6]
+        B = model.B(q)
+        tau = motor_torque(v, B.T @ qdot, model.params)
+        qddot = np.linalg.solve(model.D(q), B @ tau + w - model.C(q, qdot) @ qdot)
+        assert d == pytest.approx(np.r_[qdot, qddot, B.T @ qdot], rel=1e-12, abs=1e-12)

@@ -38,6 +38,8 @@ from omni_mj.experiment.loop import (
 )
 from omni_mj.experiment.trace import BatchTrace, ReferenceSamples
 from omni_mj.sim.heading import ContinuousHeading
+from omni_mj.sim.ode_batch import OdeBatch
+from omni_mj.sim.ode_plant import OdePlant
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
 from omni_mj.sim.plant_step import WARNING_NAMES, PlantStep, warning_message
@@ -82,7 +84,7 @@ class Row:
 class _RowData:
     """The fields of one batch row a :class:`PlantStep` writes and reads (battery, wrench)."""
 
-    def __init__(self, batch: mujoco.batch.Batch, i: int) -> None:
+    def __init__(self, batch: mujoco.batch.Batch | OdeBatch, i: int) -> None:
         self.ctrl = batch.bind("ctrl")[i]
         self.xfrc_applied = batch.bind("xfrc_applied")[i]
         self.subtree_com, self.xipos = batch.bind("subtree_com")[i], batch.bind("xipos")[i]
@@ -95,18 +97,26 @@ class _RowData:
         return float(self._time[self._i])
 
 
-def open_batch(rows: Sequence[Row], nthread: int) -> mujoco.batch.Batch:
-    """A persistent batch over the rows' models, each row's state copied from its data."""
-    batch = mujoco.batch.Batch(rows[0].model, len(rows), nthread, persistent=True)
-    batch.set_models([r.model for r in rows])
-    for name in STATE_FIELDS:
-        arr = batch.bind(name)
-        for i, r in enumerate(rows):
-            arr[i] = np.asarray(getattr(r.data, name), dtype=float).reshape(arr.shape[1:])
-    batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+def open_batch(rows: Sequence[Row], nthread: int) -> mujoco.batch.Batch | OdeBatch:
+    """A persistent batch over the rows' models, each row's state copied from its data (an
+    :class:`~omni_mj.sim.ode_batch.OdeBatch` when the rows' plants are ode plants)."""
+    ode_rows = [isinstance(r.plant, OdePlant) for r in rows]
+    if any(ode_rows) and not all(ode_rows):
+        raise ValueError("a batch holds ode plants or MuJoCo plants, not both")
+    if all(ode_rows):
+        batch: mujoco.batch.Batch | OdeBatch = OdeBatch([r.plant for r in rows])  # type: ignore[misc]
+    else:
+        batch = mujoco.batch.Batch(rows[0].model, len(rows), nthread, persistent=True)
+        batch.set_models([r.model for r in rows])
+        for name in STATE_FIELDS:
+            arr = batch.bind(name)
+            for i, r in enumerate(rows):
+                arr[i] = np.asarray(getattr(r.data, name), dtype=float).reshape(arr.shape[1:])
+        batch.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
     for i, r in enumerate(rows):  # battery and wrench of the row, written into the batch
         old = r.plant
-        r.plant = PlantStep(r.model, _RowData(batch, i), old.forces, old.supply_changes)  # type: ignore[arg-type]
+        supply = float(old.nominal_supply[0]) if isinstance(old, OdePlant) else None
+        r.plant = PlantStep(r.model, _RowData(batch, i), old.forces, old.supply_changes, supply)  # type: ignore[arg-type]
     return batch
 
 

@@ -30,18 +30,22 @@ LAYOUT_SIZES = ("nq", "nv", "nu", "na", "nbody", "ngeom", "nsensordata", "njnt",
 
 
 def batchable(prepared: Prepared) -> bool:
-    """Whether the experiment's plant is MuJoCo's (an ``ode`` plant writes ``mjData`` itself,
-    outside any batch: it runs alone)."""
-    return prepared.config.plant.backend != "ode"
+    """Whether the experiment can run in a batch: every plant can (a MuJoCo plant in a
+    ``mujoco.batch.Batch``, an ``ode`` plant in an :class:`~omni_mj.sim.ode_batch.OdeBatch`)."""
+    return prepared.config.plant.backend in ("mujoco", "ode")
 
 
 def batch_key(prepared: Prepared) -> tuple:
-    """What runs of one batch must share: mjData's layout, the steps and the frame stride."""
+    """What runs of one batch must share: the plant's backend (for ``ode``: its model, so
+    that the batch evaluates its rows in one pass), mjData's layout, the physics step, the
+    control steps and the frame stride."""
     cfg, model = prepared.config, prepared.model
     n = len(prepared.samples.time)
     stride = frame_stride(cfg.outputs.frame_rate, cfg.timing.control_period, n)
     layout = tuple(int(getattr(model, s)) for s in LAYOUT_SIZES)
-    return (layout, n, cfg.timing.substeps, cfg.timing.control_period, stride)
+    backend = (cfg.plant.backend, cfg.plant.ode_model if cfg.plant.backend == "ode" else "")
+    timing = (cfg.timing.physics_step, cfg.timing.substeps, cfg.timing.control_period)
+    return (backend, layout, n, *timing, stride)
 
 
 def _row(prepared: Prepared) -> Row:
@@ -76,7 +80,7 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
     if len({batch_key(p) for p in prepareds}) > 1:
         raise ValueError("run_batched: the experiments differ in plant structure or timing")
     if not all(batchable(p) for p in prepareds):
-        raise ValueError("run_batched: an ode plant runs alone (runner.run_experiment)")
+        raise ValueError("run_batched: a plant of this backend runs alone (runner.run_experiment)")
     pairs = [(e, c) for e, p in enumerate(prepareds) for c in p.config.controllers]
     types = list(dict.fromkeys(c.type for _, c in pairs))
     pairs.sort(key=lambda ec: types.index(ec[1].type))  # each law's rows are contiguous
@@ -91,8 +95,8 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
         law = make_law(controller_class(kind), nominals, first.control_period, gains)
         laws.append((slice(start, start + len(mine)), law))
         start += len(mine)
-    key = batch_key(prepareds[0])
-    trace = BatchTrace(key[1], len(rows), rows[0].model.nq, key[4])
+    n_steps, stride = len(prepareds[0].samples.time), batch_key(prepareds[0])[-1]
+    trace = BatchTrace(n_steps, len(rows), rows[0].model.nq, stride)
     loop = BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread)
     loop.run()
     wall = (time.perf_counter() - wall0) / len(rows)  # each run's share of the batch
