@@ -13,7 +13,10 @@ the :class:`~omni_mj.robot.dynamics.PaperModel`): the back-EMF enters through ``
 
 Classical fourth-order Runge–Kutta: the global error falls as h⁴, and with a non-stiff step
 (``h`` well below the fastest time constant ``D / (Kt Kb n² / (Ra r²) gᵀg)``) it is stable.
-No MuJoCo here (the robot layer); :mod:`omni_mj.sim.ode_plant` writes the state into ``mjData``.
+:class:`BatchRK4` steps N states (N, 10) of N models at once, row by row; the one-state
+functions (:func:`rk4_step`, :func:`derivative`, …) are its N = 1 case, so a run alone and in a
+batch give the same bits. No MuJoCo here (the robot layer); :mod:`omni_mj.sim.ode_plant` writes
+the state into ``mjData``.
 """
 
 from __future__ import annotations
