@@ -9,6 +9,7 @@ strings: :func:`build_spec` loads the scene into an :class:`mujoco.MjSpec`, edit
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -243,11 +244,31 @@ def _scale_body(body: mujoco.MjsBody, scale: float) -> None:
     body.inertia = np.asarray(body.inertia) * scale
 
 
+@functools.lru_cache(maxsize=8)
+def _frozen_scene(path: str, mtime_ns: int, size: int) -> mujoco.MjSpec:
+    """The scene's spec with its compiled mass properties frozen in (full inertia, body frame),
+    loaded and compiled once per process and file version (``mtime_ns``, ``size``: an edited
+    file is read again). Callers edit a ``copy()``, never this spec."""
+    del mtime_ns, size  # the cache key only
+    spec = mujoco.MjSpec.from_file(path)
+    model = spec.compile()
+    for body in spec.bodies[1:]:
+        b = model.body(body.name)
+        body.explicitinertial = True
+        body.mass = float(b.mass[0])
+        body.ipos = b.ipos.copy()
+        body.iquat = b.iquat.copy()
+        body.inertia = b.inertia.copy()
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    return spec
+
+
 def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH) -> mujoco.MjSpec:
     """Load the scene into an ``MjSpec`` and apply a variant.
 
     Mass properties are made explicit first (``inertiafromgeom`` is resolved per body by compiling
-    once), so that scaling a body scales exactly its compiled mass and inertia.
+    once), so that scaling a body scales exactly its compiled mass and inertia; that frozen scene
+    is made once per process (:func:`_frozen_scene`) and each call edits a copy of it.
 
     Args:
         plant: The variant (default: nominal).
@@ -260,18 +281,8 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
     scene = Path(scene)
     if not scene.is_file():
         raise ConfigError(f"model file not found: {scene}")
-    spec = mujoco.MjSpec.from_file(str(scene))
-    model = spec.compile()
-    # Freeze the compiled mass properties into the spec (full inertia, body frame).
-    for body in spec.bodies[1:]:
-        b = model.body(body.name)
-        body.explicitinertial = True
-        body.mass = float(b.mass[0])
-        body.ipos = b.ipos.copy()
-        body.iquat = b.iquat.copy()
-        body.inertia = b.inertia.copy()
-    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
-
+    stat = scene.stat()
+    spec = _frozen_scene(str(scene.resolve()), stat.st_mtime_ns, stat.st_size).copy()
     for body in spec.bodies[1:]:
         if body.name == "base":
             _scale_body(body, plant.base_mass_scale)
