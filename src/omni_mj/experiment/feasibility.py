@@ -19,9 +19,8 @@ import dataclasses
 
 import numpy as np
 
-from omni_mj.robot import kinematics
+from omni_mj import checks
 from omni_mj.robot.constants import GRAVITY
-from omni_mj.robot.dynamics import DerivedModel
 from omni_mj.robot.motor import max_wheel_speed, motor_voltage
 from omni_mj.robot.params import Params
 from omni_mj.sim.references import Trajectory
@@ -108,29 +107,53 @@ def check_reference(
         friction: Floor friction coefficient μ.
         dt: Sampling step [s] (finite differences of φ̇ for φ̈).
     """
-    model = DerivedModel(params)
     times = np.arange(0.0, sampled_span(reference, duration) + dt / 2, dt)
     q, qd, qdd = reference.sample(times)
-    volts, speeds, forces = [], [], []
+    tau, phid = _wheel_demands(params, q, qd, qdd)
+    phidd = np.zeros_like(phid)
+    phidd[1:] = (phid[1:] - phid[:-1]) / dt  # the first sample has no φ̈
+    volts = np.abs(motor_voltage(tau, phid, params)).max(axis=1)
+    speeds = np.abs(phid).max(axis=1)
+    forces = np.abs((tau - params.Jw * phidd - params.Fv * phid) / params.r)
+    forces = forces[1:] if len(forces) > 1 else forces
     grip = friction * static_wheel_loads(params)
-    prev_speed = None
-    for k in range(len(times)):
-        T = model.inverse(q[k], qd[k], qdd[k])
-        B = model.B(q[k])
-        tau = np.linalg.pinv(B) @ T
-        phid = kinematics.wheel_speeds(q[k], qd[k], r=params.r, l=params.l, alpha=params.alpha)
-        phidd = np.zeros(4) if prev_speed is None else (phid - prev_speed) / dt
-        prev_speed = phid
-        volts.append(np.abs(motor_voltage(tau, phid, params)).max())
-        speeds.append(np.abs(phid).max())
-        forces.append(np.abs((tau - params.Jw * phidd - params.Fv * phid) / params.r))
-    forces = np.array(forces[1:] or forces)  # the first sample has no φ̈
     worst = int(np.argmax(forces.max(axis=0) / grip))
     return Feasibility(
-        peak_voltage=float(max(volts)),
+        peak_voltage=float(volts.max()),
         voltage_limit=float(params.Vs),
-        peak_wheel_speed=float(max(speeds)),
+        peak_wheel_speed=float(speeds.max()),
         wheel_speed_limit=float(max_wheel_speed(params)),
         peak_traction=float(forces[:, worst].max()),
         traction_limit=float(grip[worst]),
     )
+
+
+def _wheel_demands(
+    params: Params, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wheel torques ``τ = B⁺(θ) T`` [N m] and no-slip speeds ``φ̇ = g(θ) q̇_d / r`` [rad/s] of
+    the exact no-slip model (:class:`~omni_mj.robot.dynamics.DerivedModel`) along samples of
+    shape (N, 3), all at once; each of shape (N, 4).
+
+    The same arithmetic as ``DerivedModel(params).inverse`` and ``pinv(B)`` per sample (the
+    same numbers, bit for bit), on stacks of matrices instead of a Python loop.
+
+    Raises:
+        ValueError: A sample is not finite (the message of :func:`omni_mj.checks.array`).
+    """
+    for name, x in (("q", q), ("qdot", qd), ("qddot", qdd)):
+        if not np.isfinite(x).all():
+            checks.array(x[np.flatnonzero(~np.isfinite(x).all(axis=1))[0]], name, 3)
+    angle = np.asarray(params.alpha, dtype=float)[None, :] + q[:, 2:3]  # α_k + θ, (N, 4)
+    sin, cos = np.sin(angle), np.cos(angle)
+    G = np.stack([-sin, cos, np.full_like(sin, float(params.l))], axis=2)  # g(θ), (N, 4, 3)
+    dG = np.stack([-cos, -sin, np.zeros_like(sin)], axis=2)  # ∂g/∂θ
+    Gt = np.swapaxes(G, 1, 2)
+    GtG = Gt @ G
+    kw, kd = params.Jw / params.r**2, params.Fv / params.r**2
+    D = params.M + kw * GtG
+    C = (kw * qd[:, 2])[:, None, None] * (Gt @ dG) + kd * GtG
+    T = (D @ qdd[:, :, None])[:, :, 0] + (C @ qd[:, :, None])[:, :, 0]
+    tau = (np.linalg.pinv(Gt / params.r) @ T[:, :, None])[:, :, 0]
+    phid = (G @ qd[:, :, None])[:, :, 0] / params.r
+    return tau, phid
