@@ -34,11 +34,15 @@ class Path:
         period: ṗ and p̈ repeat after this time [s]; 0 if they are constant.
         turn_rate: If ṗ and p̈ turn at a constant rate (ṗ(t+τ) = R(turn_rate·τ) ṗ(t), likewise
             p̈) [rad/s]: a circle's ω, a line's 0; None otherwise.
+        many: ``fn`` at many times at once, ``(N,) -> (p, ṗ, p̈)`` each of shape (N, 2), with
+            the same numbers bit for bit (the same operations, elementwise); None: ``fn`` is
+            called per time.
     """
 
     fn: Callable[[float], State]
     period: float
     turn_rate: float | None
+    many: Callable[[np.ndarray], State] | None = None
 
     def __call__(self, t: float) -> State:
         """p, ṗ, p̈ at time t [s]."""
@@ -116,9 +120,27 @@ class Trajectory:
         return _period_of(turn_rate - self.spin_rate)  # the velocity turns in the body frame
 
     def sample(self, times: np.ndarray) -> State:
-        """q_d, q̇_d, q̈_d at many times, each of shape (len(times), 3)."""
-        rows = [self(float(t)) for t in times]
-        return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
+        """q_d, q̇_d, q̈_d at many times, each of shape (len(times), 3).
+
+        The numbers are those of calling the trajectory at each time, bit for bit; a fixed or
+        spinning heading on a path with :attr:`Path.many` is evaluated on whole arrays.
+        """
+        many = getattr(self.path, "many", None)
+        if many is None or self.heading_mode == "tangent":
+            rows = [self(float(t)) for t in times]
+            return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
+        t = np.array(times, dtype=float).reshape(-1)
+        p, v, a = many(t)
+        zeros = np.zeros(len(t))
+        if self.heading_mode == "fixed":
+            th, thd = np.full(len(t), float(self.heading)), zeros
+        else:  # spin
+            th, thd = self.heading + self.spin_rate * t, np.full(len(t), float(self.spin_rate))
+        return (
+            np.column_stack([p, th]),
+            np.column_stack([v, thd]),
+            np.column_stack([a, zeros]),
+        )
 
 
 def circle(
@@ -135,7 +157,15 @@ def circle(
         acc = -radius * rate**2 * np.array([ca, sa])
         return p, v, acc
 
-    return Path(path, _period_of(rate), rate)
+    def many(t: np.ndarray) -> State:
+        a = rate * t + phase
+        ca, sa = np.cos(a), np.sin(a)
+        p = np.column_stack([cx + radius * ca, cy + radius * sa])
+        v = radius * rate * np.column_stack([-sa, ca])
+        acc = -radius * rate**2 * np.column_stack([ca, sa])
+        return p, v, acc
+
+    return Path(path, _period_of(rate), rate, many)
 
 
 def figure8(size: float, rate: float, center: tuple[float, float] = (0.0, 0.0)) -> Path:
@@ -151,7 +181,16 @@ def figure8(size: float, rate: float, center: tuple[float, float] = (0.0, 0.0)) 
         acc = size * rate**2 * np.array([-s, -2 * s2])
         return p, v, acc
 
-    return Path(path, _period_of(rate), 0.0 if rate == 0 else None)
+    def many(t: np.ndarray) -> State:
+        a = rate * t
+        s, co = np.sin(a), np.cos(a)
+        s2, c2 = np.sin(2 * a), np.cos(2 * a)
+        p = np.column_stack([cx + size * s, cy + 0.5 * size * s2])
+        v = size * rate * np.column_stack([co, c2])
+        acc = size * rate**2 * np.column_stack([-s, -2 * s2])
+        return p, v, acc
+
+    return Path(path, _period_of(rate), 0.0 if rate == 0 else None, many)
 
 
 def line(start: tuple[float, float], velocity: tuple[float, float]) -> Path:
@@ -161,4 +200,8 @@ def line(start: tuple[float, float], velocity: tuple[float, float]) -> Path:
     def path(t: float) -> State:
         return p0 + vel * t, vel.copy(), np.zeros(2)
 
-    return Path(path, 0.0, 0.0)
+    def many(t: np.ndarray) -> State:
+        n = len(t)
+        return p0 + vel * t[:, None], np.tile(vel, (n, 1)), np.zeros((n, 2))
+
+    return Path(path, 0.0, 0.0, many)
