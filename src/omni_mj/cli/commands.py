@@ -237,6 +237,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         address=args.address,
         progress=report,
         batch=args.batch,
+        notice=lambda text: _note(args, f"omni-mj: {text}"),
     )
     statuses = [m["status"] for r in result.records for m in r["runs"].values()]
     done = f"{result.computed} cells computed, {result.skipped} already done"

@@ -107,15 +107,18 @@ def run_map(
     fast: bool = False,
     workers: int | None = None,
     progress: Callable[[int, int, Record], None] | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) the map or its fast subset in ``runs`` and judge it.
+    """Run (or resume) the map or its fast subset in ``runs`` and judge it (``notice``: told
+    how many finished cells other code computed, as in :func:`omni_mj.sweep.run.run_sweep`).
 
     Returns:
         The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
         measure, per condition: verdict, interval, per-seed values), ``cells``, ``wall_time_s``.
     """
     cells = map_cells(spec, fast=fast)
-    swept = run_sweep(_sweep_of(spec, cells), runs, workers=workers, progress=progress)
+    sweep = _sweep_of(spec, cells)
+    swept = run_sweep(sweep, runs, workers=workers, progress=progress, notice=notice)
     records = {r["cell_id"]: r for r in swept.records}
     cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in swept.records)
     return {
@@ -175,6 +178,10 @@ def _progress(done: int, total: int, record: Record) -> None:
     )
 
 
+def _notice(text: str) -> None:
+    print(f"omni-mj: {text}", file=sys.stderr)
+
+
 def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | None = None) -> int:
     """``omni-mj reproduce --map [--check] [--fast]``; 0 when written / reproduced, else 1."""
     out = out or report_dir()
@@ -193,12 +200,13 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
         file=sys.stderr,
     )
     fast_result = run_map(spec, RUNS_DIR / f"{spec.name}-fast", fast=True, workers=workers,
-                          progress=_progress)  # fmt: skip
+                          progress=_progress, notice=_notice)  # fmt: skip
     path = out / "map.json"
     old = storage.read_json(path) if path.is_file() else {}
     full = old.get("full") if fast else None
     if not fast:
-        full = run_map(spec, RUNS_DIR / spec.name, workers=workers, progress=_progress)
+        full = run_map(spec, RUNS_DIR / spec.name, workers=workers, progress=_progress,
+                       notice=_notice)  # fmt: skip
     fast_result["estimate"] = (
         f"{estimate_seconds(cells, len(spec.controllers), 2) / 60:.0f} min on 2 cores "
         f"({len(cells.cells)} cells; omni_mj.paper.map_run.estimate_seconds)"

@@ -28,6 +28,7 @@ from typing import Any
 from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import batched, config, pipeline, runner
 from omni_mj.sweep.spec import Task
+from omni_mj.sweep.version import CODE_KEY, code_version
 
 BACKENDS = ("process", "ray")
 RAY_MISSING = "backend 'ray' needs the optional dependency: pip install 'omni_mj[ray]'"
@@ -55,7 +56,8 @@ def run_cell(task: Task) -> Record:
             :meth:`omni_mj.sweep.spec.Sweep.tasks`.
 
     Returns:
-        The cell record written to ``cells/<cell_id>.json``: the task's ids, ``status``
+        The cell record written to ``cells/<cell_id>.json``: the task's ids, ``code_version``
+        (:func:`omni_mj.sweep.version.code_version` of the process that ran it), ``status``
         (``completed``, ``diverged``, ``infeasible``, ``rejected`` or ``interrupted``),
         ``reason``, ``runs`` (per controller label,
         :func:`omni_mj.experiment.pipeline.metrics_document`) and ``wall_time_s``.
@@ -77,7 +79,8 @@ def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
     """
     t0 = time.perf_counter()
     records: list[Record] = [
-        {k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")} for t in tasks
+        {**{k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")}, CODE_KEY: code_version()}
+        for t in tasks
     ]
     groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
     for i, task in enumerate(tasks):

@@ -9,8 +9,9 @@ pool, Ray) in :mod:`omni_mj.sweep.backends`. Layout of the output folder::
     figures/<metric>__vs__<axis>.png   median and 5–95 % band per controller along each axis
 
 A cell id hashes the cell's axis values and seed. On a rerun, a cell whose file exists and
-was computed from the same experiment document (its ``fingerprint``) is skipped; an interrupted
-sweep loses only the cells in flight. Cells compute metrics only: no recording, no figures.
+was computed from the same experiment document (its ``fingerprint``) by the same code (its
+``code_version``, :mod:`omni_mj.sweep.version`) is skipped; an interrupted sweep loses only the
+cells in flight. Cells compute metrics only: no recording, no figures.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from omni_mj.sweep.spec import (
     load_sweep,
     parse_sweep,
 )
+from omni_mj.sweep.version import CODE_KEY, code_version
 
 __all__ = [
     "TABLE_METRICS",
@@ -63,18 +65,34 @@ class SweepResult:
     skipped: int
     wall_time_s: float
     records: tuple[Record, ...]
+    other_code: int = 0
+    """Cells found computed by another :func:`~omni_mj.sweep.version.code_version` (rerun)."""
 
 
 def _cell_file(out: Path, cell: Cell) -> Path:
     return storage.inside(out, "cells", f"{cell.cell_id}.json")
 
 
-def _done(out: Path, cell: Cell) -> Record | None:
+def _finished(out: Path, cell: Cell) -> Record | None:
+    """The cell's file as written, if it exists and was computed from the cell's document."""
     try:
         record = json.loads(_cell_file(out, cell).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
     return record if record.get("fingerprint") == cell.fingerprint else None  # stale: rerun
+
+
+def _done(out: Path, cell: Cell) -> Record | None:
+    """The cell's record if it can be reused: same document and computed by this code."""
+    record = _finished(out, cell)
+    return record if record is not None and record.get(CODE_KEY) == code_version() else None
+
+
+def other_code_notice(n: int) -> str:
+    """What :func:`run_sweep` tells ``notice`` when ``n`` finished cells were computed by other
+    code: ``"3 cells were computed by another version of omni_mj: recomputing them"``."""
+    were, them = ("cell was", "it") if n == 1 else ("cells were", "them")
+    return f"{n} {were} computed by another version of omni_mj: recomputing {them}"
 
 
 def run_sweep(
@@ -86,6 +104,7 @@ def run_sweep(
     address: str | None = None,
     progress: Callable[[int, int, Record], None] | None = None,
     batch: int | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> SweepResult:
     """Run the cells not already in ``out/cells``, then write ``table.csv`` and the figures.
 
@@ -98,6 +117,8 @@ def run_sweep(
         progress: Called with (cells done, cells to do, record) after each computed cell.
         batch: Cells per batch (default: one batch per worker, at most
             :data:`omni_mj.sweep.backends.MAX_BATCH`); a cell's numbers do not depend on it.
+        notice: Told once, before any cell runs, how many finished cells were computed by
+            other code (:func:`other_code_notice`) and are recomputed.
 
     Raises:
         ConfigError: ``out`` is a file or a non-empty folder without ``sweep.json``, or a bad
@@ -108,6 +129,9 @@ def run_sweep(
     _, lock = storage.claim_folder(out, "sweep.json", "sweep")  # a second sweep is refused
     try:
         todo = [c for c in sweep.cells if _done(out, c) is None]
+        other_code = sum(_finished(out, c) is not None for c in todo)
+        if other_code and notice is not None:
+            notice(other_code_notice(other_code))
         storage.write_json(storage.inside(out, "sweep.json"), _grid(sweep))
         by_id = {c.cell_id: c for c in sweep.cells}
         count = iter(range(1, len(todo) + 1))
@@ -121,13 +145,17 @@ def run_sweep(
         execute(tasks, save, backend=backend, workers=workers, address=address, batch=batch)
         records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
         if len(records) != len(sweep.cells):
-            raise RuntimeError(f"a finished cell's file under {out / 'cells'} is missing or stale")
+            raise RuntimeError(
+                f"a finished cell's file under {out / 'cells'} is missing or stale (computed by "
+                f"other code than this process's {code_version()}: do the workers run it?)"
+            )
         table = write_table(sweep, records, storage.inside(out, "table.csv"))
         figures = plot_sweep(sweep, records, storage.inside(out, "figures"))
     finally:
         lock.release()
     n, wall = len(todo), time.perf_counter() - t0
-    return SweepResult(out, table, tuple(figures), n, len(sweep.cells) - n, wall, tuple(records))
+    skipped = len(sweep.cells) - n
+    return SweepResult(out, table, tuple(figures), n, skipped, wall, tuple(records), other_code)
 
 
 def _grid(sweep: Sweep) -> dict[str, Any]:
