@@ -153,8 +153,10 @@ def sample_reference(reference: Trajectory, cfg: ExperimentConfig) -> ReferenceS
     clock = np.cumsum(np.full(n * timing.substeps, timing.physics_step))
     times = np.concatenate([[0.0], clock[timing.substeps - 1 :: timing.substeps][: n - 1]])
     q, qdot, qddot = reference.sample(times)
-    turns = [math.remainder(d, 2 * math.pi) for d in np.diff(q[:, 2]).tolist()]
-    q[:, 2] = np.cumsum([q[0, 2], *turns])  # n ≥ 2: the config asks for 2 periods at least
+    turns = np.diff(q[:, 2])
+    for i in np.flatnonzero(np.abs(turns) > math.pi):  # remainder(d, 2π) is d for |d| ≤ π
+        turns[i] = math.remainder(float(turns[i]), 2 * math.pi)
+    q[:, 2] = np.cumsum(np.concatenate([q[:1, 2], turns]))  # n ≥ 2: 2 periods at least
     for arr in (times, q, qdot, qddot):
         arr.flags.writeable = False  # shared by every run of the experiment (as views)
     return ReferenceSamples(times, q, qdot, qddot)
