@@ -25,6 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
 from omni_mj.sweep.backends import Record, check_options, execute
 from omni_mj.sweep.spec import (
@@ -145,9 +146,10 @@ def run_sweep(
         execute(tasks, save, backend=backend, workers=workers, address=address, batch=batch)
         records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
         if len(records) != len(sweep.cells):
-            raise RuntimeError(
+            raise ConfigError(
                 f"a finished cell's file under {out / 'cells'} is missing or stale (computed by "
-                f"other code than this process's {code_version()}: do the workers run it?)"
+                f"other code than this process's {code_version()}: do the workers run it?); "
+                "the cells that match are kept, run the sweep again once they do"
             )
         table = write_table(sweep, records, storage.inside(out, "table.csv"))
         figures = plot_sweep(sweep, records, storage.inside(out, "figures"))
