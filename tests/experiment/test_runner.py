@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from omni_mj.experiment import config, pipeline, storage
-from omni_mj.experiment.runner import run_experiment
+from omni_mj.experiment.runner import prepare, run_experiment
 from omni_mj.viz.artifacts import write_recording
 
 SHORT = """
@@ -296,3 +296,23 @@ def test_measurement_noise_has_the_configured_size_on_each_channel(tmp_path):
     corr = np.corrcoef(samples, rowvar=False)
     off = corr[~np.eye(10, dtype=bool)]
     assert np.abs(off).max() < 5 / math.sqrt(n)
+
+
+@pytest.mark.parametrize("params", ["mjcf", "table1", "plant"])
+def test_the_controllers_know_the_battery_they_are_built_for(params: str) -> None:
+    """The nominal model's Vs is the plant's supply as built whatever the parameter source (the
+    controllers of §IV.B do not know F changed, but they know their battery); a battery schedule
+    stays a disturbance they do not know of."""
+    data = {
+        "plant": {"variant": "1.5F", "supply_voltage": 36.0},
+        "nominal": {"model": "derived", "params": params},
+        "disturbances": {"supply_voltage": [{"time": 0.5, "value": 20.0}]},
+        "timing": {"duration": 1.0},
+        "metrics": {"settle_time": 0.5},
+        "controllers": [{"type": "spac"}],
+    }
+    prepared = prepare(config.parse(data, "battery"))
+    assert prepared.nominal.params.Vs == 36.0
+    assert np.all(prepared.nominal.params.Vs == prepared.plant_params.Vs)
+    data["plant"] = {"variant": "1.5F"}  # the default battery: the parameters' own 24 V
+    assert prepare(config.parse(data, "battery")).nominal.params.Vs == 24.0

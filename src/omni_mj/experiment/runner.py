@@ -134,11 +134,14 @@ def mjcf_nominal_params() -> Params:
 def build_nominal(
     cfg: ExperimentConfig, plant_model: mujoco.MjModel, plant_params: Params | None = None
 ) -> NominalModel:
-    """The nominal model the controllers use (DESIGN §3). With an unlimited supply (ode
-    plant) its ``Vs`` is ``inf`` whatever the parameter source: the controllers clip nothing."""
+    """The nominal model the controllers use (DESIGN §3). Its ``Vs`` is the plant's battery as
+    built (``plant.supply_voltage``; ``inf`` for an unlimited supply) whatever the parameter
+    source: the battery is hardware the controllers are built for, not one of the parameters
+    they may not know (a battery schedule, ``[[disturbances.supply_voltage]]``, stays unknown
+    to them)."""
     params = nominal_params(cfg, plant_model, plant_params)
-    if cfg.plant.unlimited_supply:
-        params = params.replace(Vs=math.inf, source=params.source)
+    if params.Vs != cfg.plant.supply_voltage:
+        params = params.replace(Vs=cfg.plant.supply_voltage, source=params.source)
     return make_nominal(cfg.nominal.model, params, back_emf=cfg.nominal.back_emf)
 
 
