@@ -42,8 +42,11 @@ def test_a_loss_on_the_rigid_rung_means_slip_is_not_needed() -> None:
     assert ev[1]["tsmc_loses"] == {"k": 16, "n": 16, "verdict": "confirmed"}
     assert slip_needed(ev) is False
     text = ladder_sentence(ev)
-    assert "rung 0: ode, no voltage limit, 0.2 ms, no noise: 0/16" in text
-    assert "already on rung 1: + voltage limit (24 V)" in text
+    assert (
+        "0/16 seeds on rung 0 (ode, no voltage limit, 0.2 ms, no noise), 16/16 seeds on rung 1"
+        in text
+    )
+    assert "already on rung 1 (+ voltage limit (24 V))" in text
     assert "slip is not needed" in text
 
 

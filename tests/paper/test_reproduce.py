@@ -546,7 +546,8 @@ def test_report_tables_carry_the_contact_metrics_with_their_definitions():
     )
     assert "| 0 % | 40 % / 10 % | 12 % | 0.12 |" in text  # TSMC in B (12.5 % → "12 %")
     assert text.count("Saturated and slipping are fractions of wheel-steps") == 2
-    assert "slipping: |slip| > 20 mm/s), before settling (t < 5 s) or after (t ≥ 5 s)" in text
+    assert "slipping: |slip| > 20 mm/s, slip being the rim speed against the chassis' speed" in text
+    assert "so a wheel off the floor that spins counts), before settling (t < 5 s) or after" in text
     header = next(line for line in text.splitlines() if line.startswith("| controller | status"))
     row = next(line for line in text.splitlines() if line.startswith("| tsmc |"))
     assert header.count("|") == row.count("|")

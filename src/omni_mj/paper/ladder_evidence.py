@@ -12,8 +12,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from omni_mj.paper.prose import fmt
-
 __all__ = ["ladder_evidence", "ladder_sentence", "slip_needed"]
 
 HALVES = {"tsmc_loses": "TSMC loses", "spac_keeps": "SPAC keeps"}
@@ -62,24 +60,25 @@ def _seeds(half: dict[str, Any]) -> str:
     return f"{half['k']}/{half['n']}" if half.get("n") else "—"
 
 
+def _rung(entry: dict[str, Any]) -> str:
+    """``"rung 1 (+ voltage limit (24 V))"`` from the name ``"1: + voltage limit (24 V)"``."""
+    number, _, what = entry["name"].partition(": ")
+    return f"rung {number} ({what})" if what else f"rung {number}"
+
+
 def ladder_sentence(evidence: list[dict[str, Any]]) -> str:
     """``" On the claim map's ladder … so slip is not needed for the loss."`` ("" without one)."""
-    if not evidence:
+    counted = [r for r in evidence if r["tsmc_loses"].get("n")]
+    if not counted:
         return ""
-    seeds = evidence[0]["tsmc_loses"].get("n")
-    listed = "; ".join(
-        f"rung {r['name']}: {_seeds(r['tsmc_loses'])}" for r in evidence if r["tsmc_loses"]["n"]
-    )
-    head = (
-        f" On the claim map's ladder ({fmt(seeds)} seeds per rung, MAP.md), TSMC loses the path "
-        f"under 1.5F in {listed} seeds"
-    )
+    listed = ", ".join(f"{_seeds(r['tsmc_loses'])} seeds on {_rung(r)}" for r in counted)
+    head = f" On the claim map's ladder (MAP.md), TSMC loses the path under 1.5F in {listed}"
     needed = slip_needed(evidence)
     if needed is False:
         first = next(r for r in evidence if r["ode"] and _lost_on(r))
         return (
-            f"{head}: it loses it already on rung {first['name']}, the rigid no-slip plant, so "
-            "slip is not needed for the loss (on the contact plant it comes with it)."
+            f"{head}: it loses it already on {_rung(first)}, the rigid no-slip plant, so slip is "
+            "not needed for the loss (on the contact plant it comes with it)."
         )
     if needed:
         return (
