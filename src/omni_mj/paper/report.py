@@ -67,7 +67,7 @@ def _definitions(scenario: dict[str, Any]) -> str:
         "Saturated and slipping are fractions of wheel-steps (one wheel in one control step; "
         f"saturated: the voltage request clipped at ±{vs:g} V; slipping: |slip| > "
         f"{fmt(threshold * 1000, 'mm/s')}, slip being the rim speed against the chassis' speed "
-        "at the wheel, so a wheel off the floor that spins counts), before settling ({before_settling(scenario)[4:]}) or "
+        f"at the wheel, so a wheel off the floor that spins counts), before settling ({before_settling(scenario)[4:]}) or "
         f"after ({after_settling(scenario)[4:]}); a wheel off the floor: the fraction "
         "of control steps after settling in which at least one of the four wheels has no "
         "contact; tilt: the base's z axis against the vertical."
