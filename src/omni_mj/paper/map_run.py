@@ -32,15 +32,15 @@ __all__ = ["RUNS_DIR", "check_map", "estimate_seconds", "main_map", "run_map", "
 
 RUNS_DIR = Path("runs") / "map"
 """Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
-STEP_COST_S = {"physics": 59e-6, "control": 66e-6}
-"""CPU time per physics step and per control step of one controller's run [s], measured on
-this project's 2-core machine (MuJoCo 4.0.1): map cells of SPAC and TSMC, 20 s each, took 5.0 s
-of CPU at a 1 ms control period and 2.9 s at 5 ms (1 ms physics step both), solved for the two
-costs; 23.7 s at 0.2 ms (predicted 25 s). :func:`estimate_seconds` uses them."""
-ODE_STEP_COST_S = 230e-6
-"""CPU time per RK4 step (with its control step) of one controller's run on the ``ode``
-backend [s]: 2 s runs of SPAC and TSMC (issue 13's ode branch, h9) took 4.4 s of CPU at 0.2 ms
-and 1.0 s at 1 ms."""
+STEP_COST_S = {"physics": 59e-6, "control": 36e-6}
+"""Wall time per physics step and per control step of one controller's run in a batch of the
+map, on each of 2 busy cores [s] (MuJoCo 4.0.1): the full map's cells of SPAC and TSMC, 20 s
+each, took 3.78 s of a worker at a 1 ms control period and 2.64 s at 5 ms (1 ms physics step
+both), solved for the two costs; 17.1 s at 0.2 ms (predicted 18.9 s). :func:`estimate_seconds`
+uses them (the full map: 1696 cells, measured 71 min on 2 cores)."""
+ODE_STEP_COST_S = 20e-6
+"""Wall time per RK4 step (with its control step) of one controller's run on the ``ode``
+backend, batched [s]: the map's ode cells took 4.06 s of a worker at 0.2 ms (20 s runs)."""
 OPERATING_POINT_TEXT = (
     "The paper's scenarios as in REPORT.md: circle R = 1 m at 0.5 rad/s from q(0) = [0.5, 0.5, "
     "0.5] (scattered per seed), 1 kHz control with a 1 ms MuJoCo step, 24 V supply, floor "
