@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pytest
 
 from omni_mj import cli
+from omni_mj.experiment import storage
 from omni_mj.paper import map_run, reproduce, stats
 from omni_mj.paper.map_judge import measure_values
 from omni_mj.paper.map_report import cell_text, render_map
@@ -169,3 +171,22 @@ def test_estimate_counts_physics_and_control_steps():
     expect = 2 * (20000 * c["physics"] + 4000 * c["control"]) + 2 * 20000 * map_run.ODE_STEP_COST_S
     assert map_run.estimate_seconds(cells, 2, 1) == pytest.approx(expect)
     assert map_run.estimate_seconds(cells, 2, 2) == pytest.approx(expect / 2)
+
+
+def test_map_md_lists_conditions_in_map_order_whatever_the_json_key_order() -> None:
+    """MAP.md is rendered from map.json, whose keys are written sorted: the mechanisms, the
+    windows' disagreements and the verdict changes still follow the map's condition order."""
+    full = storage.read_json(reproduce.report_dir() / "map.json")["full"]
+
+    def reversed_keys(x: Any) -> Any:
+        if isinstance(x, dict):
+            return {k: reversed_keys(x[k]) for k in reversed(list(x))}
+        return [reversed_keys(v) for v in x] if isinstance(x, list) else x
+
+    text = render_map(full, {}, True)
+    assert render_map(reversed_keys(full), {}, True) == text
+    first = text.split("## Verdicts that change across the map")[1].split("\n- ")[1]
+    listed = first.split("differs at ", 1)[1].rstrip(".").split("), ")
+    ids = [c["id"] for c in full["conditions"]]
+    positions = [ids.index(item.rsplit(" (", 1)[0]) for item in listed]
+    assert positions == sorted(positions) and len(positions) > 5

@@ -47,6 +47,11 @@ def _groups(result: dict[str, Any]) -> dict[str, list[str]]:
     return groups
 
 
+def _order(result: dict[str, Any]) -> list[str]:
+    """The condition ids in map order (a ``map.json`` read back has its keys sorted)."""
+    return [c["id"] for c in result["conditions"]]
+
+
 def _label(row: dict[str, Any]) -> str:
     """``"smaller_error (A, t ≥ 5 s)"``: the claim, the scenario and the window's short name."""
     short = f", {row['short']}" if row.get("short") else ""
@@ -73,8 +78,9 @@ def _disagreements(result: dict[str, Any]) -> list[str]:
             continue
         differ = [
             cid
-            for cid in rows[0]["cells"]
-            if len({r["cells"][cid]["verdict"] for r in rows} - {"not available"}) > 1
+            for cid in _order(result)
+            if cid in rows[0]["cells"]
+            and len({r["cells"][cid]["verdict"] for r in rows} - {"not available"}) > 1
         ]
         windows = "; ".join(f"{r['window']}" for r in rows)
         where = f"disagree at {', '.join(differ)}" if differ else "agree in every condition run"
@@ -87,9 +93,10 @@ def _changes(result: dict[str, Any]) -> list[str]:
     out = []
     for r in result["rows"]:
         at_op = r["cells"].get(OPERATING_POINT, {}).get("verdict", "not measured")
+        cells = [(cid, r["cells"][cid]) for cid in _order(result) if cid in r["cells"]]
         flips = [
             f"{cid} ({c['verdict']})"
-            for cid, c in r["cells"].items()
+            for cid, c in cells
             if c["verdict"] not in (at_op, "not available")
         ]
         out.append(
@@ -169,7 +176,8 @@ def _mechanism_table(result: dict[str, Any]) -> list[str]:
     cols = [(k, c) for k in result["setup"]["scenarios"] for c in result["setup"]["controllers"]]
     head = " | ".join(f"{k} {c.upper()}" for k, c in cols)
     lines = [f"| condition | {head} | runs not completed |", "|" + "---|" * (len(cols) + 2)]
-    for cid, per in mech.items():
+    for cid in (cid for cid in _order(result) if cid in mech):
+        per = mech[cid]
         cells = [
             " / ".join(_mechanism_text(per[k][c], name) for name, _ in MECHANISMS) for k, c in cols
         ]
