@@ -139,9 +139,7 @@ def build_nominal(
     source: the battery is hardware the controllers are built for, not one of the parameters
     they may not know (a battery schedule, ``[[disturbances.supply_voltage]]``, stays unknown
     to them)."""
-    params = nominal_params(cfg, plant_model, plant_params)
-    if params.Vs != cfg.plant.supply_voltage:
-        params = params.replace(Vs=cfg.plant.supply_voltage, source=params.source)
+    params = with_battery(nominal_params(cfg, plant_model, plant_params), cfg)
     return make_nominal(cfg.nominal.model, params, back_emf=cfg.nominal.back_emf)
 
 
@@ -208,14 +206,19 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
 
 def plant_parameters(cfg: ExperimentConfig, model: mujoco.MjModel) -> Params:
     """The plant's parameters: read from the compiled variant, or Table I for an ode plant
-    with ``ode_params = "table1"``; ``Vs`` is ``inf`` with an unlimited supply."""
+    with ``ode_params = "table1"``; ``Vs`` is the battery as built (:func:`with_battery`)."""
     if cfg.plant.backend == "ode" and cfg.plant.ode_params == "table1":
         params = Params.table1()
     else:
         params = params_from_model(model)
-    if cfg.plant.unlimited_supply:
-        params = params.replace(Vs=math.inf, source=params.source)
-    return params
+    return with_battery(params, cfg)
+
+
+def with_battery(params: Params, cfg: ExperimentConfig) -> Params:
+    """``params`` with ``Vs`` = the plant's battery as built (``plant.supply_voltage``; ``inf``
+    for an unlimited supply): the plant's and the controllers' parameters alike."""
+    supply = cfg.plant.supply_voltage
+    return params if params.Vs == supply else params.replace(Vs=supply, source=params.source)
 
 
 def ode_dynamics(cfg: ExperimentConfig, plant_params: Params) -> NominalModel:

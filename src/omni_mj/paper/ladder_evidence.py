@@ -57,7 +57,7 @@ def slip_needed(evidence: list[dict[str, Any]]) -> bool | None:
 
 
 def _seeds(half: dict[str, Any]) -> str:
-    return f"{half['k']}/{half['n']}" if half.get("n") else "—"
+    return f"{half['k']}/{half['n']}"
 
 
 def _rung(entry: dict[str, Any]) -> str:
