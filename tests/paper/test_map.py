@@ -173,6 +173,22 @@ def test_estimate_counts_physics_and_control_steps():
     assert map_run.estimate_seconds(cells, 2, 2) == pytest.approx(expect / 2)
 
 
+def test_estimate_counts_one_experiment_once() -> None:
+    """The operating point and "supply = 24 V" (its value, written out) are one experiment
+    (``omni_mj.sweep.plan``): the map runs it once, and the estimate counts it once."""
+    from omni_mj.paper.map_spec import MapCells
+
+    cells = map_cells(SPEC)
+    pick = [next(c for c in cells.cells if c.axes == {"condition": cond, "scenario": "A"}
+                 and c.seed == cells.seeds[0])
+            for cond in (OPERATING_POINT, "supply [V] = 24", "supply [V] = 36")]  # fmt: skip
+    one = MapCells(tuple(pick[:1]), {}, {}, (), cells.seeds, 20.0, None)
+    same = MapCells(tuple(pick[:2]), {}, {}, (), cells.seeds, 20.0, None)
+    other = MapCells((pick[0], pick[2]), {}, {}, (), cells.seeds, 20.0, None)
+    assert map_run.estimate_seconds(same, 2, 1) == map_run.estimate_seconds(one, 2, 1) > 0
+    assert map_run.estimate_seconds(other, 2, 1) == 2 * map_run.estimate_seconds(one, 2, 1)
+
+
 def test_map_md_lists_conditions_in_map_order_whatever_the_json_key_order() -> None:
     """MAP.md is rendered from map.json, whose keys are written sorted: the mechanisms, the
     windows' disagreements and the verdict changes still follow the map's condition order."""

@@ -226,7 +226,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     def report(done: int, total: int, record: Record) -> None:
         cell = f"{record['cell_id']} {record['axes']} seed {record['seed']}"
-        took = f"{record['status']} ({record['wall_time_s']:.1f} s)"
+        same = record.get("same_as")
+        cost = f"same experiment as {same}" if same else f"{record['wall_time_s']:.1f} s"
+        took = f"{record['status']} ({cost})"
         _note(args, f"  [{done}/{total}] {cell}: {took}")
 
     result = sweep.run_sweep(
@@ -241,6 +243,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )
     statuses = [m["status"] for r in result.records for m in r["runs"].values()]
     done = f"{result.computed} cells computed, {result.skipped} already done"
+    if result.same:
+        done += f" ({result.same} of the computed the same experiment as another cell, run once)"
     print(f"sweep {spec.name}: {done}, {result.wall_time_s:.1f} s")
     print("  runs: " + ", ".join(f"{s} {statuses.count(s)}" for s in sorted(set(statuses))))
     print(f"table:   {result.table}")

@@ -25,6 +25,7 @@ from omni_mj.paper.map_report import render_map, write_heatmaps
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
 from omni_mj.paper.reproduce import compare, report_dir
 from omni_mj.sweep.backends import Record
+from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.run import run_sweep
 from omni_mj.sweep.spec import Axis, Sweep
 
@@ -74,9 +75,14 @@ def _rel(source: str) -> str:
 
 def estimate_seconds(cells: MapCells, n_controllers: int, workers: int) -> float:
     """Predicted wall time of running ``cells`` on ``workers`` free cores [s]
-    (:data:`STEP_COST_S`, :data:`ODE_STEP_COST_S`; cells spread evenly over the workers)."""
-    total = 0.0
+    (:data:`STEP_COST_S`, :data:`ODE_STEP_COST_S`; cells spread evenly over the workers; cells
+    that are one experiment, :mod:`omni_mj.sweep.plan`, count once)."""
+    total, seen = 0.0, set()
     for cell in cells.cells:
+        key = experiment_key({"cell_id": cell.cell_id, "document": cell.document, "source": ""})
+        if key in seen:
+            continue
+        seen.add(key)
         timing = cell.document["timing"]
         n_phys = timing["duration"] / timing["physics_step"]
         n_ctrl = timing["duration"] / timing["control_period"]
@@ -134,7 +140,8 @@ def run_map(
         "wall_time_s": swept.wall_time_s,
         "cell_time_s": cell_s,
         "timing_sentence": (
-            f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed); "
+            f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed; "
+            f"{swept.same} of them the same experiment as another cell, run once); "
             f"{cell_s:.0f} s of cell time, {swept.wall_time_s:.0f} s wall in this invocation."
         ),
     }
@@ -174,9 +181,11 @@ def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> P
 
 def _progress(done: int, total: int, record: Record) -> None:
     axes = record["axes"]
+    cost = f"same experiment as cell {record['same_as']}" if "same_as" in record else (
+        f"{record['wall_time_s']:.1f} s")  # fmt: skip
     print(
         f"  [{done}/{total}] {axes['condition']} / {axes['scenario']} seed {record['seed']}: "
-        f"{record['status']} ({record['wall_time_s']:.1f} s)",
+        f"{record['status']} ({cost})",
         file=sys.stderr,
     )
 

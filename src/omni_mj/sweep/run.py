@@ -11,7 +11,9 @@ pool, Ray) in :mod:`omni_mj.sweep.backends`. Layout of the output folder::
 A cell id hashes the cell's axis values and seed. On a rerun, a cell whose file exists and
 was computed from the same experiment document (its ``fingerprint``) by the same code (its
 ``code_version``, :mod:`omni_mj.sweep.version`) is skipped; an interrupted sweep loses only the
-cells in flight. Cells compute metrics only: no recording, no figures.
+cells in flight. Cells that are the same experiment (their documents parse to one
+configuration) run once, the others copy its record (:mod:`omni_mj.sweep.plan`). Cells compute
+metrics only: no recording, no figures.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from typing import Any
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
 from omni_mj.sweep.backends import Record, check_options, execute
+from omni_mj.sweep.plan import Plan, plan, shared_record
 from omni_mj.sweep.spec import (
     TABLE_METRICS,
     TABLE_UNITS,
@@ -68,6 +71,9 @@ class SweepResult:
     records: tuple[Record, ...]
     other_code: int = 0
     """Cells found computed by another :func:`~omni_mj.sweep.version.code_version` (rerun)."""
+    same: int = 0
+    """Cells of ``computed`` that are another cell's experiment and copy its record
+    (:mod:`omni_mj.sweep.plan`): ``computed − same`` experiments ran."""
 
 
 def _cell_file(out: Path, cell: Cell) -> Path:
@@ -129,21 +135,17 @@ def run_sweep(
     out, t0 = Path(out), time.perf_counter()
     _, lock = storage.claim_folder(out, "sweep.json", "sweep")  # a second sweep is refused
     try:
-        todo = [c for c in sweep.cells if _done(out, c) is None]
+        done = {c.cell_id: _done(out, c) for c in sweep.cells}
+        todo = [c for c in sweep.cells if done[c.cell_id] is None]
         other_code = sum(_finished(out, c) is not None for c in todo)
         if other_code and notice is not None:
             notice(other_code_notice(other_code))
         storage.write_json(storage.inside(out, "sweep.json"), _grid(sweep))
-        by_id = {c.cell_id: c for c in sweep.cells}
-        count = iter(range(1, len(todo) + 1))
-
-        def save(record: Record) -> None:
-            storage.write_json(_cell_file(out, by_id[record["cell_id"]]), record)
-            if progress is not None:
-                progress(next(count), len(todo), record)
-
-        tasks = sweep.tasks(todo)
-        execute(tasks, save, backend=backend, workers=workers, address=address, batch=batch)
+        finished = [(t, done[t["cell_id"]]) for t in sweep.tasks() if done[t["cell_id"]]]
+        work = plan(sweep.tasks(todo), finished)  # type: ignore[arg-type]
+        save = _saver(sweep, out, work, len(todo), progress)
+        execute(list(work.run), save, backend=backend, workers=workers, address=address,
+                batch=batch)  # fmt: skip
         records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
         if len(records) != len(sweep.cells):
             raise ConfigError(
@@ -156,8 +158,35 @@ def run_sweep(
     finally:
         lock.release()
     n, wall = len(todo), time.perf_counter() - t0
-    skipped = len(sweep.cells) - n
-    return SweepResult(out, table, tuple(figures), n, skipped, wall, tuple(records), other_code)
+    skipped, same = len(sweep.cells) - n, n - len(work.run)
+    return SweepResult(out, table, tuple(figures), n, skipped, wall, tuple(records), other_code,
+                       same)  # fmt: skip
+
+
+def _saver(
+    sweep: Sweep,
+    out: Path,
+    work: Plan,
+    todo: int,
+    progress: Callable[[int, int, Record], None] | None,
+) -> Callable[[Record], None]:
+    """Write the reused cells' copies now; return what writes each computed record and the
+    copies of its experiment (:mod:`omni_mj.sweep.plan`), telling ``progress`` each one."""
+    by_id, count = {c.cell_id: c for c in sweep.cells}, iter(range(1, todo + 1))
+
+    def write(record: Record) -> None:
+        storage.write_json(_cell_file(out, by_id[record["cell_id"]]), record)
+        if progress is not None:
+            progress(next(count), todo, record)
+
+    def save(record: Record) -> None:
+        write(record)
+        for task in work.copies[record["cell_id"]]:
+            write(shared_record(record, task))
+
+    for task, record in work.reused:
+        write(shared_record(record, task))
+    return save
 
 
 def _grid(sweep: Sweep) -> dict[str, Any]:
