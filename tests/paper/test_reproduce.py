@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import pytest
 
 from omni_mj import cli
-from omni_mj.experiment import storage
+from omni_mj.experiment import config, storage
 from omni_mj.paper import reproduce
 from omni_mj.paper.claims import verdicts
 from omni_mj.paper.report import render
@@ -23,6 +24,49 @@ def test_committed_report_exists_and_names_every_claim():
         assert row["claim"] in text
     for key in ("A", "B"):
         assert (reproduce.report_dir() / f"figures_{key}" / "paths.png").is_file()
+        for name in ("paths", "generalized_forces"):  # the paper's figures in its own world
+            assert (reproduce.report_dir() / f"figures_{key}_rung0" / f"{name}.png").is_file()
+            assert f"](figures_{key}_rung0/{name}.png)" in text
+    assert "## The paper's own world beside the MuJoCo plant" in text
+
+
+def test_the_papers_world_is_the_maps_rung_0():
+    """Rung 0 of the claim map's ladder: the ode plant, no voltage limit, 0.2 ms control and
+    physics, no noise, SPAC and TSMC, from the scenario's own start pose (no scatter)."""
+    for key in ("A", "B"):
+        cfg = reproduce.paper_world_config(key)
+        scenario = config.load(cli.EXPERIMENTS_DIR / reproduce.SCENARIOS[key])
+        assert (cfg.plant.backend, cfg.plant.supply_voltage) == ("ode", math.inf)
+        assert cfg.timing.control_period == cfg.timing.physics_step == 0.0002
+        assert cfg.timing.duration == scenario.timing.duration
+        assert cfg.disturbances.noise_std().tolist() == [0.0] * 10
+        assert [c.label for c in cfg.controllers] == ["spac", "tsmc"]
+        assert (cfg.initial, cfg.metrics, cfg.nominal) == (
+            scenario.initial, scenario.metrics, scenario.nominal)  # fmt: skip
+        mass = (cfg.plant.base_mass_scale, scenario.plant.base_mass_scale)
+        assert mass == ((1.0, 1.0) if key == "A" else (1.5, 1.5))
+
+
+def test_the_report_sets_the_papers_world_beside_the_contact_plant():
+    numbers = _all_confirmed()
+    committed = storage.read_json(reproduce.report_dir() / "claims.json")
+    numbers["validation"] = committed["validation"]
+    numbers["scenarios"]["A"]["_setup"]["plant"] = {"supply_voltage": 24.0}
+    numbers["paper_world"] = copy.deepcopy(numbers["scenarios"])
+    world = numbers["paper_world"]["A"]
+    world["_setup"] = {**world["_setup"], "timing": {"control_period": 0.0002, "duration": 20.0}}
+    world["spac"] = {**world["spac"], "position_rmse_after_settle": 0.0042,
+                     "chattering_T_per_s": [10.0, 20.0, 30.0]}  # fmt: skip
+    numbers["claims"] = verdicts(numbers)
+    text = render(numbers)
+    assert "a 0.2 ms control period, no noise" in text
+    assert "the scenarios above (rollers and contact, 1 ms, 24 V)." in text
+    row = next(line for line in text.splitlines() if line.startswith("| A | spac |"))
+    assert row.startswith("| A | spac | 0.0042 / 0.01 |") and row.endswith("| 30 / 3 |")
+    assert (
+        "![B paths, rung 0](figures_B_rung0/paths.png) | ![B paths, MuJoCo](figures_B/paths.png)"
+        in text
+    )
 
 
 @pytest.mark.slow  # two 20 s runs

@@ -34,6 +34,7 @@ __all__ = [
     "MapSpec",
     "Measure",
     "Predicate",
+    "condition_document",
     "load_map",
     "map_cells",
 ]
@@ -348,7 +349,7 @@ class MapCells:
     """The settling time of every cell (None: each scenario file's own)."""
 
 
-def _condition_document(
+def condition_document(
     spec: MapSpec, cond: Condition, key: str, duration: float, settle: float | None
 ) -> dict[str, Any]:
     """The (validated) experiment document of one condition and scenario, before the seed."""
@@ -371,7 +372,7 @@ def map_cells(spec: MapSpec, *, fast: bool = False) -> MapCells:
     unavailable: dict[str, str] = {}
     for i, cond in enumerate(conds):
         try:
-            docs = {k: _condition_document(spec, cond, k, duration, settle) for k in spec.scenarios}
+            docs = {k: condition_document(spec, cond, k, duration, settle) for k in spec.scenarios}
         except ConfigError as exc:
             unavailable[cond.id] = str(exc)
             continue

@@ -225,6 +225,48 @@ def _drift_table(drift: dict[str, Any], A: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _paper_world(numbers: dict[str, Any]) -> list[str]:
+    """Rung 0 (the paper's own world) beside the MuJoCo plant: SPAC's and TSMC's numbers, and
+    the paper's figures in both worlds side by side."""
+    world, mj = numbers["paper_world"], numbers["scenarios"]
+    A = world["A"]
+    out = [
+        "The paper's Figs. 2–7 regenerated in its own simulation world, the claim map's ladder",
+        "rung 0 (MAP.md): the derived model integrated by RK4 as the plant (`[plant] backend =",
+        f'"ode"`), no voltage limit, a {1000 * num(A["_setup"]["timing"]["control_period"]):g} ms '
+        "control period, no noise; SPAC and TSMC with the paper's gains from the scenario's start",
+        "pose; beside the MuJoCo plant of the scenarios above (rollers and contact, "
+        f"{1000 * num(mj['A']['_setup']['timing']['control_period']):g} ms, "
+        f"{fmt(mj['A']['_setup']['plant']['supply_voltage'], 'V')}).",
+        "",
+        f"| scenario | controller | RMSE {after_settling(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
+        f"| RMSE {last_half(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
+        "| settle time: rung 0 / MuJoCo [s] | chattering T x + y: rung 0 / MuJoCo [N/s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key in ("A", "B"):
+        for label in ("spac", "tsmc"):
+            w, m = world[key][label], mj[key][label]
+            pair = [
+                f"{fmt(w[k])} / {fmt(m[k])}"
+                for k in ("position_rmse_after_settle", "position_rmse_last_half")
+            ]
+            conv = f"{fmt(w['convergence_time'], 's')} / {fmt(m['convergence_time'], 's')}"
+            t_xy = [sum(num(v) for v in d["chattering_T_per_s"][:2]) for d in (w, m)]
+            out.append(
+                f"| {key} | {label} | {pair[0]} | {pair[1]} | {conv} | "
+                f"{fmt(t_xy[0])} / {fmt(t_xy[1])} |"
+            )
+    out += ["", "| | rung 0: the paper's world | MuJoCo: the contact plant |", "|---|---|---|"]
+    for key in ("A", "B"):
+        for name, title in (("paths", "paths"), ("generalized_forces", "generalized forces")):
+            out.append(
+                f"| {key}: {title} | ![{key} {title}, rung 0](figures_{key}_rung0/{name}.png) "
+                f"| ![{key} {title}, MuJoCo](figures_{key}/{name}.png) |"
+            )
+    return out
+
+
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
     A = numbers["scenarios"]["A"]
@@ -262,6 +304,11 @@ def render(numbers: dict[str, Any]) -> str:
         "Figures 2–7 of the paper correspond to `paths.png` (Figs. 2, 4, 6, 7) and",
         "`generalized_forces.png` (Figs. 3, 5).",
         "",
+        *(
+            ["## The paper's own world beside the MuJoCo plant", "", *_paper_world(numbers), ""]
+            if "paper_world" in numbers
+            else []
+        ),
         "## Nominal model against MuJoCo",
         "",
         validation.summary(numbers["validation"]),

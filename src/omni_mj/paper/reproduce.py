@@ -1,11 +1,12 @@
 """``omni-mj reproduce``: every claim of the paper checked by one command.
 
-Runs the paper's two scenarios (all controllers, plus named variants), the nominal-model
-validation, a long parameter-drift run and the controller cost benchmark; derives a verdict per
-claim from the numbers; writes ``docs/reproduction/REPORT.md``, its figures, and ``claims.json``
-(the numbers). ``--check`` recomputes the numbers and compares them with the committed
-``claims.json`` within :data:`TOLERANCES`; ``--fast`` restricts that to scenario A's SPAC and
-TSMC (what the test suite runs).
+Runs the paper's two scenarios (all controllers, plus named variants), the same two in the
+paper's own world (the claim map's ladder rung 0: SPAC and TSMC on the ``ode`` plant), the
+nominal-model validation, a long parameter-drift run and the controller cost benchmark;
+derives a verdict per claim from the numbers; writes ``docs/reproduction/REPORT.md``, its
+figures, and ``claims.json`` (the numbers). ``--check`` recomputes the numbers and compares them
+with the committed ``claims.json`` within :data:`TOLERANCES`; ``--fast`` restricts that to
+scenario A's SPAC and TSMC (what the test suite runs).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from omni_mj.experiment.runner import ExperimentResult, run_experiment
 from omni_mj.paper import claims, report, validation
 from omni_mj.paper.cost import controller_costs
 from omni_mj.paper.ladder_evidence import ladder_evidence
+from omni_mj.paper.map_spec import condition_document, load_map
 from omni_mj.paper.settings import (
     COST_VARIANTS,
     FAST,
@@ -47,10 +49,12 @@ __all__ = [
     "VARIANTS",
     "check",
     "compare",
+    "paper_world_config",
     "report_dir",
     "reproduce",
     "run_cost",
     "run_drift",
+    "run_paper_world",
     "run_scenarios",
     "run_validation",
 ]
@@ -92,6 +96,35 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
                 shutil.rmtree(dest, ignore_errors=True)
                 shutil.copytree(saved.folder / "figures", dest)
         assert saved.result is not None  # reproduce is not interrupted but by an exception
+        numbers[key] = _scenario_numbers(cfg, saved.result, saved.metrics)
+    return numbers
+
+
+def paper_world_config(key: str) -> config.ExperimentConfig:
+    """Scenario ``key`` in the paper's own world: the claim map's ladder rung 0 (the ``ode``
+    plant, no voltage limit, 0.2 ms control, no noise; ``experiments/map/claim_map.toml``)
+    with the map's controllers (SPAC and TSMC, as the paper's figures) and the scenario's own
+    start pose, duration and settling time (no scatter)."""
+    spec = load_map()
+    rung0 = next(c for c in spec.conditions if c.group == "ladder")
+    duration = config.load(spec.scenarios[key]).timing.duration
+    return config.parse(condition_document(spec, rung0, key, duration, None), rung0.id)
+
+
+def run_paper_world(out: Path, figures: bool = True) -> dict[str, Any]:
+    """Scenarios A and B on rung 0 (:func:`paper_world_config`); figures go to
+    ``out/figures_<scenario>_rung0``, beside the MuJoCo plant's ``figures_<scenario>``."""
+    numbers: dict[str, Any] = {}
+    for key in SCENARIOS:
+        cfg = paper_world_config(key)
+        with tempfile.TemporaryDirectory() as tmp:
+            made = artifacts(cfg, record=False, figures=figures)
+            saved = pipeline.run_and_save(cfg, Path(tmp), artifacts=made)
+            if figures:
+                dest = out / f"figures_{key}_rung0"
+                shutil.rmtree(dest, ignore_errors=True)
+                shutil.copytree(saved.folder / "figures", dest)
+        assert saved.result is not None
         numbers[key] = _scenario_numbers(cfg, saved.result, saved.metrics)
     return numbers
 
@@ -241,6 +274,7 @@ def reproduce(out: Path | None = None) -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     numbers = {
         "scenarios": run_scenarios(out),
+        "paper_world": run_paper_world(out),
         "drift": run_drift(out),
         "validation": run_validation(out),
         "cost": run_cost(),
@@ -273,6 +307,7 @@ def check(out: Path | None = None, fast: bool = False) -> list[str]:
     with tempfile.TemporaryDirectory() as tmp:
         new: dict[str, Any] = {"scenarios": run_scenarios(Path(tmp), fast=fast)}
         if not fast:
+            new["paper_world"] = run_paper_world(Path(tmp), figures=False)
             new["drift"] = run_drift(Path(tmp))
             new["validation"] = run_validation(Path(tmp))
             new["cost"] = run_cost()
