@@ -33,15 +33,16 @@ __all__ = ["RUNS_DIR", "check_map", "estimate_seconds", "main_map", "run_map", "
 
 RUNS_DIR = Path("runs") / "map"
 """Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
-STEP_COST_S = {"physics": 59e-6, "control": 36e-6}
+STEP_COST_S = {"physics": 59e-6, "control": 30e-6}
 """Wall time per physics step and per control step of one controller's run in a batch of the
 map, on each of 2 busy cores [s] (MuJoCo 4.0.1): the full map's cells of SPAC and TSMC, 20 s
-each, took 3.78 s of a worker at a 1 ms control period and 2.64 s at 5 ms (1 ms physics step
-both), solved for the two costs; 17.1 s at 0.2 ms (predicted 18.9 s). :func:`estimate_seconds`
-uses them (the full map: 1696 cells, measured 71 min on 2 cores)."""
-ODE_STEP_COST_S = 20e-6
+each, took 3.54 s of a worker at a 1 ms control period and 2.59 s at 5 ms (1 ms physics step
+both), solved for the two costs; 3.14 s at 2 ms (predicted 2.95 s), 7.03 s at 0.5 ms (7.08 s),
+16.1 s at 0.2 ms (17.7 s). :func:`estimate_seconds` uses them (the full map: 1696 cells, 1312
+distinct experiments, measured 53.5 min on 2 cores)."""
+ODE_STEP_COST_S = 19e-6
 """Wall time per RK4 step (with its control step) of one controller's run on the ``ode``
-backend, batched [s]: the map's ode cells took 4.06 s of a worker at 0.2 ms (20 s runs)."""
+backend, batched [s]: the map's ode cells took 3.80 s of a worker at 0.2 ms (20 s runs)."""
 OPERATING_POINT_TEXT = (
     "The paper's scenarios as in REPORT.md: circle R = 1 m at 0.5 rad/s from q(0) = [0.5, 0.5, "
     "0.5] (scattered per seed), 1 kHz control with a 1 ms MuJoCo step, 24 V supply, floor "
