@@ -206,3 +206,11 @@ def test_map_md_lists_conditions_in_map_order_whatever_the_json_key_order() -> N
     ids = [c["id"] for c in full["conditions"]]
     positions = [ids.index(item.rsplit(" (", 1)[0]) for item in listed]
     assert positions == sorted(positions) and len(positions) > 5
+
+
+def test_map_md_states_the_run_time_and_its_processes() -> None:
+    full = storage.read_json(reproduce.report_dir() / "map.json")["full"]
+    text = render_map({**full, "workers": 3, "cores": 4}, {}, True)
+    run = text.split("## Run", 1)[1]
+    assert f"{full['wall_time_s']:.0f} s wall in this invocation." in run
+    assert "3 worker processes on a machine with 4 cores." in run

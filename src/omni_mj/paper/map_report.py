@@ -230,6 +230,10 @@ def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> s
         out += ["", "## Conditions not available in this installation", ""]
         out += [f"- {cid}: {msg}" for cid, msg in result["unavailable"].items()]
     out += ["", "## Run", "", result.get("timing_sentence", "")]
+    if "workers" in result:
+        out[-1] += (
+            f" {result['workers']} worker processes on a machine with {result['cores']} cores."
+        )
     return "\n".join(out) + "\n"
 
 

@@ -24,7 +24,7 @@ from omni_mj.paper.map_judge import judge, mechanisms
 from omni_mj.paper.map_report import render_map, write_heatmaps
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
 from omni_mj.paper.reproduce import compare, report_dir
-from omni_mj.sweep.backends import Record
+from omni_mj.sweep.backends import Record, cpu_count
 from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.run import run_sweep
 from omni_mj.sweep.spec import Axis, Sweep
@@ -121,7 +121,8 @@ def run_map(
 
     Returns:
         The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
-        measure, per condition: verdict, interval, per-seed values), ``cells``, ``wall_time_s``.
+        measure, per condition: verdict, interval, per-seed values), ``cells``, ``wall_time_s``,
+        ``workers`` (processes asked for) and ``cores`` (of this machine).
     """
     cells = map_cells(spec, fast=fast)
     sweep = _sweep_of(spec, cells)
@@ -140,6 +141,8 @@ def run_map(
         "cells": len(cells.cells),
         "wall_time_s": swept.wall_time_s,
         "cell_time_s": cell_s,
+        "workers": workers or cpu_count(),
+        "cores": cpu_count(),
         "timing_sentence": (
             f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed; "
             f"{swept.same} of them the same experiment as another cell, run once); "
