@@ -121,3 +121,22 @@ def test_a_shared_record_names_the_cell_that_ran() -> None:
     task_c = {**task, "cell_id": "c"}
     assert shared_record(copy_b, task_c)["same_as"] == "a"  # a copy of a copy: still a
     assert "same_as" not in shared_record(copy_b, {**task, "cell_id": "a"})
+
+
+def test_the_cli_says_which_cells_were_one_experiment(tmp_path: Path, capsys) -> None:
+    """An axis holding one value twice (24 and 24.0 V): two cells, one run, both said."""
+    from omni_mj import cli
+
+    sweep_file = tmp_path / "twice.toml"
+    sweep_file.write_text(
+        f'name = "twice"\nbase = "{ROOT / "experiments" / "paper_b_uncertain.toml"}"\n'
+        'duration = 0.2\ncontrollers = ["spac"]\n[override]\nmetrics.settle_time = 0.1\n'
+        '[[axes]]\nfield = "plant.supply_voltage"\nvalues = [24, 24.0]\n',
+        encoding="utf-8",
+    )
+    code = cli.main(["sweep", str(sweep_file), "--out", str(tmp_path / "out"), "--workers", "1"])
+    out, err = capsys.readouterr()
+    assert code == 0
+    assert "2 cells computed, 0 already done (1 of them the same experiment as another cell" in out
+    first, second = (line for line in err.splitlines() if line.startswith("  ["))
+    assert first.endswith(" s)") and "same experiment as" in second
