@@ -51,7 +51,7 @@ def test_the_report_sets_the_papers_world_beside_the_contact_plant():
     numbers = _all_confirmed()
     committed = storage.read_json(reproduce.report_dir() / "claims.json")
     numbers["validation"] = committed["validation"]
-    numbers["scenarios"]["A"]["_setup"]["plant"] = {"supply_voltage": 24.0}
+    numbers["scenarios"]["A"]["_setup"]["plant"] = {"supply_voltage": 24.0, "ode_model": "derived"}
     numbers["paper_world"] = copy.deepcopy(numbers["scenarios"])
     world = numbers["paper_world"]["A"]
     world["_setup"] = {**world["_setup"], "timing": {"control_period": 0.0002, "duration": 20.0}}
@@ -59,6 +59,7 @@ def test_the_report_sets_the_papers_world_beside_the_contact_plant():
                      "chattering_T_per_s": [10.0, 20.0, 30.0]}  # fmt: skip
     numbers["claims"] = verdicts(numbers)
     text = render(numbers)
+    assert "rung 0 (MAP.md): the derived model integrated by RK4 as the plant" in text
     assert "a 0.2 ms control period, no noise" in text
     assert "the scenarios above (rollers and contact, 1 ms, 24 V)." in text
     row = next(line for line in text.splitlines() if line.startswith("| A | spac |"))

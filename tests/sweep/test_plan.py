@@ -13,6 +13,7 @@ import pytest
 
 from omni_mj.experiment import storage
 from omni_mj.sweep import backends
+from omni_mj.sweep.backends import batches
 from omni_mj.sweep.plan import experiment_key, plan, shared_record
 from omni_mj.sweep.run import parse_sweep, run_sweep
 from omni_mj.sweep.spec import Cell
@@ -88,28 +89,59 @@ def test_one_experiment_runs_once_and_its_copy_is_the_cell_run_itself(sweep, ran
 
 def test_a_resumed_sweep_reuses_a_finished_copy(sweep, ran, tmp_path: Path) -> None:
     """The cell that ran is lost; its copy is on disk: nothing runs, the cell is rewritten from
-    the copy (its own ids, no ``same_as``)."""
+    the copy (its own ids), naming the copy as the record that holds the run."""
     out = tmp_path / "resumed"
     shutil.copytree(ran.out, out)
     (out / "cells" / f"{sweep.cells[0].cell_id}.json").unlink()
     resumed = run_sweep(sweep, out, workers=1)
     assert (resumed.computed, resumed.skipped, resumed.same) == (1, 2, 1)
     restored = resumed.records[0]
-    assert "same_as" not in restored and restored["cell_id"] == sweep.cells[0].cell_id
+    assert restored["cell_id"] == sweep.cells[0].cell_id
+    assert restored["same_as"] == sweep.cells[2].cell_id and restored["wall_time_s"] == 0.0
     assert restored["runs"] == ran.records[0]["runs"]
 
 
-def test_the_longest_cells_run_first_in_a_stable_order(sweep) -> None:
+def test_a_copy_never_names_a_cell_that_is_another_experiment_now(sweep, tmp_path) -> None:
+    """c0 ran, s1 and s2 copied it; then c0's document changes (another supply) and s2's file is
+    lost: c0 runs again, and s2 is copied from s1 (the old experiment), naming s1, not c0."""
+    c0, s1 = sweep.cells[0], _spelled_out(sweep.cells[0])
+    s2 = dataclasses.replace(s1, cell_id="second" + s1.cell_id[6:], document=copy.deepcopy(
+        s1.document))  # fmt: skip
+    s2.document["plant"]["supply_voltage"] = 24  # yet another spelling of the same experiment
+    three = dataclasses.replace(sweep, cells=(c0, s1, s2))
+    out = tmp_path / "changed"
+    first = run_sweep(three, out, workers=1)
+    assert [r.get("same_as") for r in first.records] == [None, c0.cell_id, c0.cell_id]
+    doc = copy.deepcopy(c0.document)
+    doc.setdefault("plant", {})["supply_voltage"] = 30.0
+    (out / "cells" / f"{s2.cell_id}.json").unlink()
+    changed = dataclasses.replace(c0, document=doc)
+    resumed = run_sweep(dataclasses.replace(three, cells=(changed, s1, s2)), out, workers=1)
+    assert (resumed.computed, resumed.same) == (2, 1)
+    new_c0, kept_s1, new_s2 = resumed.records
+    assert "same_as" not in new_c0 and new_c0["runs"] != kept_s1["runs"]  # 30 V
+    assert new_s2["same_as"] == s1.cell_id and new_s2["runs"] == kept_s1["runs"]
+
+
+def test_the_costliest_batches_go_first_and_a_batch_holds_consecutive_cells(sweep) -> None:
+    """The plan keeps the sweep's order and counts each cell's physics steps; the backends cut
+    consecutive batches (cells alike stay together) and hand out the costliest first."""
     tasks = sweep.tasks()[:2]
     longer = copy.deepcopy(tasks[1])
     longer["cell_id"] = "longer"
     longer["document"]["timing"]["duration"] = 0.4
     finer = copy.deepcopy(tasks[1])
-    finer["cell_id"] = "finer"  # 0.2 s at a 0.25 ms physics step and control period: 800 steps
+    finer["cell_id"] = "finer"  # 0.2 s at a 0.25 ms physics step and control period
     finer["document"]["timing"].update(physics_step=0.00025, control_period=0.00025)
-    order = [t["cell_id"] for t in plan([*tasks, longer, finer]).run]
-    # physics steps per run: 800, 400, 200, 200
-    assert order == ["finer", "longer", tasks[0]["cell_id"], tasks[1]["cell_id"]]
+    work = plan([*tasks, longer, finer])
+    ids = [t["cell_id"] for t in work.run]
+    assert ids == [tasks[0]["cell_id"], tasks[1]["cell_id"], "longer", "finer"]
+    assert [work.steps[i] for i in ids] == [400, 400, 800, 1600]  # two runs each
+    one_each = batches(list(work.run), 2, None, work.steps)  # one batch per worker
+    assert [[t["cell_id"] for t in b] for b in one_each] == [["longer", "finer"], ids[:2]]
+    singles = batches(list(work.run), 2, 1, work.steps)
+    assert [b[0]["cell_id"] for b in singles] == ["finer", "longer", *ids[:2]]  # stable
+    assert batches(list(work.run), 2, 1) == [[t] for t in work.run]  # no cost: in order
 
 
 def test_a_shared_record_names_the_cell_that_ran() -> None:
@@ -120,7 +152,6 @@ def test_a_shared_record_names_the_cell_that_ran() -> None:
     assert copy_b == {**ran, **task, "same_as": "a", "wall_time_s": 0.0}
     task_c = {**task, "cell_id": "c"}
     assert shared_record(copy_b, task_c)["same_as"] == "a"  # a copy of a copy: still a
-    assert "same_as" not in shared_record(copy_b, {**task, "cell_id": "a"})
 
 
 def test_the_cli_says_which_cells_were_one_experiment(tmp_path: Path, capsys) -> None:
@@ -137,6 +168,6 @@ def test_the_cli_says_which_cells_were_one_experiment(tmp_path: Path, capsys) ->
     code = cli.main(["sweep", str(sweep_file), "--out", str(tmp_path / "out"), "--workers", "1"])
     out, err = capsys.readouterr()
     assert code == 0
-    assert "2 cells computed, 0 already done (1 of them the same experiment as another cell" in out
+    assert "2 cells computed, 0 already done (1 of those computed now the same experiment as" in out
     first, second = (line for line in err.splitlines() if line.startswith("  ["))
     assert first.endswith(" s)") and "same experiment as" in second

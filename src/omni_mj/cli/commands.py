@@ -244,7 +244,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     statuses = [m["status"] for r in result.records for m in r["runs"].values()]
     done = f"{result.computed} cells computed, {result.skipped} already done"
     if result.same:
-        done += f" ({result.same} of them the same experiment as another cell, run once)"
+        done += f" ({result.same} of those computed now the same experiment as another cell)"
     print(f"sweep {spec.name}: {done}, {result.wall_time_s:.1f} s")
     print("  runs: " + ", ".join(f"{s} {statuses.count(s)}" for s in sorted(set(statuses))))
     print(f"table:   {result.table}")

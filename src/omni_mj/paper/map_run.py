@@ -129,6 +129,7 @@ def run_map(
     swept = run_sweep(sweep, runs, workers=workers, progress=progress, notice=notice)
     records = {r["cell_id"]: r for r in swept.records}
     cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in swept.records)
+    same = sum("same_as" in r for r in swept.records)
     return {
         "setup": _setup(spec, cells),
         "conditions": [
@@ -144,8 +145,8 @@ def run_map(
         "workers": workers or cpu_count(),
         "cores": cpu_count(),
         "timing_sentence": (
-            f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed; "
-            f"{swept.same} of them the same experiment as another cell, run once); "
+            f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed), "
+            f"of which {same} the same experiment as another cell, run once; "
             f"{cell_s:.0f} s of cell time, {swept.wall_time_s:.0f} s wall in this invocation."
         ),
     }
@@ -185,8 +186,8 @@ def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> P
 
 def _progress(done: int, total: int, record: Record) -> None:
     axes = record["axes"]
-    cost = f"same experiment as cell {record['same_as']}" if "same_as" in record else (
-        f"{record['wall_time_s']:.1f} s")  # fmt: skip
+    same = record.get("same_as")
+    cost = f"same experiment as cell {same}" if same else f"{record['wall_time_s']:.1f} s"
     print(
         f"  [{done}/{total}] {axes['condition']} / {axes['scenario']} seed {record['seed']}: "
         f"{record['status']} ({cost})",

@@ -230,14 +230,17 @@ def _paper_world(numbers: dict[str, Any]) -> list[str]:
     the paper's figures in both worlds side by side."""
     world, mj = numbers["paper_world"], numbers["scenarios"]
     A = world["A"]
+    period = 1000 * num(A["_setup"]["timing"]["control_period"])
+    mj_setup = mj["A"]["_setup"]
     out = [
         "The paper's Figs. 2–7 regenerated in its own simulation world, the claim map's ladder",
-        "rung 0 (MAP.md): the derived model integrated by RK4 as the plant (`[plant] backend =",
-        f'"ode"`), no voltage limit, a {1000 * num(A["_setup"]["timing"]["control_period"]):g} ms '
-        "control period, no noise; SPAC and TSMC with the paper's gains from the scenario's start",
-        "pose; beside the MuJoCo plant of the scenarios above (rollers and contact, "
-        f"{1000 * num(mj['A']['_setup']['timing']['control_period']):g} ms, "
-        f"{fmt(mj['A']['_setup']['plant']['supply_voltage'], 'V')}).",
+        f"rung 0 (MAP.md): the {A['_setup']['plant']['ode_model']} model integrated by RK4 as "
+        "the plant",
+        f'(`[plant] backend = "ode"`), no voltage limit, a {period:g} ms control period, no noise;',
+        "SPAC and TSMC with the paper's gains from the scenario's start pose; beside the MuJoCo",
+        "plant of the scenarios above (rollers and contact, "
+        f"{1000 * num(mj_setup['timing']['control_period']):g} ms, "
+        f"{fmt(mj_setup['plant']['supply_voltage'], 'V')}).",
         "",
         f"| scenario | controller | RMSE {after_settling(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
         f"| RMSE {last_half(A).replace('for ', '')}: rung 0 / MuJoCo [m] "

@@ -21,7 +21,7 @@ import multiprocessing
 import os
 import signal
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
@@ -112,11 +112,18 @@ def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
     return records
 
 
-def batches(tasks: list[Task], workers: int, batch: int | None) -> list[list[Task]]:
-    """Split ``tasks`` into batches of ``batch`` cells (default: as many as make one batch per
-    worker, at most :data:`MAX_BATCH`), in order."""
+def batches(
+    tasks: list[Task], workers: int, batch: int | None, cost: Mapping[str, float] | None = None
+) -> list[list[Task]]:
+    """Split ``tasks`` into batches of ``batch`` consecutive cells (default: as many as make one
+    batch per worker, at most :data:`MAX_BATCH`); with ``cost`` (per ``cell_id``, e.g. physics
+    steps) the batches come out costliest first (stable), so that a worker taking the last
+    ones takes short ones and no core idles through a long last batch."""
     size = batch or min(MAX_BATCH, -(-len(tasks) // max(workers, 1)))
-    return [tasks[i : i + size] for i in range(0, len(tasks), size)]
+    out = [tasks[i : i + size] for i in range(0, len(tasks), size)]
+    if cost is not None:
+        out.sort(key=lambda b: sum(cost.get(t["cell_id"], 0.0) for t in b), reverse=True)
+    return out
 
 
 def execute(
@@ -127,6 +134,7 @@ def execute(
     workers: int | None = None,
     address: str | None = None,
     batch: int | None = None,
+    cost: Mapping[str, float] | None = None,
 ) -> None:
     """Run ``tasks`` in batches and call ``on_done`` with each record, batch by batch.
 
@@ -139,6 +147,7 @@ def execute(
         address: Ray cluster address (``ray`` only); default: start a local instance.
         batch: Cells per batch (:func:`batches`); a worker runs a batch at a time, its physics
             on ``cores // workers`` threads (1 on Ray).
+        cost: Per ``cell_id``, what orders the batches (:func:`batches`; default: in order).
 
     Raises:
         ConfigError: Unknown backend, bad worker or batch count, an address without ``ray``, or
@@ -148,11 +157,11 @@ def execute(
     if not tasks:
         return
     if backend == "ray":
-        _run_ray(batches(tasks, workers or cpu_count(), batch), on_done, workers, address)
+        _run_ray(batches(tasks, workers or cpu_count(), batch, cost), on_done, workers, address)
     else:
         n = min(workers or cpu_count(), len(tasks))
         nthread = max(1, cpu_count() // n)
-        _run_process(batches(tasks, n, batch), on_done, n, nthread)
+        _run_process(batches(tasks, n, batch, cost), on_done, n, nthread)
 
 
 def check_options(

@@ -1,4 +1,4 @@
-"""What a sweep computes, and in which order: each distinct experiment once, the longest first.
+"""What a sweep computes: each distinct experiment once, and how long each cell's run is.
 
 Two cells are **the same experiment** when their documents parse to the same configuration
 (:func:`omni_mj.experiment.config.parse`, its ``source`` aside), however the documents spell
@@ -6,11 +6,11 @@ it: an axis that holds the base's own value (the claim map's ``supply = 24 V`` i
 point, written out), a grid's row at an axis' value (``control period 2 ms, supply 24 V`` is
 ``control period 2 ms``). A configuration and its seed determine a run bit for bit
 (``tests/sweep/test_plan.py``), so such a cell is run once and each of the others gets a copy of
-its record: the same ``status``, ``reason`` and ``runs``, its own ids, ``same_as`` naming the
-cell that ran and ``wall_time_s`` 0 (it cost nothing).
+its record: the same ``status``, ``reason`` and ``runs``, its own ids, ``same_as`` naming a
+cell whose record holds the run and ``wall_time_s`` 0 (it cost nothing).
 
-The cells that run are ordered by their physics steps, most first (stable): a worker that
-takes the last batches then takes short ones, so no core idles through a long last batch.
+The plan also gives each cell that runs its physics steps (all its runs), by which the
+backends hand out the batches, the longest first (:func:`omni_mj.sweep.backends.batches`).
 """
 
 from __future__ import annotations
@@ -48,40 +48,55 @@ def _parsed(task: Task) -> tuple[str, float]:
 
 @dataclasses.dataclass(frozen=True)
 class Plan:
-    """The tasks to run (longest first) and, per task that runs, the cells that copy it."""
+    """The tasks to run (in the sweep's order), the cells that copy each, and their lengths."""
 
     run: tuple[Task, ...]
     copies: dict[str, tuple[Task, ...]]
     """``cell_id`` of a task that runs → the tasks that are its experiment too."""
     reused: tuple[tuple[Task, Record], ...]
-    """Tasks whose experiment a finished cell already ran, with that cell's record."""
+    """Tasks whose experiment a finished cell already ran, with a record to copy."""
+    steps: dict[str, float]
+    """``cell_id`` of a task that runs → physics steps of all its runs."""
+
+
+def _reusable(finished: Iterable[tuple[Task, Record]]) -> dict[str, Record]:
+    """Per experiment, a finished record to copy: one that ran it if any, else a copy whose
+    ``same_as`` no longer names a finished cell of the experiment, made to name itself."""
+    groups: dict[str, list[tuple[Task, Record]]] = {}
+    for task, record in finished:
+        groups.setdefault(experiment_key(task), []).append((task, record))
+    chosen = {}
+    for key, members in groups.items():
+        ids = {task["cell_id"] for task, _ in members}
+        record = next((r for _, r in members if "same_as" not in r), members[0][1])
+        if record.get("same_as", record["cell_id"]) not in ids:  # its source changed or is gone
+            record = {k: v for k, v in record.items() if k != "same_as"}
+        chosen[key] = record
+    return chosen
 
 
 def plan(todo: Iterable[Task], finished: Iterable[tuple[Task, Record]] = ()) -> Plan:
     """Group ``todo`` by experiment (:func:`experiment_key`): one task of each group runs
     unless a ``finished`` cell (a task and its reusable record) already is that experiment."""
-    done = {experiment_key(task): record for task, record in finished}
+    done = _reusable(finished)
     first: dict[str, Task] = {}
     steps: dict[str, float] = {}
     copies: dict[str, list[Task]] = {}
     reused: list[tuple[Task, Record]] = []
     for task in todo:
-        key, steps[task["cell_id"]] = _parsed(task)
+        key, n_steps = _parsed(task)
         if key in done:
             reused.append((task, done[key]))
         elif key in first:
             copies[first[key]["cell_id"]].append(task)
         else:
-            first[key] = task
+            first[key], steps[task["cell_id"]] = task, n_steps
             copies[task["cell_id"]] = []
-    runs = sorted(first.values(), key=lambda t: steps[t["cell_id"]], reverse=True)
-    return Plan(tuple(runs), {k: tuple(v) for k, v in copies.items()}, tuple(reused))
+    runs = tuple(first.values())
+    return Plan(runs, {k: tuple(v) for k, v in copies.items()}, tuple(reused), steps)
 
 
 def shared_record(record: Record, task: Task) -> Record:
-    """``record`` (of the cell that ran the experiment) as the record of ``task``."""
+    """``record`` (of a cell whose record holds the run) as the record of ``task``."""
     source = record.get("same_as", record["cell_id"])
-    shared = {**record, **{k: task[k] for k in IDS}, "same_as": source, "wall_time_s": 0.0}
-    if source == task["cell_id"]:  # the cell that ran, rewritten from one of its copies
-        del shared["same_as"]
-    return shared
+    return {**record, **{k: task[k] for k in IDS}, "same_as": source, "wall_time_s": 0.0}

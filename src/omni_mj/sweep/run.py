@@ -73,7 +73,7 @@ class SweepResult:
     """Cells found computed by another :func:`~omni_mj.sweep.version.code_version` (rerun)."""
     same: int = 0
     """Cells of ``computed`` that are another cell's experiment and copy its record
-    (:mod:`omni_mj.sweep.plan`): ``computed − same`` experiments ran."""
+    (:mod:`omni_mj.sweep.plan`): ``computed − same`` experiments ran now."""
 
 
 def _cell_file(out: Path, cell: Cell) -> Path:
@@ -121,7 +121,9 @@ def run_sweep(
         workers: Parallel workers (default: all local cores).
         backend: One of :data:`omni_mj.sweep.backends.BACKENDS`.
         address: Ray cluster address (``ray`` only; default: a local instance).
-        progress: Called with (cells done, cells to do, record) after each computed cell.
+        progress: Called with (cells done, cells to do, record) after each cell's record is
+            written: computed, or copied from a cell of the same experiment (the copies of
+            finished cells first).
         batch: Cells per batch (default: one batch per worker, at most
             :data:`omni_mj.sweep.backends.MAX_BATCH`); a cell's numbers do not depend on it.
         notice: Told once, before any cell runs, how many finished cells were computed by
@@ -141,11 +143,13 @@ def run_sweep(
         if other_code and notice is not None:
             notice(other_code_notice(other_code))
         storage.write_json(storage.inside(out, "sweep.json"), _grid(sweep))
-        finished = [(t, done[t["cell_id"]]) for t in sweep.tasks() if done[t["cell_id"]]]
-        work = plan(sweep.tasks(todo), finished)  # type: ignore[arg-type]
-        save = _saver(sweep, out, work, len(todo), progress)
+        finished = [(t, r) for t in sweep.tasks() if (r := done[t["cell_id"]]) is not None]
+        work = plan(sweep.tasks(todo), finished)
+        write, save = _writers(sweep, out, work, len(todo), progress)
+        for task, record in work.reused:
+            write(shared_record(record, task))
         execute(list(work.run), save, backend=backend, workers=workers, address=address,
-                batch=batch)  # fmt: skip
+                batch=batch, cost=work.steps)  # fmt: skip
         records = [r for r in (_done(out, c) for c in sweep.cells) if r is not None]
         if len(records) != len(sweep.cells):
             raise ConfigError(
@@ -158,20 +162,21 @@ def run_sweep(
     finally:
         lock.release()
     n, wall = len(todo), time.perf_counter() - t0
-    skipped, same = len(sweep.cells) - n, n - len(work.run)
-    return SweepResult(out, table, tuple(figures), n, skipped, wall, tuple(records), other_code,
-                       same)  # fmt: skip
+    return SweepResult(
+        out, table, tuple(figures), n, len(sweep.cells) - n, wall, tuple(records),
+        other_code=other_code, same=n - len(work.run),
+    )  # fmt: skip
 
 
-def _saver(
+def _writers(
     sweep: Sweep,
     out: Path,
     work: Plan,
     todo: int,
     progress: Callable[[int, int, Record], None] | None,
-) -> Callable[[Record], None]:
-    """Write the reused cells' copies now; return what writes each computed record and the
-    copies of its experiment (:mod:`omni_mj.sweep.plan`), telling ``progress`` each one."""
+) -> tuple[Callable[[Record], None], Callable[[Record], None]]:
+    """What writes one cell's record (telling ``progress``), and what writes a computed record
+    with the copies of its experiment (:mod:`omni_mj.sweep.plan`)."""
     by_id, count = {c.cell_id: c for c in sweep.cells}, iter(range(1, todo + 1))
 
     def write(record: Record) -> None:
@@ -184,9 +189,7 @@ def _saver(
         for task in work.copies[record["cell_id"]]:
             write(shared_record(record, task))
 
-    for task, record in work.reused:
-        write(shared_record(record, task))
-    return save
+    return write, save
 
 
 def _grid(sweep: Sweep) -> dict[str, Any]:
