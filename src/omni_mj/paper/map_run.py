@@ -39,7 +39,7 @@ map, on each of 2 busy cores [s] (MuJoCo 4.0.1): the full map's cells of SPAC an
 each, took 3.54 s of a worker at a 1 ms control period and 2.59 s at 5 ms (1 ms physics step
 both), solved for the two costs; 3.14 s at 2 ms (predicted 2.95 s), 7.03 s at 0.5 ms (7.08 s),
 16.1 s at 0.2 ms (17.7 s). :func:`estimate_seconds` uses them (the full map: 1696 cells, 1312
-distinct experiments, measured 53.5 min on 2 cores)."""
+distinct experiments, measured 53.8 min on 2 cores)."""
 ODE_STEP_COST_S = 19e-6
 """Wall time per RK4 step (with its control step) of one controller's run on the ``ode``
 backend, batched [s]: the map's ode cells took 3.80 s of a worker at 0.2 ms (20 s runs)."""
