@@ -211,11 +211,8 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
         return 1 if diffs else 0
     t0 = time.perf_counter()
     cells = map_cells(spec)
-    print(
-        f"omni-mj: claim map: {len(cells.cells)} cells; estimated "
-        f"{estimate_seconds(cells, len(spec.controllers), 2) / 60:.0f} min on 2 cores",
-        file=sys.stderr,
-    )
+    estimate = f"{estimate_seconds(cells, len(spec.controllers), 2) / 60:.0f} min on 2 cores"
+    print(f"omni-mj: claim map: {len(cells.cells)} cells; estimated {estimate}", file=sys.stderr)
     fast_result = run_map(spec, RUNS_DIR / f"{spec.name}-fast", fast=True, workers=workers,
                           progress=_progress, notice=_notice)  # fmt: skip
     path = out / "map.json"
@@ -225,8 +222,7 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
         full = run_map(spec, RUNS_DIR / spec.name, workers=workers, progress=_progress,
                        notice=_notice)  # fmt: skip
     fast_result["estimate"] = (
-        f"{estimate_seconds(cells, len(spec.controllers), 2) / 60:.0f} min on 2 cores "
-        f"({len(cells.cells)} cells; omni_mj.paper.map_run.estimate_seconds)"
+        f"{estimate} ({len(cells.cells)} cells; omni_mj.paper.map_run.estimate_seconds)"
     )
     written = write_map(out, full, fast_result)
     print(f"map: {written} ({time.perf_counter() - t0:.0f} s)")

@@ -88,16 +88,20 @@ def run_scenarios(out: Path, fast: bool = False) -> dict[str, Any]:
         if fast and key not in FAST:
             continue
         cfg = _with_variants(config.load(EXPERIMENTS_DIR / file), FAST[key] if fast else None)
-        with tempfile.TemporaryDirectory() as tmp:
-            made = artifacts(cfg, record=False, figures=not fast)
-            saved = pipeline.run_and_save(cfg, Path(tmp), artifacts=made)
-            if not fast:
-                dest = out / f"figures_{key}"
-                shutil.rmtree(dest, ignore_errors=True)
-                shutil.copytree(saved.folder / "figures", dest)
-        assert saved.result is not None  # reproduce is not interrupted but by an exception
-        numbers[key] = _scenario_numbers(cfg, saved.result, saved.metrics)
+        numbers[key] = _run_scenario(cfg, None if fast else out / f"figures_{key}")
     return numbers
+
+
+def _run_scenario(cfg: config.ExperimentConfig, figures: Path | None) -> dict[str, Any]:
+    """Run one scenario's experiment, its figures (if any) copied to ``figures``; its numbers."""
+    with tempfile.TemporaryDirectory() as tmp:
+        made = artifacts(cfg, record=False, figures=figures is not None)
+        saved = pipeline.run_and_save(cfg, Path(tmp), artifacts=made)
+        if figures is not None:
+            shutil.rmtree(figures, ignore_errors=True)
+            shutil.copytree(saved.folder / "figures", figures)
+    assert saved.result is not None  # reproduce is not interrupted but by an exception
+    return _scenario_numbers(cfg, saved.result, saved.metrics)
 
 
 def paper_world_config(key: str) -> config.ExperimentConfig:
@@ -114,19 +118,12 @@ def paper_world_config(key: str) -> config.ExperimentConfig:
 def run_paper_world(out: Path, figures: bool = True) -> dict[str, Any]:
     """Scenarios A and B on rung 0 (:func:`paper_world_config`); figures go to
     ``out/figures_<scenario>_rung0``, beside the MuJoCo plant's ``figures_<scenario>``."""
-    numbers: dict[str, Any] = {}
-    for key in SCENARIOS:
-        cfg = paper_world_config(key)
-        with tempfile.TemporaryDirectory() as tmp:
-            made = artifacts(cfg, record=False, figures=figures)
-            saved = pipeline.run_and_save(cfg, Path(tmp), artifacts=made)
-            if figures:
-                dest = out / f"figures_{key}_rung0"
-                shutil.rmtree(dest, ignore_errors=True)
-                shutil.copytree(saved.folder / "figures", dest)
-        assert saved.result is not None
-        numbers[key] = _scenario_numbers(cfg, saved.result, saved.metrics)
-    return numbers
+    return {
+        key: _run_scenario(
+            paper_world_config(key), out / f"figures_{key}_rung0" if figures else None
+        )
+        for key in SCENARIOS
+    }
 
 
 def _setup(cfg: config.ExperimentConfig) -> dict[str, Any]:
