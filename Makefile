@@ -1,5 +1,8 @@
-# omni_mj: every target creates .venv on first use and reinstalls only when pyproject.toml changes.
-# `make demo` installs only what the demo needs; the other targets install the test extras too.
+# omni_mj: every target creates .venv on first use and reinstalls only when the lock changes.
+# Every install is the committed lock, hash-checked: `make demo` installs requirements.lock (what
+# the demo needs), the other targets requirements-dev.lock (the test and lint tools too); omni_mj
+# itself goes in editable, without dependencies and without build isolation (its build backend is
+# in the lock). `make lock` re-resolves both locks from pyproject.toml's ranges.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
@@ -7,18 +10,28 @@ PIP    := $(PY) -m pip install --quiet --disable-pip-version-check
 BASE   := $(VENV)/.installed-base
 DEV    := $(VENV)/.installed-dev
 
-.PHONY: demo test test-fast fuzz bench lint format clean
+.PHONY: demo test test-fast fuzz bench lint format clean lock
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV)
 
-$(BASE): pyproject.toml | $(VENV)/bin/python
-	$(PIP) -e .
+LOCK_FLAGS := --quiet --generate-hashes --allow-unsafe --strip-extras --no-emit-index-url \
+              --no-emit-find-links --all-build-deps
+
+$(BASE): pyproject.toml requirements.lock | $(VENV)/bin/python
+	$(PIP) --require-hashes -r requirements.lock
+	$(PIP) --no-deps --no-build-isolation -e .
 	touch $(BASE)
 
-$(DEV): pyproject.toml | $(VENV)/bin/python
-	$(PIP) -e '.[dev]'
+$(DEV): pyproject.toml requirements-dev.lock | $(VENV)/bin/python
+	$(PIP) --require-hashes -r requirements-dev.lock
+	$(PIP) --no-deps --no-build-isolation -e .
 	touch $(BASE) $(DEV)
+
+# The dev lock first (every extra), then the base lock constrained to the same versions.
+lock: $(DEV)
+	$(VENV)/bin/pip-compile $(LOCK_FLAGS) --extra dev -o requirements-dev.lock pyproject.toml
+	$(VENV)/bin/pip-compile $(LOCK_FLAGS) -c requirements-dev.lock -o requirements.lock pyproject.toml
 
 demo: $(BASE)
 	$(VENV)/bin/omni-mj demo

@@ -37,6 +37,7 @@ import numpy as np
 from omni_mj.controllers import Controller, controller_class, make_controller, make_gains
 from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
+from omni_mj.experiment import perturb
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
 from omni_mj.experiment.feasibility import Feasibility, check_reference
@@ -173,6 +174,7 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
             the control period: every controller is built once), or the
             reference is infeasible and the file does not say ``run_anyway``.
     """
+    cfg = perturb.from_environment(cfg)  # the test suite's stand-in for another CPU
     model = plant_mod.load_model(cfg.plant)
     model.opt.timestep = cfg.timing.physics_step
     check_run_storage(cfg, model.nq)  # before anything the size of the run is allocated

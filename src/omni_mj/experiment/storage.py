@@ -35,7 +35,6 @@ import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +43,7 @@ import numpy as np
 from omni_mj import resources
 from omni_mj.errors import ArgumentError, ConfigError, WriteError
 from omni_mj.experiment.results import SAMPLED_FIELDS, RunResult
+from omni_mj.fingerprint import fingerprint
 
 LOCK_NAME = ".lock"
 """The lock file of an output folder (kept: removing it would race with the next writer)."""
@@ -228,19 +228,14 @@ def _git_commit() -> str | None:
 
 
 def provenance() -> dict[str, Any]:
-    """omni_mj's version, the git commit (only in a checkout), Python and package versions,
-    command line."""
-    versions = {}
-    for pkg in ("mujoco", "dm-control", "numpy", "rerun-sdk", "rerun-loader-mjcf", "matplotlib"):
-        try:
-            versions[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            versions[pkg] = None
+    """omni_mj's version, the git commit (only in a checkout), the command line and the
+    environment's :func:`~omni_mj.fingerprint.fingerprint` (Python, every package's version,
+    OS, CPU, numpy's SIMD dispatch)."""
     meta: dict[str, Any] = {"omni_mj_version": resources.version()}
     commit = _git_commit()
     if commit is not None:
         meta["git_commit"] = commit
-    return {**meta, "python": sys.version.split()[0], "packages": versions, "argv": sys.argv}
+    return {**meta, "argv": sys.argv, "fingerprint": fingerprint()}
 
 
 OUTPUTS = (

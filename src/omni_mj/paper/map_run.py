@@ -20,6 +20,7 @@ from typing import Any
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
+from omni_mj.fingerprint import fingerprint
 from omni_mj.paper.map_judge import judge, mechanisms
 from omni_mj.paper.map_report import render_map, write_heatmaps
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
@@ -122,7 +123,8 @@ def run_map(
     Returns:
         The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
         measure, per condition: verdict, interval, per-seed values), ``cells``, ``wall_time_s``,
-        ``workers`` (processes asked for) and ``cores`` (of this machine).
+        ``workers`` (processes asked for), ``cores`` (of this machine) and ``fingerprint``
+        (:func:`omni_mj.fingerprint.fingerprint`: the environment the numbers were made in).
     """
     cells = map_cells(spec, fast=fast)
     sweep = _sweep_of(spec, cells)
@@ -144,6 +146,7 @@ def run_map(
         "cell_time_s": cell_s,
         "workers": workers or cpu_count(),
         "cores": cpu_count(),
+        "fingerprint": fingerprint(),
         "timing_sentence": (
             f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed), "
             f"of which {same} the same experiment as another cell, run once; "

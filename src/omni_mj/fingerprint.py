@@ -1,0 +1,101 @@
+"""The environment a number was computed in: Python, every package, the OS, the CPU, its SIMD.
+
+A chaotic closed loop (SPAC's bang-bang law) turns a last-bit difference into another
+trajectory, and the last bits depend on more than omni_mj's code: numpy dispatches its
+ufuncs to the widest SIMD extension the CPU has (AVX2 here, AVX-512 elsewhere), BLAS picks a
+kernel per CPU, libm and MuJoCo change between releases. Every run folder's ``meta.json``,
+``claims.json`` and ``map.json`` therefore carry :func:`fingerprint`, and ``--check`` prints the
+committed one beside this machine's when numbers differ (:func:`differences`).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import platform
+import sys
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["differences", "fingerprint"]
+
+
+def _cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo`` on Linux, else what :mod:`platform` knows)."""
+    cpuinfo = Path("/proc/cpuinfo")
+    if cpuinfo.is_file():
+        for line in cpuinfo.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.lower().startswith(("model name", "hardware", "cpu model")):
+                return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
+
+
+def _numpy_simd() -> dict[str, Any]:
+    """The SIMD extensions numpy was built for and dispatches to on this CPU, and its BLAS."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:  # numpy < 2
+        from numpy.core import _multiarray_umath as umath  # type: ignore[no-redef]
+    features = getattr(umath, "__cpu_features__", {})
+    dispatch = list(getattr(umath, "__cpu_dispatch__", []))
+    config = np.show_config(mode="dicts") or {}
+    blas = config.get("Build Dependencies", {}).get("blas", {})
+    return {
+        "baseline": list(getattr(umath, "__cpu_baseline__", [])),
+        "dispatch": dispatch,
+        "dispatched": [f for f in dispatch if features.get(f)],
+        "features": sorted(name for name, on in features.items() if on),
+        "blas": f"{blas.get('name', '?')} {blas.get('version', '?')}",
+    }
+
+
+@functools.cache
+def fingerprint() -> dict[str, Any]:
+    """This process's environment (computed once): ``python``, ``packages`` (every installed
+    distribution's version, by name), ``os``, ``machine``, ``cpu``, ``cores`` and ``numpy_simd``."""
+    packages = {}
+    for dist in metadata.distributions():
+        name = dist.metadata.get("Name")
+        if name:
+            packages[name.lower().replace("_", "-")] = dist.version
+    return {
+        "python": f"{platform.python_implementation()} {platform.python_version()}",
+        "os": platform.platform(),
+        "machine": platform.machine(),
+        "cpu": _cpu_model(),
+        "cores": os.cpu_count() or 1,
+        "numpy_simd": _numpy_simd(),
+        "packages": dict(sorted(packages.items())),
+        "executable": sys.executable,
+    }
+
+
+def differences(committed: dict[str, Any] | None, now: dict[str, Any]) -> list[str]:
+    """One line per field of two fingerprints that differ (packages by name), for ``--check``.
+
+    ``committed`` may be None (results made before fingerprints were kept): one line says so.
+    The interpreter's path is not compared (a venv's location says nothing about its bits).
+    """
+    if committed is None:
+        return ["the committed results carry no fingerprint"]
+    lines = []
+    for key in ("python", "os", "machine", "cpu", "cores"):
+        if committed.get(key) != now.get(key):
+            lines.append(f"{key}: committed {committed.get(key)!r}, here {now.get(key)!r}")
+    old_simd, new_simd = committed.get("numpy_simd", {}), now.get("numpy_simd", {})
+    for key in ("dispatched", "blas"):
+        if old_simd.get(key) != new_simd.get(key):
+            lines.append(
+                f"numpy {key}: committed {old_simd.get(key)!r}, here {new_simd.get(key)!r}"
+            )
+    old_pk, new_pk = committed.get("packages", {}), now.get("packages", {})
+    for name in sorted(set(old_pk) | set(new_pk)):
+        if old_pk.get(name) != new_pk.get(name):
+            lines.append(
+                f"package {name}: committed {old_pk.get(name, 'absent')}, "
+                f"here {new_pk.get(name, 'absent')}"
+            )
+    return lines
