@@ -4,7 +4,8 @@ The top-level ``models/`` and ``experiments/`` folders of the repository are the
 An installed wheel carries copies of them inside the package (``omni_mj/_data/``); a checkout
 (editable install or ``PYTHONPATH=src``) reads the folders themselves. Both are found from this
 module's location, never from the current directory. ``OMNI_MJ_MODELS`` overrides the models'
-folder (a user's own robot variant).
+folder (a user's own robot variant), ``OMNI_MJ_EXPERIMENTS`` the experiments' (a user's own
+copies of the shipped files: ``omni-mj reproduce`` then runs them).
 
 The shipped experiments are also known by name (the file's stem): :func:`bundled` lists them with
 their descriptions, :func:`find` turns a name or a path into a file, :func:`copy_bundled` copies
@@ -79,8 +80,10 @@ def scene_path() -> Path:
 
 
 def experiments_dir() -> Path:
-    """The shipped experiment files (``*.toml``, sweeps under ``sweeps/``)."""
-    return _bundled("experiments")
+    """The shipped experiment files (``*.toml``, sweeps under ``sweeps/``;
+    ``OMNI_MJ_EXPERIMENTS`` if set)."""
+    override = os.environ.get("OMNI_MJ_EXPERIMENTS")
+    return Path(override) if override else _bundled("experiments")
 
 
 @dataclasses.dataclass(frozen=True)

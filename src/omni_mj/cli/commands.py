@@ -183,13 +183,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         raise ConfigError("--fast goes with --check (the committed report is always the full one)")
     if args.check:
         diffs = reproduce.check(out, fast=args.fast)
-        for line in diffs:
-            print(f"  differs: {line}")
-        print(
-            f"{len(diffs)} numbers differ beyond the tolerances"
-            if diffs
-            else "report numbers reproduced"
-        )
+        reproduce.print_check(diffs, "report numbers")
         return 1 if diffs else 0
     numbers = reproduce.reproduce(out)
     for row in numbers["claims"]:

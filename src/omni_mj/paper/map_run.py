@@ -11,6 +11,7 @@ fast subset, keeping a committed full map.
 
 from __future__ import annotations
 
+import os
 import sys
 import tempfile
 import time
@@ -19,18 +20,29 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.errors import ConfigError
-from omni_mj.experiment import storage
-from omni_mj.fingerprint import fingerprint
+from omni_mj.experiment import perturb, storage
+from omni_mj.fingerprint import differences, fingerprint
+from omni_mj.paper import noise
 from omni_mj.paper.map_judge import judge, mechanisms
 from omni_mj.paper.map_report import render_map, write_heatmaps
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
-from omni_mj.paper.reproduce import compare, report_dir
+from omni_mj.paper.reproduce import Check, print_check, report_dir, rerender
 from omni_mj.sweep.backends import Record, cpu_count
 from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.run import run_sweep
 from omni_mj.sweep.spec import Axis, Sweep
 
-__all__ = ["RUNS_DIR", "check_map", "estimate_seconds", "main_map", "run_map", "write_map"]
+__all__ = [
+    "MAP_K",
+    "RUNS_DIR",
+    "check_map",
+    "estimate_seconds",
+    "fast_floors",
+    "inconsistent_intervals",
+    "main_map",
+    "run_map",
+    "write_map",
+]
 
 RUNS_DIR = Path("runs") / "map"
 """Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
@@ -157,15 +169,71 @@ def run_map(
 
 def _numbers(result: dict[str, Any]) -> dict[str, Any]:
     """What ``--check`` compares: the judged rows, the mechanisms and the unavailable ones."""
-    return {
-        "rows": result["rows"],
-        "mechanisms": result["mechanisms"],
-        "unavailable": sorted(result["unavailable"]),
-    }
+    return storage.jsonable(
+        {
+            "rows": result["rows"],
+            "mechanisms": result["mechanisms"],
+            "unavailable": sorted(result["unavailable"]),
+        }
+    )
 
 
-def check_map(spec: MapSpec, out: Path | None = None, fast: bool = True) -> list[str]:
-    """Recompute the fast subset (or the full map) and compare with the committed map.json."""
+MAP_K = 4.0
+"""A recomputed number of the fast subset may differ from the committed one by ``MAP_K`` noise
+floors. The committed fast subset is one unperturbed run (its floors: half the range of it and
+:data:`~omni_mj.paper.noise.RUNS` − 1 perturbed runs) and ``--check --fast`` makes one run too, so
+the difference of two single draws is judged, not of two medians (the report's ``K`` = 2): 4
+half-ranges are two whole ranges of 9 draws, about 4σ of a difference for a normal spread."""
+
+
+def _perturbed_fast(seed: int) -> dict[str, Any]:
+    """The fast subset's numbers with every start pose perturbed by ``seed`` (a worker: the
+    perturbation reaches the cells through :data:`omni_mj.experiment.perturb.ENV`)."""
+    os.environ[perturb.ENV] = str(seed)
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            return _numbers(run_map(load_map(), Path(tmp) / "cells", fast=True, workers=1))
+    finally:
+        del os.environ[perturb.ENV]
+
+
+def fast_floors(fast: dict[str, Any], runs: int = noise.RUNS) -> dict[str, Any]:
+    """Noise floors of the fast subset's numbers: ``fast`` (its unperturbed run) and ``runs``
+    − 1 perturbed runs, on every core (:func:`omni_mj.paper.noise.summarize`; a verdict's floor
+    is the list of verdicts the runs gave)."""
+    replicas = noise.run_all(_perturbed_fast, list(range(1, runs)))
+    return noise.summarize([_numbers(fast), *replicas])[1]
+
+
+def inconsistent_intervals(
+    old_rows: list[dict[str, Any]], new_rows: list[dict[str, Any]]
+) -> list[str]:
+    """Cells whose recomputed interval does not overlap the committed one.
+
+    Two 95 % intervals of the same quantity from the same seeds overlap unless the quantity
+    moved by more than the sum of their half-widths: the rule the map's check states for every
+    judged cell (a degenerate interval, e.g. [0, 0], is a point and must lie in the other)."""
+    lines = []
+    for old, new in zip(old_rows, new_rows, strict=False):
+        for cond, cell in old["cells"].items():
+            a, b = (cell.get("interval") or [None, None])[:2]
+            other = new["cells"].get(cond, {}).get("interval")
+            if a is None or b is None or not other or other[0] is None or other[1] is None:
+                continue
+            if other[0] > b or a > other[1]:
+                lines.append(
+                    f"{old['claim']} ({old.get('short') or old['window']}) at {cond}: committed "
+                    f"interval [{a:.4g}, {b:.4g}], now [{other[0]:.4g}, {other[1]:.4g}] (disjoint)"
+                )
+    return lines
+
+
+def check_map(spec: MapSpec, out: Path | None = None, fast: bool = True) -> Check:
+    """Recompute the fast subset (or the full map) and judge it against the committed map.json:
+    every verdict one the committed runs gave, every number within :data:`MAP_K` noise floors
+    (the fast subset; the full map has no floors: the fixed tolerances), every interval
+    overlapping the committed one (:func:`inconsistent_intervals`).
+    """
     path = (out or report_dir()) / "map.json"
     key = "fast" if fast else "full"
     committed = storage.read_json(path).get(key) if path.is_file() else None
@@ -173,7 +241,12 @@ def check_map(spec: MapSpec, out: Path | None = None, fast: bool = True) -> list
         raise ConfigError(f"no committed {key} map in {path}; run 'omni-mj reproduce --map'")
     with tempfile.TemporaryDirectory() as tmp:
         new = run_map(spec, Path(tmp) / "cells", fast=fast, workers=None if not fast else 1)
-    return compare(storage.jsonable(_numbers(committed)), storage.jsonable(_numbers(new)))
+    old_numbers, new_numbers = _numbers(committed), _numbers(new)
+    floors = committed.get("noise_floor", 0.0)
+    diffs = Check(noise.compare(old_numbers, new_numbers, floors, k=MAP_K))
+    diffs += inconsistent_intervals(old_numbers["rows"], new_numbers["rows"])
+    diffs.environment = differences(committed.get("fingerprint"), fingerprint())
+    return diffs
 
 
 def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> Path:
@@ -208,9 +281,7 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
     spec = load_map()
     if check:
         diffs = check_map(spec, out, fast=fast)
-        for line in diffs:
-            print(f"  differs: {line}")
-        print(f"{len(diffs)} map numbers differ" if diffs else "map numbers reproduced")
+        print_check(diffs, "map numbers")
         return 1 if diffs else 0
     t0 = time.perf_counter()
     cells = map_cells(spec)
@@ -229,4 +300,6 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
     )
     written = write_map(out, full, fast_result)
     print(f"map: {written} ({time.perf_counter() - t0:.0f} s)")
+    if rerender(out) is not None:  # the report's reasons quote the map's ladder
+        print(f"report: {out / 'REPORT.md'} (judged again with this map)")
     return 0

@@ -29,6 +29,26 @@ def fmt(x: Any, unit: str = "", digits: int = 3) -> str:
     return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
 
 
+def fmt_pm(x: Any, floor: Any, unit: str = "", digits: int = 3) -> str:
+    """``x`` with its noise floor where the floor exceeds the printed precision: ``"0.033 ±
+    0.002 m"`` (the floor to one significant digit, ``x`` to the same decimal place), else
+    :func:`fmt`; ``floor`` None (a number some perturbed runs leave undefined):
+    ``"17.1 s (never in some runs)"``."""
+    v, text = num(x), fmt(x, unit, digits)
+    if floor is None:
+        return f"{text} ({'never' if unit == 's' else 'undefined'} in some runs)"
+    f = num(floor)
+    if math.isnan(v) or math.isnan(f) or f <= 0:
+        return text
+    place = math.floor(math.log10(abs(v))) - digits + 1 if v != 0 else -digits
+    if f < 0.5 * 10.0**place:
+        return text
+    fplace = math.floor(math.log10(f))
+    decimals = max(0, -fplace)
+    v, f = round(v, -fplace), round(f, -fplace)
+    return f"{v:.{decimals}f} ± {f:.{decimals}f}{(' ' + unit) if unit else ''}"
+
+
 def pct(x: Any) -> str:
     """``"84 %"``; below 1 % with two significant digits (``"0.14 %"``), so that it is not "0 %"."""
     v = num(x)
@@ -37,6 +57,18 @@ def pct(x: Any) -> str:
     if 0 < abs(v) < 0.01 or 0.99 < abs(v) < 1:  # not "0 %" or "100 %" unless exact
         return f"{100 * v:.3g} %" if abs(v) > 0.5 else f"{100 * v:.2g} %"
     return f"{100 * v:.0f} %"
+
+
+def pct_pm(x: Any, floor: Any) -> str:
+    """:func:`pct` with the noise floor in percentage points where it shows: ``"84 ± 3 %"``."""
+    text = pct(x)
+    if floor is None:
+        return f"{text} (undefined in some runs)"
+    f = 100 * num(floor)
+    if math.isnan(num(x)) or math.isnan(f) or f < 0.5:
+        return text
+    digits = max(0, -math.floor(math.log10(f)))
+    return f"{round(100 * num(x), digits):.{digits}f} ± {round(f, digits):.{digits}f} %"
 
 
 def times(a: float, b: float, more: str = "more", less: str = "less") -> str:

@@ -9,27 +9,33 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from omni_mj.experiment import perturb
 from omni_mj.paper import validation
 from omni_mj.paper.causes import before_settling, hop_sentence, slip_clause, slips
 from omni_mj.paper.claims import LOST, SATURATES, TRACKS, verdicts
+from omni_mj.paper.noise import TOLERANCES, K
 from omni_mj.paper.prose import (
     after_settling,
     clipped,
     drift_times,
     fmt,
+    fmt_pm,
     last_half,
     num,
     pct,
+    pct_pm,
     rel_growth,
 )
-from omni_mj.paper.settings import TOLERANCES, VARIANTS
+from omni_mj.paper.settings import VARIANTS
 from omni_mj.robot.motor import max_wheel_speed, stall_torque
 from omni_mj.robot.params import Params
 
 __all__ = ["render", "verdicts"]
 
 
-def _metrics_table(scenario: dict[str, Any]) -> list[str]:
+def _metrics_table(scenario: dict[str, Any], floors: dict[str, Any]) -> list[str]:
+    """One scenario's metrics per controller: medians over the perturbed runs, each with its
+    noise floor where the floor exceeds the printed precision (:func:`fmt_pm`)."""
     after = after_settling(scenario).replace("for ", "")
     head = (
         f"| controller | status | RMSE {after} [m] | RMSE {last_half(scenario).replace('for ', '')} [m] "
@@ -44,16 +50,29 @@ def _metrics_table(scenario: dict[str, Any]) -> list[str]:
     for label, m in scenario.items():
         if label.startswith("_"):
             continue
-        chat_t = " / ".join(fmt(v) for v in m["chattering_T_per_s"])
+        fl = floors.get(label, {})
+
+        def pm(key: str, unit: str = "", digits: int = 3, m=m, fl=fl) -> str:
+            return fmt_pm(m.get(key), fl.get(key, 0.0), unit, digits)
+
+        def pc(key: str, m=m, fl=fl) -> str:
+            return pct_pm(m.get(key), fl.get(key, 0.0))
+
+        chat_t = " / ".join(
+            fmt_pm(v, f)
+            for v, f in zip(
+                m["chattering_T_per_s"], fl.get("chattering_T_per_s", [0.0] * 3), strict=False
+            )
+        )
         lines.append(
-            f"| {label} | {m['status']} | {fmt(m['position_rmse_after_settle'])} | "
-            f"{fmt(m['position_rmse_last_half'])} | "
-            f"{fmt(m['position_max_error_after_settle'])} | {fmt(m['convergence_time'], 's')} | "
-            f"{fmt(m['chattering_v_per_s'])} | {chat_t} | {pct(m['saturation_fraction_after_settle'])} | "
-            f"{pct(m.get('slip_fraction_before_settle'))} / {pct(m.get('slip_fraction_after_settle'))} | "
-            f"{pct(m.get('wheel_off_floor_fraction_after_settle'))} | "
-            f"{fmt(m.get('max_tilt_after_settle_deg'), digits=2)} | "
-            f"{fmt(m['s_norm_max_after_settle'])} | {fmt(m['phi_hat_final'])} | {fmt(cost[label])} |"
+            f"| {label} | {m['status']} | {pm('position_rmse_after_settle')} | "
+            f"{pm('position_rmse_last_half')} | "
+            f"{pm('position_max_error_after_settle')} | {pm('convergence_time', 's')} | "
+            f"{pm('chattering_v_per_s')} | {chat_t} | {pc('saturation_fraction_after_settle')} | "
+            f"{pc('slip_fraction_before_settle')} / {pc('slip_fraction_after_settle')} | "
+            f"{pc('wheel_off_floor_fraction_after_settle')} | "
+            f"{pm('max_tilt_after_settle_deg', digits=2)} | "
+            f"{pm('s_norm_max_after_settle')} | {pm('phi_hat_final')} | {fmt(cost[label])} |"
         )
     return [*lines, "", _definitions(scenario)]
 
@@ -210,7 +229,7 @@ def _testbed(numbers: dict[str, Any]) -> list[str]:
     ]
 
 
-def _drift_table(drift: dict[str, Any], A: dict[str, Any]) -> list[str]:
+def _drift_table(drift: dict[str, Any], A: dict[str, Any], floors: dict[str, Any]) -> list[str]:
     mid, end = drift_times(next(iter(drift.values())))
     lines = [
         f"| controller | φ̂ at {mid:.0f} s | φ̂ at {end:.0f} s | growth over the last {end - mid:.0f} s "
@@ -218,9 +237,12 @@ def _drift_table(drift: dict[str, Any], A: dict[str, Any]) -> list[str]:
         "|---|---|---|---|---|---|",
     ]
     for label, d in drift.items():
+        fl = floors.get(label, {})
         lines.append(
-            f"| {label} | {fmt(d['phi_hat_at_60s'])} | {fmt(d['phi_hat_final'])} | "
-            f"{fmt(d['growth_last_half'])} | {pct(rel_growth(d))} | {fmt(d['position_rmse_after_settle'])} |"
+            f"| {label} | {fmt_pm(d['phi_hat_at_60s'], fl.get('phi_hat_at_60s', 0.0))} | "
+            f"{fmt_pm(d['phi_hat_final'], fl.get('phi_hat_final', 0.0))} | "
+            f"{fmt_pm(d['growth_last_half'], fl.get('growth_last_half', 0.0))} | {pct(rel_growth(d))} | "
+            f"{fmt_pm(d['position_rmse_after_settle'], fl.get('position_rmse_after_settle', 0.0))} |"
         )
     return lines
 
@@ -229,6 +251,8 @@ def _paper_world(numbers: dict[str, Any]) -> list[str]:
     """Rung 0 (the paper's own world) beside the MuJoCo plant: SPAC's and TSMC's numbers, and
     the paper's figures in both worlds side by side."""
     world, mj = numbers["paper_world"], numbers["scenarios"]
+    floors = numbers.get("noise_floor", {})
+    world_fl, mj_fl = floors.get("paper_world", {}), floors.get("scenarios", {})
     A = world["A"]
     period = 1000 * num(A["_setup"]["timing"]["control_period"])
     mj_setup = mj["A"]["_setup"]
@@ -250,11 +274,16 @@ def _paper_world(numbers: dict[str, Any]) -> list[str]:
     for key in ("A", "B"):
         for label in ("spac", "tsmc"):
             w, m = world[key][label], mj[key][label]
-            pair = [
-                f"{fmt(w[k])} / {fmt(m[k])}"
-                for k in ("position_rmse_after_settle", "position_rmse_last_half")
-            ]
-            conv = f"{fmt(w['convergence_time'], 's')} / {fmt(m['convergence_time'], 's')}"
+            wf = world_fl.get(key, {}).get(label, {})
+            mf = mj_fl.get(key, {}).get(label, {})
+
+            def both(k: str, unit: str = "", w=w, m=m, wf=wf, mf=mf) -> str:
+                return (
+                    f"{fmt_pm(w[k], wf.get(k, 0.0), unit)} / {fmt_pm(m[k], mf.get(k, 0.0), unit)}"
+                )
+
+            pair = [both(k) for k in ("position_rmse_after_settle", "position_rmse_last_half")]
+            conv = both("convergence_time", "s")
             t_xy = [sum(num(v) for v in d["chattering_T_per_s"][:2]) for d in (w, m)]
             out.append(
                 f"| {key} | {label} | {pair[0]} | {pair[1]} | {conv} | "
@@ -270,19 +299,49 @@ def _paper_world(numbers: dict[str, Any]) -> list[str]:
     return out
 
 
+def _noise_paragraph(numbers: dict[str, Any]) -> list[str]:
+    """How the numbers were made: medians over perturbed runs, with their noise floors, and
+    what ``--check`` accepts; the environment they were made in."""
+    floors = numbers.get("noise_floor")
+    if not floors:
+        return []
+    env = numbers.get("fingerprint", {})
+    pk = env.get("packages", {})
+    simd = env.get("numpy_simd", {})
+    made = (
+        f"Made with {env.get('python', '?')}, mujoco {pk.get('mujoco', '?')}, numpy "
+        f"{pk.get('numpy', '?')} ({', '.join(simd.get('dispatched', [])) or 'baseline'} SIMD, "
+        f"{simd.get('blas', '?')}) on {env.get('cpu', '?')} ({env.get('os', '?')}); "
+        "every package's version is in `claims.json` (`fingerprint`) and in `requirements.lock`."
+    )
+    return [
+        f"Every number below is the median of {floors['runs']} runs of its experiment: unperturbed "
+        f"and with the start pose moved by {perturb.SCALE:g} m / rad in {floors['runs'] - 1} "
+        "seeded directions (`omni_mj.experiment.perturb`). SPAC's bang-bang loop is chaotic: a "
+        "last-bit difference — another CPU's SIMD, libm, a MuJoCo release — grows into another "
+        "trajectory, so a single run is one draw. Where the runs' spread (half their range, "
+        "the *noise floor*) exceeds the printed precision, a number reads `median ± floor`. "
+        "`omni-mj reproduce --check` recomputes the medians and passes when every verdict is "
+        f"the committed one and every number lies within max({100 * TOLERANCES['rel']:g} %, "
+        f"{TOLERANCES['abs']:g}, {K:g} × its noise floor) of the committed one. {made}",
+        "",
+    ]
+
+
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
     A = numbers["scenarios"]["A"]
+    floors = numbers.get("noise_floor", {})
     out = [
         "# Reproduction report: SPAC on a four-omniwheel robot, in MuJoCo",
         "",
-        "Generated by `omni-mj reproduce` (numbers in `claims.json`; `omni-mj reproduce --check`",
-        f"recomputes them and fails on a disagreement beyond {100 * TOLERANCES['rel']:g} %). Paper: Wang, Chen & Ouyang,",
+        "Generated by `omni-mj reproduce` (numbers in `claims.json`). Paper: Wang, Chen & Ouyang,",
         "*Adaptive Sliding Mode Controller with Single Parameter Approximation for Four-wheel",
         "Omnidirectional Mobile Robots*. Scenarios: `experiments/paper_a_exact.toml` (§IV.A, the",
         "nominal model is the plant's) and `experiments/paper_b_uncertain.toml` (§IV.B, plant 1.5F).",
         _setup_sentence(A),
         "",
+        *_noise_paragraph(numbers),
         "## Claims",
         "",
         "| claim | metric | measured | verdict | why |",
@@ -293,7 +352,8 @@ def render(numbers: dict[str, Any]) -> str:
             f"| {row['claim']} | {row['metric']} | {row['measured']} | **{row['verdict']}** | {row['why']} |"
         )
     for key, title in (("A", "Scenario A — model known exactly"), ("B", "Scenario B — F → 1.5F")):
-        out += ["", f"## {title}", "", *_metrics_table(numbers["scenarios"][key]), ""]
+        table = _metrics_table(numbers["scenarios"][key], floors.get("scenarios", {}).get(key, {}))
+        out += ["", f"## {title}", "", *table, ""]
         out += [
             f"![paths](figures_{key}/paths.png)",
             "",
@@ -320,7 +380,7 @@ def render(numbers: dict[str, Any]) -> str:
         "",
         "## Parameter drift",
         "",
-        *_drift_table(numbers["drift"], A),
+        *_drift_table(numbers["drift"], A, floors.get("drift", {})),
         "",
         "![drift](drift.png)",
         "",

@@ -20,9 +20,6 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
 """label → (controller type, gains) run beside each scenario's controllers."""
 FAST = {"A": ("spac", "tsmc")}
 """``--check --fast``: the scenarios and controller labels recomputed."""
-TOLERANCES = {"rel": 0.02, "abs": 1e-4, "timing_rel": 1.0}
-"""``--check``: deterministic numbers must agree within 2 % (or 1e-4 absolute); wall-clock
-numbers (compute cost) within 100 %, since they depend on the machine."""
 KEYS = metric_names(
     (
         "position_rmse_after_settle",

@@ -48,6 +48,7 @@ import mujoco
 import numpy as np
 
 from omni_mj.errors import ConfigError
+from omni_mj.experiment import perturb
 from omni_mj.experiment.feasibility import static_wheel_loads
 from omni_mj.experiment.storage import inside, output_folder, write_json
 from omni_mj.paper.validation_report import figure, summary
@@ -220,6 +221,7 @@ def run_validation(
     control_period: float = 0.01,
     plant: str | plant_mod.PlantVariant = "nominal",
     yaw_rate: float = 0.0,
+    perturbation: int | None = None,
 ) -> dict[str, Any]:
     """Validate the nominal models against the MuJoCo plant (see the module docstring).
 
@@ -231,6 +233,8 @@ def run_validation(
         control_period: Zero-order hold of the voltages and averaging window [s].
         plant: Plant preset name or variant; the ``mjcf`` parameters are read from it.
         yaw_rate: Steady yaw rate [rad/s] added by a common-mode voltage (0: none).
+        perturbation: A perturbation seed (:mod:`omni_mj.experiment.perturb`): every
+            episode's start heading moves by its 1e-12 rad (None: none), for the noise floor.
 
     Returns:
         The report, as written to ``validation.json``: ``models[name]`` with ``nrmse``,
@@ -250,7 +254,10 @@ def run_validation(
     model.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
     rng, pp = np.random.default_rng(seed), params_from_model(model)
     exc = _design_excitation(model, pp, rng, duration, control_period, yaw_rate)
-    rec = _simulate(model, exc.volts, exc.headings, sub)
+    headings = exc.headings
+    if perturbation is not None:
+        headings = headings + perturb.offset(perturbation)[2]
+    rec = _simulate(model, exc.volts, headings, sub)
     qd0 = rec["qd"][:, 0]
     meas = (rec["qd"][:, -1] - qd0) / control_period
     params = {"mjcf": pp, "table1": Params.table1()}
