@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["differences", "fingerprint"]
+__all__ = ["differences", "fingerprint", "summary"]
 
 
 def _cpu_model() -> str:
@@ -99,3 +99,15 @@ def differences(committed: dict[str, Any] | None, now: dict[str, Any]) -> list[s
                 f"here {new_pk.get(name, 'absent')}"
             )
     return lines
+
+
+def summary(env: dict[str, Any] | None) -> str:
+    """One line: Python, MuJoCo, NumPy, CPU, numpy's SIMD dispatch and BLAS, OS."""
+    if not env:
+        return "no fingerprint"
+    pk, simd = env.get("packages", {}), env.get("numpy_simd", {})
+    return (
+        f"{env.get('python', '?')}, mujoco {pk.get('mujoco', '?')}, numpy {pk.get('numpy', '?')}"
+        f" ({', '.join(simd.get('dispatched', [])) or 'baseline'} SIMD, {simd.get('blas', '?')}),"
+        f" {env.get('cpu', '?')} × {env.get('cores', '?')}, {env.get('os', '?')}"
+    )

@@ -100,6 +100,9 @@ def test_run_builds_the_plugin_by_its_entry_point_name(plugin_path: Path, tmp_pa
         "distribution": "omni-mj-sta",
         "version": "0.1.0",
     }
+    env = meta["fingerprint"]  # what the numbers were made with, for a cross-machine check
+    assert env["packages"]["mujoco"] and env["packages"]["omni-mj-sta"] == "0.1.0"
+    assert env["cpu"] and env["numpy_simd"]["dispatched"] is not None
 
 
 @pytest.mark.slow

@@ -245,7 +245,8 @@ def check_map(spec: MapSpec, out: Path | None = None, fast: bool = True) -> Chec
     floors = committed.get("noise_floor", 0.0)
     diffs = Check(noise.compare(old_numbers, new_numbers, floors, k=MAP_K))
     diffs += inconsistent_intervals(old_numbers["rows"], new_numbers["rows"])
-    diffs.environment = differences(committed.get("fingerprint"), fingerprint())
+    diffs.committed = committed.get("fingerprint")
+    diffs.environment = differences(diffs.committed, fingerprint())
     return diffs
 
 

@@ -23,7 +23,7 @@ from typing import Any
 from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
-from omni_mj.fingerprint import differences, fingerprint
+from omni_mj.fingerprint import differences, fingerprint, summary
 from omni_mj.paper import claims, noise, report
 from omni_mj.paper.cost import controller_costs
 from omni_mj.paper.headline import update_readme
@@ -144,6 +144,7 @@ class Check(list[str]):
     committed and this machine's fingerprints set apart when they differ."""
 
     environment: list[str]
+    committed: dict[str, Any] | None
 
 
 def _merged(committed: Any, new: Any) -> Any:
@@ -203,7 +204,8 @@ def check(
     old = {g: _subset(committed[g], new[g]) for g in new}
     diffs = Check(compare(storage.jsonable(old), storage.jsonable(new), floors))
     diffs += _verdict_changes(committed, new)
-    diffs.environment = differences(committed.get("fingerprint"), fingerprint())
+    diffs.committed = committed.get("fingerprint")
+    diffs.environment = differences(diffs.committed, fingerprint())
     return diffs
 
 
@@ -227,5 +229,7 @@ def print_check(diffs: Check, what: str) -> None:
     env = getattr(diffs, "environment", [])
     if env:
         print("the committed numbers were made in another environment:")
+        print(f"  committed: {summary(diffs.committed)}")
+        print(f"  here:      {summary(fingerprint())}")
         for line in env:
             print(f"  {line}")
