@@ -8,6 +8,7 @@ Each slow test recomputes scenario A's SPAC and TSMC :data:`~omni_mj.paper.noise
 
 from __future__ import annotations
 
+import copy
 import re
 import shutil
 
@@ -16,6 +17,7 @@ import pytest
 from omni_mj import cli, resources
 from omni_mj.experiment import perturb, storage
 from omni_mj.paper import noise, reproduce
+from omni_mj.paper.report_runs import Measured
 
 MOTORCONST = 'motorconst="0.0259 0.0259"'
 """Table I's Kt = Kb in the robot's MJCF (models/omni4/omni4.xml)."""
@@ -76,17 +78,22 @@ def test_fast_check_fails_when_spacs_gain_k_is_20_percent_higher(tmp_path, monke
 
 
 def test_cli_check_prints_the_fingerprints_when_numbers_differ(tmp_path, capsys, monkeypatch):
+    """A recomputation (stubbed: the committed numbers with SPAC's control effort ×3, which no
+    noise floor allows) against numbers made on a CPU of another make."""
     out = tmp_path / "reproduction"
     out.mkdir()
     committed = storage.read_json(reproduce.report_dir() / "claims.json")
-    spac = committed["scenarios"]["A"]["spac"]
-    spac["control_effort_v2s"] = 3 * spac["control_effort_v2s"]  # no noise floor allows ×3
     committed["fingerprint"] = {**committed["fingerprint"], "cpu": "a CPU of another make"}
     storage.write_json(out / "claims.json", committed)
+    recomputed = {"A": copy.deepcopy(committed["scenarios"]["A"])}
+    recomputed["A"]["spac"]["control_effort_v2s"] *= 3
+    stub = Measured({f"scenarios/{k}": v for k, v in recomputed.items()}, {})
+    monkeypatch.setattr(reproduce, "measured", lambda *args, **kwargs: stub)
     assert cli.main(["reproduce", "--check", "--fast", "--out", str(out)]) == 1
     printed = capsys.readouterr().out
     assert re.search(r"differs: /scenarios/A/spac/control_effort_v2s: committed", printed)
     assert "the committed numbers were made in another environment:" in printed
+    assert "  committed: CPython" in printed and "  here:      CPython" in printed
     assert "cpu: committed 'a CPU of another make'" in printed
 
 

@@ -263,4 +263,4 @@ def measured(
 
 def fast_jobs() -> dict[str, Job]:
     """What ``--check --fast`` recomputes: :data:`FAST`'s scenarios and controllers."""
-    return {key: Job("scenario", key, labels) for key, labels in FAST.items()}
+    return {f"scenarios/{key}": Job("scenario", key, labels) for key, labels in FAST.items()}
