@@ -161,12 +161,11 @@ def compare(
 
 def run_all(fn: Callable[[T], R], items: Sequence[T], workers: int | None = None) -> list[R]:
     """``[fn(item) for item in items]`` on ``workers`` processes (default: one per core), in
-    order; ``fn`` must be a module-level function. Fresh interpreters (forkserver or spawn),
-    never a fork of a process holding MuJoCo state."""
+    order; ``fn`` must be a module-level function. Fresh interpreters (spawn): never a fork of
+    a process holding MuJoCo state, and started with this process's environment as it is now
+    (a forkserver's children get the environment the forkserver started with)."""
     workers = min(workers or cpu_count(), len(items))
     if workers <= 1:
         return [fn(item) for item in items]
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    with ProcessPoolExecutor(workers, mp_context=context) as pool:
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         return list(pool.map(fn, items))
