@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from omni_mj.fingerprint import summary
 from omni_mj.paper import stats
 from omni_mj.paper.map_judge import MECHANISMS
 from omni_mj.paper.map_spec import OPERATING_POINT
@@ -186,8 +187,14 @@ def _mechanism_table(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> str:
-    """The Markdown of MAP.md from one map result (the full map, or the fast subset)."""
+def render_map(
+    result: dict[str, Any],
+    figures: dict[str, str],
+    full: bool,
+    fast: dict[str, Any] | None = None,
+) -> str:
+    """The Markdown of MAP.md from one map result (the full map, or the fast subset); ``fast``:
+    the fast subset beside it (its environment is named too)."""
     s, rows = result["setup"], result["rows"]
     out = [
         "# The claim map: where the paper's claims hold, with confidence",
@@ -234,6 +241,18 @@ def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> s
         out[-1] += (
             f" {result['workers']} worker processes on a machine with {result['cores']} cores."
         )
+    env = result.get("fingerprint")
+    out[-1] += (
+        f" Environment: {summary(env)}."
+        if env
+        else " Environment: not recorded (this map was made before results carried a fingerprint)."
+    )
+    if fast is not None and fast is not result:
+        floors = f"; noise floors from {fast['noise_runs']} runs" if "noise_runs" in fast else ""
+        out += [
+            "",
+            f"The fast subset (`--check --fast`): {summary(fast.get('fingerprint'))}{floors}.",
+        ]
     return "\n".join(out) + "\n"
 
 

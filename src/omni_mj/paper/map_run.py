@@ -257,7 +257,7 @@ def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> P
     shown = full if full is not None else fast
     figures = write_heatmaps(shown, out / "map_figures")
     with storage.atomic_path(out / "MAP.md") as tmp:
-        tmp.write_text(render_map(shown, figures, full is not None), encoding="utf-8")
+        tmp.write_text(render_map(shown, figures, full is not None, fast), encoding="utf-8")
     return out / "MAP.md"
 
 
