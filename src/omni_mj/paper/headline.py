@@ -7,6 +7,7 @@ checkout's README.md; a test fails when the committed README disagrees with the 
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -36,8 +37,8 @@ def _length(value: Any, floor: Any) -> str:
     """A length in mm below 1 m, else in m, with its noise floor where it shows."""
     v = num(value)
     if v >= 1.0:
-        return fmt_pm(v, floor, "m", digits=2)
-    return fmt_pm(1000 * v, None if floor is None else 1000 * num(floor), "mm", digits=2)
+        return fmt_pm(v, floor, "m")
+    return fmt_pm(1000 * v, None if floor is None else 1000 * num(floor), "mm")
 
 
 def _note(key: str, label: str, m: dict[str, Any]) -> str:
@@ -89,14 +90,14 @@ def headline(numbers: dict[str, Any]) -> str:
     runs = numbers.get("noise_floor", {}).get("runs")
     if runs:
         pk = env.get("packages", {})
-        lines += [
-            "",
+        made = (
             f"Each number is the median of {runs} runs whose start poses differ by 1e-12 "
             "(± the runs' half-range where it exceeds the printed precision: SPAC's chatter is "
             f"chaotic), made with {env.get('python', '?')}, mujoco {pk.get('mujoco', '?')}, "
             f"numpy {pk.get('numpy', '?')} on {env.get('cpu', '?')} — the versions of "
-            "`requirements.lock`.",
-        ]
+            "`requirements.lock`."
+        )
+        lines += ["", *textwrap.wrap(made, 100, break_on_hyphens=False)]
     return "\n".join([*lines, END])
 
 

@@ -290,6 +290,10 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
     print(f"omni-mj: claim map: {len(cells.cells)} cells; estimated {estimate}", file=sys.stderr)
     fast_result = run_map(spec, RUNS_DIR / f"{spec.name}-fast", fast=True, workers=workers,
                           progress=_progress, notice=_notice)  # fmt: skip
+    print(f"omni-mj: the fast subset's noise floors: {noise.RUNS - 1} perturbed runs of it",
+          file=sys.stderr)  # fmt: skip
+    fast_result["noise_floor"] = fast_floors(fast_result)
+    fast_result["noise_runs"] = noise.RUNS
     path = out / "map.json"
     old = storage.read_json(path) if path.is_file() else {}
     full = old.get("full") if fast else None
