@@ -10,7 +10,10 @@ constant over each period).
 Definitions: IAE, ISE, ITAE integrate the position error ‖e_xy‖ [m]; ``chattering_v_per_s`` is
 the total variation of the four wheel voltages, summed over the wheels, per second after the
 settling time [V/s]; ``chattering_T_per_s`` the same per axis of the generalized force T
-[N/s, N/s, N m/s] (the paper's Figs. 3 and 5 show T).
+[N/s, N/s, N m/s] (the paper's Figs. 3 and 5 show T). Its amplitude counterparts
+``chattering_T_hp_rms`` and ``chattering_v_hp_rms`` are the RMS after settling of the
+*applied* T (B(θ) times the motors' recorded torques) and of the applied wheel voltages,
+high-passed at ``chattering_cutoff_hz`` (:mod:`omni_mj.experiment.signals`).
 """
 
 from __future__ import annotations
@@ -24,6 +27,13 @@ import numpy as np
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.signals import (
+    CHATTER_CUTOFF_HZ,
+    SETTLE_BANDS,
+    applied_generalized_force,
+    highpass_rms,
+    position_iae,
+)
 
 
 def _rms(x: np.ndarray) -> float:
@@ -57,6 +67,19 @@ def convergence_time(t: np.ndarray, pos_error: np.ndarray, band: float = CONVERG
         return float(t[0]) if t.size else float("nan")
     last = outside[-1]
     return float(t[last + 1]) if last + 1 < t.size else float("nan")
+
+
+def settle_times(
+    t: np.ndarray, pos_error: np.ndarray, bands: tuple[float, ...] = SETTLE_BANDS
+) -> tuple[float, ...]:
+    """:func:`convergence_time` for each band [s] (NaN: never within the run, a censored time).
+
+    Args:
+        t: Sample times [s], shape (N,).
+        pos_error: ‖e_xy‖ [m], shape (N,).
+        bands: Bands [m].
+    """
+    return tuple(convergence_time(t, pos_error, band) for band in bands)
 
 
 def sliding_bound(K: Any, n: int = 3) -> float:
@@ -101,6 +124,10 @@ class RunMetrics:
     """First time after which ‖e_xy‖ stays below ``convergence_band`` [s] (NaN: never)."""
     convergence_band: float
     """‖e_xy‖ band of ``convergence_time`` [m]."""
+    convergence_time_bands: tuple[float, ...]
+    """``convergence_time`` for each band of ``convergence_bands`` [s] (NaN: never)."""
+    convergence_bands: tuple[float, ...]
+    """The bands of ``convergence_time_bands`` [m] (``signals.SETTLE_BANDS``)."""
     iae: float
     """∫‖e_xy‖ dt [m s]."""
     ise: float
@@ -117,6 +144,15 @@ class RunMetrics:
     chattering_T_per_s: tuple[float, float, float]  # noqa: N815 - T is the paper's symbol
     """Total variation per second after settling of each axis of the generalized force T
     [N/s, N/s, N m/s] (NaN if the controller logs no T)."""
+    chattering_T_hp_rms: tuple[float, float, float]  # noqa: N815 - T is the paper's symbol
+    """RMS after settling of each axis of the *applied* generalized force B(θ) τ (τ: the motors'
+    recorded axle torques), high-passed at ``chattering_cutoff_hz`` [N, N, N m] (NaN: a torque
+    not recorded in the filtered span)."""
+    chattering_v_hp_rms: float
+    """RMS after settling of the applied wheel voltages high-passed at ``chattering_cutoff_hz``,
+    over the four wheels [V]."""
+    chattering_cutoff_hz: float
+    """Cutoff of the 2nd-order Butterworth high-pass of the two amplitudes above [Hz]."""
     saturation_fraction: float
     """Fraction of wheel-steps whose voltage was clipped to the battery [-]."""
     saturation_fraction_after_settle: float
@@ -213,7 +249,9 @@ def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> dict[str
         "heading_max_error_after_settle": _max(head[after]),
         "convergence_time": convergence_time(run.t, pos),
         "convergence_band": CONVERGENCE_BAND,
-        "iae": float(np.sum(pos) * dt),
+        "convergence_time_bands": settle_times(run.t, pos),
+        "convergence_bands": SETTLE_BANDS,
+        "iae": position_iae(run.t, e, dt) if run.n_steps else 0.0,
         "ise": float(np.sum(pos**2) * dt),
         "itae": float(np.sum(run.t * pos) * dt),
     }
@@ -255,6 +293,22 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
         "saturation_fraction_after_settle": float(saturated[after].mean())
         if np.any(after)
         else math.nan,
+    }
+
+
+def _amplitude(run: RunResult, settle_time: float) -> dict[str, Any]:
+    """Chattering amplitudes: RMS after settling of the high-passed applied T and voltages."""
+    dt = run.control_period
+    ok = run.n_steps > 1 and 0 < CHATTER_CUTOFF_HZ < 0.5 / dt
+    T = applied_generalized_force(run.q[:, 2], run.torque) if ok else None
+
+    def rms(x: np.ndarray | None) -> float:
+        return highpass_rms(run.t, x, dt, settle_time) if x is not None else math.nan
+
+    return {
+        "chattering_T_hp_rms": tuple(rms(T[:, i] if T is not None else None) for i in range(3)),
+        "chattering_v_hp_rms": rms(run.voltage if ok else None),
+        "chattering_cutoff_hz": CHATTER_CUTOFF_HZ,
     }
 
 
@@ -349,6 +403,7 @@ def compute_metrics(
         settle_time=settle_time,
         **_tracking(run, settle_time, after),
         **_effort(run, after, span),
+        **_amplitude(run, settle_time),
         **_slip(run, slip_threshold, after),
         **_contact(run, after),
         **_adaptation(run, after, gains),

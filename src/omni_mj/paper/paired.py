@@ -1,0 +1,290 @@
+"""Paired tests over seeds with a minimum important difference, contrasts, censored settling.
+
+The claim map's paired measures are per-seed differences ``d_i = g(than) − g(lower)`` (the
+claim says d > 0; :mod:`omni_mj.paper.stats`). This module adds what a referee asks of them:
+
+- **p-values** (:func:`sign_flip_tails`): the exact two-sided **sign-flip permutation test**
+  of the mean of ``d``. Under "the controller does not matter" the two runs of a seed are
+  exchangeable, so each ``d_i`` is as likely ``−d_i``: every one of the 2ⁿ sign vectors is
+  enumerated for n ≤ :data:`EXACT_MAX` (Monte Carlo with an injected Generator above). The
+  p-value can never fall below 2^(1 − m) for m non-zero differences, so 15 zero differences
+  and one non-zero cannot decide anything (p = 1). :func:`bootstrap_pvalue` is the p-value of
+  the map's present rule (its percentile-bootstrap interval), for reference.
+- **Intervals** (:func:`sign_flip_interval`): the inversion of that test, the shifts δ for
+  which "d − δ is symmetric about 0" is not rejected at (1 − confidence)/2 on either side;
+  computed exactly (each sign vector rejects on one side of one shift). An interval and its
+  p-value therefore decide alike.
+- **Margins** (:func:`margin_verdict`, :func:`paired_margin`): with a stated minimum important
+  difference δ ≥ 0, *confirmed* means the interval lies above +δ, *refuted* below −δ,
+  *equivalent* within [−δ, +δ] (δ > 0), *undecided* otherwise; a decided verdict that leaving
+  out one seed undoes is reported :data:`~omni_mj.paper.exact.FRAGILE`.
+- **Contrasts** (:func:`paired_contrast`): a change of verdict between two conditions is
+  judged on the per-seed difference of their paired measures (the seeds are shared), e.g. the
+  difference of two paired log-ratios (a ratio of ratios).
+
+Censored settling times ("faster") are judged in :mod:`omni_mj.paper.settling`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+
+import numpy as np
+
+from omni_mj.paper.exact import FRAGILE
+from omni_mj.paper.stats import BOOTSTRAP_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_mean_interval
+
+__all__ = [
+    "EXACT_MAX",
+    "N_SIGN_FLIPS",
+    "Contrast",
+    "PairedMargin",
+    "bootstrap_pvalue",
+    "margin_verdict",
+    "paired_contrast",
+    "paired_margin",
+    "sign_flip_interval",
+    "sign_flip_tails",
+]
+
+EXACT_MAX = 16
+"""Up to this many seeds every sign vector is enumerated (2¹⁶ = 65 536)."""
+N_SIGN_FLIPS = 20_000
+"""Monte-Carlo sign vectors above EXACT_MAX (the identity is counted once more)."""
+
+
+@functools.lru_cache(maxsize=8)
+def _all_signs(n: int) -> np.ndarray:
+    bits = (np.arange(2**n, dtype=np.int64)[:, None] >> np.arange(n)) & 1
+    return (1 - 2 * bits).astype(float)
+
+
+def _signs(n: int, rng: np.random.Generator | None) -> np.ndarray:
+    """(N, n) sign vectors: all 2ⁿ for n ≤ EXACT_MAX, else the identity and N_SIGN_FLIPS drawn."""
+    if n <= EXACT_MAX:
+        return _all_signs(n)
+    rng = np.random.default_rng(BOOTSTRAP_SEED) if rng is None else rng
+    drawn = rng.choice(np.array([-1.0, 1.0]), size=(N_SIGN_FLIPS, n))
+    return np.vstack([np.ones((1, n)), drawn])
+
+
+def _finite(d: np.ndarray) -> np.ndarray:
+    d = np.asarray(d, dtype=float)
+    if d.ndim != 1:
+        raise ValueError(f"d must be 1-D (one value per seed), got shape {d.shape}")
+    return d[np.isfinite(d)]
+
+
+def sign_flip_tails(
+    d: np.ndarray, shift: float = 0.0, rng: np.random.Generator | None = None
+) -> tuple[float, float]:
+    """One-sided sign-flip p-values of the mean of ``d − shift``.
+
+    Args:
+        d: Per-seed paired differences, shape (n,) (NaN entries are dropped).
+        shift: The null's centre δ: H0 "d − δ is symmetric about 0".
+        rng: Generator of the Monte-Carlo sign vectors (n > EXACT_MAX only; default seeded with
+            BOOTSTRAP_SEED).
+
+    Returns:
+        (p_greater, p_less): the fractions of sign vectors s with Σ sᵢ(dᵢ − δ) ≥ (resp. ≤) the
+        observed Σ(dᵢ − δ) (ties counted, so each is ≥ 1/N). NaN, NaN without seeds.
+        Two-sided p: min(1, 2 · min(p_greater, p_less)).
+    """
+    x = _finite(d) - shift
+    if x.size == 0:
+        return math.nan, math.nan
+    stat = _signs(x.size, rng) @ x
+    obs, tol = float(x.sum()), 1e-9 * float(np.abs(x).sum())
+    return float(np.mean(stat >= obs - tol)), float(np.mean(stat <= obs + tol))
+
+
+def _two_sided(tails: tuple[float, float]) -> float:
+    return min(1.0, 2 * min(tails))
+
+
+def _lower_bound(d: np.ndarray, a: float, signs: np.ndarray) -> float:
+    """inf{δ: p_greater(δ) > a}. Sign vector s (Σs < n) counts in p_greater(δ) exactly when
+    δ ≥ δ_s = (s·d − Σd) / (Σs − n), so p_greater(δ) = (1 + #{δ_s ≤ δ}) / N."""
+    n_all, n = signs.shape
+    ssum = signs.sum(axis=1)
+    other = ssum < n - 0.5
+    cuts = np.sort((signs[other] @ d - d.sum()) / (ssum[other] - n))
+    need = math.floor(a * n_all)  # smallest m with (1 + m) / N > a, given the identity counts
+    if need == 0:
+        return -math.inf
+    return float(cuts[need - 1]) if need - 1 < cuts.size else math.inf
+
+
+def sign_flip_interval(
+    d: np.ndarray, confidence: float = CONFIDENCE, rng: np.random.Generator | None = None
+) -> tuple[float, float]:
+    """The interval of the mean shift that the sign-flip test does not reject.
+
+    Args:
+        d: Per-seed paired differences, shape (n,) (NaN dropped), n ≥ 2.
+        confidence: Two-sided level (each side at (1 − confidence)/2).
+        rng: As :func:`sign_flip_tails` (the same sign vectors serve both bounds).
+
+    Returns:
+        (lower, upper) with p_greater(lower) > α/2 for every δ ≥ lower (and mirrored for
+        upper); ±inf when n is too small to reject (2^(1−n) > α); NaN, NaN for n < 2.
+    """
+    x = _finite(d)
+    if x.size < 2:
+        return math.nan, math.nan
+    signs = _signs(x.size, rng)
+    a = (1 - confidence) / 2
+    return _lower_bound(x, a, signs), -_lower_bound(-x, a, signs)
+
+
+def bootstrap_pvalue(
+    d: np.ndarray, rng: np.random.Generator | None = None, n_resamples: int = N_RESAMPLES
+) -> float:
+    """The p-value of the map's present rule: 2 · min(P*(mean* ≤ 0), P*(mean* ≥ 0)) over the
+    percentile bootstrap's resampled means (the same resamples as
+    :func:`omni_mj.paper.stats.bootstrap_mean_interval` with the same Generator), so that it
+    is < 1 − confidence exactly when that interval excludes 0 (up to the quantiles'
+    interpolation). 0 when every resample has one sign (e.g. one sign in every seed)."""
+    x = _finite(d)
+    if x.size < 2:
+        return math.nan
+    rng = np.random.default_rng(BOOTSTRAP_SEED) if rng is None else rng
+    means = x[rng.integers(0, x.size, size=(n_resamples, x.size))].mean(axis=1)
+    return min(1.0, 2 * min(float(np.mean(means <= 0)), float(np.mean(means >= 0))))
+
+
+def margin_verdict(lo: float, hi: float, margin: float = 0.0) -> str:
+    """The verdict of an interval [lo, hi] of d (claimed d > 0) against a margin δ ≥ 0:
+    ``confirmed`` if lo > δ, ``refuted`` if hi < −δ, ``equivalent`` if −δ ≤ lo and hi ≤ δ
+    (only for δ > 0), ``undecided`` otherwise (e.g. SPAC better, but maybe by less than δ)."""
+    if margin < 0 or not math.isfinite(margin):
+        raise ValueError(f"margin must be finite and ≥ 0, got {margin}")
+    if math.isnan(lo) or math.isnan(hi):
+        return "not measured"
+    if lo > margin:
+        return "confirmed"
+    if hi < -margin:
+        return "refuted"
+    if margin > 0 and -margin <= lo and hi <= margin:
+        return "equivalent"
+    return "undecided"
+
+
+@dataclasses.dataclass(frozen=True)
+class PairedMargin:
+    """A paired measure judged with the sign-flip test against its margin."""
+
+    n: int
+    mean: float
+    margin: float
+    interval: tuple[float, float]
+    """95 % sign-flip interval of the mean difference."""
+    p: float
+    """Two-sided-scale p-value of the verdict reached (confirmed: H0 mean ≤ δ; refuted:
+    H0 mean ≥ −δ; equivalent: the larger of the two one-sided tests of ±δ; undecided: the
+    smallest of the three), each one-sided p doubled, so decided ⇔ p ≤ 1 − confidence."""
+    p_zero: float
+    """Two-sided sign-flip p-value against 0 (no margin)."""
+    raw: str
+    fragile: bool
+    """``raw`` is decided but leaving out one seed undoes it."""
+    verdict: str
+    scatter_limited: bool
+    """Every difference has one sign and they spread by ≤ 5 % of |mean|: the interval states
+    how robust the result is over the seeds' chosen scatter, not a sampling error."""
+
+
+def _margin_p(x: np.ndarray, margin: float, verdict: str, rng: np.random.Generator | None) -> float:
+    conf = 2 * sign_flip_tails(x, margin, rng)[0]
+    ref = 2 * sign_flip_tails(x, -margin, rng)[1]
+    eq = 2 * max(sign_flip_tails(x, margin, rng)[1], sign_flip_tails(x, -margin, rng)[0])
+    p = {"confirmed": conf, "refuted": ref, "equivalent": eq}.get(verdict, min(conf, ref, eq))
+    return min(1.0, p)
+
+
+def paired_margin(
+    d: np.ndarray,
+    margin: float = 0.0,
+    confidence: float = CONFIDENCE,
+    rng: np.random.Generator | None = None,
+) -> PairedMargin:
+    """Judge a paired measure (claimed d > 0) with the sign-flip interval and a margin.
+
+    Args:
+        d: Per-seed differences in the measure's units (seconds, or ln of a ratio), shape
+            (n_seeds,); NaN pairs are dropped.
+        margin: The minimum important difference δ in the same units (ln(1.1) for 10 %).
+        confidence: Two-sided level.
+        rng: For n > EXACT_MAX only (Monte-Carlo sign vectors).
+    """
+    x = _finite(d)
+    if x.size < 2:
+        nan = (math.nan, math.nan)
+        return PairedMargin(int(x.size), math.nan, margin, nan, math.nan, math.nan,
+                            "not measured", False, "not measured", False)  # fmt: skip
+    lo, hi = sign_flip_interval(x, confidence, rng)
+    raw = margin_verdict(lo, hi, margin)
+    fragile = raw not in ("undecided", "not measured") and any(
+        margin_verdict(*sign_flip_interval(np.delete(x, i), confidence, rng), margin) != raw
+        for i in range(x.size)
+    )
+    mean = float(np.mean(x))
+    one_sign = bool(np.all(x > 0) or np.all(x < 0))
+    limited = one_sign and float(np.ptp(x)) <= 0.05 * abs(mean)
+    return PairedMargin(
+        n=int(x.size),
+        mean=mean,
+        margin=margin,
+        interval=(lo, hi),
+        p=_margin_p(x, margin, raw, rng),
+        p_zero=_two_sided(sign_flip_tails(x, 0.0, rng)),
+        raw=raw,
+        fragile=fragile,
+        verdict=FRAGILE if fragile else raw,
+        scatter_limited=limited,
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Contrast:
+    """A paired contrast between two conditions over their shared seeds: c = d_b − d_a."""
+
+    n: int
+    mean: float
+    bootstrap: tuple[float, float]
+    """95 % percentile-bootstrap interval of the mean contrast (seeds resampled jointly)."""
+    interval: tuple[float, float]
+    """95 % sign-flip interval of the mean contrast."""
+    p: float
+    """Two-sided sign-flip p-value of "no change between the conditions"."""
+
+
+def paired_contrast(
+    d_a: np.ndarray, d_b: np.ndarray, rng: np.random.Generator | None = None
+) -> Contrast:
+    """Contrast of a paired measure between conditions a and b that share their seeds.
+
+    Args:
+        d_a, d_b: The measure's per-seed paired differences in each condition (e.g. paired
+            log-ratios ln(TSMC/SPAC)), shape (n_seeds,), the same seed at the same index.
+        rng: The bootstrap Generator (default seeded with BOOTSTRAP_SEED); it also draws the
+            sign vectors for n > EXACT_MAX.
+
+    Returns:
+        The mean per-seed change c = d_b − d_a (for log-ratios: ln of the ratio of the two
+        conditions' TSMC/SPAC ratios), its bootstrap and sign-flip intervals and p-value.
+    """
+    a, b = np.asarray(d_a, dtype=float), np.asarray(d_b, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError(f"d_a and d_b must be paired 1-D arrays, got {a.shape}, {b.shape}")
+    c = (b - a)[np.isfinite(a) & np.isfinite(b)]
+    if c.size < 2:
+        nan = (math.nan, math.nan)
+        return Contrast(int(c.size), math.nan, nan, nan, math.nan)
+    rng = np.random.default_rng(BOOTSTRAP_SEED) if rng is None else rng
+    boot = bootstrap_mean_interval(c, rng)
+    return Contrast(int(c.size), float(np.mean(c)), boot, sign_flip_interval(c, rng=rng),
+                    _two_sided(sign_flip_tails(c, 0.0, rng)))  # fmt: skip
