@@ -114,8 +114,10 @@ def test_censored_verdicts():
     assert s.p == pytest.approx(2 * 0.5**12)
     six = settling.censored_verdict(np.array([1.0] * 6 + [0.0] * 10))  # 2/64; 5 vs 1: 14/64
     assert six.raw == "confirmed" and six.verdict == FRAGILE
-    ties = settling.censored_verdict(np.array([1.0, 1.0, -1.0] + [0.0] * 13))
-    assert ties.verdict == "equivalent"
+    ties = settling.censored_verdict(np.array([1.0, -1.0] + [0.0] * 14))  # 14/16: p = 0.0042
+    assert ties.verdict == "equivalent" and ties.p == pytest.approx(2 * 137 / 65536)
+    thirteen = settling.censored_verdict(np.array([1.0, 1.0, -1.0] + [0.0] * 13))
+    assert thirteen.raw == "equivalent" and thirteen.verdict == FRAGILE  # 12/16: p = 0.077
     assert settling.censored_verdict(np.array([-1.0] * 14 + [1.0] * 2)).verdict == "refuted"
 
 

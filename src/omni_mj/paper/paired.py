@@ -56,18 +56,12 @@ N_SIGN_FLIPS = 20_000
 
 
 @functools.lru_cache(maxsize=8)
-def _all_signs(n: int) -> np.ndarray:
+def _all_signs(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All 2ⁿ sign vectors (2ⁿ, n), their sums, and which are not the identity."""
     bits = (np.arange(2**n, dtype=np.int64)[:, None] >> np.arange(n)) & 1
-    return (1 - 2 * bits).astype(float)
-
-
-def _signs(n: int, rng: np.random.Generator | None) -> np.ndarray:
-    """(N, n) sign vectors: all 2ⁿ for n ≤ EXACT_MAX, else the identity and N_SIGN_FLIPS drawn."""
-    if n <= EXACT_MAX:
-        return _all_signs(n)
-    rng = np.random.default_rng(BOOTSTRAP_SEED) if rng is None else rng
-    drawn = rng.choice(np.array([-1.0, 1.0]), size=(N_SIGN_FLIPS, n))
-    return np.vstack([np.ones((1, n)), drawn])
+    signs = (1 - 2 * bits).astype(float)
+    ssum = signs.sum(axis=1)
+    return signs, ssum, ssum < n - 0.5
 
 
 def _finite(d: np.ndarray) -> np.ndarray:
@@ -75,6 +69,44 @@ def _finite(d: np.ndarray) -> np.ndarray:
     if d.ndim != 1:
         raise ValueError(f"d must be 1-D (one value per seed), got shape {d.shape}")
     return d[np.isfinite(d)]
+
+
+class _Flips:
+    """The sign-flip distribution of Σ sᵢ xᵢ for one set of differences x, over all 2ⁿ sign
+    vectors (n ≤ EXACT_MAX) or the identity and N_SIGN_FLIPS drawn from ``rng``."""
+
+    def __init__(self, x: np.ndarray, rng: np.random.Generator | None) -> None:
+        n = x.size
+        if n <= EXACT_MAX:
+            signs, self.ssum, self.other = _all_signs(n)
+        else:
+            rng = np.random.default_rng(BOOTSTRAP_SEED) if rng is None else rng
+            drawn = rng.choice(np.array([-1.0, 1.0]), size=(N_SIGN_FLIPS, n))
+            signs = np.vstack([np.ones((1, n)), drawn])
+            self.ssum = signs.sum(axis=1)
+            self.other = self.ssum < n - 0.5
+        self.x, self.n, self.size = x, n, signs.shape[0]
+        self.proj = signs @ x
+
+    def tails(self, shift: float) -> tuple[float, float]:
+        """(p_greater, p_less) of H0 "x − shift is symmetric about 0"."""
+        stat = self.proj - shift * self.ssum  # Σ sᵢ (xᵢ − δ)
+        obs = float(self.x.sum()) - self.n * shift
+        tol = 1e-9 * float(np.abs(self.x - shift).sum())
+        return float(np.mean(stat >= obs - tol)), float(np.mean(stat <= obs + tol))
+
+    def bounds(self, a: float) -> tuple[float, float]:
+        """(inf{δ: p_greater(δ) > a}, sup{δ: p_less(δ) > a}). Sign vector s (Σs < n) counts in
+        p_greater(δ) exactly when δ ≥ δ_s = (s·x − Σx) / (Σs − n), so p_greater(δ) =
+        (1 + #{δ_s ≤ δ}) / N; p_less mirrors it (δ ≤ δ_s)."""
+        cuts = (self.proj[self.other] - self.x.sum()) / (self.ssum[self.other] - self.n)
+        need = math.floor(a * self.size)  # smallest m with (1 + m) / N > a
+        if need == 0:
+            return -math.inf, math.inf
+        if need > cuts.size:
+            return math.inf, -math.inf
+        part = np.partition(cuts, (need - 1, cuts.size - need))
+        return float(part[need - 1]), float(part[cuts.size - need])
 
 
 def sign_flip_tails(
@@ -93,29 +125,14 @@ def sign_flip_tails(
         observed Σ(dᵢ − δ) (ties counted, so each is ≥ 1/N). NaN, NaN without seeds.
         Two-sided p: min(1, 2 · min(p_greater, p_less)).
     """
-    x = _finite(d) - shift
+    x = _finite(d)
     if x.size == 0:
         return math.nan, math.nan
-    stat = _signs(x.size, rng) @ x
-    obs, tol = float(x.sum()), 1e-9 * float(np.abs(x).sum())
-    return float(np.mean(stat >= obs - tol)), float(np.mean(stat <= obs + tol))
+    return _Flips(x, rng).tails(shift)
 
 
 def _two_sided(tails: tuple[float, float]) -> float:
     return min(1.0, 2 * min(tails))
-
-
-def _lower_bound(d: np.ndarray, a: float, signs: np.ndarray) -> float:
-    """inf{δ: p_greater(δ) > a}. Sign vector s (Σs < n) counts in p_greater(δ) exactly when
-    δ ≥ δ_s = (s·d − Σd) / (Σs − n), so p_greater(δ) = (1 + #{δ_s ≤ δ}) / N."""
-    n_all, n = signs.shape
-    ssum = signs.sum(axis=1)
-    other = ssum < n - 0.5
-    cuts = np.sort((signs[other] @ d - d.sum()) / (ssum[other] - n))
-    need = math.floor(a * n_all)  # smallest m with (1 + m) / N > a, given the identity counts
-    if need == 0:
-        return -math.inf
-    return float(cuts[need - 1]) if need - 1 < cuts.size else math.inf
 
 
 def sign_flip_interval(
@@ -135,9 +152,7 @@ def sign_flip_interval(
     x = _finite(d)
     if x.size < 2:
         return math.nan, math.nan
-    signs = _signs(x.size, rng)
-    a = (1 - confidence) / 2
-    return _lower_bound(x, a, signs), -_lower_bound(-x, a, signs)
+    return _Flips(x, rng).bounds((1 - confidence) / 2)
 
 
 def bootstrap_pvalue(
@@ -197,10 +212,9 @@ class PairedMargin:
     how robust the result is over the seeds' chosen scatter, not a sampling error."""
 
 
-def _margin_p(x: np.ndarray, margin: float, verdict: str, rng: np.random.Generator | None) -> float:
-    conf = 2 * sign_flip_tails(x, margin, rng)[0]
-    ref = 2 * sign_flip_tails(x, -margin, rng)[1]
-    eq = 2 * max(sign_flip_tails(x, margin, rng)[1], sign_flip_tails(x, -margin, rng)[0])
+def _margin_p(flips: _Flips, margin: float, verdict: str) -> float:
+    (up_g, up_l), (lo_g, lo_l) = flips.tails(margin), flips.tails(-margin)
+    conf, ref, eq = 2 * up_g, 2 * lo_l, 2 * max(up_l, lo_g)
     p = {"confirmed": conf, "refuted": ref, "equivalent": eq}.get(verdict, min(conf, ref, eq))
     return min(1.0, p)
 
@@ -225,7 +239,8 @@ def paired_margin(
         nan = (math.nan, math.nan)
         return PairedMargin(int(x.size), math.nan, margin, nan, math.nan, math.nan,
                             "not measured", False, "not measured", False)  # fmt: skip
-    lo, hi = sign_flip_interval(x, confidence, rng)
+    flips = _Flips(x, rng)
+    lo, hi = flips.bounds((1 - confidence) / 2)
     raw = margin_verdict(lo, hi, margin)
     fragile = raw not in ("undecided", "not measured") and any(
         margin_verdict(*sign_flip_interval(np.delete(x, i), confidence, rng), margin) != raw
@@ -239,8 +254,8 @@ def paired_margin(
         mean=mean,
         margin=margin,
         interval=(lo, hi),
-        p=_margin_p(x, margin, raw, rng),
-        p_zero=_two_sided(sign_flip_tails(x, 0.0, rng)),
+        p=_margin_p(flips, margin, raw),
+        p_zero=_two_sided(flips.tails(0.0)),
         raw=raw,
         fragile=fragile,
         verdict=FRAGILE if fragile else raw,

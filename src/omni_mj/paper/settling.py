@@ -79,10 +79,11 @@ def censored_verdict(outcome: np.ndarray, confidence: float = CONFIDENCE) -> Set
     """The verdict of a censored "faster" claim from :func:`settle_outcomes`' outcomes.
 
     Rule: ``neither settles`` (a verdict of its own) when neither controller settles in more
-    than half the seeds; otherwise the exact sign test of first against other-first:
-    confirmed / refuted at two-sided p ≤ 1 − confidence, ``equivalent`` when ties are more
-    than half the seeds, else undecided; a decided verdict that one seed's outcome flipped
-    undoes is :data:`~omni_mj.paper.exact.FRAGILE`.
+    than half the seeds; otherwise the exact sign test of first against other-first (ties and
+    neither left out): confirmed / refuted at two-sided p ≤ 1 − confidence; else
+    ``equivalent`` when ties are more than half the seeds by the exact binomial test (ties of
+    n against ½ at the same level), else undecided. A decided verdict that one seed's outcome
+    moved one step towards undecided undoes is :data:`~omni_mj.paper.exact.FRAGILE`.
     """
     o = np.asarray(outcome, dtype=float)
     n = int(o.size)
@@ -93,19 +94,22 @@ def censored_verdict(outcome: np.ndarray, confidence: float = CONFIDENCE) -> Set
         return Settling(n, first, other, ties, neither, math.nan, NEITHER, False,
                         NEITHER if n else "not measured")  # fmt: skip
 
-    def decide(f: int, g: int) -> tuple[str, float]:
+    def decide(f: int, g: int, t: int) -> tuple[str, float]:
         p = binomial_test(f, f + g, 0.5).p_two_sided if f + g else 1.0
         if p <= alpha:
             return ("confirmed" if f > g else "refuted"), p
-        return ("equivalent" if 2 * ties > n else "undecided"), p
+        p_tie = binomial_test(t, n, 0.5).p_two_sided
+        if 2 * t > n and p_tie <= alpha:
+            return "equivalent", p_tie
+        return "undecided", p
 
-    raw, p = decide(first, other)
-    if raw == "confirmed":
-        fragile = decide(first - 1, other + 1)[0] != raw
-    elif raw == "refuted":
-        fragile = decide(first + 1, other - 1)[0] != raw
-    else:
-        fragile = False
+    raw, p = decide(first, other, ties)
+    weaker = {  # one seed's outcome one step towards undecided
+        "confirmed": (first - 1, other + 1, ties),
+        "refuted": (first + 1, other - 1, ties),
+        "equivalent": (first + 1, other, ties - 1),
+    }
+    fragile = raw in weaker and decide(*weaker[raw])[0] != raw
     return Settling(n, first, other, ties, neither, p, raw, fragile, FRAGILE if fragile else raw)
 
 
