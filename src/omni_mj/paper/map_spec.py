@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
 from pathlib import Path
 from typing import Any
 
@@ -73,6 +74,16 @@ class Measure:
     holds: tuple[Predicate, ...] = ()
     short: str = ""
     """A short name of the window for table headers (``{settle}`` etc. filled in too)."""
+    margin: float = 0.0
+    """Paired: the minimum important difference, in d's units for ``compare = "difference"``
+    (s), relative for ``"log_ratio"`` (0.1 = 10 %; see :attr:`margin_d`)."""
+    threshold: float = 0.5
+    """Fraction: the fraction of seeds the claim states (the exact rules judge against it)."""
+
+    @property
+    def margin_d(self) -> float:
+        """The margin on the scale of d: ln(1 + margin) for log-ratios, else the margin."""
+        return math.log1p(self.margin) if self.compare == "log_ratio" else self.margin
 
     def window_text(self, settle: float, duration: float) -> str:
         """The window with its times filled in (``{settle}``, ``{half}``, ``{end}``)."""
@@ -130,6 +141,8 @@ class MapSpec:
     claims: tuple[Claim, ...]
     conditions: tuple[Condition, ...]
     fast: FastSubset
+    borderline_seeds: int = 64
+    """Seeds a fraction cell is given where the map's seeds leave it undecided or fragile."""
 
     def condition(self, cid: str) -> Condition:
         """The condition ``cid``; ConfigError naming the known ones otherwise."""
@@ -155,9 +168,44 @@ def _predicate(value: Any, where: str, controllers: tuple[str, ...]) -> Predicat
     return p
 
 
+MAX_RELATIVE_MARGIN = 1.0
+"""The largest margin of a log-ratio measure (×2: beyond it no longer a minimum difference)."""
+
+
+def _margin(t: Table, where: str, compare: str) -> float:
+    """A paired measure's ``margin``: required, finite, ≥ 0 (≤ 1 for log-ratios)."""
+    unit = "s" if compare == "difference" else "a relative difference, 0.1 = 10 %"
+    if not t.has("margin"):
+        raise ConfigError(
+            f"{where}.margin is required for a paired measure: the claim's minimum important "
+            f"difference ({unit})"
+        )
+    margin = t.positive("margin", None, allow_zero=True)
+    if compare == "log_ratio" and margin > MAX_RELATIVE_MARGIN:
+        raise ConfigError(
+            f"{where}.margin is relative for compare = 'log_ratio' (0.1 = 10 %) and at most "
+            f"{MAX_RELATIVE_MARGIN:g}, got {margin!r}"
+        )
+    return margin
+
+
+def _threshold(t: Table, where: str) -> float:
+    """A fraction measure's ``threshold``: required, strictly between 0 and 1."""
+    if not t.has("threshold"):
+        raise ConfigError(
+            f"{where}.threshold is required for a fraction measure: the fraction of seeds its "
+            "claim states (e.g. 0.5: in most seeds, 0.9: in nearly every seed)"
+        )
+    threshold = t.number("threshold", None)
+    if not 0 < threshold < 1:
+        raise ConfigError(f"{where}.threshold must lie strictly between 0 and 1, got {threshold}")
+    return threshold
+
+
 def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[str, ...]) -> Measure:
     t = Table(value, where)
     kind = t.choice("kind", "paired", ("paired", "fraction"))
+    t.unused_by("kind", kind, {"margin": ("paired",), "threshold": ("fraction",)})
     scenario = t.choice("scenario", "", tuple(scenarios))
     window = checks.text(f"{where}.window", t.get("window", ""))
     short = checks.text(f"{where}.short", t.get("short", ""))
@@ -166,19 +214,22 @@ def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[st
         if not isinstance(holds, list) or not holds:
             raise ConfigError(f"{where}.holds must be a non-empty list of tables")
         preds = tuple(_predicate(h, f"{where}.holds[{i}]", ctrls) for i, h in enumerate(holds))
+        threshold = _threshold(t, where)
         t.finish()
-        return Measure(scenario, kind, window, holds=preds, short=short)
+        return Measure(scenario, kind, window, holds=preds, short=short, threshold=threshold)
+    compare = t.choice("compare", "difference", ("difference", "log_ratio"))
     m = Measure(
         scenario,
         kind,
         window,
         metric=metric_names([t.get("metric", "")], field=f"{where}.metric")[0],
         components=tuple(checks.whole(f"{where}.components", c) for c in t.get("components", [])),
-        compare=t.choice("compare", "difference", ("difference", "log_ratio")),
+        compare=compare,
         never_as_end=t.boolean("never_as_end", False),
         lower=t.choice("lower", "", ctrls),
         than=t.choice("than", "", ctrls),
         short=short,
+        margin=_margin(t, where, compare),
     )
     t.finish()
     if m.lower == m.than:
@@ -294,6 +345,9 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
         claims=_claims(root.get("claims"), scenarios, ctrls),
         conditions=conditions,
         fast=_fast(root.get("fast", {}), conditions),
+    )
+    spec = dataclasses.replace(
+        spec, borderline_seeds=root.whole("borderline_seeds", 64, minimum=spec.seeds)
     )
     root.finish()
     return spec
