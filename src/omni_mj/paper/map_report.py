@@ -19,7 +19,7 @@ from omni_mj.paper.map_spec import OPERATING_POINT
 from omni_mj.paper.prose import fmt, pct
 from omni_mj.viz.heatmap import verdict_heatmap
 
-__all__ = ["cell_text", "render_map", "write_heatmaps"]
+__all__ = ["cell_text", "exact_section", "exact_text", "render_map", "write_heatmaps"]
 
 
 def cell_text(row: dict[str, Any], cell: dict[str, Any], markdown: bool = True) -> str:
@@ -186,6 +186,86 @@ def _mechanism_table(result: dict[str, Any]) -> list[str]:
     return lines
 
 
+def exact_text(row: dict[str, Any], cell: dict[str, Any]) -> str:
+    """An exact-rules cell: ``"**equivalent** ×[0.95, 1.04], p_BH = 0.003"``,
+    ``"**undecided (one seed)** 13/16 [0.54, 0.96] vs 0.5 (needs 32 seeds)"``, ..."""
+    v = cell.get("adjusted", cell["verdict"])
+    head = f"**{v}**"
+    if "k" in cell:
+        lo, hi = cell["interval"]
+        body = f"{cell['k']}/{cell['n']} [{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
+        body += f" vs {cell['threshold']:g}"
+        if cell.get("seeds_needed"):
+            body += f" (needs {cell['seeds_needed']} seeds)"
+    elif "first" in cell:
+        body = (f"SPAC first {cell['first']}, TSMC first {cell['other_first']}, tie "
+                f"{cell['ties']}, neither {cell['neither']}")  # fmt: skip
+    elif cell.get("interval") is not None:
+        lo, hi = (math.nan if x is None else x for x in cell["interval"])
+        if row.get("compare") == "log_ratio":
+            body = f"×[{fmt(math.exp(lo), digits=2)}, {fmt(math.exp(hi), digits=2)}]"
+        else:
+            body = f"[{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
+        body += " ‡" if cell.get("scatter_limited") else ""
+    else:
+        return head
+    p_adj = cell.get("p_adjusted")
+    tail = f", p_BH = {p_adj:.2g}" if p_adj is not None and math.isfinite(p_adj) else ""
+    return f"{head} {body}{tail}"
+
+
+def exact_section(result: dict[str, Any]) -> list[str]:
+    """MAP.md's section on the exact rules: the cells whose verdict they change (the present
+    verdict beside the adjusted one) and the map's flips tested as contrasts."""
+    ex = result.get("exact")
+    if not ex:
+        return []
+    out = [
+        "## The exact rules beside the present verdicts",
+        "",
+        "Paired measures: the exact sign-flip test of the mean per-seed difference and the "
+        "interval it inverts, against the claim's margin (confirmed above +margin, refuted below "
+        "−margin, equivalent within ±margin); a settling time censored (per seed: SPAC first, "
+        "TSMC first, a tie within the margin, or neither settles; **neither settles** in more "
+        "than half the seeds is a verdict of its own, otherwise the exact sign test); fractions: "
+        "the Clopper–Pearson interval against the claim's stated threshold. A verdict that one "
+        "seed decides is **undecided (one seed)**. Family: one claim measure across the map's "
+        "distinct experiments; Benjamini–Hochberg at 5 % within it (**undecided (FDR)**). ‡: "
+        "every seed has the same sign and the seeds spread by ≤ 5 % of the mean: the interval "
+        "states how robust the result is over the seeds' chosen scatter, not a sampling error.",
+        "",
+    ]
+    order = _order(result)
+    for row, new in zip(result["rows"], ex["rows"], strict=True):
+        changed = [
+            f"{cid}: {row['cells'][cid]['verdict']} → {exact_text(row, new['cells'][cid])}"
+            for cid in order
+            if cid in new["cells"]
+            and new["cells"][cid].get("adjusted", new["cells"][cid]["verdict"])
+            != row["cells"][cid]["verdict"]
+        ]
+        out.append(
+            f"- {_label(row)}: "
+            + ("; ".join(changed) + "." if changed else "the same verdict in every condition.")
+        )
+    flips = ex.get("contrasts", [])
+    sig = [c for c in flips if c["significant"]]
+    out += [
+        "",
+        f"Flips (a verdict that differs from the operating point's, or a rung's from the rung "
+        f"below) tested as contrasts over the shared seeds (McNemar exact for events, sign-flip "
+        f"on the per-seed change otherwise; BH within the row): {len(sig)} of {len(flips)} "
+        "significant.",
+    ]
+    out += [
+        f"- not significant: {c['claim_id']} ({c['base']} → {c['other']}): p = {c['p']:.2g}, "
+        f"p_BH = {c['p_adjusted']:.2g}"
+        for c in flips
+        if not c["significant"]
+    ]
+    return out
+
+
 def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> str:
     """The Markdown of MAP.md from one map result (the full map, or the fast subset)."""
     s, rows = result["setup"], result["rows"]
@@ -224,6 +304,9 @@ def render_map(result: dict[str, Any], figures: dict[str, str], full: bool) -> s
     flips = _ladder_flips(result)
     if flips:
         out += ["", "## The ladder: the rung that flips each claim", "", *flips]
+    exact = exact_section(result)
+    if exact:
+        out += ["", *exact]
     out += ["", "## Where two windows of a claim disagree", "", *_disagreements(result)]
     out += ["", "## Verdicts that change across the map", "", *_changes(result)]
     if result["unavailable"]:

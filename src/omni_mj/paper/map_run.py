@@ -20,6 +20,7 @@ from typing import Any
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
+from omni_mj.paper.map_exact import experiment_keys, judge_exact
 from omni_mj.paper.map_judge import judge, mechanisms
 from omni_mj.paper.map_report import render_map, write_heatmaps
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
@@ -121,7 +122,8 @@ def run_map(
 
     Returns:
         The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
-        measure, per condition: verdict, interval, per-seed values), ``cells``, ``wall_time_s``,
+        measure, per condition: verdict, interval, per-seed values), ``exact`` (the exact rules
+        beside them: :func:`omni_mj.paper.map_exact.judge_exact`), ``cells``, ``wall_time_s``,
         ``workers`` (processes asked for) and ``cores`` (of this machine).
     """
     cells = map_cells(spec, fast=fast)
@@ -130,14 +132,21 @@ def run_map(
     records = {r["cell_id"]: r for r in swept.records}
     cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in swept.records)
     same = sum("same_as" in r for r in swept.records)
+    rows = judge(spec, cells, records)
+    conditions = [
+        {"id": c.id, "group": c.group, "plant": dict(c.settings).get("plant.backend", "mujoco")}
+        for c in cells.conditions
+    ]
+    runs = {
+        f"{cid}|{key}": [records[cells.index[(cid, key, s)]]["runs"] for s in cells.seeds]
+        for cid, key in sorted({(c, k) for c, k, _ in cells.index})
+    }
     return {
         "setup": _setup(spec, cells),
-        "conditions": [
-            {"id": c.id, "group": c.group, "plant": dict(c.settings).get("plant.backend", "mujoco")}
-            for c in cells.conditions
-        ],
+        "conditions": conditions,
         "unavailable": cells.unavailable,
-        "rows": judge(spec, cells, records),
+        "rows": rows,
+        "exact": judge_exact(spec, rows, experiment_keys(cells), conditions, runs),
         "mechanisms": mechanisms(spec, cells, records),
         "cells": len(cells.cells),
         "wall_time_s": swept.wall_time_s,
