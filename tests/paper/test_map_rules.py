@@ -187,3 +187,20 @@ def test_rejudge_reports_the_iv_b_contrast():
     text = "\n".join(rejudge({"rows": [row], "conditions": conditions}, SPEC))
     assert "k = 1.5 against k = 1: 14/16 against 5/16 seeds" in text
     assert "McNemar exact p = 0.003906 (Fisher, as if independent: p = 0.003189)" in text
+
+
+def test_the_measures_the_next_run_adds_parse(tmp_path):
+    """The map file's "#~ " lines (settle bands, IAE, high-passed amplitudes) are valid
+    measures once uncommented, on metrics every run now records."""
+    from omni_mj.paper.map_spec import MAP_FILE
+
+    text = MAP_FILE.read_text(encoding="utf-8")
+    for key, path in SPEC.scenarios.items():  # the scenario paths, absolute
+        text = text.replace(f'{key} = "../{path.name}"', f'{key} = "{path.as_posix()}"')
+    text = "\n".join(line.removeprefix("#~ ") for line in text.splitlines())
+    (tmp_path / "map.toml").write_text(text, encoding="utf-8")
+    spec = load_map(tmp_path / "map.toml")
+    shorts = {m.short for c in spec.claims for m in c.measures}
+    assert {"2 cm", "3 cm", "7 cm", "10 cm", "IAE", "T RMS > 5 Hz", "V RMS > 5 Hz"} <= shorts
+    faster = next(c for c in spec.claims if c.id == "faster")
+    assert [m.components for m in faster.measures[1:]] == [(0,), (1,), (3,), (4,)]

@@ -1,7 +1,8 @@
-"""Paired tests over seeds with a minimum important difference, contrasts, censored settling.
+"""Paired tests over seeds with a minimum important difference, and contrasts.
 
 The claim map's paired measures are per-seed differences ``d_i = g(than) − g(lower)`` (the
-claim says d > 0; :mod:`omni_mj.paper.stats`). This module adds what a referee asks of them:
+claim says d > 0; :mod:`omni_mj.paper.stats`; censored settling times:
+:mod:`omni_mj.paper.settling`). This module adds what a referee asks of them:
 
 - **p-values** (:func:`sign_flip_tails`): the exact two-sided **sign-flip permutation test**
   of the mean of ``d``. Under "the controller does not matter" the two runs of a seed are
@@ -21,8 +22,6 @@ claim says d > 0; :mod:`omni_mj.paper.stats`). This module adds what a referee a
 - **Contrasts** (:func:`paired_contrast`): a change of verdict between two conditions is
   judged on the per-seed difference of their paired measures (the seeds are shared), e.g. the
   difference of two paired log-ratios (a ratio of ratios).
-
-Censored settling times ("faster") are judged in :mod:`omni_mj.paper.settling`.
 """
 
 from __future__ import annotations
