@@ -12,6 +12,7 @@ from omni_mj.errors import ConfigError
 from omni_mj.paper import map_rules
 from omni_mj.paper.exact import FRAGILE
 from omni_mj.paper.map_exact import judge_exact, settle_times_of
+from omni_mj.paper.map_margins import d_margin
 from omni_mj.paper.map_report import exact_section
 from omni_mj.paper.map_spec import OPERATING_POINT, Measure, Predicate, _measure, load_map
 from omni_mj.paper.settling import NEITHER
@@ -31,7 +32,7 @@ def test_every_paired_measure_states_a_margin_and_every_fraction_a_threshold():
             if m.kind == "paired":
                 assert m.margin > 0
                 if m.compare == "log_ratio":
-                    assert m.margin_d == pytest.approx(math.log(1 + m.margin))
+                    assert d_margin(m.margin, m.compare) == pytest.approx(math.log(1.1))
             else:
                 assert m.threshold in (0.5, 0.9)
     assert SPEC.borderline_seeds == 64

@@ -28,11 +28,12 @@ import numpy as np
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.signals import (
-    CHATTER_CUTOFF_HZ,
+    CONVERGENCE_BAND,
     SETTLE_BANDS,
-    applied_generalized_force,
-    highpass_rms,
+    chattering_amplitudes,
+    convergence_time,
     position_iae,
+    settle_times,
 )
 
 
@@ -54,32 +55,6 @@ def position_rmse(t: np.ndarray, e: np.ndarray, t_from: float = -np.inf) -> floa
     """
     e = np.asarray(e)
     return _rms(np.linalg.norm(e[np.asarray(t) >= t_from, :2], axis=1))
-
-
-CONVERGENCE_BAND = 0.05
-"""‖e_xy‖ band [m] for the convergence time: 5 cm, half the wheel radius."""
-
-
-def convergence_time(t: np.ndarray, pos_error: np.ndarray, band: float = CONVERGENCE_BAND) -> float:
-    """First time after which ‖e_xy‖ stays below ``band`` to the end of the run (NaN if never)."""
-    outside = np.nonzero(pos_error >= band)[0]
-    if outside.size == 0:
-        return float(t[0]) if t.size else float("nan")
-    last = outside[-1]
-    return float(t[last + 1]) if last + 1 < t.size else float("nan")
-
-
-def settle_times(
-    t: np.ndarray, pos_error: np.ndarray, bands: tuple[float, ...] = SETTLE_BANDS
-) -> tuple[float, ...]:
-    """:func:`convergence_time` for each band [s] (NaN: never within the run, a censored time).
-
-    Args:
-        t: Sample times [s], shape (N,).
-        pos_error: ‖e_xy‖ [m], shape (N,).
-        bands: Bands [m].
-    """
-    return tuple(convergence_time(t, pos_error, band) for band in bands)
 
 
 def sliding_bound(K: Any, n: int = 3) -> float:
@@ -296,22 +271,6 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
     }
 
 
-def _amplitude(run: RunResult, settle_time: float) -> dict[str, Any]:
-    """Chattering amplitudes: RMS after settling of the high-passed applied T and voltages."""
-    dt = run.control_period
-    ok = run.n_steps > 1 and 0 < CHATTER_CUTOFF_HZ < 0.5 / dt
-    T = applied_generalized_force(run.q[:, 2], run.torque) if ok else None
-
-    def rms(x: np.ndarray | None) -> float:
-        return highpass_rms(run.t, x, dt, settle_time) if x is not None else math.nan
-
-    return {
-        "chattering_T_hp_rms": tuple(rms(T[:, i] if T is not None else None) for i in range(3)),
-        "chattering_v_hp_rms": rms(run.voltage if ok else None),
-        "chattering_cutoff_hz": CHATTER_CUTOFF_HZ,
-    }
-
-
 def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str, Any]:
     """RMS slip speed and the fraction of steps slipping, per wheel; the fraction of
     wheel-steps slipping before and after settling."""
@@ -403,7 +362,7 @@ def compute_metrics(
         settle_time=settle_time,
         **_tracking(run, settle_time, after),
         **_effort(run, after, span),
-        **_amplitude(run, settle_time),
+        **chattering_amplitudes(run, settle_time),
         **_slip(run, slip_threshold, after),
         **_contact(run, after),
         **_adaptation(run, after, gains),

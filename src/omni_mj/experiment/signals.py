@@ -21,19 +21,25 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from scipy import signal
 
+from omni_mj.experiment.results import RunResult
 from omni_mj.robot import constants as c
 
 __all__ = [
     "CHATTER_CUTOFF_HZ",
+    "CONVERGENCE_BAND",
     "SETTLE_BANDS",
     "WARM_UP_S",
     "applied_generalized_force",
+    "chattering_amplitudes",
+    "convergence_time",
     "highpass_rms",
     "position_iae",
+    "settle_times",
 ]
 
 SETTLE_BANDS = (0.02, 0.03, 0.05, 0.07, 0.10)
@@ -138,3 +144,47 @@ def highpass_rms(
     zi = signal.sosfilt_zi(sos)[:, :, None] * seg[0][None, None, :]
     y, _ = signal.sosfilt(sos, seg, axis=0, zi=zi)
     return float(np.sqrt(np.mean(y[window] ** 2)))
+
+
+CONVERGENCE_BAND = 0.05
+"""‖e_xy‖ band [m] for the convergence time: 5 cm, half the wheel radius."""
+
+
+def convergence_time(t: np.ndarray, pos_error: np.ndarray, band: float = CONVERGENCE_BAND) -> float:
+    """First time after which ‖e_xy‖ stays below ``band`` to the end of the run (NaN if never)."""
+    outside = np.nonzero(pos_error >= band)[0]
+    if outside.size == 0:
+        return float(t[0]) if t.size else float("nan")
+    last = outside[-1]
+    return float(t[last + 1]) if last + 1 < t.size else float("nan")
+
+
+def settle_times(
+    t: np.ndarray, pos_error: np.ndarray, bands: tuple[float, ...] = SETTLE_BANDS
+) -> tuple[float, ...]:
+    """:func:`convergence_time` for each band [s] (NaN: never within the run, a censored time).
+
+    Args:
+        t: Sample times [s], shape (N,).
+        pos_error: ‖e_xy‖ [m], shape (N,).
+        bands: Bands [m].
+    """
+    return tuple(convergence_time(t, pos_error, band) for band in bands)
+
+
+def chattering_amplitudes(run: RunResult, settle_time: float) -> dict[str, Any]:
+    """The run's chattering amplitudes after ``settle_time`` [s]: ``chattering_T_hp_rms`` (the
+    applied T's axes [N, N, N m]), ``chattering_v_hp_rms`` (the wheel voltages [V]) and the
+    cutoff; NaN where the run is too short or the cutoff above its Nyquist frequency."""
+    dt = run.control_period
+    ok = run.n_steps > 1 and 0 < CHATTER_CUTOFF_HZ < 0.5 / dt
+    T = applied_generalized_force(run.q[:, 2], run.torque) if ok else None
+
+    def rms(x: np.ndarray | None) -> float:
+        return highpass_rms(run.t, x, dt, settle_time) if x is not None else math.nan
+
+    return {
+        "chattering_T_hp_rms": tuple(rms(T[:, i] if T is not None else None) for i in range(3)),
+        "chattering_v_hp_rms": rms(run.voltage if ok else None),
+        "chattering_cutoff_hz": CHATTER_CUTOFF_HZ,
+    }

@@ -11,6 +11,7 @@ from the map's documents (:func:`omni_mj.sweep.plan.experiment_key`), its number
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 from collections import Counter
@@ -47,182 +48,153 @@ def present_p(row: dict[str, Any], cell: dict[str, Any]) -> float:
     return paired.bootstrap_pvalue(map_rules.values_array(cell["values"]))
 
 
-def _family_count(rows, ids, keys, verdict_of, p_of, adjust) -> tuple[int, int]:
-    """Over every row's family: (decided distinct tests, those the adjustment undoes)."""
-    decided = undone = 0
-    for row in rows:
-        groups: dict[Any, str] = {}
-        for cid in ids:
-            if cid in row["cells"] and "values" in row["cells"][cid]:
-                groups.setdefault(keys[(cid, row["scenario"])], cid)
-        reps = list(groups.values())
-        p = np.array([p_of(row, cid) for cid in reps], dtype=float)
-        ok = rejected(adjust(p))
-        for cid, keep in zip(reps, ok, strict=True):
-            if verdict_of(row, cid) in (*OLD_DECIDED, "equivalent"):
-                decided += 1
-                undone += not keep
-    return decided, undone
+@dataclasses.dataclass(frozen=True)
+class _Map:
+    """A committed map with its cells judged by the exact rules (before multiplicity)."""
+
+    spec: MapSpec
+    rows: list[dict[str, Any]]
+    ids: list[str]
+    keys: dict[tuple[str, str], tuple[str, ...]]
+    new: dict[tuple[int, str], dict[str, Any]]
+    """(row index, condition id) → :func:`omni_mj.paper.map_rules.judge_values`' cell."""
+
+    @property
+    def old(self) -> dict[tuple[int, str], str]:
+        return {(i, cid): self.rows[i]["cells"][cid]["verdict"] for i, cid in self.new}
+
+    def where(self, keep: Any) -> list[tuple[int, str]]:
+        return [
+            (i, cid)
+            for i, cid in self.new
+            if keep(self.rows[i], measure_of(self.spec, self.rows[i]))
+        ]
 
 
-def rejudge(result: dict[str, Any], spec: MapSpec) -> list[str]:
-    """The lines of the report (see the module's docstring)."""
-    rows, ids = result["rows"], [c["id"] for c in result["conditions"]]
-    keys = experiment_keys(map_cells(spec))
-    out: list[str] = []
-    new: dict[int, dict[str, dict[str, Any]]] = {}
-    for i, row in enumerate(rows):
-        m = measure_of(spec, row)
-        new[i] = {
-            cid: map_rules.judge_values(m, map_rules.values_array(c["values"]))
-            for cid, c in row["cells"].items()
-            if "values" in c
-        }
-    cells = [(i, cid) for i in new for cid in new[i]]
-    old = {(i, cid): rows[i]["cells"][cid]["verdict"] for i, cid in cells}
-    n_dec = sum(v in OLD_DECIDED for v in old.values())
-    out.append(
-        f"{len(cells)} verdicts ({n_dec} decided) in {len(rows)} rows x {len(ids)} "
-        "conditions, as committed."
-    )
+def _changes(pairs: Any) -> str:
+    ch = Counter((a, b) for a, b in pairs if a != b)
+    return f"{sum(ch.values())} change: {dict(ch)}"
 
-    # 1. exact intervals for the fractions, at the present threshold and at the claims'
-    frac = [(i, cid) for i, cid in cells if rows[i]["kind"] == "fraction"]
-    at_half = {c: exact.exact_fraction(_values(rows, c), FRACTION_THRESHOLD) for c in frac}
-    ch = Counter((old[c], at_half[c].raw) for c in frac if old[c] != at_half[c].raw)
-    n_fragile = sum(at_half[c].fragile for c in frac)
-    out.append(
-        f"Exact (Clopper-Pearson) instead of Wilson, threshold 0.5: {sum(ch.values())} of "
-        f"{len(frac)} fraction verdicts change: {dict(ch)}; one-seed rule on top: "
-        f"{n_fragile} more are 'undecided (one seed)'."
-    )
-    ch = Counter(
-        (old[c], new[c[0]][c[1]]["verdict"]) for c in frac if old[c] != new[c[0]][c[1]]["verdict"]
-    )
-    out.append(
-        f"... and at each claim's stated threshold (0.5 / 0.9) with the one-seed rule: "
-        f"{sum(ch.values())} change: {dict(ch)}."
-    )
 
-    # 2. multiplicity on the present verdicts with their own p-values
-    def old_p(row, cid):
-        return present_p(row, row["cells"][cid])
-
-    def old_v(row, cid):
-        return row["cells"][cid]["verdict"]
-
-    for name, adjust in (("Benjamini-Hochberg", bh_adjust), ("Holm", holm_adjust)):
-        dec, undone = _family_count(rows, ids, keys, old_v, old_p, adjust)
-        out.append(
-            f"{name} at 5 % on the present verdicts (bootstrap / score-test p), family = "
-            f"one row across its distinct experiments: {undone} of {dec} decided distinct "
-            "tests fall."
-        )
-
-    every = {(r["claim_id"], r["measure"], cid): r for r in rows for cid in ids}
-    for name, adjust in (("Benjamini-Hochberg", bh_adjust), ("Holm", holm_adjust)):
-        seen: dict[Any, tuple[float, bool]] = {}
-        for (_, _, cid), r in every.items():
-            c = r["cells"][cid]
-            if "values" in c:
-                key = (r["claim_id"], r["measure"], keys[(cid, r["scenario"])])
-                seen.setdefault(key, (present_p(r, c), c["verdict"] in OLD_DECIDED))
-        p = np.array([v[0] for v in seen.values()])
-        dec = np.array([v[1] for v in seen.values()])
-        ok = rejected(adjust(p))
-        out.append(
-            f"... {name} with the whole map as one family ({len(seen)} distinct tests): "
-            f"{int(np.sum(dec & ~ok))} of {int(dec.sum())} decided fall."
-        )
-
-    # 3. margins alone (paired, not censored): sign-flip at margin 0 against at the margin
-    pm = [
-        (i, cid)
-        for i, cid in cells
-        if rows[i]["kind"] == "paired" and not measure_of(spec, rows[i]).never_as_end
+def _fractions(m: _Map) -> list[str]:
+    """Exact intervals for the fractions, at the present threshold and at the claims'."""
+    frac, old = m.where(lambda row, _: row["kind"] == "fraction"), m.old
+    half = {c: exact.exact_fraction(_values(m.rows, c), FRACTION_THRESHOLD) for c in frac}
+    return [
+        f"Exact (Clopper-Pearson) instead of Wilson, threshold 0.5, of {len(frac)} fraction "
+        f"verdicts: {_changes((old[c], half[c].raw) for c in frac)}; one-seed rule on top: "
+        f"{sum(half[c].fragile for c in frac)} more are 'undecided (one seed)'.",
+        "... and at each claim's stated threshold (0.5 / 0.9) with the one-seed rule: "
+        + _changes((old[c], m.new[c]["verdict"]) for c in frac)
+        + ".",
     ]
-    zero = {
-        c: paired.paired_margin(map_rules.values_array(rows[c[0]]["cells"][c[1]]["values"]))
-        for c in pm
-    }
-    ch = Counter(
-        (zero[c].verdict, new[c[0]][c[1]]["verdict"])
-        for c in pm
-        if zero[c].verdict != new[c[0]][c[1]]["verdict"]
-    )
-    sf = Counter((old[c], zero[c].verdict) for c in pm if old[c] != zero[c].verdict)
-    out.append(
-        f"Paired (non-censored) cells: sign-flip test without a margin against the present "
-        f"bootstrap: {sum(sf.values())} of {len(pm)} change: {dict(sf)}."
-    )
-    out.append(
-        f"... the margins (10 %) on top: {sum(ch.values())} change: {dict(ch)}; "
-        f"{sum(zero[c].scatter_limited for c in pm)} intervals are scatter-limited "
-        "(one sign, spread <= 5 % of the mean)."
-    )
-    fast = [(i, cid) for i, cid in cells if measure_of(spec, rows[i]).never_as_end]
-    ch = Counter(
-        (old[c], new[c[0]][c[1]]["verdict"]) for c in fast if old[c] != new[c[0]][c[1]]["verdict"]
-    )
-    out.append(
-        f"'faster' censored (who settles first; tie 0.5 s): {sum(ch.values())} of "
-        f"{len(fast)} change: {dict(ch)}."
-    )
 
-    # 4. all rules, then BH within each row's family (map_exact, as the map will write it)
-    ex = judge_exact(spec, rows, keys, result["conditions"])
-    final = {
-        (i, cid): c["adjusted"] for i, r in enumerate(ex["rows"]) for cid, c in r["cells"].items()
-    }
+
+def _multiplicity(m: _Map) -> list[str]:
+    """BH and Holm on the present verdicts with their own p-values, per row and map-wide."""
+    out = []
+    for name, adjust in (("Benjamini-Hochberg", bh_adjust), ("Holm", holm_adjust)):
+        families: dict[Any, dict[Any, tuple[float, bool]]] = {}
+        for row in m.rows:
+            for cid in m.ids:
+                c = row["cells"].get(cid, {})
+                if "values" in c:
+                    fam = families.setdefault((row["claim_id"], row["measure"]), {})
+                    key = m.keys[(cid, row["scenario"])]
+                    fam.setdefault(key, (present_p(row, c), c["verdict"] in OLD_DECIDED))
+        for scope, groups in (
+            ("per row", list(families.values())),
+            (
+                "the whole map as one family",
+                [{(f, k): v for f, fam in families.items() for k, v in fam.items()}],
+            ),
+        ):
+            dec = undone = n = 0
+            for fam in groups:
+                p = np.array([v[0] for v in fam.values()])
+                decided = np.array([v[1] for v in fam.values()])
+                ok = rejected(adjust(p))
+                dec, undone, n = dec + decided.sum(), undone + (decided & ~ok).sum(), n + p.size
+            out.append(
+                f"{name} at 5 % on the present verdicts (bootstrap / score-test p), "
+                f"{scope} ({n} distinct tests): {undone} of {dec} decided fall."
+            )
+    return out
+
+
+def _paired(m: _Map) -> list[str]:
+    """The sign-flip test against the bootstrap, the margins on top, and censored settling."""
+    old = m.old
+    pm = m.where(lambda row, ms: row["kind"] == "paired" and not ms.never_as_end)
+    zero = {c: paired.paired_margin(_values(m.rows, c)) for c in pm}
+    fast = m.where(lambda _, ms: ms.never_as_end)
+    return [
+        f"Paired (non-censored) cells, of {len(pm)}: the sign-flip test without a margin "
+        f"against the present bootstrap: {_changes((old[c], zero[c].verdict) for c in pm)}.",
+        f"... the margins (10 %) on top: "
+        f"{_changes((zero[c].verdict, m.new[c]['verdict']) for c in pm)}; "
+        f"{sum(zero[c].scatter_limited for c in pm)} intervals are scatter-limited (one sign, "
+        "spread <= 5 % of the mean).",
+        f"'faster' censored (who settles first; tie 0.5 s), of {len(fast)}: "
+        f"{_changes((old[c], m.new[c]['verdict']) for c in fast)}.",
+    ]
+
+
+def _all_rules(m: _Map, ex: dict[str, Any]) -> list[str]:
+    """Every exact rule, then BH within each row's family (as the map will write it)."""
+    final = {(i, c): v["adjusted"] for i, r in enumerate(ex["rows"]) for c, v in r["cells"].items()}
+    old = m.old
     undone = sum(v == map_rules.FDR_UNDECIDED for v in final.values())
     total_m = sum(next(iter(r["cells"].values()))["m"] for r in ex["rows"] if r["cells"])
-    ch = Counter((old[c], final[c]) for c in cells if old[c] != final[c])
-    out.append(
+    ch = Counter((old[c], final[c]) for c in final if old[c] != final[c])
+    out = [
         f"All exact rules + BH per row ({total_m} distinct tests with a p-value): "
-        f"{sum(ch.values())} of {len(cells)} verdicts change ({undone} by BH alone):"
-    )
+        f"{sum(ch.values())} of {len(final)} verdicts change ({undone} by BH alone):"
+    ]
     out += [f"    {a} -> {b}: {n}" for (a, b), n in sorted(ch.items(), key=lambda kv: -kv[1])]
-    for i, row in enumerate(rows):
-        moved = Counter(
-            (old[(i, c)], final[(i, c)]) for c in new[i] if old[(i, c)] != final[(i, c)]
-        )
+    for i, row in enumerate(m.rows):
+        moved = Counter((old[c], final[c]) for c in final if c[0] == i and old[c] != final[c])
         if moved:
             out.append(
                 f"    by row, {_label(row)}: "
                 + ", ".join(f"{a} -> {b}: {n}" for (a, b), n in moved.items())
             )
+    return out
 
-    # 5. §IV.B: TSMC loses the path at k = 1.5 against k = 1 (and mu = 0.3 against 1)
-    loses = next(r for r in rows if r["claim_id"] == "uncertain" and r["short"] == "TSMC loses")
-    m_loses = measure_of(spec, loses)
+
+def _iv_b(m: _Map) -> list[str]:
+    """§IV.B: TSMC loses the path at k = 1.5 against k = 1 (and μ = 0.3 against μ = 1)."""
+    loses = next(r for r in m.rows if r["claim_id"] == "uncertain" and r["short"] == "TSMC loses")
+    out = []
     for a, b in (
         ("plant mass scale k (F → kF) = 1", "plant mass scale k (F → kF) = 1.5"),
         ("floor friction μ = 1", "floor friction μ = 0.3"),
     ):
         va, vb = (map_rules.values_array(loses["cells"][c]["values"]) for c in (a, b))
-        c = map_rules.contrast(m_loses, va, vb)
+        c = map_rules.contrast(measure_of(m.spec, loses), va, vb)
         out.append(
             f"§IV.B 'TSMC loses', {_short(b)} against {_short(a)}: {c['k_other']}/{c['n']} "
             f"against {c['k_base']}/{c['n']} seeds; {c['c']} seeds lose it only at "
             f"{_short(b)}, {c['b']} only at {_short(a)}: McNemar exact p = {c['p']:.4g} "
             f"(Fisher, as if independent: p = {c['p_fisher']:.4g})."
         )
+    return out
 
-    # 6. the map's flips as contrasts (BH within each row's flips)
+
+def _flips(m: _Map, ex: dict[str, Any]) -> list[str]:
+    """The map's flips as contrasts (BH within each row's flips)."""
     by_row: dict[tuple[str, int], list[dict[str, Any]]] = {}
     for c in ex["contrasts"]:
         by_row.setdefault((c["claim_id"], c["measure"]), []).append(c)
     n_sig = sum(c["significant"] for c in ex["contrasts"])
-    out.append(
-        f"The map's flips (a present verdict that differs from the operating point's, or "
-        f"a rung's from the rung below): {n_sig} of {len(ex['contrasts'])} are "
-        "significant contrasts after BH within the row (McNemar exact for events, "
-        "sign-flip on the per-seed change of the censored outcome or of d otherwise):"
-    )
-    for row in rows:
+    out = [
+        f"The map's flips (a present verdict that differs from the operating point's, or a "
+        f"rung's from the rung below): {n_sig} of {len(ex['contrasts'])} are significant "
+        "contrasts after BH within the row (McNemar exact for events, sign-flip on the "
+        "per-seed change of the censored outcome or of d otherwise):"
+    ]
+    for row in m.rows:
         got = by_row.get((row["claim_id"], row["measure"]), [])
-        if not got:
-            continue
         verdict = {cid: c["verdict"] for cid, c in row["cells"].items()}
         fails = "; ".join(
             f"{_short(g['base'])} -> {_short(g['other'])} ({verdict[g['base']]} -> "
@@ -230,11 +202,36 @@ def rejudge(result: dict[str, Any], spec: MapSpec) -> list[str]:
             for g in got
             if not g["significant"]
         )
-        out.append(
-            f"    {_label(row)}: {sum(g['significant'] for g in got)}/{len(got)}"
-            + (f"; not significant: {fails}" if fails else "")
-        )
+        if got:
+            out.append(
+                f"    {_label(row)}: {sum(g['significant'] for g in got)}/{len(got)}"
+                + (f"; not significant: {fails}" if fails else "")
+            )
     return out
+
+
+def rejudge(result: dict[str, Any], spec: MapSpec) -> list[str]:
+    """The lines of the report (see the module's docstring)."""
+    rows, ids = result["rows"], [c["id"] for c in result["conditions"]]
+    new = {
+        (i, cid): map_rules.judge_values(measure_of(spec, row), map_rules.values_array(c["values"]))
+        for i, row in enumerate(rows)
+        for cid, c in row["cells"].items()
+        if "values" in c
+    }
+    m = _Map(spec, rows, ids, experiment_keys(map_cells(spec)), new)
+    n_dec = sum(v in OLD_DECIDED for v in m.old.values())
+    ex = judge_exact(spec, rows, m.keys, result["conditions"])
+    return [
+        f"{len(new)} verdicts ({n_dec} decided) in {len(rows)} rows x {len(ids)} conditions, "
+        "as committed.",
+        *_fractions(m),
+        *_multiplicity(m),
+        *_paired(m),
+        *_all_rules(m, ex),
+        *_iv_b(m),
+        *_flips(m, ex),
+    ]
 
 
 SHORT = (

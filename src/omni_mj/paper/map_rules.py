@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from omni_mj.paper import exact, paired, settling
+from omni_mj.paper.map_margins import d_margin
 from omni_mj.paper.map_spec import Measure
 from omni_mj.paper.multiplicity import FDR, bh_adjust
 
@@ -115,7 +116,7 @@ def judge_values(
             "only_one": n_only,
             "margin": measure.margin,
         }
-    j = paired.paired_margin(values, measure.margin_d)
+    j = paired.paired_margin(values, d_margin(measure.margin, measure.compare))
     return {
         "verdict": j.verdict,
         "raw": j.raw,

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import math
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +21,7 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.paper.map_margins import margin_of, threshold_of
 from omni_mj.sweep.scatter import Scatter, scatter_from_table
 from omni_mj.sweep.spec import Axis, Cell
 
@@ -75,15 +75,9 @@ class Measure:
     short: str = ""
     """A short name of the window for table headers (``{settle}`` etc. filled in too)."""
     margin: float = 0.0
-    """Paired: the minimum important difference, in d's units for ``compare = "difference"``
-    (s), relative for ``"log_ratio"`` (0.1 = 10 %; see :attr:`margin_d`)."""
+    """Paired: the minimum important difference (:mod:`omni_mj.paper.map_margins`)."""
     threshold: float = 0.5
-    """Fraction: the fraction of seeds the claim states (the exact rules judge against it)."""
-
-    @property
-    def margin_d(self) -> float:
-        """The margin on the scale of d: ln(1 + margin) for log-ratios, else the margin."""
-        return math.log1p(self.margin) if self.compare == "log_ratio" else self.margin
+    """Fraction: the fraction of seeds the claim states."""
 
     def window_text(self, settle: float, duration: float) -> str:
         """The window with its times filled in (``{settle}``, ``{half}``, ``{end}``)."""
@@ -142,7 +136,7 @@ class MapSpec:
     conditions: tuple[Condition, ...]
     fast: FastSubset
     borderline_seeds: int = 64
-    """Seeds a fraction cell is given where the map's seeds leave it undecided or fragile."""
+    """Seeds for a fraction cell that the map's seeds leave undecided or fragile."""
 
     def condition(self, cid: str) -> Condition:
         """The condition ``cid``; ConfigError naming the known ones otherwise."""
@@ -168,40 +162,6 @@ def _predicate(value: Any, where: str, controllers: tuple[str, ...]) -> Predicat
     return p
 
 
-MAX_RELATIVE_MARGIN = 1.0
-"""The largest margin of a log-ratio measure (×2: beyond it no longer a minimum difference)."""
-
-
-def _margin(t: Table, where: str, compare: str) -> float:
-    """A paired measure's ``margin``: required, finite, ≥ 0 (≤ 1 for log-ratios)."""
-    unit = "s" if compare == "difference" else "a relative difference, 0.1 = 10 %"
-    if not t.has("margin"):
-        raise ConfigError(
-            f"{where}.margin is required for a paired measure: the claim's minimum important "
-            f"difference ({unit})"
-        )
-    margin = t.positive("margin", None, allow_zero=True)
-    if compare == "log_ratio" and margin > MAX_RELATIVE_MARGIN:
-        raise ConfigError(
-            f"{where}.margin is relative for compare = 'log_ratio' (0.1 = 10 %) and at most "
-            f"{MAX_RELATIVE_MARGIN:g}, got {margin!r}"
-        )
-    return margin
-
-
-def _threshold(t: Table, where: str) -> float:
-    """A fraction measure's ``threshold``: required, strictly between 0 and 1."""
-    if not t.has("threshold"):
-        raise ConfigError(
-            f"{where}.threshold is required for a fraction measure: the fraction of seeds its "
-            "claim states (e.g. 0.5: in most seeds, 0.9: in nearly every seed)"
-        )
-    threshold = t.number("threshold", None)
-    if not 0 < threshold < 1:
-        raise ConfigError(f"{where}.threshold must lie strictly between 0 and 1, got {threshold}")
-    return threshold
-
-
 def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[str, ...]) -> Measure:
     t = Table(value, where)
     kind = t.choice("kind", "paired", ("paired", "fraction"))
@@ -214,7 +174,7 @@ def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[st
         if not isinstance(holds, list) or not holds:
             raise ConfigError(f"{where}.holds must be a non-empty list of tables")
         preds = tuple(_predicate(h, f"{where}.holds[{i}]", ctrls) for i, h in enumerate(holds))
-        threshold = _threshold(t, where)
+        threshold = threshold_of(t, where)
         t.finish()
         return Measure(scenario, kind, window, holds=preds, short=short, threshold=threshold)
     compare = t.choice("compare", "difference", ("difference", "log_ratio"))
@@ -229,7 +189,7 @@ def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[st
         lower=t.choice("lower", "", ctrls),
         than=t.choice("than", "", ctrls),
         short=short,
-        margin=_margin(t, where, compare),
+        margin=margin_of(t, where, compare),
     )
     t.finish()
     if m.lower == m.than:
@@ -336,7 +296,7 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
     spec = MapSpec(
         name=checks.name("name", root.get("name", path.stem)),
         source=str(path),
-        seeds=root.whole("seeds", 16, minimum=2),
+        seeds=(seeds := root.whole("seeds", 16, minimum=2)),
         duration=root.positive("duration", 20.0),
         controllers=ctrls,
         scenarios=scenarios,
@@ -345,9 +305,7 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
         claims=_claims(root.get("claims"), scenarios, ctrls),
         conditions=conditions,
         fast=_fast(root.get("fast", {}), conditions),
-    )
-    spec = dataclasses.replace(
-        spec, borderline_seeds=root.whole("borderline_seeds", 64, minimum=spec.seeds)
+        borderline_seeds=root.whole("borderline_seeds", 64, minimum=seeds),
     )
     root.finish()
     return spec
