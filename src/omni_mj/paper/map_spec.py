@@ -21,6 +21,7 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.paper.map_margins import margin_of, threshold_of
 from omni_mj.sweep.scatter import Scatter, scatter_from_table
 from omni_mj.sweep.spec import Axis, Cell
 
@@ -73,6 +74,10 @@ class Measure:
     holds: tuple[Predicate, ...] = ()
     short: str = ""
     """A short name of the window for table headers (``{settle}`` etc. filled in too)."""
+    margin: float = 0.0
+    """Paired: the minimum important difference (:mod:`omni_mj.paper.map_margins`)."""
+    threshold: float = 0.5
+    """Fraction: the fraction of seeds the claim states."""
 
     def window_text(self, settle: float, duration: float) -> str:
         """The window with its times filled in (``{settle}``, ``{half}``, ``{end}``)."""
@@ -130,6 +135,8 @@ class MapSpec:
     claims: tuple[Claim, ...]
     conditions: tuple[Condition, ...]
     fast: FastSubset
+    borderline_seeds: int = 64
+    """Seeds for a fraction cell that the map's seeds leave undecided or fragile."""
 
     def condition(self, cid: str) -> Condition:
         """The condition ``cid``; ConfigError naming the known ones otherwise."""
@@ -158,6 +165,7 @@ def _predicate(value: Any, where: str, controllers: tuple[str, ...]) -> Predicat
 def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[str, ...]) -> Measure:
     t = Table(value, where)
     kind = t.choice("kind", "paired", ("paired", "fraction"))
+    t.unused_by("kind", kind, {"margin": ("paired",), "threshold": ("fraction",)})
     scenario = t.choice("scenario", "", tuple(scenarios))
     window = checks.text(f"{where}.window", t.get("window", ""))
     short = checks.text(f"{where}.short", t.get("short", ""))
@@ -166,19 +174,22 @@ def _measure(value: Any, where: str, scenarios: dict[str, Path], ctrls: tuple[st
         if not isinstance(holds, list) or not holds:
             raise ConfigError(f"{where}.holds must be a non-empty list of tables")
         preds = tuple(_predicate(h, f"{where}.holds[{i}]", ctrls) for i, h in enumerate(holds))
+        threshold = threshold_of(t, where)
         t.finish()
-        return Measure(scenario, kind, window, holds=preds, short=short)
+        return Measure(scenario, kind, window, holds=preds, short=short, threshold=threshold)
+    compare = t.choice("compare", "difference", ("difference", "log_ratio"))
     m = Measure(
         scenario,
         kind,
         window,
         metric=metric_names([t.get("metric", "")], field=f"{where}.metric")[0],
         components=tuple(checks.whole(f"{where}.components", c) for c in t.get("components", [])),
-        compare=t.choice("compare", "difference", ("difference", "log_ratio")),
+        compare=compare,
         never_as_end=t.boolean("never_as_end", False),
         lower=t.choice("lower", "", ctrls),
         than=t.choice("than", "", ctrls),
         short=short,
+        margin=margin_of(t, where, compare),
     )
     t.finish()
     if m.lower == m.than:
@@ -285,7 +296,7 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
     spec = MapSpec(
         name=checks.name("name", root.get("name", path.stem)),
         source=str(path),
-        seeds=root.whole("seeds", 16, minimum=2),
+        seeds=(seeds := root.whole("seeds", 16, minimum=2)),
         duration=root.positive("duration", 20.0),
         controllers=ctrls,
         scenarios=scenarios,
@@ -294,6 +305,7 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
         claims=_claims(root.get("claims"), scenarios, ctrls),
         conditions=conditions,
         fast=_fast(root.get("fast", {}), conditions),
+        borderline_seeds=root.whole("borderline_seeds", 64, minimum=seeds),
     )
     root.finish()
     return spec
