@@ -58,7 +58,7 @@ def test_fast_check_fails_when_the_motor_constant_is_10_percent_higher(tmp_path,
     diffs = reproduce.check(fast=True)
     names = _names(diffs)
     assert any(n.startswith("/scenarios/A/tsmc/") for n in names), diffs
-    assert "/scenarios/A/_params" not in " ".join(names)  # the context is not compared in fast
+    assert "/scenarios/A/_params/plant/Kt" in names  # the plant's own parameters say it too
 
 
 @pytest.mark.slow
