@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 from omni_mj.controllers.allocation import Allocation, allocate, min_norm_pinv, wheel_torque
 from omni_mj.controllers.base import (
@@ -43,6 +42,7 @@ from omni_mj.controllers.registry import (
 from omni_mj.controllers.spac import SPAC, SPACGains, SPACLaw
 from omni_mj.controllers.tsmc import TSMC, TSMCGains, TSMCLaw
 from omni_mj.errors import ConfigError
+from omni_mj.robot.dynamics import NominalModel
 
 MAX_GAIN = 1e6
 """Largest magnitude of a gain given by name (every entry of a diagonal one): 10⁴ times the
@@ -50,14 +50,14 @@ paper's largest (K = 100); beyond it a gain only saturates the motors at every s
 1e300 the control law's arithmetic overflows."""
 
 
-def _too_large(value: Any) -> bool:
+def _too_large(value: object) -> bool:
     items = value if isinstance(value, (list, tuple)) else [value]
     return any(
         isinstance(v, (int, float)) and not isinstance(v, bool) and abs(v) > MAX_GAIN for v in items
     )
 
 
-def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
+def make_gains(name: str, gains: Mapping[str, object] | object | None = None) -> object:
     """Build controller ``name``'s gains from a mapping of overrides (defaults for the rest).
 
     Args:
@@ -95,7 +95,10 @@ def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
 
 
 def make_controller(
-    name: str, nominal: Any, dt: float, gains: Mapping[str, Any] | Any | None = None
+    name: str,
+    nominal: NominalModel,
+    dt: float,
+    gains: Mapping[str, object] | object | None = None,
 ) -> Controller:
     """Build a controller by name.
 
@@ -113,8 +116,11 @@ def make_controller(
 
 
 def make_batch(
-    name: str, nominals: Sequence[Any], dt: float, gains: Sequence[Mapping[str, Any] | Any | None]
-) -> BatchLaw:
+    name: str,
+    nominals: Sequence[NominalModel],
+    dt: float,
+    gains: Sequence[Mapping[str, object] | object | None],
+) -> BatchLaw[object]:
     """Build controller ``name``'s law over a batch: one row per (nominal model, gains) pair.
 
     A controller written per row (a plugin) is batched by a loop over its rows

@@ -29,11 +29,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
+from omni_mj.robot.dynamics import NominalModel
 from omni_mj.robot.motor import motor_voltage
+from omni_mj.robot.params import Params
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ def allocate(
     T: np.ndarray,
     B: np.ndarray,
     wheel_speed: np.ndarray,
-    params: Any,
+    params: Params,
     *,
     back_emf: bool = True,
 ) -> Allocation:
@@ -122,7 +123,7 @@ class BatchAllocator:
         nominals: One nominal model per row (``.params``, ``.B(q)``; optional ``.back_emf``).
     """
 
-    def __init__(self, nominals: Sequence[Any]) -> None:
+    def __init__(self, nominals: Sequence[NominalModel]) -> None:
         self.nominals = tuple(nominals)
         n = len(self.nominals)
         self.n = n
@@ -181,7 +182,7 @@ class BatchAllocator:
         return voltage
 
 
-def _is_rotational(nominal: Any) -> bool:
+def _is_rotational(nominal: NominalModel) -> bool:
     """Whether ``nominal.B(q) = R(θ) B(0)`` (checked at 8 headings and 2 positions)."""
     B0 = np.asarray(nominal.B(np.zeros(3)), dtype=float)
     return all(
@@ -203,7 +204,7 @@ class Allocator:
         nominal: Nominal model (``.params``, ``.B(q)``; optional ``.back_emf``).
     """
 
-    def __init__(self, nominal: Any) -> None:
+    def __init__(self, nominal: NominalModel) -> None:
         self.nominal = nominal
         self.batch = BatchAllocator([nominal])
         self.back_emf = bool(self.batch.back_emf[0])

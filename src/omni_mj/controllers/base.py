@@ -17,12 +17,13 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.allocation import Allocator
+from omni_mj.robot.dynamics import NominalModel
 
 COMMON_DIAGNOSTICS: tuple[str, ...] = (
     "e",
@@ -102,6 +103,8 @@ class Controller(abc.ABC):
         nominal: Nominal model (``omni_mj.robot.dynamics.NominalModel``): ``.params``, ``D(q)``,
             ``C(q, qdot)``, ``B(q)``, ``inverse(q, qdot, qddot)``.
         dt: Control period [s], finite and > 0.
+        gains: The controller's gains (a ``gains_type`` instance, or None for its defaults):
+            the third argument of every controller's constructor, kept by the subclass.
     """
 
     name: ClassVar[str] = "controller"
@@ -110,7 +113,8 @@ class Controller(abc.ABC):
     """The frozen dataclass of this controller's gains; ``gains_type()`` gives the defaults, and
     the constructor takes an instance as its third argument (``cls(nominal, dt, gains)``)."""
 
-    def __init__(self, nominal: Any, dt: float) -> None:
+    def __init__(self, nominal: NominalModel, dt: float, gains: object = None) -> None:
+        del gains  # a subclass keeps its own (see ``gains_type``)
         dt = checks.positive(f"{type(self).__name__}: dt", dt)
         self.nominal = nominal
         self.params = nominal.params

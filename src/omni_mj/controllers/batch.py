@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import ClassVar, Generic, TypeGuard, TypeVar
 
 import numpy as np
 
@@ -28,16 +28,21 @@ from omni_mj import checks
 from omni_mj.controllers.allocation import BatchAllocator
 from omni_mj.controllers.base import Controller, ControlOutput, Measurement, Reference
 from omni_mj.robot.batch_dynamics import BatchTerms
+from omni_mj.robot.dynamics import NominalModel
 
 __all__ = ["BatchLaw", "BatchedController", "RowwiseBatch", "gain_rows", "make_law"]
 
 
-def gain_rows(gains: Sequence[Any], field: str, width: int = 3) -> np.ndarray:
+def gain_rows(gains: Sequence[object], field: str, width: int = 3) -> np.ndarray:
     """One gain field of every row as an (N, width) float array (scalars repeated)."""
     return np.array([np.broadcast_to(getattr(g, field), (width,)) for g in gains], dtype=float)
 
 
-class BatchLaw(abc.ABC):
+G = TypeVar("G", covariant=True)
+"""A law's gains dataclass (one per row)."""
+
+
+class BatchLaw(abc.ABC, Generic[G]):
     """A control law over N rows with period ``dt``; ``step`` once per control period.
 
     Args:
@@ -56,16 +61,17 @@ class BatchLaw(abc.ABC):
     name: ClassVar[str] = "law"
     gains_type: ClassVar[type] = object
     """The gains dataclass of one row."""
-    scalar_diagnostics: ClassVar[tuple[str, ...]] = ()
+    scalar_diagnostics: tuple[str, ...] = ()
 
-    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[Any]) -> None:
+    def __init__(self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[G]) -> None:
         if len(nominals) != len(gains) or not nominals:
             raise ValueError(
                 f"{type(self).__name__}: one nominal model and one gains per row, got "
                 f"{len(nominals)} and {len(gains)}"
             )
         self.dt = checks.positive(f"{type(self).__name__}: dt", dt)
-        self.nominals, self.gains, self.n = tuple(nominals), tuple(gains), len(nominals)
+        self.nominals, self.n = tuple(nominals), len(nominals)
+        self.gains: tuple[G, ...] = tuple(gains)
         n = self.n
         self.e, self.edot, self.s, self.T = (np.zeros((n, 3)) for _ in range(4))
         self.allocation = BatchAllocator(nominals)
@@ -155,9 +161,11 @@ class BatchedController(Controller):
     law's (1, 3) / (1, 4) inputs and returns copies of its outputs.
     """
 
-    law_type: ClassVar[type[BatchLaw]]
+    law_type: ClassVar[type[BatchLaw[object]]]
 
-    def __init__(self, nominal: Any, dt: float, gains: Any = None, **law_options: Any) -> None:
+    def __init__(
+        self, nominal: NominalModel, dt: float, gains: object = None, **law_options: object
+    ) -> None:
         super().__init__(nominal, dt)
         self.gains = self.law_type.gains_type() if gains is None else gains
         self.law = self.law_type([nominal], self.dt, [self.gains], **law_options)
@@ -181,7 +189,7 @@ class BatchedController(Controller):
         return ControlOutput(voltage=voltage[0].copy(), diagnostics=diagnostics)
 
 
-class RowwiseBatch(BatchLaw):
+class RowwiseBatch(BatchLaw[object]):
     """N per-row controllers (anything with ``compute(t, Measurement, Reference)``) as a batch:
     a loop over the rows. The diagnostics arrays are made at the first step, from its output.
 
@@ -191,12 +199,12 @@ class RowwiseBatch(BatchLaw):
 
     name = "rowwise"
 
-    def __init__(self, controllers: Sequence[Any]) -> None:
+    def __init__(self, controllers: Sequence[Controller]) -> None:
         self.controllers, self.n = tuple(controllers), len(controllers)
         self.dt = float(getattr(self.controllers[0], "dt", 0.0))
         self._voltage = np.zeros((self.n, 4))
         self.diagnostics = {}
-        self.scalar_diagnostics: tuple[str, ...] = ()  # type: ignore[misc]
+        self.scalar_diagnostics = ()
 
     @property
     def voltage(self) -> np.ndarray:
@@ -209,7 +217,16 @@ class RowwiseBatch(BatchLaw):
             if hasattr(c, "reset"):
                 c.reset()
 
-    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
         """Each row's ``compute`` on its own Measurement and Reference."""
         refs = [np.broadcast_to(r, (self.n, 3)) for r in (q_d, qdot_d, qddot_d)]
         for i, c in enumerate(self.controllers):
@@ -222,14 +239,14 @@ class RowwiseBatch(BatchLaw):
                 arr[i] = out.diagnostics[key]
         return self._voltage
 
-    def _make_diagnostics(self, first: dict[str, Any]) -> None:
+    def _make_diagnostics(self, first: dict[str, np.ndarray | float]) -> None:
         for key, value in first.items():
             v = np.asarray(value)
             self.diagnostics[key] = np.zeros((self.n, *v.shape), dtype=v.dtype)
         self.scalar_diagnostics = tuple(k for k, v in first.items() if np.ndim(v) == 0)
 
 
-def _runs_its_law(cls: type[Controller]) -> bool:
+def _runs_its_law(cls: type[Controller]) -> TypeGuard[type[BatchedController]]:
     """Whether ``cls`` is its batch law and nothing else: a subclass that overrides
     ``compute`` or changes the gains (a plugin built on a built-in) runs row by row."""
     return (
@@ -240,8 +257,8 @@ def _runs_its_law(cls: type[Controller]) -> bool:
 
 
 def make_law(
-    cls: type[Controller], nominals: Sequence[Any], dt: float, gains: Sequence[Any]
-) -> BatchLaw:
+    cls: type[Controller], nominals: Sequence[NominalModel], dt: float, gains: Sequence[object]
+) -> BatchLaw[object]:
     """The batch law of controller class ``cls`` for one row per (nominal, gains) pair: its
     own law if it is one (:class:`BatchedController`, not overridden), else a
     :class:`RowwiseBatch` of per-row instances."""

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "CTCGains"
 
@@ -41,7 +41,7 @@ class CTCGains:
         object.__setattr__(self, "Kd", checks.positive_diag(f"{_OWNER}.Kd", self.Kd))
 
 
-class CTCLaw(BatchLaw):
+class CTCLaw(BatchLaw[CTCGains]):
     """The computed-torque law of :class:`CTC` over N rows, each with its own gains.
 
     Args:
@@ -53,7 +53,9 @@ class CTCLaw(BatchLaw):
     name = "ctc"
     gains_type = CTCGains
 
-    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[CTCGains]) -> None:
+    def __init__(
+        self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[CTCGains]
+    ) -> None:
         super().__init__(nominals, dt, gains)
         self._Kp, self._Kd = gain_rows(self.gains, "Kp"), gain_rows(self.gains, "Kd")
         self._lam = self._Kp / self._Kd
@@ -62,7 +64,16 @@ class CTCLaw(BatchLaw):
     def reset(self) -> None:
         """Nothing to reset (stateless)."""
 
-    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
         """One control step of the computed-torque law."""
         s, a = self.s, self._a
         self._errors(q, qdot, q_d, qdot_d)
@@ -96,6 +107,7 @@ class CTC(BatchedController):
     name = "ctc"
     gains_type = CTCGains
     law_type = CTCLaw
+    law: CTCLaw
 
-    def __init__(self, nominal: Any, dt: float, gains: CTCGains | None = None) -> None:
+    def __init__(self, nominal: NominalModel, dt: float, gains: CTCGains | None = None) -> None:
         super().__init__(nominal, dt, gains)

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
 from omni_mj.controllers.rbf import RBFLayer, RBFWork
+from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "RBFSMCGains"
 
@@ -55,7 +55,7 @@ class RBFSMCGains:
         )
 
 
-class RBFSMCLaw(BatchLaw):
+class RBFSMCLaw(BatchLaw[RBFSMCGains]):
     """The full-weight RBF-SMC law of :class:`RBFSMC` over N rows, each with its own gains and
     weights.
 
@@ -74,7 +74,7 @@ class RBFSMCLaw(BatchLaw):
 
     def __init__(
         self,
-        nominals: Sequence[Any],
+        nominals: Sequence[NominalModel],
         dt: float,
         gains: Sequence[RBFSMCGains],
         rbf: RBFLayer | None = None,
@@ -100,7 +100,16 @@ class RBFSMCLaw(BatchLaw):
         """Restore ŵ = 0 in every row."""
         self.w_hat[:] = 0.0
 
-    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
         """One control step: the law with ŵ_k, then the Euler step of the weight law."""
         x, s, T, tmp, wh = self._work.x, self.s, self.T, self._tmp, self._wh
         self._errors(q, qdot, q_d, qdot_d)
@@ -152,10 +161,11 @@ class RBFSMC(BatchedController):
     name = "rbf_smc"
     gains_type = RBFSMCGains
     law_type = RBFSMCLaw
+    law: RBFSMCLaw
 
     def __init__(
         self,
-        nominal: Any,
+        nominal: NominalModel,
         dt: float,
         gains: RBFSMCGains | None = None,
         rbf: RBFLayer | None = None,

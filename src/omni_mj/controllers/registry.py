@@ -194,6 +194,8 @@ def source(name: str) -> dict[str, str | None]:
     holds its top-level package; both ``None`` for a module that is only on ``sys.path``)."""
     cls = controller_class(name)
     top = cls.__module__.partition(".")[0]
+    dist: str | None
+    version: str | None
     if top == "omni_mj":
         dist, version = "omni_mj", resources.version()
     else:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -17,6 +16,7 @@ from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
 from omni_mj.controllers.rbf import RBFLayer, RBFWork
 from omni_mj.errors import ConfigError
+from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "SPACGains"
 
@@ -69,7 +69,7 @@ class SPACGains:
         set_(self, "leakage", checks.nonnegative(f"{_OWNER}.leakage", self.leakage))
 
 
-class SPACLaw(BatchLaw):
+class SPACLaw(BatchLaw[SPACGains]):
     """The SPAC law of :class:`SPAC` over N rows, each with its own gains and φ̂.
 
     Args:
@@ -88,7 +88,7 @@ class SPACLaw(BatchLaw):
 
     def __init__(
         self,
-        nominals: Sequence[Any],
+        nominals: Sequence[NominalModel],
         dt: float,
         gains: Sequence[SPACGains],
         rbf: RBFLayer | None = None,
@@ -125,7 +125,16 @@ class SPACLaw(BatchLaw):
         """Restore φ̂ = φ̂(0) = ``gains.phi0`` in every row."""
         np.copyto(self.phi_hat, self._phi0)
 
-    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
         """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)."""
         x, s, T, tmp = self._work.x, self.s, self.T, self._tmp
         self._errors(q, qdot, q_d, qdot_d)
@@ -152,7 +161,14 @@ class SPACLaw(BatchLaw):
         np.add(self._dot[:, 0, 0], self.phi_hat, out=self.phi_hat)  # (21), forward Euler
         return self.allocation(T, q, wheel)
 
-    def _feedforward(self, i: int, q, qdot, qdot_d_i, qddot_d) -> None:  # type: ignore[no-untyped-def]
+    def _feedforward(
+        self,
+        i: int,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        qdot_d_i: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> None:
         """Row ``i``: T += D̂(q)(q̈_d + Λė) + Ĉ(q, q̇)(q̇_d + Λe) at the measured q, q̇."""
         nominal, lam = self.nominals[i], self._Lam[i]
         qddot_d_i = np.broadcast_to(qddot_d, self.s.shape)[i]
@@ -203,10 +219,11 @@ class SPAC(BatchedController):
     name = "spac"
     gains_type = SPACGains
     law_type = SPACLaw
+    law: SPACLaw
 
     def __init__(
         self,
-        nominal: Any,
+        nominal: NominalModel,
         dt: float,
         gains: SPACGains | None = None,
         rbf: RBFLayer | None = None,

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
+from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "TSMCGains"
 
@@ -83,7 +83,7 @@ class TSMCGains:
         )
 
 
-class TSMCLaw(BatchLaw):
+class TSMCLaw(BatchLaw[TSMCGains]):
     """The integral sliding-mode law of :class:`TSMC` over N rows, each with its own gains and
     integral.
 
@@ -99,7 +99,9 @@ class TSMCLaw(BatchLaw):
     name = "tsmc"
     gains_type = TSMCGains
 
-    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[TSMCGains]) -> None:
+    def __init__(
+        self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[TSMCGains]
+    ) -> None:
         super().__init__(nominals, dt, gains)
         gs, n = self.gains, self.n
         self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
@@ -120,7 +122,16 @@ class TSMCLaw(BatchLaw):
         self.e_int[:] = 0.0
         self._first = True
 
-    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
         """One control step of the integral sliding-mode law."""
         e, edot, sigma, T, a, tmp = self.e, self.edot, self.s, self.T, self._a, self._tmp
         self._errors(q, qdot, q_d, qdot_d)
@@ -194,8 +205,9 @@ class TSMC(BatchedController):
     name = "tsmc"
     gains_type = TSMCGains
     law_type = TSMCLaw
+    law: TSMCLaw
 
-    def __init__(self, nominal: Any, dt: float, gains: TSMCGains | None = None) -> None:
+    def __init__(self, nominal: NominalModel, dt: float, gains: TSMCGains | None = None) -> None:
         super().__init__(nominal, dt, gains)
 
     @property

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from typing import Literal, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,13 +30,16 @@ from omni_mj.robot.params import Params
 __all__ = [
     "MODEL_NAMES",
     "DerivedModel",
+    "ModelName",
     "NominalModel",
     "PaperModel",
     "make_nominal",
     "skew_residual",
 ]
 
-MODEL_NAMES: tuple[str, ...] = ("derived", "paper")
+ModelName = Literal["derived", "paper"]
+"""A nominal model's name."""
+MODEL_NAMES: tuple[ModelName, ...] = get_args(ModelName)
 """Names accepted by :func:`make_nominal`."""
 
 _q = checks.array
@@ -53,12 +57,14 @@ class NominalModel(ABC):
     """
 
     name: str = ""
+    back_emf: bool = False
+    """Whether the model's C carries the motors' back-EMF damping (only ``derived`` can)."""
 
     def __init__(self, params: Params) -> None:
         if not isinstance(params, Params):
             raise TypeError(f"params must be an omni_mj.robot.params.Params, got {type(params)!r}")
         self.params = params
-        self._geom = {"l": params.l, "alpha": params.alpha}
+        self._l, self._alpha = params.l, params.alpha
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(params.source={self.params.source!r})"
@@ -154,7 +160,7 @@ class DerivedModel(NominalModel):
         return f"DerivedModel(params.source={self.params.source!r}, back_emf={self.back_emf})"
 
     def _terms(self, theta: float, thetadot: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        G, dG = kin.g_and_dg(theta, **self._geom)
+        G, dG = kin.g_and_dg(theta, l=self._l, alpha=self._alpha)
         GtG = G.T @ G
         D = self._M + self._kw * GtG
         C = (self._kw * thetadot) * (G.T @ dG) + self._kd * GtG
@@ -163,7 +169,7 @@ class DerivedModel(NominalModel):
     def D_dot(self, q: ArrayLike, qdot: ArrayLike) -> np.ndarray:  # noqa: N802
         """Analytic ``Ḋ = (Jw/r²)(ġᵀg + gᵀġ)``, shape (3, 3)."""
         theta, thetadot = _q(q, "q", c.N_DOF)[2], _q(qdot, "qdot", c.N_DOF)[2]
-        G, dG = kin.g_and_dg(theta, **self._geom)
+        G, dG = kin.g_and_dg(theta, l=self._l, alpha=self._alpha)
         X = (self._kw * thetadot) * (G.T @ dG)
         return X + X.T
 
@@ -197,7 +203,7 @@ class PaperModel(NominalModel):
                 [0.0, kw * s * p.l, 4 * p.Jw * p.l**2 / p.r**2 + p.J],
             ]
         )
-        self._g0T = kin.g(0.0, **self._geom).T
+        self._g0T = kin.g(0.0, l=self._l, alpha=self._alpha).T
 
     def _terms(self, theta: float, thetadot: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p = self.params
@@ -225,7 +231,7 @@ class PaperModel(NominalModel):
         return np.zeros((c.N_DOF, c.N_DOF))
 
 
-def make_nominal(name: str, params: Params, *, back_emf: bool = False) -> NominalModel:
+def make_nominal(name: ModelName, params: Params, *, back_emf: bool = False) -> NominalModel:
     """Nominal model by name.
 
     Args:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -20,9 +20,11 @@ from omni_mj import checks
 from omni_mj.errors import ConfigError
 from omni_mj.robot import constants as c
 
-__all__ = ["SOURCES", "Params"]
+__all__ = ["SOURCES", "Params", "Source"]
 
-SOURCES: tuple[str, ...] = ("table1", "mjcf", "custom")
+Source = Literal["table1", "mjcf", "custom"]
+"""Where a parameter set's numbers come from."""
+SOURCES: tuple[Source, ...] = get_args(Source)
 """Allowed values of :attr:`Params.source`."""
 
 _POSITIVE = ("m", "J", "r", "l", "Kt", "Kb", "n", "Ra", "Vs")
@@ -64,7 +66,7 @@ class Params:
     n: float
     Ra: float
     Vs: float
-    source: str = "custom"
+    source: Source = "custom"
     _alpha_key: tuple[float, ...] = field(init=False, repr=False, compare=True)
 
     def __post_init__(self) -> None:
