@@ -17,7 +17,7 @@ import math
 import numbers
 import re
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal, TypeGuard, TypeVar, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,7 +37,7 @@ def _shown(value: object) -> object:
     return value.item() if isinstance(value, np.generic) else value
 
 
-def _real(value: object) -> bool:
+def _real(value: object) -> TypeGuard[numbers.Real]:
     """A real number that is not a bool (numpy scalars included)."""
     return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
 
@@ -48,9 +48,9 @@ def finite(field: str, value: object) -> float:
     Raises:
         ConfigError: ``"<field> must be a finite number, got <value>"``.
     """
-    if not _real(value) or not math.isfinite(value):  # type: ignore[arg-type]
+    if not _real(value) or not math.isfinite(value):
         raise ConfigError(f"{field} must be a finite number, got {_shown(value)!r}")
-    return float(value)  # type: ignore[arg-type]
+    return float(value)
 
 
 def positive(field: str, value: object, *, allow_zero: bool = False) -> float:
@@ -60,10 +60,10 @@ def positive(field: str, value: object, *, allow_zero: bool = False) -> float:
         ConfigError: ``"<field> must be a finite number > 0, got <value>"`` (``≥ 0``).
     """
     bound = "≥ 0" if allow_zero else "> 0"
-    ok = _real(value) and math.isfinite(value)  # type: ignore[arg-type]
-    if not ok or value < 0 or (value == 0 and not allow_zero):  # type: ignore[operator]
+    x = float(value) if _real(value) else math.nan
+    if not math.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
         raise ConfigError(f"{field} must be a finite number {bound}, got {_shown(value)!r}")
-    return float(value)  # type: ignore[arg-type]
+    return x
 
 
 def nonnegative(field: str, value: object) -> float:
@@ -98,7 +98,10 @@ def boolean(field: str, value: object, *, what: str = "true or false") -> bool:
     return bool(value)
 
 
-def choice(field: str, value: object, allowed: tuple[str, ...] | list[str]) -> str:
+S = TypeVar("S", bound=str)
+
+
+def choice(field: str, value: object, allowed: tuple[S, ...] | list[S]) -> S:
     """``value`` if it is one of ``allowed``.
 
     Raises:
@@ -106,7 +109,7 @@ def choice(field: str, value: object, allowed: tuple[str, ...] | list[str]) -> s
     """
     if not isinstance(value, str) or value not in allowed:
         raise ConfigError(f"{field} must be one of {list(allowed)}, got {value!r}")
-    return value
+    return next(a for a in allowed if a == value)  # the allowed value: typed as one of them
 
 
 def text(field: str, value: object) -> str:
@@ -131,6 +134,12 @@ def table(field: str, value: object) -> Mapping[str, Any]:
     return value
 
 
+@overload
+def vector(field: str, value: object, n: Literal[2]) -> tuple[float, float]: ...
+@overload
+def vector(field: str, value: object, n: Literal[3]) -> tuple[float, float, float]: ...
+@overload
+def vector(field: str, value: object, n: int) -> tuple[float, ...]: ...
 def vector(field: str, value: object, n: int) -> tuple[float, ...]:
     """``value`` as a tuple of ``n`` finite floats (a list or tuple of numbers).
 
@@ -153,9 +162,10 @@ def positive_diag(field: str, value: object) -> tuple[float, ...]:
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * 3
-    if len(items) != 3 or not all(_real(v) and math.isfinite(v) and v > 0 for v in items):
+    values = [float(v) if _real(v) else math.nan for v in items]
+    if len(values) != 3 or not all(math.isfinite(v) and v > 0 for v in values):
         raise ConfigError(msg)
-    return tuple(float(v) for v in items)
+    return tuple(values)
 
 
 def name(field: str, value: object) -> str:

@@ -11,6 +11,7 @@ committed one beside this machine's when numbers differ (:func:`differences`).
 from __future__ import annotations
 
 import functools
+import importlib
 import os
 import platform
 import sys
@@ -36,9 +37,9 @@ def _cpu_model() -> str:
 def _numpy_simd() -> dict[str, Any]:
     """The SIMD extensions numpy was built for and dispatches to on this CPU, and its BLAS."""
     try:
-        from numpy._core import _multiarray_umath as umath
+        umath = importlib.import_module("numpy._core._multiarray_umath")
     except ImportError:  # numpy < 2
-        from numpy.core import _multiarray_umath as umath  # type: ignore[no-redef]
+        umath = importlib.import_module("numpy.core._multiarray_umath")
     features = getattr(umath, "__cpu_features__", {})
     dispatch = list(getattr(umath, "__cpu_dispatch__", []))
     config = np.show_config(mode="dicts") or {}
@@ -58,7 +59,7 @@ def fingerprint() -> dict[str, Any]:
     distribution's version, by name), ``os``, ``machine``, ``cpu``, ``cores`` and ``numpy_simd``."""
     packages = {}
     for dist in metadata.distributions():
-        name = dist.metadata.get("Name")
+        name = dist.name
         if name:
             packages[name.lower().replace("_", "-")] = dist.version
     return {

@@ -13,7 +13,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from omni_mj import resources
@@ -60,7 +60,7 @@ def _note(args: argparse.Namespace, text: str) -> None:
         print(text, file=sys.stderr)
 
 
-def _overall(statuses: list[str]) -> str:
+def _overall(statuses: Sequence[str]) -> str:
     if all(s == "completed" for s in statuses):
         return "completed"
     return (
@@ -121,7 +121,7 @@ def _cmd_run(args: argparse.Namespace, file: Path, only: str | None) -> int:
             | {k: getattr(m, k) for k in HEADLINE}
             for label, m in saved.metrics.items()
         }
-        summary = {"status": _overall(statuses), "experiment": cfg.name}
+        summary: dict[str, object] = {"status": _overall(statuses), "experiment": cfg.name}
         summary |= {"run_folder": str(saved.folder), "feasible": result.feasibility.feasible}
         print(json.dumps(storage.jsonable({**summary, "runs": runs})))
     else:
@@ -141,7 +141,11 @@ def _cmd_check(args: argparse.Namespace) -> int:
     cfg = config.load(args.file)
     feas = runner.prepare(cfg).feasibility
     if args.json:
-        summary = {"status": "valid", "file": str(args.file), "experiment": cfg.name}
+        summary: dict[str, object] = {
+            "status": "valid",
+            "file": str(args.file),
+            "experiment": cfg.name,
+        }
         summary |= {"feasible": feas.feasible, "feasibility": dataclasses.asdict(feas)}
         print(json.dumps(storage.jsonable(summary)))
     elif feas.feasible:
@@ -247,8 +251,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_experiments() -> int:
-    for kind, use in (("experiment", "run NAME"), ("sweep", "sweep NAME")):
-        items = resources.bundled(kind)  # type: ignore[arg-type]
+    uses: tuple[tuple[resources.Kind, str], ...] = (
+        ("experiment", "run NAME"),
+        ("sweep", "sweep NAME"),
+    )
+    for kind, use in uses:
+        items = resources.bundled(kind)
         print(f"{kind}s (omni-mj {use}; omni-mj init NAME copies one to edit):")
         width = max((len(b.name) for b in items), default=0)
         for b in items:

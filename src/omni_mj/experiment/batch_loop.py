@@ -36,9 +36,10 @@ from omni_mj.experiment.loop import (
     MeasurementNoise,
     runaway,
 )
+from omni_mj.experiment.results import Status
 from omni_mj.experiment.trace import BatchTrace, ReferenceSamples
 from omni_mj.sim.heading import ContinuousHeadings
-from omni_mj.sim.ode_batch import OdeBatch
+from omni_mj.sim.ode_batch import Batch, OdeBatch
 from omni_mj.sim.ode_plant import OdePlant
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
@@ -76,7 +77,7 @@ class Row:
     rng: np.random.Generator
     delay: int
     samples: ReferenceSamples
-    status: str = "completed"
+    status: Status = "completed"
     reason: str = ""
     steps: int = 0
 
@@ -84,7 +85,7 @@ class Row:
 class _RowData:
     """The fields of one batch row a :class:`PlantStep` writes and reads (battery, wrench)."""
 
-    def __init__(self, batch: mujoco.batch.Batch | OdeBatch, i: int) -> None:
+    def __init__(self, batch: Batch, i: int) -> None:
         self.ctrl = batch.bind("ctrl")[i]
         self.xfrc_applied = batch.bind("xfrc_applied")[i]
         self.subtree_com, self.xipos = batch.bind("subtree_com")[i], batch.bind("xipos")[i]
@@ -97,17 +98,18 @@ class _RowData:
         return float(self._time[self._i])
 
 
-def open_batch(rows: Sequence[Row], nthread: int) -> mujoco.batch.Batch | OdeBatch:
+def open_batch(rows: Sequence[Row], nthread: int) -> Batch:
     """A persistent batch over the rows' models, each row's state copied from its data (an
     :class:`~omni_mj.sim.ode_batch.OdeBatch` when the rows' plants are ode plants)."""
     ode_rows = [isinstance(r.plant, OdePlant) for r in rows]
     if any(ode_rows) and not all(ode_rows):
         raise ValueError("a batch holds ode plants or MuJoCo plants, not both")
     if all(ode_rows):
-        batch: mujoco.batch.Batch | OdeBatch = OdeBatch([r.plant for r in rows])  # type: ignore[misc]
+        batch: Batch = OdeBatch([r.plant for r in rows if isinstance(r.plant, OdePlant)])
     else:
-        batch = mujoco.batch.Batch(rows[0].model, len(rows), nthread, persistent=True)
-        batch.set_models([r.model for r in rows])
+        mj = mujoco.batch.Batch(rows[0].model, len(rows), nthread, persistent=True)
+        mj.set_models([r.model for r in rows])
+        batch = mj
         for name in STATE_FIELDS:
             arr = batch.bind(name)
             for i, r in enumerate(rows):
@@ -116,7 +118,7 @@ def open_batch(rows: Sequence[Row], nthread: int) -> mujoco.batch.Batch | OdeBat
     for i, r in enumerate(rows):  # battery and wrench of the row, written into the batch
         old = r.plant
         supply = float(old.nominal_supply[0]) if isinstance(old, OdePlant) else None
-        r.plant = PlantStep(r.model, _RowData(batch, i), old.forces, old.supply_changes, supply)  # type: ignore[arg-type]
+        r.plant = PlantStep(r.model, _RowData(batch, i), old.forces, old.supply_changes, supply)
     return batch
 
 
@@ -287,7 +289,7 @@ class BatchLoop:
         status = b.status
         raised = b.warning[:, :, 0] > self._warn_before
         bad = ((status != 0) | raised.any(axis=1)) & self.active
-        for i in np.flatnonzero(bad):
+        for i in np.flatnonzero(bad).tolist():
             tr.actuator_force[k, i] = np.nan
             why = b.error(i) if status[i] else ""
             why = f"MuJoCo error: {why}" if why else f"MuJoCo warning: {warning_message(raised[i])}"
@@ -304,7 +306,7 @@ class BatchLoop:
         flag = ~np.isfinite(total) | (cos_tilt < COS_TILT_SCREEN) | (qp[:, 2] > self._max_z)
         flag |= np.abs(qp[:, 0:2]).max(axis=1) > WORKSPACE - 1e-6
         flag |= np.abs(wh).max(axis=1) > self._max_w
-        for i in np.flatnonzero(flag & self.active):
+        for i in np.flatnonzero(flag & self.active).tolist():
             r = self.rows[i]
             state = qp[i].tolist() + qv[i].tolist() + [om.item(i, 2)]
             volts = sum(tr.command[k, i].tolist())

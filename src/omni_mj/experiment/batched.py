@@ -106,6 +106,6 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
         tr = trace.row(i, r.steps, sl, list(law.diagnostics))
         facts = PlantFacts(r.model, r.plant.nominal_supply, r.plant.supply_changes, r.delay)
         result = tr.result(c.label, first.control_period, r.samples, facts)
-        result.status, result.reason, result.wall_time = r.status, r.reason, wall  # type: ignore[assignment]
+        result.status, result.reason, result.wall_time = r.status, r.reason, wall
         runs[e][prepareds[e].config.controllers.index(c)] = result
     return [ExperimentResult(p, rs) for p, rs in zip(prepareds, runs, strict=True)]

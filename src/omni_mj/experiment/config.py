@@ -16,12 +16,13 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 from omni_mj import checks
 from omni_mj.controllers import available, controller_class, default_label, make_gains
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.schema import (
+    PARAM_SOURCES,
     ControllerConfig,
     DisturbanceConfig,
     ExperimentConfig,
@@ -35,8 +36,10 @@ from omni_mj.experiment.schema import (
     TimingConfig,
 )
 from omni_mj.experiment.tables import Table, read_toml
+from omni_mj.robot.dynamics import MODEL_NAMES, ModelName
+from omni_mj.sim.disturbances import ForceKind
 from omni_mj.sim.plant import WORKSPACE, variant_from_mapping
-from omni_mj.sim.references import HEADING_MODES
+from omni_mj.sim.references import HEADING_MODES, PathKind
 
 __all__ = [
     "FORCE_KINDS",
@@ -58,10 +61,9 @@ __all__ = [
     "parse",
 ]
 
-REFERENCE_KINDS = ("circle", "figure8", "line")
-NOMINAL_MODELS = ("derived", "paper")
-PARAM_SOURCES = ("mjcf", "plant", "table1")
-FORCE_KINDS = ("constant", "step", "impulse", "sinusoid")
+REFERENCE_KINDS: tuple[PathKind, ...] = get_args(PathKind)
+NOMINAL_MODELS: tuple[ModelName, ...] = MODEL_NAMES
+FORCE_KINDS: tuple[ForceKind, ...] = get_args(ForceKind)
 REFERENCE_KEYS = {
     "radius": ("circle",),
     "size": ("figure8",),
@@ -122,10 +124,10 @@ def _reference(t: Table) -> ReferenceConfig:
         kind=kind,
         radius=t.positive("radius", d.radius),
         rate=t.number("rate", d.rate),
-        center=t.vector("center", d.center, 2),  # type: ignore[arg-type]
+        center=t.vector("center", d.center, 2),
         size=t.positive("size", d.size),
-        start=t.vector("start", d.start, 2),  # type: ignore[arg-type]
-        velocity=t.vector("velocity", d.velocity, 2),  # type: ignore[arg-type]
+        start=t.vector("start", d.start, 2),
+        velocity=t.vector("velocity", d.velocity, 2),
         heading_mode=t.choice("heading_mode", "fixed", HEADING_MODES),
         heading=t.number("heading", 0.0),
         spin_rate=t.number("spin_rate", 0.0),
@@ -191,7 +193,7 @@ def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
 def _force(t: Table) -> ForceConfig:
     cfg = ForceConfig(
         kind=t.choice("kind", "step", FORCE_KINDS),
-        value=t.vector("value", None, 3),  # type: ignore[arg-type]
+        value=t.vector("value", None, 3),
         start=t.positive("start", 0.0, allow_zero=True),
         width=t.positive("width", 0.01),
         frequency=t.positive("frequency", 1.0),
@@ -205,7 +207,9 @@ def _force(t: Table) -> ForceConfig:
     return cfg
 
 
-def _noise(t: Table) -> tuple[tuple[float, ...], tuple[float, ...], float]:
+def _noise(
+    t: Table,
+) -> tuple[tuple[float, float, float], tuple[float, float, float], float]:
     """``[disturbances.noise]``: standard deviations of q, q̇ and the wheel speeds."""
     nq = t.vector("q", (0.0, 0.0, 0.0), 3)
     nqd = t.vector("qdot", (0.0, 0.0, 0.0), 3)
@@ -246,8 +250,8 @@ def _disturbances(t: Table) -> DisturbanceConfig:
     nq, nqd, nw = _noise(Table(t.get("noise", {}), "disturbances.noise"))
     cfg = DisturbanceConfig(
         forces=tuple(_force(Table(f, f"disturbances.forces[{i}]")) for i, f in enumerate(forces)),
-        noise_q=nq,  # type: ignore[arg-type]
-        noise_qdot=nqd,  # type: ignore[arg-type]
+        noise_q=nq,
+        noise_qdot=nqd,
         noise_wheel_speed=nw,
         delay_steps=t.whole("delay_steps", 0),
         supply_voltage_changes=_supply_voltage(t.get("supply_voltage", [])),
@@ -291,7 +295,7 @@ def _initial(t: Table) -> InitialConfig:
             f"initial.q = {list(q)} is outside the workspace: |X|, |Y| must be ≤ {WORKSPACE:g} m "
             f"and |θ| ≤ {MAX_HEADING:g} rad"
         )
-    return InitialConfig(q)  # type: ignore[arg-type]
+    return InitialConfig(q)
 
 
 def _metrics(t: Table) -> MetricsConfig:

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from omni_mj.controllers.batch import BatchLaw
+from omni_mj.experiment.results import Status
 from omni_mj.experiment.trace import ReferenceSamples, Trace
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
@@ -149,7 +150,7 @@ class ClosedLoop:
         rng: np.random.Generator,
         delay: int,
         progress: Callable[[float, bool], None] | None,
-    ) -> tuple[str, str]:
+    ) -> tuple[Status, str]:
         """Run up to ``len(ref.time)`` steps; return (status, reason)."""
         try:
             why, k = self._steps(law, ref, MeasurementNoise(rng, noise_std), delay, progress)

@@ -18,12 +18,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from omni_mj.errors import ConfigError
-from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.results import RunResult, Status
 
 
 def _rms(x: np.ndarray) -> float:
@@ -59,7 +60,7 @@ def convergence_time(t: np.ndarray, pos_error: np.ndarray, band: float = CONVERG
     return float(t[last + 1]) if last + 1 < t.size else float("nan")
 
 
-def sliding_bound(K: Any, n: int = 3) -> float:
+def sliding_bound(K: ArrayLike, n: int = 3) -> float:
     """The paper's ultimate bound ‖s‖ ≤ √(n / (2 K_min)) (eq. 31; DESIGN §4)."""
     return math.sqrt(n / (2.0 * float(np.min(K))))
 
@@ -75,7 +76,7 @@ class RunMetrics:
 
     type: str
     """Controller type (its registry name, e.g. ``"spac"``; ``""`` if not given)."""
-    status: str
+    status: Status
     """``"completed"``, ``"diverged"`` or ``"interrupted"``."""
     reason: str
     """Why the run stopped early (``""`` when completed)."""
@@ -198,7 +199,22 @@ def _after_settle_window(run: RunResult, settle_time: float) -> tuple[np.ndarray
     return after, span
 
 
-def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> dict[str, float]:
+class _Tracking(TypedDict):
+    position_rmse: float
+    position_rmse_after_settle: float
+    position_rmse_last_half: float
+    heading_rmse: float
+    heading_rmse_after_settle: float
+    position_max_error_after_settle: float
+    heading_max_error_after_settle: float
+    convergence_time: float
+    convergence_band: float
+    iae: float
+    ise: float
+    itae: float
+
+
+def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> _Tracking:
     """Errors, convergence time and the error integrals (IAE, ISE, ITAE)."""
     dt, e = run.control_period, run.e
     pos = np.linalg.norm(e[:, :2], axis=1)
@@ -233,24 +249,36 @@ def saturated_wheel_steps(run: RunResult) -> np.ndarray:
     return np.asarray(run.diagnostics.get("saturated", np.zeros_like(run.voltage, dtype=bool)))
 
 
-def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
+class _Effort(TypedDict):
+    control_effort_v2s: float
+    electrical_energy_j: float
+    chattering_v_per_s: float
+    chattering_T_per_s: tuple[float, float, float]
+    saturation_fraction: float
+    saturation_fraction_after_settle: float
+
+
+def _effort(run: RunResult, after: np.ndarray, span: float) -> _Effort:
     """Control effort, energy, chattering (of V and of T) and saturation."""
     dt, volts = run.control_period, run.voltage
     several = int(np.count_nonzero(after)) > 1
     T = run.diagnostics.get("T")
     saturated = saturated_wheel_steps(run)
+
+    def chattering_T(i: int) -> float:  # noqa: N802 - T is the paper's symbol
+        return (
+            float(np.abs(np.diff(T[after][:, i])).sum() / span)
+            if T is not None and several
+            else math.nan
+        )
+
     return {
         "control_effort_v2s": float(np.sum(volts**2) * dt),
         "electrical_energy_j": float(np.sum(volts * run.current) * dt),
         "chattering_v_per_s": float(np.abs(np.diff(volts[after], axis=0)).sum() / span)
         if several
         else math.nan,
-        "chattering_T_per_s": tuple(
-            float(np.abs(np.diff(T[after][:, i])).sum() / span)
-            if T is not None and several
-            else math.nan
-            for i in range(3)
-        ),
+        "chattering_T_per_s": (chattering_T(0), chattering_T(1), chattering_T(2)),
         "saturation_fraction": float(saturated.mean()) if saturated.size else 0.0,
         "saturation_fraction_after_settle": float(saturated[after].mean())
         if np.any(after)
@@ -258,7 +286,15 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
     }
 
 
-def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str, Any]:
+class _Slip(TypedDict):
+    slip_fraction_before_settle: float
+    slip_fraction_after_settle: float
+    slip_threshold: float
+    slip_rms_per_wheel: tuple[float, ...]
+    slip_fraction_per_wheel: tuple[float, ...]
+
+
+def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> _Slip:
     """RMS slip speed and the fraction of steps slipping, per wheel; the fraction of
     wheel-steps slipping before and after settling."""
     wheels = range(run.slip.shape[1])
@@ -278,11 +314,18 @@ def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str,
     }
 
 
-def _contact(run: RunResult, after: np.ndarray) -> dict[str, float]:
+class _Contact(TypedDict):
+    wheel_off_floor_fraction: float
+    wheel_off_floor_fraction_after_settle: float
+    max_tilt_deg: float
+    max_tilt_after_settle_deg: float
+
+
+def _contact(run: RunResult, after: np.ndarray) -> _Contact:
     """How often a wheel left the floor, and how far the chassis tilted."""
     contact = np.asarray(run.wheel_contact, dtype=float)
     known = run.n_steps > 0 and bool(np.all(np.isfinite(contact)))
-    off = (contact < 0.5).any(axis=1)
+    off = np.asarray((contact < 0.5).any(axis=1))
     tilt = np.degrees(np.asarray(run.tilt, dtype=float))
 
     def fraction(mask: np.ndarray) -> float:
@@ -296,9 +339,18 @@ def _contact(run: RunResult, after: np.ndarray) -> dict[str, float]:
     }
 
 
-def _adaptation(run: RunResult, after: np.ndarray, gains: Any) -> dict[str, float]:
+class _Adaptation(TypedDict, total=False):
+    s_norm_max_after_settle: float
+    s_norm_rms_after_settle: float
+    s_norm_bound: float
+    s_bound_fraction_after_settle: float
+    phi_hat_final: float
+    phi_hat_growth_last_half: float
+
+
+def _adaptation(run: RunResult, after: np.ndarray, gains: object) -> _Adaptation:
     """‖s‖ after settling against the eq. (31) bound, and the final φ̂ (what the law logs)."""
-    m: dict[str, float] = {}
+    m: _Adaptation = {}
     if "s" in run.diagnostics:
         s_norm = np.linalg.norm(run.diagnostics["s"], axis=1)
         m["s_norm_max_after_settle"] = _max(s_norm[after])
@@ -324,7 +376,7 @@ def compute_metrics(
     *,
     settle_time: float,
     slip_threshold: float,
-    gains: Any = None,
+    gains: object = None,
     controller_type: str = "",
 ) -> RunMetrics:
     """Tracking, effort, smoothness, saturation, slip, contact and adaptation metrics of a run.

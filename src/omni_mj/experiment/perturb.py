@@ -42,7 +42,8 @@ def offset(seed: int) -> np.ndarray:
 
 def perturbed(cfg: ExperimentConfig, seed: int) -> ExperimentConfig:
     """``cfg`` with its start pose moved by :func:`offset` ``(seed)``."""
-    q = tuple(float(v) for v in np.asarray(cfg.initial.q, dtype=float) + offset(seed))
+    x, y, theta = (float(v) for v in np.asarray(cfg.initial.q, dtype=float) + offset(seed))
+    q = (x, y, theta)
     return dataclasses.replace(cfg, initial=dataclasses.replace(cfg.initial, q=q))
 
 

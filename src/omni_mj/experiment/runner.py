@@ -260,6 +260,7 @@ def start_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, Plan
     dist = cfg.disturbances
     place(model, data, cfg.initial.q)
     forward_unactuated(model, data)
+    plant: PlantStep
     if cfg.plant.backend == "ode":
         dynamics = ode_dynamics(cfg, prepared.plant_params)
         supply = cfg.plant.supply_voltage
@@ -328,7 +329,7 @@ def run_controller(
         on_chunk(view, True)
     result = trace.result(ctrl_cfg.label, timing.control_period, prepared.samples, facts)
     wall = time.perf_counter() - wall0  # the loop and the signals derived after it
-    result.status, result.reason, result.wall_time = status, reason, wall  # type: ignore[assignment]
+    result.status, result.reason, result.wall_time = status, reason, wall
     if progress is not None:
         progress(result.n_steps / n_steps, True)
     return result

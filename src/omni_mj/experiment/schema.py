@@ -9,14 +9,16 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Literal, get_args
 
 from omni_mj.errors import ArgumentError
+from omni_mj.robot.dynamics import ModelName
 from omni_mj.sim.disturbances import DisturbanceConfig, ForceConfig
 from omni_mj.sim.plant import PlantVariant
-from omni_mj.sim.references import Trajectory, circle, figure8, line
+from omni_mj.sim.references import HeadingMode, PathKind, Trajectory, circle, figure8, line
 
 __all__ = [
+    "PARAM_SOURCES",
     "ControllerConfig",
     "DisturbanceConfig",
     "ExperimentConfig",
@@ -26,17 +28,23 @@ __all__ = [
     "MetricsConfig",
     "NominalConfig",
     "OutputsConfig",
+    "ParamSource",
     "ReferenceConfig",
     "TimingConfig",
 ]
+
+ParamSource = Literal["mjcf", "plant", "table1"]
+"""Where the nominal model's parameters come from: the nominal robot's MJCF, this plant (exact),
+or Table I."""
+PARAM_SOURCES: tuple[ParamSource, ...] = get_args(ParamSource)
 
 
 @dataclasses.dataclass(frozen=True)
 class NominalConfig:
     """The controllers' nominal model: ``model`` (derived | paper), ``params`` source, back-EMF."""
 
-    model: str = "derived"
-    params: str = "mjcf"
+    model: ModelName = "derived"
+    params: ParamSource = "mjcf"
     back_emf: bool = False
 
 
@@ -44,14 +52,14 @@ class NominalConfig:
 class ReferenceConfig:
     """Reference path and heading law (see :mod:`omni_mj.sim.references`)."""
 
-    kind: str = "circle"
+    kind: PathKind = "circle"
     radius: float = 1.0
     rate: float = 0.5
     center: tuple[float, float] = (0.0, 0.0)
     size: float = 1.0
     start: tuple[float, float] = (0.0, 0.0)
     velocity: tuple[float, float] = (0.3, 0.0)
-    heading_mode: str = "fixed"
+    heading_mode: HeadingMode = "fixed"
     heading: float = 0.0
     spin_rate: float = 0.0
 

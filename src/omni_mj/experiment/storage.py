@@ -36,7 +36,7 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -345,7 +345,9 @@ class RunFolder:
             elif target.exists():
                 target.unlink()
 
-    def set_status(self, status: str, **extra: Any) -> None:
+    def set_status(
+        self, status: Literal["running", "complete", "incomplete"], **extra: object
+    ) -> None:
         """Write ``status.json`` (``running``, ``complete`` or ``incomplete``)."""
         write_json(self.file("status.json"), {"status": status, "runs": self.runs, **extra})
 

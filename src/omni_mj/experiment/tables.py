@@ -13,10 +13,13 @@ import stat
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, TypeVar, overload
 
 from omni_mj import checks
 from omni_mj.errors import ConfigError
+
+S = TypeVar("S", bound=str)
+"""One of the allowed values of a choice (a Literal)."""
 
 MAX_FILE_BYTES = 1 << 20
 """Largest input file read [bytes] (1 MiB; the shipped experiment files are ~2 kB)."""
@@ -87,7 +90,8 @@ class Table:
     """A TOML table being read: tracks the keys used so that leftovers are reported."""
 
     def __init__(self, data: Any, path: str) -> None:
-        self.data, self.path, self.used = dict(checks.table(path, data)), path, set()
+        self.data, self.path = dict(checks.table(path, data)), path
+        self.used: set[str] = set()
 
     def get(self, key: str, default: Any = None) -> Any:
         self.used.add(key)
@@ -131,11 +135,17 @@ class Table:
     def whole(self, key: str, default: int, *, minimum: int = 0) -> int:
         return checks.whole(f"{self.path}.{key}", self.get(key, default), minimum=minimum)
 
-    def choice(self, key: str, default: str, allowed: tuple[str, ...]) -> str:
+    def choice(self, key: str, default: S, allowed: tuple[S, ...]) -> S:
         return checks.choice(f"{self.path}.{key}", self.get(key, default), allowed)
 
     def boolean(self, key: str, default: bool) -> bool:
         return checks.boolean(f"{self.path}.{key}", self.get(key, default))
 
-    def vector(self, key: str, default: Any, n: int) -> tuple[float, ...]:
+    @overload
+    def vector(self, key: str, default: object, n: Literal[2]) -> tuple[float, float]: ...
+    @overload
+    def vector(self, key: str, default: object, n: Literal[3]) -> tuple[float, float, float]: ...
+    @overload
+    def vector(self, key: str, default: object, n: int) -> tuple[float, ...]: ...
+    def vector(self, key: str, default: object, n: int) -> tuple[float, ...]:
         return checks.vector(f"{self.path}.{key}", self.get(key, default), n)

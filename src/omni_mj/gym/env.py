@@ -261,7 +261,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "reason": reason,
         }
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         """The current frame, (height, width, 3) uint8, for ``render_mode="rgb_array"``."""
         if self.render_mode is None:
             return None

@@ -22,7 +22,7 @@ import numpy as np
 
 from omni_mj.controllers import Measurement, Reference, make_controller
 from omni_mj.robot import kinematics as kin
-from omni_mj.robot.dynamics import make_nominal
+from omni_mj.robot.dynamics import ModelName, make_nominal
 from omni_mj.robot.params import Params
 
 VARIANTS: tuple[tuple[str, str, dict[str, Any]], ...] = (
@@ -77,7 +77,7 @@ def controller_costs(
     steps: int = 5000,
     repeats: int = 3,
     dt: float = 1e-3,
-    nominal: str = "derived",
+    nominal: ModelName = "derived",
     seed: int = 0,
 ) -> dict[str, dict[str, float]]:
     """Median and 90th percentile of the per-step compute time [µs] of each variant.

@@ -47,7 +47,10 @@ def _holds(run: dict[str, Any], p: Predicate) -> float:
     v = run.get(p.metric)
     if not isinstance(v, (int, float)) or isinstance(v, bool) or math.isnan(float(v)):
         return math.nan
-    return float(v >= p.at_least) if p.at_least is not None else float(v <= p.at_most)
+    if p.at_least is not None:
+        return float(v >= p.at_least)
+    assert p.at_most is not None  # a predicate has one of the two bounds
+    return float(v <= p.at_most)
 
 
 def measure_values(measure: Measure, runs: list[dict[str, dict[str, Any]]]) -> np.ndarray:

@@ -126,7 +126,7 @@ class MapSpec:
     controllers: tuple[str, ...]
     scenarios: dict[str, Path]
     scatter: Scatter
-    sensor: dict[str, tuple[float, ...]]
+    sensor: dict[str, tuple[float, float, float]]
     claims: tuple[Claim, ...]
     conditions: tuple[Condition, ...]
     fast: FastSubset

@@ -1,4 +1,4 @@
-"""Model validation: the nominal models' q̈ against the MuJoCo plant (DESIGN §3, §7; issue 3).
+"""Model validation: the nominal models' q̈ against the MuJoCo plant (DESIGN §3, §7).
 
 The plant is driven open loop with seeded, band-limited random terminal voltages held constant
 per control period ``T``. Per period the *measured* mean acceleration ``(q̇(t+T) − q̇(t))/T`` is
@@ -75,7 +75,12 @@ LF_PEAK = 2.0
 """Peak of the translation noise [V] (≈ 0.1 m/s)."""
 SLIP_LIMIT = 0.03
 """Largest wheel slip [m/s] still counted as rolling (≈ 3 % of the 0.94 m/s top rim speed)."""
-MODELS = (("derived", "mjcf"), ("derived", "table1"), ("paper", "mjcf"), ("paper", "table1"))
+MODELS: tuple[tuple[dynamics.ModelName, str], ...] = (
+    ("derived", "mjcf"),
+    ("derived", "table1"),
+    ("paper", "mjcf"),
+    ("paper", "table1"),
+)
 """Evaluated (model, parameter source) pairs, reported as ``"model/source"``."""
 
 
@@ -126,13 +131,13 @@ def _skew(
     rel, sk, skc = [], [], []
     for qi, qdi in zip(q, qd, strict=True):
         s = rng.standard_normal(3)
-        ss = s @ s
+        ss = float(s @ s)
         a = model.D_dot(qi, qdi) - 2.0 * model.C(qi, qdi)
         a_cor = a + 2.0 * model.C(qi, qdi * [1.0, 1.0, 0.0])
         r = dynamics.skew_residual(model, qi, qdi, s)
-        rel.append(r / (ss * np.linalg.norm(model.D(qi), 2)))
-        sk.append(abs(r) / (ss * max(np.linalg.norm(a, 2), 1e-300)))
-        skc.append(abs(s @ a_cor @ s) / (ss * max(np.linalg.norm(a_cor, 2), 1e-300)))
+        rel.append(r / (ss * float(np.linalg.norm(model.D(qi), 2))))
+        sk.append(abs(r) / (ss * max(float(np.linalg.norm(a, 2)), 1e-300)))
+        skc.append(abs(float(s @ a_cor @ s)) / (ss * max(float(np.linalg.norm(a_cor, 2)), 1e-300)))
     return {"max_positive": max(rel), "min": min(rel), "skewness": max(sk),
             "coriolis_skewness": max(skc)}  # fmt: skip
 

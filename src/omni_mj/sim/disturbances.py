@@ -9,10 +9,15 @@ them.
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 import numpy as np
 
 __all__ = ["DisturbanceConfig", "ForceConfig"]
+
+
+ForceKind = Literal["constant", "step", "impulse", "sinusoid"]
+"""How a disturbance wrench varies in time (see :class:`ForceConfig`)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,7 +28,7 @@ class ForceConfig:
     width)``; ``sinusoid``: value·sin(2π·frequency·(t − start)) from ``start`` on.
     """
 
-    kind: str
+    kind: ForceKind
     value: tuple[float, float, float]
     start: float = 0.0
     width: float = 0.01

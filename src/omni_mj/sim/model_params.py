@@ -212,4 +212,5 @@ def _motor_constants(motors: list[dict[str, float] | None]) -> dict[str, float]:
             "Vs": c.SUPPLY_VOLTAGE,
         }
     names = ("Kt", "Kb", "n", "Ra", "Vs")
-    return {n: _mean_of_wheels(n, [m[n] for m in motors]) for n in names}  # type: ignore[index]
+    found = [m for m in motors if m is not None]  # all of them: checked above
+    return {n: _mean_of_wheels(n, [m[n] for m in found]) for n in names}

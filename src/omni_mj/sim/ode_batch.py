@@ -19,13 +19,14 @@ of :class:`~omni_mj.sim.ode_plant.OdePlant` alone, so every row gives the bits o
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Protocol
 
 import mujoco
 import numpy as np
 
 from omni_mj.sim.ode_plant import OdePlant, OdeRows, wrench_at
 
-__all__ = ["BOUND_FIELDS", "OdeBatch"]
+__all__ = ["BOUND_FIELDS", "Batch", "OdeBatch"]
 
 BOUND_FIELDS = (
     "qpos",
@@ -39,6 +40,36 @@ BOUND_FIELDS = (
     "time",
 )
 """The ``mjData`` fields :meth:`OdeBatch.bind` offers, one row per plant."""
+
+
+class Batch(Protocol):
+    """The part of ``mujoco.batch.Batch`` a batch loop uses; :class:`OdeBatch` is one too.
+
+    Attributes:
+        status: Per row, 0 or the code of the error that stopped it, shape (N,).
+        warning: Per row, MuJoCo's warning counters and their last info, (N, mjNWARNING, 2).
+    """
+
+    status: np.ndarray
+    warning: np.ndarray
+
+    def bind(self, name: str) -> np.ndarray:
+        """The rows' array (N, ·) of the ``mjData`` field ``name``, a view the batch steps."""
+        ...
+
+    def step(
+        self, ids: Sequence[int] | np.ndarray | None = None, nstep: int = 1, stage: int = 0
+    ) -> None:
+        """Advance the rows ``ids`` (None: all) by ``nstep`` physics steps."""
+        ...
+
+    def forward(self, stage: int = 0) -> None:
+        """Recompute the derived fields of every row."""
+        ...
+
+    def error(self, i: int) -> str:
+        """The message of row ``i``'s error ("" if none)."""
+        ...
 
 
 class OdeBatch:
@@ -76,7 +107,9 @@ class OdeBatch:
             raise KeyError(f"OdeBatch binds only {list(BOUND_FIELDS)}, not {name!r}")
         return self._arrays[name]
 
-    def step(self, ids: Sequence[int] | None = None, nstep: int = 1, stage: int = 0) -> None:
+    def step(
+        self, ids: Sequence[int] | np.ndarray | None = None, nstep: int = 1, stage: int = 0
+    ) -> None:
         """Advance the rows ``ids`` (None: all) by ``nstep`` RK4 steps, voltage (``ctrl``) and
         wrench (of the period start) held; the new states are written into the arrays.
 

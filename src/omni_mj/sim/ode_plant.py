@@ -28,6 +28,7 @@ from collections.abc import Sequence
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from omni_mj.robot import ode
 from omni_mj.robot.dynamics import NominalModel
@@ -68,7 +69,7 @@ class OdeRows:
     """
 
     def __init__(
-        self, model: mujoco.MjModel, dynamics: Sequence[NominalModel], states: np.ndarray
+        self, model: mujoco.MjModel, dynamics: Sequence[NominalModel], states: ArrayLike
     ) -> None:
         self.dynamics, self.h = tuple(dynamics), float(model.opt.timestep)
         self.states = np.array(states, dtype=float).reshape(len(self.dynamics), ode.STATE_SIZE)
@@ -82,8 +83,8 @@ class OdeRows:
 
     def _integrator(self, rows: np.ndarray | None) -> ode.BatchRK4:
         key = None if rows is None else tuple(rows.tolist())
-        if key not in self._rk4:  # the running rows changed (a row stopped): rare
-            self._rk4[key] = ode.BatchRK4([self.dynamics[i] for i in rows])  # type: ignore[union-attr]
+        if rows is not None and key not in self._rk4:  # the running rows changed (a row stopped)
+            self._rk4[key] = ode.BatchRK4([self.dynamics[i] for i in rows])
         return self._rk4[key]
 
     def advance(

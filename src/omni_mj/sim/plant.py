@@ -13,13 +13,14 @@ import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import mujoco
 import numpy as np
 
 from omni_mj import checks, resources
 from omni_mj.errors import ConfigError
+from omni_mj.robot.dynamics import MODEL_NAMES, ModelName
 
 __all__ = [
     "BACKENDS",
@@ -53,12 +54,14 @@ MAX_PAYLOAD = 1e3
 MAX_PAYLOAD_OFFSET = 1.0
 """Largest |coordinate| of the payload's position in the base frame [m]."""
 
-BACKENDS = ("mujoco", "ode")
+Backend = Literal["mujoco", "ode"]
+BACKENDS: tuple[Backend, ...] = get_args(Backend)
 """Plant backends: the MuJoCo contact plant (rollers, slip) or the paper's own world, the nominal
 model integrated by RK4 (:mod:`omni_mj.sim.ode_plant`)."""
-ODE_MODELS = ("derived", "paper")
+ODE_MODELS: tuple[ModelName, ...] = MODEL_NAMES
 """The ode plant's dynamic model (:mod:`omni_mj.robot.dynamics`)."""
-ODE_PARAMS = ("plant", "table1")
+OdeParams = Literal["plant", "table1"]
+ODE_PARAMS: tuple[OdeParams, ...] = get_args(OdeParams)
 """Where the ode plant's parameters come from: this variant's compiled MJCF
 (``params_from_model``, so ×1.5 mass and the like carry over) or Table I verbatim."""
 BACKEND_KEYS = {
@@ -107,9 +110,9 @@ class PlantVariant:
     floor_friction: float = 1.0
     supply_voltage: float = 24.0
     inductance: float = 0.0
-    backend: str = "mujoco"
-    ode_model: str = "derived"
-    ode_params: str = "plant"
+    backend: Backend = "mujoco"
+    ode_model: ModelName = "derived"
+    ode_params: OdeParams = "plant"
 
     def __post_init__(self) -> None:
         for name, allowed in (

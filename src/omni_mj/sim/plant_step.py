@@ -28,6 +28,7 @@ from typing import Protocol
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 _RK4 = int(mujoco.mjtIntegrator.mjINT_RK4)  # an int: comparing with the enum costs 1.5 µs
 WARNING_NAMES = tuple(list(mujoco.mjtWarning.__members__)[: mujoco.mjtWarning.mjNWARNING.value])
@@ -35,13 +36,19 @@ WARNING_NAMES = tuple(list(mujoco.mjtWarning.__members__)[: mujoco.mjtWarning.mj
 
 
 class Force(Protocol):
-    """One external wrench profile (``omni_mj.experiment.config.ForceConfig`` is one)."""
+    """One external wrench profile (``omni_mj.experiment.config.ForceConfig`` is one); read-only,
+    so that a frozen dataclass is one."""
 
-    kind: str
-    value: Sequence[float]
-    start: float
-    width: float
-    frequency: float
+    @property
+    def kind(self) -> str: ...
+    @property
+    def value(self) -> Sequence[float]: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def width(self) -> float: ...
+    @property
+    def frequency(self) -> float: ...
 
 
 def force_at(force: Force, t: float) -> np.ndarray:
@@ -81,11 +88,11 @@ def supply_series(
     return vs
 
 
-def place(model: mujoco.MjModel, data: mujoco.MjData, q0: Sequence[float]) -> None:
+def place(model: mujoco.MjModel, data: mujoco.MjData, q0: ArrayLike) -> None:
     """The ``home`` keyframe, with the base moved and turned to ``q0 = [X, Y, θ]`` (wheels at
     rest). Derived fields are not recomputed: call :func:`forward_unactuated` next."""
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
-    x, y, th = (float(v) for v in q0)
+    x, y, th = (float(v) for v in np.asarray(q0, dtype=float).reshape(3))
     data.qpos[0:2] = (x, y)
     data.qpos[3:7] = (np.cos(th / 2), 0.0, 0.0, np.sin(th / 2))
 

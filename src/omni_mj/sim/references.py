@@ -16,12 +16,16 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
+from typing import Literal, get_args
 
 import numpy as np
 
 from omni_mj.errors import ConfigError
 
-HEADING_MODES = ("fixed", "tangent", "spin")
+HeadingMode = Literal["fixed", "tangent", "spin"]
+HEADING_MODES: tuple[HeadingMode, ...] = get_args(HeadingMode)
+PathKind = Literal["circle", "figure8", "line"]
+"""The reference paths (:func:`circle`, :func:`figure8`, :func:`line`)."""
 State = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
@@ -66,9 +70,9 @@ class Trajectory:
         spin_rate: θ̇_d for ``"spin"`` [rad/s].
     """
 
-    kind: str
+    kind: PathKind
     path: Callable[[float], State]
-    heading_mode: str = "fixed"
+    heading_mode: HeadingMode = "fixed"
     heading: float = 0.0
     spin_rate: float = 0.0
 
@@ -128,7 +132,11 @@ class Trajectory:
         many = getattr(self.path, "many", None)
         if many is None or self.heading_mode == "tangent":
             rows = [self(float(t)) for t in times]
-            return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
+            return (
+                np.array([r[0] for r in rows]),
+                np.array([r[1] for r in rows]),
+                np.array([r[2] for r in rows]),
+            )
         t = np.array(times, dtype=float).reshape(-1)
         p, v, a = many(t)
         zeros = np.zeros(len(t))

@@ -23,14 +23,15 @@ import signal
 import time
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Any
+from typing import Any, Literal, get_args
 
 from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import batched, config, pipeline, runner
 from omni_mj.sweep.spec import Task
 from omni_mj.sweep.version import CODE_KEY, code_version
 
-BACKENDS = ("process", "ray")
+SweepBackend = Literal["process", "ray"]
+BACKENDS: tuple[SweepBackend, ...] = get_args(SweepBackend)
 RAY_MISSING = "backend 'ray' needs the optional dependency: pip install 'omni_mj[ray]'"
 RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 """``0``: Ray uses the loopback address as the node address (its single-machine mode)."""
@@ -130,7 +131,7 @@ def execute(
     tasks: list[Task],
     on_done: Callable[[Record], None],
     *,
-    backend: str = "process",
+    backend: SweepBackend = "process",
     workers: int | None = None,
     address: str | None = None,
     batch: int | None = None,
@@ -165,7 +166,10 @@ def execute(
 
 
 def check_options(
-    backend: str, workers: int | None, address: str | None, batch: int | None = None
+    backend: SweepBackend,
+    workers: int | None,
+    address: str | None,
+    batch: int | None = None,
 ) -> None:
     """Raise ArgumentError (naming the argument) for a bad backend, worker or batch count or
     address."""
@@ -255,7 +259,7 @@ def _loopback_only(ray: Any) -> Iterator[None]:
     saved_env = os.environ.get(RAY_LOOPBACK_ENV)
     saved_flag = getattr(constants, "ENABLE_RAY_CLUSTER", None)
     os.environ[RAY_LOOPBACK_ENV] = "0"
-    if saved_flag is not None:
+    if constants is not None and saved_flag is not None:
         constants.ENABLE_RAY_CLUSTER = False
     try:
         yield
@@ -264,7 +268,7 @@ def _loopback_only(ray: Any) -> Iterator[None]:
             os.environ.pop(RAY_LOOPBACK_ENV, None)
         else:
             os.environ[RAY_LOOPBACK_ENV] = saved_env
-        if saved_flag is not None:
+        if constants is not None and saved_flag is not None:
             constants.ENABLE_RAY_CLUSTER = saved_flag
 
 
@@ -306,7 +310,8 @@ def _ray_loop(
 ) -> None:
     remote = ray.remote(num_cpus=1, max_retries=0)(run_cells)
     limit = workers or len(tasks) or 1
-    queue, pending = list(tasks), {}
+    queue = list(tasks)
+    pending: dict[object, bool] = {}  # ray's object refs of the tasks running
     try:
         while queue or pending:
             while queue and len(pending) < limit:

@@ -29,7 +29,7 @@ from typing import Any
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
-from omni_mj.sweep.backends import Record, check_options, execute
+from omni_mj.sweep.backends import Record, SweepBackend, check_options, execute
 from omni_mj.sweep.plan import Plan, plan, shared_record
 from omni_mj.sweep.spec import (
     TABLE_METRICS,
@@ -107,7 +107,7 @@ def run_sweep(
     out: str | Path,
     *,
     workers: int | None = None,
-    backend: str = "process",
+    backend: SweepBackend = "process",
     address: str | None = None,
     progress: Callable[[int, int, Record], None] | None = None,
     batch: int | None = None,

@@ -94,6 +94,6 @@ def scatter_from_table(value: Any) -> Scatter | None:
     if value is None:
         return None
     t = Table(value, "scatter")
-    out = Scatter(t.vector("pose", (0.0, 0.0, 0.0), 3), t.number("params", 0.0))  # type: ignore[arg-type]
+    out = Scatter(t.vector("pose", (0.0, 0.0, 0.0), 3), t.number("params", 0.0))
     t.finish()
     return out
