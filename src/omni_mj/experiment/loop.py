@@ -179,7 +179,7 @@ class ClosedLoop:
         theta_prev = theta_u = math.nan
         for k in range(n):
             x, y, _, qw, qx, qy, qz = state[0:7]
-            # np.arctan2, not math.atan2: its SIMD last bits made every committed number (00d4415)
+            # np.arctan2, not math.atan2: every committed number was made with its SIMD last bits
             theta = float(np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz)))
             if k == 0:  # the first θ on the 2π-branch nearest the reference
                 theta_u = theta + 2 * math.pi * round((ref.q[0, 2] - theta) / (2 * math.pi))
