@@ -18,12 +18,13 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Iterable
-from typing import Any, TypedDict
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_mj.errors import ConfigError
+from omni_mj.experiment import metric_parts as parts
 from omni_mj.experiment.results import RunResult, Status
 
 
@@ -199,22 +200,7 @@ def _after_settle_window(run: RunResult, settle_time: float) -> tuple[np.ndarray
     return after, span
 
 
-class _Tracking(TypedDict):
-    position_rmse: float
-    position_rmse_after_settle: float
-    position_rmse_last_half: float
-    heading_rmse: float
-    heading_rmse_after_settle: float
-    position_max_error_after_settle: float
-    heading_max_error_after_settle: float
-    convergence_time: float
-    convergence_band: float
-    iae: float
-    ise: float
-    itae: float
-
-
-def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> _Tracking:
+def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> parts.Tracking:
     """Errors, convergence time and the error integrals (IAE, ISE, ITAE)."""
     dt, e = run.control_period, run.e
     pos = np.linalg.norm(e[:, :2], axis=1)
@@ -249,16 +235,7 @@ def saturated_wheel_steps(run: RunResult) -> np.ndarray:
     return np.asarray(run.diagnostics.get("saturated", np.zeros_like(run.voltage, dtype=bool)))
 
 
-class _Effort(TypedDict):
-    control_effort_v2s: float
-    electrical_energy_j: float
-    chattering_v_per_s: float
-    chattering_T_per_s: tuple[float, float, float]
-    saturation_fraction: float
-    saturation_fraction_after_settle: float
-
-
-def _effort(run: RunResult, after: np.ndarray, span: float) -> _Effort:
+def _effort(run: RunResult, after: np.ndarray, span: float) -> parts.Effort:
     """Control effort, energy, chattering (of V and of T) and saturation."""
     dt, volts = run.control_period, run.voltage
     several = int(np.count_nonzero(after)) > 1
@@ -286,15 +263,7 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> _Effort:
     }
 
 
-class _Slip(TypedDict):
-    slip_fraction_before_settle: float
-    slip_fraction_after_settle: float
-    slip_threshold: float
-    slip_rms_per_wheel: tuple[float, ...]
-    slip_fraction_per_wheel: tuple[float, ...]
-
-
-def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> _Slip:
+def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> parts.Slip:
     """RMS slip speed and the fraction of steps slipping, per wheel; the fraction of
     wheel-steps slipping before and after settling."""
     wheels = range(run.slip.shape[1])
@@ -314,14 +283,7 @@ def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> _Slip:
     }
 
 
-class _Contact(TypedDict):
-    wheel_off_floor_fraction: float
-    wheel_off_floor_fraction_after_settle: float
-    max_tilt_deg: float
-    max_tilt_after_settle_deg: float
-
-
-def _contact(run: RunResult, after: np.ndarray) -> _Contact:
+def _contact(run: RunResult, after: np.ndarray) -> parts.Contact:
     """How often a wheel left the floor, and how far the chassis tilted."""
     contact = np.asarray(run.wheel_contact, dtype=float)
     known = run.n_steps > 0 and bool(np.all(np.isfinite(contact)))
@@ -339,18 +301,9 @@ def _contact(run: RunResult, after: np.ndarray) -> _Contact:
     }
 
 
-class _Adaptation(TypedDict, total=False):
-    s_norm_max_after_settle: float
-    s_norm_rms_after_settle: float
-    s_norm_bound: float
-    s_bound_fraction_after_settle: float
-    phi_hat_final: float
-    phi_hat_growth_last_half: float
-
-
-def _adaptation(run: RunResult, after: np.ndarray, gains: object) -> _Adaptation:
+def _adaptation(run: RunResult, after: np.ndarray, gains: object) -> parts.Adaptation:
     """‖s‖ after settling against the eq. (31) bound, and the final φ̂ (what the law logs)."""
-    m: _Adaptation = {}
+    m: parts.Adaptation = {}
     if "s" in run.diagnostics:
         s_norm = np.linalg.norm(run.diagnostics["s"], axis=1)
         m["s_norm_max_after_settle"] = _max(s_norm[after])

@@ -126,10 +126,10 @@ class Table:
                     f"got {kind_key} {kind!r}"
                 )
 
-    def positive(self, key: str, default: Any, *, allow_zero: bool = False) -> float:
+    def positive(self, key: str, default: float | None, *, allow_zero: bool = False) -> float:
         return checks.positive(f"{self.path}.{key}", self.get(key, default), allow_zero=allow_zero)
 
-    def number(self, key: str, default: Any) -> float:
+    def number(self, key: str, default: float | None) -> float:
         return checks.finite(f"{self.path}.{key}", self.get(key, default))
 
     def whole(self, key: str, default: int, *, minimum: int = 0) -> int:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.controllers import Measurement, Reference, make_controller
+from omni_mj.controllers import Controller, Measurement, Reference, make_controller
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.dynamics import ModelName, make_nominal
 from omni_mj.robot.params import Params
@@ -55,7 +55,7 @@ def make_inputs(steps: int, dt: float, seed: int = 0) -> list[tuple[Measurement,
     return out
 
 
-def time_controller(ctl: Any, inputs: Sequence[tuple[Measurement, Reference]], dt: float,
+def time_controller(ctl: Controller, inputs: Sequence[tuple[Measurement, Reference]], dt: float,
                     warmup: int = 500) -> np.ndarray:  # fmt: skip
     """Per-call wall time [µs] of ``ctl.compute`` over ``inputs``, shape (len(inputs),)."""
     for k, (m, r) in enumerate(inputs[:warmup]):
