@@ -151,15 +151,15 @@ def test_the_example_passes_its_own_tests_once_installed(plugin_path: Path, tmp_
 
 
 def readme_controller() -> str:
-    """The README's "Bring your own controller" example module, as printed there."""
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    """docs/controllers.md's "Bring your own controller" example module, as printed there."""
+    text = (ROOT / "docs" / "controllers.md").read_text(encoding="utf-8")
     after = text[text.index("Save this as `my_pd.py`") :]
     return after[after.index("```python\n") + 10 : after.index("\n```\n")] + "\n"
 
 
 @pytest.mark.slow
 def test_the_readme_controller_runs_as_printed(tmp_path: Path):
-    """The README's steps: my_pd.py on PYTHONPATH, ``type = "my_pd:PD"``, check and run."""
+    """docs/controllers.md's steps: my_pd.py on PYTHONPATH, ``type = "my_pd:PD"``, check, run."""
     (tmp_path / "my_pd.py").write_text(readme_controller(), encoding="utf-8")
     path = experiment(tmp_path, 1.0, 0.5, 'type = "my_pd:PD"\ngains = { Kp = 64.0, Kd = 16.0 }')
     done = omni_mj(tmp_path, "run", str(path), "--json", "--out", "r", cwd=tmp_path)

@@ -79,7 +79,7 @@ def test_spac_sliding_bound_of_the_proof(scenario_runs, scenario):
     leakage), and the proof's premise that T is applied fails: the SPAC voltage request is
     clipped in most wheel-steps (≥ 50 % after 10 s). Saturation is not the root cause, though:
     :func:`test_spac_sliding_variable_carries_the_plant_force` shows the bound failing without
-    it. See README, "Findings".
+    it. See docs/findings.md.
     """
     run = scenario_runs[scenario]["spac"]
     w = run.t >= STEADY

@@ -5,7 +5,7 @@ other names (:mod:`omni_mj.controllers.registry`), and each controller class nam
 dataclass in ``gains_type``. ``make_batch("spac", nominals, dt, gains)`` builds a law over N rows
 (:mod:`omni_mj.controllers.batch`), which is what the engine steps.
 
-The public contract of a controller (for plugins; README "Bring your own controller"):
+The public contract of a controller (for plugins, explained in docs/controllers.md):
 :class:`Controller` (subclass it: ``reset()``, ``compute(t, meas, ref)``, ``gains_type``, and
 ``self.output(meas, e, edot, s, T, extra)`` to turn a generalized force into clipped wheel
 voltages), :class:`Measurement` and :class:`Reference` (what ``compute`` gets),
