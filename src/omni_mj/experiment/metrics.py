@@ -24,9 +24,11 @@ from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from omni_mj.errors import ConfigError
-from omni_mj.experiment.results import RunResult
+from omni_mj.experiment import metric_parts as parts
+from omni_mj.experiment.results import RunResult, Status
 from omni_mj.experiment.signals import (
     CONVERGENCE_BAND,
     SETTLE_BANDS,
@@ -57,7 +59,7 @@ def position_rmse(t: np.ndarray, e: np.ndarray, t_from: float = -np.inf) -> floa
     return _rms(np.linalg.norm(e[np.asarray(t) >= t_from, :2], axis=1))
 
 
-def sliding_bound(K: Any, n: int = 3) -> float:
+def sliding_bound(K: ArrayLike, n: int = 3) -> float:
     """The paper's ultimate bound ‖s‖ ≤ √(n / (2 K_min)) (eq. 31; DESIGN §4)."""
     return math.sqrt(n / (2.0 * float(np.min(K))))
 
@@ -73,7 +75,7 @@ class RunMetrics:
 
     type: str
     """Controller type (its registry name, e.g. ``"spac"``; ``""`` if not given)."""
-    status: str
+    status: Status
     """``"completed"``, ``"diverged"`` or ``"interrupted"``."""
     reason: str
     """Why the run stopped early (``""`` when completed)."""
@@ -209,7 +211,7 @@ def _after_settle_window(run: RunResult, settle_time: float) -> tuple[np.ndarray
     return after, span
 
 
-def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> dict[str, float]:
+def _tracking(run: RunResult, settle_time: float, after: np.ndarray) -> parts.Tracking:
     """Errors, convergence time and the error integrals (IAE, ISE, ITAE)."""
     dt, e = run.control_period, run.e
     pos = np.linalg.norm(e[:, :2], axis=1)
@@ -246,24 +248,27 @@ def saturated_wheel_steps(run: RunResult) -> np.ndarray:
     return np.asarray(run.diagnostics.get("saturated", np.zeros_like(run.voltage, dtype=bool)))
 
 
-def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
+def _effort(run: RunResult, after: np.ndarray, span: float) -> parts.Effort:
     """Control effort, energy, chattering (of V and of T) and saturation."""
     dt, volts = run.control_period, run.voltage
     several = int(np.count_nonzero(after)) > 1
     T = run.diagnostics.get("T")
     saturated = saturated_wheel_steps(run)
+
+    def chattering_T(i: int) -> float:  # noqa: N802 - T is the paper's symbol
+        return (
+            float(np.abs(np.diff(T[after][:, i])).sum() / span)
+            if T is not None and several
+            else math.nan
+        )
+
     return {
         "control_effort_v2s": float(np.sum(volts**2) * dt),
         "electrical_energy_j": float(np.sum(volts * run.current) * dt),
         "chattering_v_per_s": float(np.abs(np.diff(volts[after], axis=0)).sum() / span)
         if several
         else math.nan,
-        "chattering_T_per_s": tuple(
-            float(np.abs(np.diff(T[after][:, i])).sum() / span)
-            if T is not None and several
-            else math.nan
-            for i in range(3)
-        ),
+        "chattering_T_per_s": (chattering_T(0), chattering_T(1), chattering_T(2)),
         "saturation_fraction": float(saturated.mean()) if saturated.size else 0.0,
         "saturation_fraction_after_settle": float(saturated[after].mean())
         if np.any(after)
@@ -271,7 +276,7 @@ def _effort(run: RunResult, after: np.ndarray, span: float) -> dict[str, Any]:
     }
 
 
-def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str, Any]:
+def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> parts.Slip:
     """RMS slip speed and the fraction of steps slipping, per wheel; the fraction of
     wheel-steps slipping before and after settling."""
     wheels = range(run.slip.shape[1])
@@ -291,11 +296,11 @@ def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str,
     }
 
 
-def _contact(run: RunResult, after: np.ndarray) -> dict[str, float]:
+def _contact(run: RunResult, after: np.ndarray) -> parts.Contact:
     """How often a wheel left the floor, and how far the chassis tilted."""
     contact = np.asarray(run.wheel_contact, dtype=float)
     known = run.n_steps > 0 and bool(np.all(np.isfinite(contact)))
-    off = (contact < 0.5).any(axis=1)
+    off = np.asarray((contact < 0.5).any(axis=1))
     tilt = np.degrees(np.asarray(run.tilt, dtype=float))
 
     def fraction(mask: np.ndarray) -> float:
@@ -309,9 +314,9 @@ def _contact(run: RunResult, after: np.ndarray) -> dict[str, float]:
     }
 
 
-def _adaptation(run: RunResult, after: np.ndarray, gains: Any) -> dict[str, float]:
+def _adaptation(run: RunResult, after: np.ndarray, gains: object) -> parts.Adaptation:
     """‖s‖ after settling against the eq. (31) bound, and the final φ̂ (what the law logs)."""
-    m: dict[str, float] = {}
+    m: parts.Adaptation = {}
     if "s" in run.diagnostics:
         s_norm = np.linalg.norm(run.diagnostics["s"], axis=1)
         m["s_norm_max_after_settle"] = _max(s_norm[after])
@@ -337,7 +342,7 @@ def compute_metrics(
     *,
     settle_time: float,
     slip_threshold: float,
-    gains: Any = None,
+    gains: object = None,
     controller_type: str = "",
 ) -> RunMetrics:
     """Tracking, effort, smoothness, saturation, slip, contact and adaptation metrics of a run.

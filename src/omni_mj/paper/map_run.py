@@ -151,7 +151,7 @@ def run_map(
         {"id": c.id, "group": c.group, "plant": dict(c.settings).get("plant.backend", "mujoco")}
         for c in cells.conditions
     ]
-    runs = {
+    seed_runs = {
         f"{cid}|{key}": [records[cells.index[(cid, key, s)]]["runs"] for s in cells.seeds]
         for cid, key in sorted({(c, k) for c, k, _ in cells.index})
     }
@@ -160,7 +160,7 @@ def run_map(
         "conditions": conditions,
         "unavailable": cells.unavailable,
         "rows": rows,
-        "exact": judge_exact(spec, rows, experiment_keys(cells), conditions, runs),
+        "exact": judge_exact(spec, rows, experiment_keys(cells), conditions, seed_runs),
         "mechanisms": mechanisms(spec, cells, records),
         "cells": len(cells.cells),
         "wall_time_s": swept.wall_time_s,
