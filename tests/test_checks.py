@@ -38,6 +38,10 @@ REFUSED = [
         "f must be a scalar or 3 finite numbers > 0, got [1.0, 0.0, 1.0]",
     ),
     (lambda: checks.positive_diag("f", "9"), "f must be a scalar or 3 finite numbers > 0, got '9'"),
+    (
+        lambda: checks.nonnegative_diag("f", [1.0, -0.5, 1.0]),
+        "f must be a scalar or 3 finite numbers ≥ 0, got [1.0, -0.5, 1.0]",
+    ),
     (lambda: checks.nesting("doc", [[[[]]]], limit=3), "doc is nested deeper than 3 levels"),
     (lambda: checks.nesting("doc", {"a": {"b": {"c": {}}}}, 3), "doc is nested deeper than 3"),
 ]
@@ -61,6 +65,7 @@ def test_refusals_name_the_field_and_the_value(call, message: str) -> None:
         (lambda: checks.positive_diag("f", 4), (4.0, 4.0, 4.0)),
         (lambda: checks.positive_diag("f", np.array(4.0)), (4.0, 4.0, 4.0)),
         (lambda: checks.positive_diag("f", np.array([1, 2, 3])), (1.0, 2.0, 3.0)),
+        (lambda: checks.nonnegative_diag("f", 0), (0.0, 0.0, 0.0)),
         (lambda: checks.depth({"a": [1, [2, {"b": 3}]]}), 4),
         (lambda: checks.depth(5), 0),
     ],

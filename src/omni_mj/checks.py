@@ -143,19 +143,34 @@ def vector(field: str, value: object, n: int) -> tuple[float, ...]:
     return tuple(finite(f"{field}[{i}]", v) for i, v in enumerate(value))
 
 
+def _diag(field: str, value: object, allow_zero: bool) -> tuple[float, ...]:
+    bound = "≥ 0" if allow_zero else "> 0"
+    msg = f"{field} must be a scalar or 3 finite numbers {bound}, got {_shown(value)!r}"
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
+    items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * 3
+    ok = all(_real(v) and math.isfinite(v) and (v > 0 or (allow_zero and v == 0)) for v in items)
+    if len(items) != 3 or not ok:
+        raise ConfigError(msg)
+    return tuple(float(v) for v in items)
+
+
 def positive_diag(field: str, value: object) -> tuple[float, ...]:
     """A diagonal gain given as a scalar or 3 entries, all finite and > 0, as 3 floats.
 
     Raises:
         ConfigError: ``"<field> must be a scalar or 3 finite numbers > 0, got <value>"``.
     """
-    msg = f"{field} must be a scalar or 3 finite numbers > 0, got {_shown(value)!r}"
-    if isinstance(value, np.ndarray) and value.ndim == 0:
-        value = value.item()
-    items = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * 3
-    if len(items) != 3 or not all(_real(v) and math.isfinite(v) and v > 0 for v in items):
-        raise ConfigError(msg)
-    return tuple(float(v) for v in items)
+    return _diag(field, value, allow_zero=False)
+
+
+def nonnegative_diag(field: str, value: object) -> tuple[float, ...]:
+    """A diagonal gain given as a scalar or 3 entries, all finite and ≥ 0, as 3 floats.
+
+    Raises:
+        ConfigError: ``"<field> must be a scalar or 3 finite numbers ≥ 0, got <value>"``.
+    """
+    return _diag(field, value, allow_zero=True)
 
 
 def name(field: str, value: object) -> str:
