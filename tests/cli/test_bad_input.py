@@ -104,7 +104,8 @@ CASES = [
     (
         "unknown-controller",
         edit('type = "spac"', 'type = "pid"'),
-        "controllers[0].type must be one of ['ctc', 'rbf_smc', 'spac', 'tsmc']",
+        "controllers[0].type must be one of "
+        "['ctc', 'lqr', 'mpc', 'pid_ff', 'rbf_smc', 'spac', 'tsmc']",
     ),
     (
         "empty-controllers",

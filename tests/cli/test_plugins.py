@@ -176,6 +176,7 @@ def test_a_name_that_is_no_controller_lists_the_names_and_the_module_form(tmp_pa
     path = experiment(tmp_path, 0.5, 0.25, 'type = "stb"')
     assert cli.main(["check", str(path)]) == 2
     assert capsys.readouterr().err == (
-        "omni-mj: error: controllers[0].type must be one of ['ctc', 'rbf_smc', 'spac', 'tsmc'] "
+        "omni-mj: error: controllers[0].type must be one of "
+        "['ctc', 'lqr', 'mpc', 'pid_ff', 'rbf_smc', 'spac', 'tsmc'] "
         "or 'package.module:Class', got 'stb'\n"
     )

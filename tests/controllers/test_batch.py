@@ -42,6 +42,10 @@ ROW_GAINS = {
     ],
     "rbf_smc": [{}, {"Gamma": 30.0}, {"boundary_layer": 0.2}],
     "ctc": [{}, {"Kp": 25.0, "Kd": 10.0}],
+    "pid_ff": [{}, {"Ki": 0.0}, {"anti_windup": False, "Kp": 900.0}],
+    "lqr": [{}, {"Q_e": (1e4, 400.0, 900.0), "Q_edot": 0.0}],
+    # one row's weights differ in x and y: its QP is in world axes (matrices updated)
+    "mpc": [{}, {"horizon": 5, "solve_every": 2}, {"Q_e": (1e4, 2e4, 1e4), "R": 0.5}],
 }
 
 

@@ -529,13 +529,15 @@ def test_gains_accept_scalar_or_sequence_and_store_tuples() -> None:
 
 
 def test_make_controller_registry_and_errors() -> None:
-    assert available() == ("ctc", "rbf_smc", "spac", "tsmc")
+    assert available() == ("ctc", "lqr", "mpc", "pid_ff", "rbf_smc", "spac", "tsmc")
     for name in available():  # one registry: each class names itself and its gains class
         cls = controller_class(name)
         assert cls.name == name and type(make_gains(name)) is cls.gains_type
     ctl = make_controller("spac", NOM, DT, {"gamma": 10.0})
     assert isinstance(ctl, SPAC) and ctl.gains.gamma == 10.0
-    with pytest.raises(ValueError, match=r"unknown controller 'pid'; allowed: ctc, rbf_smc"):
+    with pytest.raises(
+        ValueError, match=r"unknown controller 'pid'; allowed: ctc, lqr, mpc, pid_ff, rbf_smc"
+    ):
         make_controller("pid", NOM, DT)
     with pytest.raises(ValueError, match=r"unknown gain 'gama' for SPACGains; allowed: K, Lambda"):
         make_controller("spac", NOM, DT, {"gama": 1.0})

@@ -29,6 +29,9 @@ from omni_mj.controllers.base import (
 )
 from omni_mj.controllers.batch import BatchedController, BatchLaw, RowwiseBatch, make_law
 from omni_mj.controllers.ctc import CTC, CTCGains, CTCLaw
+from omni_mj.controllers.lqr import LQR, LQRGains, LQRLaw
+from omni_mj.controllers.mpc import MPC, MPCGains, MPCLaw
+from omni_mj.controllers.pid_ff import PIDFF, PIDFFGains, PIDFFLaw
 from omni_mj.controllers.rbf import RBFLayer, rbf_inputs
 from omni_mj.controllers.rbf_smc import RBFSMC, RBFSMCGains, RBFSMCLaw
 from omni_mj.controllers.registry import (
@@ -100,7 +103,8 @@ def make_controller(
     """Build a controller by name.
 
     Args:
-        name: One of :func:`available` (``spac``, ``tsmc``, ``rbf_smc``, ``ctc``, …).
+        name: One of :func:`available` (``spac``, ``tsmc``, ``rbf_smc``, ``ctc``, ``pid_ff``,
+            ``lqr``, ``mpc``, …).
         nominal: Nominal model (``omni_mj.robot.dynamics.NominalModel``).
         dt: Control period [s].
         gains: Gain overrides (see :func:`make_gains`).
@@ -131,6 +135,9 @@ __all__ = [
     "COMMON_DIAGNOSTICS",
     "CTC",
     "ENTRY_POINT_GROUP",
+    "LQR",
+    "MPC",
+    "PIDFF",
     "RBFSMC",
     "SPAC",
     "TSMC",
@@ -141,7 +148,13 @@ __all__ = [
     "CTCLaw",
     "ControlOutput",
     "Controller",
+    "LQRGains",
+    "LQRLaw",
+    "MPCGains",
+    "MPCLaw",
     "Measurement",
+    "PIDFFGains",
+    "PIDFFLaw",
     "RBFLayer",
     "RBFSMCGains",
     "RBFSMCLaw",

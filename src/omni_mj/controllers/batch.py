@@ -9,11 +9,11 @@ construction (numpy ``out=``). Every operation is row by row (elementwise ufuncs
 over a row, stacked ``matmul``), so a row's numbers are the same bits whatever N and whatever
 the other rows hold: a cell computed in a batch is the cell computed alone.
 
-The built-in controllers (SPAC, TSMC, RBF-SMC, CTC) are written once, as batch laws; their
-per-row classes (:class:`BatchedController`) run the law with N = 1 behind the public
-``compute(t, Measurement, Reference)``. A plugin controller written per row (any
-:class:`~omni_mj.controllers.base.Controller`) is batched by :class:`RowwiseBatch`, a loop over
-its rows, so plugins need not be batched.
+The built-in controllers (SPAC, TSMC, RBF-SMC, CTC, and the baselines PID+FF, LQR, MPC) are
+written once, as batch laws; their per-row classes (:class:`BatchedController`) run the law
+with N = 1 behind the public ``compute(t, Measurement, Reference)``. A plugin controller
+written per row (any :class:`~omni_mj.controllers.base.Controller`) is batched by
+:class:`RowwiseBatch`, a loop over its rows, so plugins need not be batched.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 An experiment file's ``type`` is looked up here, by :func:`controller_class`, in this order:
 
 1. a name given to :func:`register`: the built-in controllers (``spac``, ``tsmc``, ``rbf_smc``,
-   ``ctc``) are registered when this module is imported;
+   ``ctc``, and the baselines ``pid_ff``, ``lqr``, ``mpc``) are registered when this module is
+   imported;
 2. a name in the entry-point group :data:`ENTRY_POINT_GROUP` (``omni_mj.controllers``) of an
    installed distribution, e.g. in the plugin's ``pyproject.toml``::
 
@@ -31,6 +32,9 @@ from importlib import metadata
 from omni_mj import checks, resources
 from omni_mj.controllers.base import Controller
 from omni_mj.controllers.ctc import CTC
+from omni_mj.controllers.lqr import LQR
+from omni_mj.controllers.mpc import MPC
+from omni_mj.controllers.pid_ff import PIDFF
 from omni_mj.controllers.rbf_smc import RBFSMC
 from omni_mj.controllers.spac import SPAC
 from omni_mj.controllers.tsmc import TSMC
@@ -168,8 +172,8 @@ def controller_class(name: str) -> type[Controller]:
     """The controller class named ``name`` (registered, an entry point, or ``module:Class``).
 
     Raises:
-        ConfigError: ``"unknown controller 'pid'; allowed: ctc, rbf_smc, spac, tsmc or
-            'package.module:Class'"``, or one line saying why a plugin cannot be used.
+        ConfigError: ``"unknown controller 'pid'; allowed: ctc, lqr, mpc, pid_ff, rbf_smc,
+            spac, tsmc or 'package.module:Class'"``, or one line saying why a plugin cannot be used.
     """
     if not isinstance(name, str):
         raise ConfigError(f"a controller name must be a string, got {name!r}")
@@ -213,5 +217,5 @@ def default_label(name: str) -> str:
     return name.rpartition(":")[2].rpartition(".")[2] if ":" in name else name
 
 
-for _cls in (SPAC, TSMC, RBFSMC, CTC):
+for _cls in (SPAC, TSMC, RBFSMC, CTC, PIDFF, LQR, MPC):
     register(_cls.name, _cls)

@@ -1,0 +1,466 @@
+"""MPC: linear model-predictive control of the feedback-linearised error dynamics with the
+±Vs wheel-voltage limits as constraints, solved by OSQP (a model-based baseline, not in the
+paper).
+
+Model: the error model of :mod:`omni_mj.controllers.lqr` (exact feedback linearisation through
+the nominal model, not a linearisation along the path): ``x = [e, ė]``, ``e = q_d − q``, and the
+input ``u`` enters through ``T = D̂(q)(q̈_d − u) + Ĉ(q, q̇) q̇``, so ``ë = u``; held over the
+prediction step ``h`` it is ``x_{k+1} = A x_k + B u_k`` (:func:`~omni_mj.controllers.lqr.
+error_model`).
+
+Voltage constraints (DESIGN §5): ``V = (Ra/(Kt n)) B̂⁺(θ) T + Kb n φ̇`` is affine in T at the
+measured state, hence affine in u and in the predicted velocity error. With the nominal model
+evaluated at the measured ``q, q̇`` (θ, θ̇ frozen over the horizon) and the no-slip wheel speed
+``φ̇ = B̂ᵀ q̇``, ``q̇ = q̇_d − ė``, the voltage at prediction step k is
+
+    V_k = c − G u_k − H (ė_k − ė_0)
+    G = k_v B̂⁺ D̂,   H = k_v B̂⁺ Ĉ + k_b B̂ᵀ,   c = k_v B̂⁺ (D̂ q̈_d + Ĉ q̇) + k_b φ̇
+
+(``k_v = Ra/(Kt n)``, ``k_b = Kb n``, or 0 when the nominal model folds the back-EMF in; ``φ̇``
+the measured wheel speeds), and each step has 4 two-sided rows ``|V_k| ≤ Vs − margin``. The
+k = 0 rows are exact (ė_0 and φ̇ measured); later ones hold q̈_d, θ and θ̇ at their present
+values. The constraint set of every k is non-empty whenever that of k = 0 is (G's range is
+B̂⁺'s), so the constraints cannot make the QP infeasible on their own.
+
+QP (sparse form, variables ``z = [x_0 … x_N, u_0 … u_{N−1}]``)::
+
+    min  Σ_{k<N} (x_kᵀ Q x_k + u_kᵀ R u_k) + x_Nᵀ P x_N
+    s.t. x_0 = [e, ė] (measured),   x_{k+1} = A x_k + B u_k,   −Vs + m ≤ V_k ≤ Vs − m
+
+with ``P`` the discrete Riccati solution of (A, B, Q, R): without active constraints the first
+move is exactly the LQR's, ``u_0 = −K x_0`` (at the prediction step h). Its sparsity is fixed at
+construction; each solve updates only ``l``, ``u`` (the measured state, the voltage bounds) and
+the values of G and H in ``A`` (OSQP's ``update(l=, u=, Ax=)``), warm-started from the previous
+solution (OSQP's ``warm_starting``). The first move ``u_0`` is applied (and held, through the
+feedback linearisation, for ``solve_every`` control periods). Should OSQP fail (status other
+than solved, solved inaccurate or iteration limit), the LQR move ``−K x_0`` is applied instead;
+the allocation clips at ±Vs in every case.
+
+Source: the receding-horizon formulation of Rawlings, Mayne & Diehl, *Model Predictive Control:
+Theory, Computation, and Design* (2nd ed.), §1.3 and §2.2 (terminal cost = the unconstrained
+LQR cost-to-go); the solver: Stellato et al., "OSQP: an operator splitting solver for quadratic
+programs", Math. Prog. Comp. 12, 2020 (OSQP 1.x Python interface).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from omni_mj import checks
+from omni_mj.controllers.allocation import min_norm_pinv
+from omni_mj.controllers.batch import BatchedController, BatchLaw
+from omni_mj.controllers.lqr import DEFAULT_OMEGA, error_model, lqr_gain
+from omni_mj.errors import ConfigError
+from omni_mj.robot.batch_dynamics import BatchTerms
+from omni_mj.robot.motor import motor_voltage
+
+_OWNER = "MPCGains"
+
+MAX_HORIZON = 200
+"""Longest horizon accepted [steps] (the QP grows as 9 N variables, 10 N rows)."""
+
+ACCEPTED = (
+    osqp.SolverStatus.OSQP_SOLVED,
+    osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
+    osqp.SolverStatus.OSQP_MAX_ITER_REACHED,
+)
+"""OSQP statuses whose iterate is applied; any other falls back to the LQR move."""
+
+
+@dataclass(frozen=True)
+class MPCGains:
+    """Weights and settings of :class:`MPC`.
+
+    The weights are :class:`~omni_mj.controllers.lqr.LQRGains`' (same defaults, same meaning),
+    per prediction step.
+
+    Attributes:
+        Q_e: Diagonal weight of e (scalar or 3 entries, > 0); default ω⁴, ω = 10 rad/s.
+        Q_edot: Diagonal weight of ė (≥ 0); default 2ω².
+        R: Diagonal weight of u (> 0); default 1.
+        horizon: Prediction steps N (whole number, 1 … 200); default 20.
+        prediction_step: h [s] (> 0), the step of the prediction model; default 0.01 s, so that
+            the default horizon looks 0.2 s ahead (2/ω) at 9·20 + 6 = 186 variables.
+        solve_every: The QP is solved every this many control periods (whole number ≥ 1),
+            its u held in between; default 1 (every period).
+        voltage_margin: m [V] (≥ 0, < Vs): the constraints are ``|V| ≤ Vs − m``, so that a
+            solution within the solver's tolerance is not clipped; default 0.1 V.
+        eps: OSQP's absolute and relative tolerance (> 0); default 1e-4.
+        max_iter: OSQP's iteration limit per solve (whole number ≥ 1); default 200.
+    """
+
+    Q_e: float | Sequence[float] = (DEFAULT_OMEGA**4,) * 3
+    Q_edot: float | Sequence[float] = (2.0 * DEFAULT_OMEGA**2,) * 3
+    R: float | Sequence[float] = (1.0,) * 3
+    horizon: int = 20
+    prediction_step: float = 0.01
+    solve_every: int = 1
+    voltage_margin: float = 0.1
+    eps: float = 1e-4
+    max_iter: int = 200
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        set_(self, "Q_e", checks.positive_diag(f"{_OWNER}.Q_e", self.Q_e))
+        set_(self, "Q_edot", checks.nonnegative_diag(f"{_OWNER}.Q_edot", self.Q_edot))
+        set_(self, "R", checks.positive_diag(f"{_OWNER}.R", self.R))
+        horizon = checks.whole(f"{_OWNER}.horizon", self.horizon, minimum=1)
+        if horizon > MAX_HORIZON:
+            raise ConfigError(
+                f"{_OWNER}.horizon must be a whole number ≤ {MAX_HORIZON}, got {horizon}"
+            )
+        set_(self, "horizon", horizon)
+        set_(
+            self,
+            "prediction_step",
+            checks.positive(f"{_OWNER}.prediction_step", self.prediction_step),
+        )
+        set_(
+            self, "solve_every", checks.whole(f"{_OWNER}.solve_every", self.solve_every, minimum=1)
+        )
+        set_(
+            self,
+            "voltage_margin",
+            checks.nonnegative(f"{_OWNER}.voltage_margin", self.voltage_margin),
+        )
+        set_(self, "eps", checks.positive(f"{_OWNER}.eps", self.eps))
+        set_(self, "max_iter", checks.whole(f"{_OWNER}.max_iter", self.max_iter, minimum=1))
+
+
+class _QP:
+    """One row's QP: its fixed structure, its OSQP solver and the positions of G, H in A."""
+
+    def __init__(self, gains: MPCGains) -> None:
+        N, h = gains.horizon, gains.prediction_step
+        self.N = N
+        self.A, self.B = error_model(h)
+        self.K, self.P = lqr_gain(gains, h)
+        self.Q, self.R = np.diag([*gains.Q_e, *gains.Q_edot]), np.diag(gains.R)
+        nx, nu = 6, 3
+        self.n_var = nx * (N + 1) + nu * N
+        self.u0 = slice(nx * (N + 1), nx * (N + 1) + nu)
+        self.n_eq = nx * (N + 1)
+        self.n_con = self.n_eq + 4 * N
+        hess = sp.block_diag([*([self.Q] * N), self.P, *([self.R] * N)], format="csc")
+        self.hess = sp.triu(hess, format="csc")
+        # the constraint matrix, entry by entry: (row, col, value); G and H are tagged
+        rows, cols, vals = [], [], []
+        tags: list[tuple[int, int, int, int]] = []  # (kind 0=G 1=H, k, i, j) per tagged entry
+        tagged: list[int] = []
+
+        def put(r: int, c: int, v: float, tag: tuple[int, int, int, int] | None = None) -> None:
+            if tag is not None:
+                tagged.append(len(vals))
+                tags.append(tag)
+            rows.append(r)
+            cols.append(c)
+            vals.append(v)
+
+        def x_col(k: int) -> int:
+            return nx * k
+
+        def u_col(k: int) -> int:
+            return nx * (N + 1) + nu * k
+
+        for i in range(nx):  # x_0 = measured
+            put(i, i, 1.0)
+        for k in range(N):  # x_{k+1} − A x_k − B u_k = 0
+            r0 = nx * (k + 1)
+            for i in range(nx):
+                put(r0 + i, x_col(k + 1) + i, 1.0)
+                for j in range(nx):
+                    if self.A[i, j] != 0.0:
+                        put(r0 + i, x_col(k) + j, -self.A[i, j])
+                for j in range(nu):
+                    if self.B[i, j] != 0.0:
+                        put(r0 + i, u_col(k) + j, -self.B[i, j])
+        for k in range(N):  # G u_k + H ė_k within the voltage bounds
+            r0 = self.n_eq + 4 * k
+            for i in range(4):
+                for j in range(nu):
+                    put(r0 + i, u_col(k) + j, 1.0, (0, k, i, j))
+                    put(r0 + i, x_col(k) + 3 + j, 1.0, (1, k, i, j))
+        order = sp.coo_matrix(
+            (np.arange(1, len(vals) + 1, dtype=float), (rows, cols)), shape=(self.n_con, self.n_var)
+        ).tocsc()
+        perm = order.data.astype(int) - 1  # csc position → entry
+        where = np.empty(len(vals), dtype=int)
+        where[perm] = np.arange(len(vals))  # entry → csc position
+        self.indptr, self.indices = order.indptr, order.indices
+        self.Ax = np.asarray(vals, dtype=float)[perm]
+        self.g_pos = np.zeros((N, 4, nu), dtype=int)
+        self.h_pos = np.zeros((N, 4, nu), dtype=int)
+        for entry, (kind, k, i, j) in zip(tagged, tags, strict=True):
+            (self.g_pos if kind == 0 else self.h_pos)[k, i, j] = where[entry]
+        self.Ax0 = self.Ax.copy()
+        self.lo = np.zeros(self.n_con)
+        self.hi = np.zeros(self.n_con)
+        self.settings = {
+            "verbose": False,
+            "warm_starting": True,
+            "polishing": False,
+            "eps_abs": gains.eps,
+            "eps_rel": gains.eps,
+            "max_iter": gains.max_iter,
+            # residuals checked every 5 iterations, not 25: a warm-started solve needs few
+            "check_termination": 5,
+        }
+        self.solver: osqp.OSQP | None = None
+        self.x = np.zeros(self.n_var)
+
+    def setup(self) -> None:
+        """A fresh solver (cold: no previous solution, OSQP's initial ρ), set up and scaled
+        with the constraint values at q = 0 (:attr:`Ax0`)."""
+        self.Ax[:] = self.Ax0
+        A = sp.csc_matrix((self.Ax, self.indices, self.indptr), shape=(self.n_con, self.n_var))
+        self.solver = osqp.OSQP()
+        self.solver.setup(self.hess, np.zeros(self.n_var), A, self.lo, self.hi, **self.settings)
+        self.x[:] = 0.0
+
+
+def _rotation(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_invariant(nominal: Any) -> bool:
+    """Whether ``D̂(q) = R D̂(0) Rᵀ``, ``Ĉ(q, q̇)|_{θ̇=0} = R Ĉ(0, 0) Rᵀ`` and ``B̂(q) = R B̂(0)``
+    (R = R(θ)), checked at 8 headings, 2 positions and 2 planar velocities to 1e-12 relative:
+    true of the derived model (M = diag(m, m, J) commutes with R, ``g(θ) = g(0) Rᵀ``)."""
+    D0, B0 = np.asarray(nominal.D(np.zeros(3))), np.asarray(nominal.B(np.zeros(3)))
+    C0 = np.asarray(nominal.C(np.zeros(3), np.zeros(3)))
+
+    def close(a: Any, b: np.ndarray) -> bool:
+        a = np.asarray(a, dtype=float)
+        return bool(np.allclose(a, b, rtol=1e-12, atol=1e-12 * float(np.abs(b).max())))
+
+    for th in np.linspace(-3.0, 9.0, 8):
+        R = _rotation(float(th))
+        for x in (0.0, 1.7):
+            q = np.array([x, -x, th])
+            if not (close(nominal.D(q), R @ D0 @ R.T) and close(nominal.B(q), R @ B0)):
+                return False
+            if not close(nominal.C(q, np.array([0.3 - x, x, 0.0])), R @ C0 @ R.T):
+                return False
+    return True
+
+
+def _isotropic(gains: MPCGains) -> bool:
+    """Equal x and y weights: the cost is invariant under a rotation about z."""
+    return all(w[0] == w[1] for w in (gains.Q_e, gains.Q_edot, gains.R))
+
+
+class MPCLaw(BatchLaw):
+    """The MPC law of :class:`MPC` over N rows: one QP and one OSQP solver per row, solved row
+    by row (a row's numbers do not depend on the other rows).
+
+    The QP of a row is written in the frame rotated by the measured heading θ (body-frame
+    axes: ``x̃ = [Rᵀe, Rᵀė]``, ``ũ = Rᵀu``) when its nominal model is rotation invariant
+    (:func:`rotation_invariant`) and its weights are equal in x and y: the same QP, whose G and
+    H are then constant (``G(θ) R(θ) = G(0)``), so the solver's matrices never change and its
+    factorisation is kept. Otherwise it is written in world axes, and G, H are updated in A at
+    every solve (OSQP refactorises). In both, H uses ``Ĉ`` at θ̇ = 0 (the velocity-proportional
+    friction and back-EMF; the Coriolis term is left out of the predicted voltages, c keeps it).
+
+    Args:
+        nominals: One nominal model per row.
+        dt: Control period [s].
+        gains: One :class:`MPCGains` per row.
+
+    Attributes:
+        u_applied: The error acceleration u held (N, 3), world axes.
+        body_frame: Whether each row's QP is in the rotated frame (fixed matrices), (N,).
+        solve_us: Wall-clock time of each row's last ``update`` + ``solve`` [µs], (N,) (not a
+            diagnostic: diagnostics are deterministic, a clock is not).
+        status, iterations: Each row's last OSQP status value and iteration count, (N,).
+    """
+
+    name = "mpc"
+    gains_type = MPCGains
+    scalar_diagnostics = ("qp_status", "qp_iter")
+
+    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[MPCGains]) -> None:
+        super().__init__(nominals, dt, gains)
+        n = self.n
+        self._terms = BatchTerms(self.nominals)
+        ps = [m.params for m in self.nominals]
+        self._kv = np.array([float(motor_voltage(1.0, 0.0, p)) for p in ps])
+        self._kb = np.array(
+            [
+                float(motor_voltage(0.0, 1.0, p)) if comp else 0.0
+                for p, comp in zip(ps, self.allocation.back_emf, strict=True)
+            ]
+        )
+        self._vmax = np.zeros(n)
+        for i, (p, g) in enumerate(zip(ps, self.gains, strict=True)):
+            vs = float(p.Vs)
+            if not g.voltage_margin < vs:
+                raise ConfigError(
+                    f"{_OWNER}.voltage_margin must be below the supply voltage Vs = {vs:g} V, "
+                    f"got {g.voltage_margin:g}"
+                )
+            self._vmax[i] = vs - g.voltage_margin
+        self.body_frame = np.array(
+            [_isotropic(g) and rotation_invariant(m) for g, m in zip(gains, nominals, strict=True)]
+        )
+        self.G, self.H, self.c = np.zeros((n, 4, 3)), np.zeros((n, 4, 3)), np.zeros((n, 4))
+        self.frame = np.tile(np.eye(3), (n, 1, 1))  # R(θ) of each row's last QP (I: world)
+        z = np.zeros(3)
+        for i, m in enumerate(self.nominals):  # G(0), H(0): constant in the body frame
+            self._voltage_terms(i, m.D(z), m.C(z, z), m.B(z))
+        self.qps = [_QP(g) for g in self.gains]
+        for i, qp in enumerate(self.qps):  # the values the solver is set up (and scaled) with
+            qp.Ax[qp.g_pos], qp.Ax[qp.h_pos] = self.G[i], self.H[i]
+            qp.Ax0 = qp.Ax.copy()
+        self._every = np.array([g.solve_every for g in self.gains])
+        self.u_applied = np.zeros((n, 3))
+        self.status = np.zeros(n, dtype=np.int64)
+        self.iterations = np.zeros(n, dtype=np.int64)
+        self.solve_us = np.zeros(n)
+        self._a = np.zeros((n, 3))
+        self._vec, self._out = np.zeros((n, 3, 1)), np.zeros((n, 3, 1))
+        self._x0 = np.zeros((n, 6))
+        self._ref = np.zeros((3, n, 3))
+        self.diagnostics["u"] = self.u_applied
+        self.diagnostics["qp_status"] = self.status
+        self.diagnostics["qp_iter"] = self.iterations
+        self.reset()
+
+    def reset(self) -> None:
+        """Fresh solvers (no warm start from before), no held input, the step count at 0."""
+        for qp in self.qps:
+            qp.setup()
+        self.u_applied[:] = 0.0
+        self.status[:] = 0
+        self.iterations[:] = 0
+        self._k = 0
+
+    def _voltage_terms(self, i: int, D: Any, C0: Any, Bm: Any) -> None:
+        """Row ``i``'s ``G = k_v B̂⁺ D̂`` and ``H = k_v B̂⁺ Ĉ|_{θ̇=0} + k_b B̂ᵀ`` into G, H."""
+        Bm = np.asarray(Bm, dtype=float)
+        Bp = min_norm_pinv(Bm)
+        np.multiply(self._kv[i], Bp @ np.asarray(D, dtype=float), out=self.G[i])
+        np.multiply(self._kv[i], Bp @ np.asarray(C0, dtype=float), out=self.H[i])
+        self.H[i] += self._kb[i] * Bm.T
+
+    def _model(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, ...]:
+        """D̂, Ĉ, B̂ at the measured states, (N, 3, 3), (N, 3, 3), (N, 3, 4)."""
+        terms = self._terms
+        if terms.vectorised:
+            return terms(q[:, 2], qdot[:, 2])
+        for i, m in enumerate(self.nominals):  # any model with D, C, B
+            terms.D[i], terms.C[i], terms.B[i] = m.D(q[i]), m.C(q[i], qdot[i]), m.B(q[i])
+        return terms.D, terms.C, terms.B
+
+    def constraints(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+        """Row ``i``'s last ``(G, H, c, R, Vs − margin)``: ``V_k = c − G ũ_k − H (ẽ̇_k − ẽ̇_0)``
+        in the QP's frame, ``R`` its rotation (``u = R ũ``)."""
+        i = int(i)
+        G, H, c, R = (a[i].copy() for a in (self.G, self.H, self.c, self.frame))
+        return G, H, c, R, float(self._vmax[i])
+
+    def predicted(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row ``i``'s last solution in world axes: predicted states (N+1, 6), inputs (N, 3),
+        and voltages (N, 4) (``V_k`` of the module docstring)."""
+        qp, R = self.qps[i], self.frame[i]
+        x = qp.x[: 6 * (qp.N + 1)].reshape(qp.N + 1, 6)
+        u = qp.x[6 * (qp.N + 1) :].reshape(qp.N, 3)
+        v = self.c[i] - u @ self.G[i].T - (x[:-1, 3:] - x[0, 3:]) @ self.H[i].T
+        world = np.hstack([x[:, :3] @ R.T, x[:, 3:] @ R.T])
+        return world, u @ R.T, v
+
+    def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
+        """One control step: solve the rows' QPs (every ``solve_every`` periods), then apply
+        ``T = D̂(q)(q̈_d − u) + Ĉ(q, q̇) q̇``."""
+        ref = self._ref
+        self._errors(q, qdot, q_d, qdot_d)
+        ref[0], ref[1], ref[2] = q_d, qdot_d, qddot_d
+        D, C, Bm = self._model(q, qdot)
+        for i in np.flatnonzero(self._k % self._every == 0):
+            self._solve(i, q[i], qdot[i], wheel[i], ref[2][i], D[i], C[i], Bm[i])
+        self._k += 1
+        np.subtract(ref[2], self.u_applied, out=self._a)  # q̈_d − u
+        np.copyto(self._vec[:, :, 0], self._a)  # T = D̂ (q̈_d − u) + Ĉ q̇, as BatchTerms.inverse
+        np.matmul(D, self._vec, out=self._out)
+        np.copyto(self._vec[:, :, 0], qdot)
+        np.matmul(C, self._vec, out=self._vec)
+        np.add(self._out[:, :, 0], self._vec[:, :, 0], out=self.T)
+        np.negative(self.u_applied, out=self.s)  # −u: the commanded extra acceleration
+        return self.allocation(self.T, q, wheel)
+
+    def _solve(self, i, q, qdot, wheel, qddot_d, D, C, Bm) -> None:  # type: ignore[no-untyped-def]
+        qp = self.qps[i]
+        c = self.c[i]  # V at u = 0: k_v B̂⁺ (D̂ q̈_d + Ĉ q̇) + k_b φ̇ at the measured state
+        np.multiply(self._kv[i], min_norm_pinv(Bm) @ (D @ qddot_d + C @ qdot), out=c)
+        c += self._kb[i] * wheel
+        R = self.frame[i]
+        if self.body_frame[i]:
+            R[:] = _rotation(float(q[2]))
+        else:
+            z = np.array([qdot[0], qdot[1], 0.0])
+            self._voltage_terms(i, D, self.nominals[i].C(q, z), Bm)
+            qp.Ax[qp.g_pos], qp.Ax[qp.h_pos] = self.G[i], self.H[i]
+        x0 = self._x0[i]
+        x0[:3], x0[3:] = self.e[i] @ R, self.edot[i] @ R  # Rᵀe, Rᵀė
+        centre = c + self.H[i] @ x0[3:]
+        vmax, lo, hi, N = self._vmax[i], qp.lo, qp.hi, qp.N
+        lo[:6] = x0
+        hi[:6] = x0
+        lo[qp.n_eq :].reshape(N, 4)[:] = centre - vmax
+        hi[qp.n_eq :].reshape(N, 4)[:] = centre + vmax
+        solver = qp.solver
+        assert solver is not None
+        c0 = time.perf_counter()
+        if self.body_frame[i]:
+            solver.update(l=lo, u=hi)
+        else:
+            solver.update(l=lo, u=hi, Ax=qp.Ax)
+        result = solver.solve(raise_error=False)
+        self.solve_us[i] = (time.perf_counter() - c0) * 1e6
+        status = result.info.status_val
+        self.status[i], self.iterations[i] = int(status), int(result.info.iter)
+        if status in ACCEPTED:
+            qp.x[:] = result.x
+            self.u_applied[i] = R @ qp.x[qp.u0]
+        else:
+            self.u_applied[i] = R @ -(qp.K @ x0)  # the LQR move, R (−K x̃0)
+
+
+class MPC(BatchedController):
+    """Linear MPC of the feedback-linearised error dynamics under the ±Vs voltage constraints
+    (see the module docstring)::
+
+        u_0 = argmin of the QP at the measured state (OSQP, warm-started)
+        T = D̂(q) (q̈_d − u_0) + Ĉ(q, q̇) q̇,   V = clip(allocation(T), ±Vs)
+
+    Diagnostics: the common ones; ``u`` (3,) the error acceleration applied, ``s`` = −u,
+    ``qp_status`` (OSQP's status value of the last solve: 1 solved, 2 solved inaccurate, 7
+    iteration limit; others fell back to the LQR move) and ``qp_iter`` (its iterations).
+    :attr:`MPCLaw.solve_us` has the last solve's wall-clock time.
+
+    The law is :class:`MPCLaw` (over a batch of rows); this class runs it with one row.
+
+    Args:
+        nominal: Nominal model.
+        dt: Control period [s].
+        gains: :class:`MPCGains`.
+    """
+
+    name = "mpc"
+    gains_type = MPCGains
+    law_type = MPCLaw
+
+    def __init__(self, nominal: Any, dt: float, gains: MPCGains | None = None) -> None:
+        super().__init__(nominal, dt, gains)
+
+    @property
+    def solve_us(self) -> float:
+        """Wall-clock time of the last ``update`` + ``solve`` [µs]."""
+        return float(self.law.solve_us[0])
