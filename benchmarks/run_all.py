@@ -12,6 +12,7 @@ MODULES = [
     "model_report",
     "bench_step",
     "bench_controllers",
+    "bench_baselines",
     "bench_closed_loop",
     "bench_sweep",
     "bench_ode",
