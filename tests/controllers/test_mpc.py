@@ -175,3 +175,13 @@ def test_bad_gains_raise_clear_errors(kwargs, message: str) -> None:
 def test_a_margin_beyond_the_supply_is_refused_when_built() -> None:
     with pytest.raises(ConfigError, match=r"^MPCGains.voltage_margin must be below the supply "):
         make_controller("mpc", make_nominal("derived", P), DT, {"voltage_margin": 24.0})
+
+
+def test_an_unlimited_supply_leaves_the_lqr_move() -> None:
+    ctl = MPC(make_nominal("derived", P.replace(Vs=math.inf)), DT, MPCGains(**TIGHT))
+    far = Measurement(np.array([0.5, 0.5, 0.5]), np.zeros(3), np.zeros(4))
+    r = Reference(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.5, 0.0]), np.zeros(3))
+    d = ctl.compute(0.0, far, r).diagnostics
+    K, _ = lqr_gain(ctl.gains, ctl.gains.prediction_step)
+    assert d["qp_status"] == 1.0 and np.abs(d["voltage_request"]).max() > 24.0
+    np.testing.assert_allclose(d["u"], -K @ x0_of(far, r), rtol=1e-6)

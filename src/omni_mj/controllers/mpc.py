@@ -14,13 +14,21 @@ evaluated at the measured ``q, q̇`` (θ, θ̇ frozen over the horizon) and the 
 ``φ̇ = B̂ᵀ q̇``, ``q̇ = q̇_d − ė``, the voltage at prediction step k is
 
     V_k = c − G u_k − H (ė_k − ė_0)
-    G = k_v B̂⁺ D̂,   H = k_v B̂⁺ Ĉ + k_b B̂ᵀ,   c = k_v B̂⁺ (D̂ q̈_d + Ĉ q̇) + k_b φ̇
+    G = k_v B̂⁺ D̂,   H = k_v B̂⁺ Ĉ|_{θ̇=0} + k_b B̂ᵀ,   c = k_v B̂⁺ (D̂ q̈_d + Ĉ q̇) + k_b φ̇
 
 (``k_v = Ra/(Kt n)``, ``k_b = Kb n``, or 0 when the nominal model folds the back-EMF in; ``φ̇``
 the measured wheel speeds), and each step has 4 two-sided rows ``|V_k| ≤ Vs − margin``. The
-k = 0 rows are exact (ė_0 and φ̇ measured); later ones hold q̈_d, θ and θ̇ at their present
-values. The constraint set of every k is non-empty whenever that of k = 0 is (G's range is
-B̂⁺'s), so the constraints cannot make the QP infeasible on their own.
+k = 0 rows are exact (ė_0 and φ̇ measured, c with the whole Ĉ); later ones hold q̈_d, θ and θ̇
+at their present values, and their H keeps only the velocity-proportional part of Ĉ (axle
+friction, back-EMF), not the Coriolis term θ̇ (Jw/r²) gᵀ∂g/∂θ. The constraint set of every k is
+non-empty whenever that of k = 0 is (G's range is B̂⁺'s), so the constraints cannot make the QP
+infeasible on their own.
+
+Frame: for the derived model with equal x and y weights the QP is written in axes rotated by
+the measured θ (``ũ = Rᵀ(θ) u``, likewise e and ė): the same QP, but then ``G R = G(0)`` and
+``H R = H(0)`` (``D̂(θ) = R D̂(0) Rᵀ``, ``B̂(θ) = R B̂(0)``), so its matrices are constant and OSQP
+keeps its factorisation; other models are solved in world axes with G, H updated in A at every
+solve (:class:`MPCLaw`).
 
 QP (sparse form, variables ``z = [x_0 … x_N, u_0 … u_{N−1}]``)::
 
@@ -29,12 +37,13 @@ QP (sparse form, variables ``z = [x_0 … x_N, u_0 … u_{N−1}]``)::
 
 with ``P`` the discrete Riccati solution of (A, B, Q, R): without active constraints the first
 move is exactly the LQR's, ``u_0 = −K x_0`` (at the prediction step h). Its sparsity is fixed at
-construction; each solve updates only ``l``, ``u`` (the measured state, the voltage bounds) and
-the values of G and H in ``A`` (OSQP's ``update(l=, u=, Ax=)``), warm-started from the previous
-solution (OSQP's ``warm_starting``). The first move ``u_0`` is applied (and held, through the
-feedback linearisation, for ``solve_every`` control periods). Should OSQP fail (status other
-than solved, solved inaccurate or iteration limit), the LQR move ``−K x_0`` is applied instead;
-the allocation clips at ±Vs in every case.
+construction; each solve updates only ``l``, ``u`` (the measured state, the voltage bounds) and,
+in world axes, the values of G and H in ``A`` (OSQP's ``update(l=, u=[, Ax=])``), warm-started
+from the previous solution (OSQP's ``warm_starting``; residuals checked every 5 iterations).
+The first move ``u_0`` is applied (and held, through the feedback linearisation, for
+``solve_every`` control periods). Should OSQP fail (status other than solved, solved inaccurate
+or iteration limit), the LQR move ``−K x_0`` is applied instead; the allocation clips at ±Vs in
+every case.
 
 Source: the receding-horizon formulation of Rawlings, Mayne & Diehl, *Model Predictive Control:
 Theory, Computation, and Design* (2nd ed.), §1.3 and §2.2 (terminal cost = the unconstrained
