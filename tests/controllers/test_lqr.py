@@ -31,6 +31,7 @@ from test_controllers import (
 
 from omni_mj.controllers import CTC, LQR, CTCGains, LQRGains, make_controller
 from omni_mj.controllers.lqr import dlqr, error_model, lqr_gain, riccati_residual, weights
+from omni_mj.errors import ConfigError
 
 
 def analytic_gain(q_e: float, q_edot: float, r: float) -> tuple[float, float]:
@@ -163,3 +164,12 @@ def test_make_controller_builds_lqr_by_name() -> None:
     ctl = make_controller("lqr", NOM, DT, {"R": 2.0})
     assert isinstance(ctl, LQR) and ctl.gains == LQRGains(R=2.0)
     assert ctl.P.shape == (6, 6) and ctl.K.shape == (3, 6)
+
+
+def test_weights_without_an_accurate_riccati_solution_are_refused() -> None:
+    with pytest.raises(
+        ConfigError, match=r"^LQRGains: the Riccati equation of these weights at h = 0.001 s has no"
+    ):
+        make_controller("lqr", NOM, DT, {"Q_e": 1e-300})
+    with pytest.raises(ConfigError, match=r"^LQRGains: .* at h = 1e\+300 s has no solution"):
+        lqr_gain(LQRGains(), 1e300)

@@ -160,6 +160,7 @@ def test_solver_diagnostics_and_timing_are_exposed() -> None:
             f"MPCGains.horizon must be a whole number ≤ {MAX_HORIZON}, got {MAX_HORIZON + 1}",
         ),
         ({"prediction_step": 0.0}, "MPCGains.prediction_step must be a finite number > 0, got 0.0"),
+        ({"prediction_step": 2.0}, "MPCGains.prediction_step must be ≤ 1 s, got 2.0"),
         ({"solve_every": 0}, "MPCGains.solve_every must be a whole number ≥ 1, got 0"),
         ({"voltage_margin": -0.1}, "MPCGains.voltage_margin must be a finite number ≥ 0, got -0.1"),
         ({"eps": math.inf}, "MPCGains.eps must be a finite number > 0, got inf"),

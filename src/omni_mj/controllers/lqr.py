@@ -41,6 +41,7 @@ import scipy.linalg
 
 from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw
+from omni_mj.errors import ConfigError
 
 _OWNER = "LQRGains"
 
@@ -108,11 +109,38 @@ class LQRGains:
         set_(self, "R", checks.positive_diag(f"{_OWNER}.R", self.R))
 
 
+RICCATI_TOLERANCE = 1e-8
+"""Largest Riccati residual accepted, relative to max |P| (the defaults leave ~1e-13)."""
+
+
 def lqr_gain(gains: Any, h: float) -> tuple[np.ndarray, np.ndarray]:
     """``(K, P)`` of the error model held over ``h`` [s] with the weights of ``gains``:
-    K (3, 6), P (6, 6)."""
-    A, B = error_model(h)
-    return dlqr(A, B, *weights(gains))
+    K (3, 6), P (6, 6).
+
+    Raises:
+        ConfigError: The weights (or ``h``) are so extreme that no accurate stabilising
+            solution comes out (finite, residual ≤ :data:`RICCATI_TOLERANCE` relative,
+            closed-loop spectral radius < 1).
+    """
+    Q, R = weights(gains)
+    what = f"{type(gains).__name__}: the Riccati equation of these weights at h = {h:g} s"
+    try:
+        with np.errstate(all="ignore"):
+            A, B = error_model(h)
+            K, P = dlqr(A, B, Q, R)
+            residual = np.abs(riccati_residual(A, B, Q, R, P)).max()
+            radius = np.abs(np.linalg.eigvals(A - B @ K)).max()
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ConfigError(f"{what} has no solution ({exc})") from None
+    scale = np.abs(P).max()
+    if not (np.isfinite(K).all() and np.isfinite(scale) and scale > 0):
+        raise ConfigError(f"{what} has no finite solution")
+    if not (residual <= RICCATI_TOLERANCE * scale and radius < 1.0):
+        raise ConfigError(
+            f"{what} is solved only inaccurately (relative residual {residual / scale:.1e}, "
+            f"closed-loop spectral radius {radius:.12g}); bring Q_e, Q_edot and R closer together"
+        )
+    return K, P
 
 
 class LQRLaw(BatchLaw):

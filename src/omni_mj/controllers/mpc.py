@@ -75,6 +75,10 @@ _OWNER = "MPCGains"
 MAX_HORIZON = 200
 """Longest horizon accepted [steps] (the QP grows as 9 N variables, 10 N rows)."""
 
+MAX_PREDICTION_STEP = 1.0
+"""Longest prediction step accepted [s]: 10× the slowest time constant of the robot's error
+loop at the default weights (1/ω = 0.1 s)."""
+
 ACCEPTED = (
     osqp.SolverStatus.OSQP_SOLVED,
     osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
@@ -95,7 +99,7 @@ class MPCGains:
         Q_edot: Diagonal weight of ė (≥ 0); default 2ω².
         R: Diagonal weight of u (> 0); default 1.
         horizon: Prediction steps N (whole number, 1 … 200); default 20.
-        prediction_step: h [s] (> 0), the step of the prediction model; default 0.01 s, so that
+        prediction_step: h [s] (> 0, ≤ 1), the step of the prediction model; default 0.01 s, so that
             the default horizon looks 0.2 s ahead (2/ω) at 9·20 + 6 = 186 variables.
         solve_every: The QP is solved every this many control periods (whole number ≥ 1),
             its u held in between; default 1 (every period).
@@ -126,11 +130,12 @@ class MPCGains:
                 f"{_OWNER}.horizon must be a whole number ≤ {MAX_HORIZON}, got {horizon}"
             )
         set_(self, "horizon", horizon)
-        set_(
-            self,
-            "prediction_step",
-            checks.positive(f"{_OWNER}.prediction_step", self.prediction_step),
-        )
+        step = checks.positive(f"{_OWNER}.prediction_step", self.prediction_step)
+        if step > MAX_PREDICTION_STEP:
+            raise ConfigError(
+                f"{_OWNER}.prediction_step must be ≤ {MAX_PREDICTION_STEP:g} s, got {step!r}"
+            )
+        set_(self, "prediction_step", step)
         set_(
             self, "solve_every", checks.whole(f"{_OWNER}.solve_every", self.solve_every, minimum=1)
         )
