@@ -53,6 +53,7 @@ programs", Math. Prog. Comp. 12, 2020 (OSQP 1.x Python interface).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -240,7 +241,7 @@ class _QP:
 
 
 def _rotation(theta: float) -> np.ndarray:
-    c, s = np.cos(theta), np.sin(theta)
+    c, s = math.cos(theta), math.sin(theta)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -333,7 +334,9 @@ class MPCLaw(BatchLaw):
         for i, qp in enumerate(self.qps):  # the values the solver is set up (and scaled) with
             qp.Ax[qp.g_pos], qp.Ax[qp.h_pos] = self.G[i], self.H[i]
             qp.Ax0 = qp.Ax.copy()
-        self._every = np.array([g.solve_every for g in self.gains])
+        self._every = [g.solve_every for g in self.gains]
+        # B̂⁺(0) of the body-frame rows: there B̂⁺(θ) = B̂⁺(0) Rᵀ(θ), no solve per step
+        self._B0_pinv = [min_norm_pinv(np.asarray(m.B(z), dtype=float)) for m in self.nominals]
         self.u_applied = np.zeros((n, 3))
         self.status = np.zeros(n, dtype=np.int64)
         self.iterations = np.zeros(n, dtype=np.int64)
@@ -397,8 +400,9 @@ class MPCLaw(BatchLaw):
         self._errors(q, qdot, q_d, qdot_d)
         ref[0], ref[1], ref[2] = q_d, qdot_d, qddot_d
         D, C, Bm = self._model(q, qdot)
-        for i in np.flatnonzero(self._k % self._every == 0):
-            self._solve(i, q[i], qdot[i], wheel[i], ref[2][i], D[i], C[i], Bm[i])
+        for i, every in enumerate(self._every):
+            if self._k % every == 0:
+                self._solve(i, q[i], qdot[i], wheel[i], ref[2][i], D[i], C[i], Bm[i])
         self._k += 1
         np.subtract(ref[2], self.u_applied, out=self._a)  # q̈_d − u
         np.copyto(self._vec[:, :, 0], self._a)  # T = D̂ (q̈_d − u) + Ĉ q̇, as BatchTerms.inverse
@@ -410,14 +414,16 @@ class MPCLaw(BatchLaw):
         return self.allocation(self.T, q, wheel)
 
     def _solve(self, i, q, qdot, wheel, qddot_d, D, C, Bm) -> None:  # type: ignore[no-untyped-def]
-        qp = self.qps[i]
-        c = self.c[i]  # V at u = 0: k_v B̂⁺ (D̂ q̈_d + Ĉ q̇) + k_b φ̇ at the measured state
-        np.multiply(self._kv[i], min_norm_pinv(Bm) @ (D @ qddot_d + C @ qdot), out=c)
-        c += self._kb[i] * wheel
-        R = self.frame[i]
+        qp, R = self.qps[i], self.frame[i]
         if self.body_frame[i]:
             R[:] = _rotation(float(q[2]))
+            Bp = self._B0_pinv[i] @ R.T
         else:
+            Bp = min_norm_pinv(Bm)
+        c = self.c[i]  # V at u = 0: k_v B̂⁺ (D̂ q̈_d + Ĉ q̇) + k_b φ̇ at the measured state
+        np.multiply(self._kv[i], Bp @ (D @ qddot_d + C @ qdot), out=c)
+        c += self._kb[i] * wheel
+        if not self.body_frame[i]:
             z = np.array([qdot[0], qdot[1], 0.0])
             self._voltage_terms(i, D, self.nominals[i].C(q, z), Bm)
             qp.Ax[qp.g_pos], qp.Ax[qp.h_pos] = self.G[i], self.H[i]
