@@ -110,7 +110,7 @@ class LQRGains:
 
 
 RICCATI_TOLERANCE = 1e-8
-"""Largest Riccati residual accepted, relative to max |P| (the defaults leave ~1e-13)."""
+"""Largest Riccati residual accepted, relative to max |P| (the defaults leave ~1e-15)."""
 
 
 def lqr_gain(gains: Any, h: float) -> tuple[np.ndarray, np.ndarray]:
