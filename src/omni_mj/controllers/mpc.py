@@ -37,9 +37,10 @@ QP (sparse form, variables ``z = [x_0 … x_N, u_0 … u_{N−1}]``)::
 
 with ``P`` the discrete Riccati solution of (A, B, Q, R): without active constraints the first
 move is exactly the LQR's, ``u_0 = −K x_0`` (at the prediction step h). Its sparsity is fixed at
-construction; each solve updates only ``l``, ``u`` (the measured state, the voltage bounds) and,
-in world axes, the values of G and H in ``A`` (OSQP's ``update(l=, u=[, Ax=])``), warm-started
-from the previous solution (OSQP's ``warm_starting``; residuals checked every 5 iterations).
+construction (:mod:`omni_mj.controllers.mpc_qp`); each solve updates only ``l``, ``u`` (the
+measured state, the voltage bounds) and, in world axes, the values of G and H in ``A`` (OSQP's
+``update(l=, u=[, Ax=])``), warm-started from the previous solution (OSQP's ``warm_starting``;
+residuals checked every 5 iterations).
 The first move ``u_0`` is applied (and held, through the feedback linearisation, for
 ``solve_every`` control periods). Should OSQP fail (status other than solved, solved inaccurate
 or iteration limit), the LQR move ``−K x_0`` is applied instead; the allocation clips at ±Vs in
@@ -53,20 +54,18 @@ programs", Math. Prog. Comp. 12, 2020 (OSQP 1.x Python interface).
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import osqp
-import scipy.sparse as sp
 
 from omni_mj import checks
 from omni_mj.controllers.allocation import min_norm_pinv
 from omni_mj.controllers.batch import BatchedController, BatchLaw
-from omni_mj.controllers.lqr import DEFAULT_OMEGA, error_model, lqr_gain
+from omni_mj.controllers.lqr import DEFAULT_OMEGA
+from omni_mj.controllers.mpc_qp import ACCEPTED, QP, rotation, rotation_invariant
 from omni_mj.errors import ConfigError
 from omni_mj.robot.batch_dynamics import BatchTerms
 from omni_mj.robot.motor import motor_voltage
@@ -79,13 +78,6 @@ MAX_HORIZON = 200
 MAX_PREDICTION_STEP = 1.0
 """Longest prediction step accepted [s]: 10× the slowest time constant of the robot's error
 loop at the default weights (1/ω = 0.1 s)."""
-
-ACCEPTED = (
-    osqp.SolverStatus.OSQP_SOLVED,
-    osqp.SolverStatus.OSQP_SOLVED_INACCURATE,
-    osqp.SolverStatus.OSQP_MAX_ITER_REACHED,
-)
-"""OSQP statuses whose iterate is applied; any other falls back to the LQR move."""
 
 
 @dataclass(frozen=True)
@@ -147,124 +139,6 @@ class MPCGains:
         )
         set_(self, "eps", checks.positive(f"{_OWNER}.eps", self.eps))
         set_(self, "max_iter", checks.whole(f"{_OWNER}.max_iter", self.max_iter, minimum=1))
-
-
-class _QP:
-    """One row's QP: its fixed structure, its OSQP solver and the positions of G, H in A."""
-
-    def __init__(self, gains: MPCGains) -> None:
-        N, h = gains.horizon, gains.prediction_step
-        self.N = N
-        self.A, self.B = error_model(h)
-        self.K, self.P = lqr_gain(gains, h)
-        self.Q, self.R = np.diag([*gains.Q_e, *gains.Q_edot]), np.diag(gains.R)
-        nx, nu = 6, 3
-        self.n_var = nx * (N + 1) + nu * N
-        self.u0 = slice(nx * (N + 1), nx * (N + 1) + nu)
-        self.n_eq = nx * (N + 1)
-        self.n_con = self.n_eq + 4 * N
-        hess = sp.block_diag([*([self.Q] * N), self.P, *([self.R] * N)], format="csc")
-        self.hess = sp.triu(hess, format="csc")
-        # the constraint matrix, entry by entry: (row, col, value); G and H are tagged
-        rows, cols, vals = [], [], []
-        tags: list[tuple[int, int, int, int]] = []  # (kind 0=G 1=H, k, i, j) per tagged entry
-        tagged: list[int] = []
-
-        def put(r: int, c: int, v: float, tag: tuple[int, int, int, int] | None = None) -> None:
-            if tag is not None:
-                tagged.append(len(vals))
-                tags.append(tag)
-            rows.append(r)
-            cols.append(c)
-            vals.append(v)
-
-        def x_col(k: int) -> int:
-            return nx * k
-
-        def u_col(k: int) -> int:
-            return nx * (N + 1) + nu * k
-
-        for i in range(nx):  # x_0 = measured
-            put(i, i, 1.0)
-        for k in range(N):  # x_{k+1} − A x_k − B u_k = 0
-            r0 = nx * (k + 1)
-            for i in range(nx):
-                put(r0 + i, x_col(k + 1) + i, 1.0)
-                for j in range(nx):
-                    if self.A[i, j] != 0.0:
-                        put(r0 + i, x_col(k) + j, -self.A[i, j])
-                for j in range(nu):
-                    if self.B[i, j] != 0.0:
-                        put(r0 + i, u_col(k) + j, -self.B[i, j])
-        for k in range(N):  # G u_k + H ė_k within the voltage bounds
-            r0 = self.n_eq + 4 * k
-            for i in range(4):
-                for j in range(nu):
-                    put(r0 + i, u_col(k) + j, 1.0, (0, k, i, j))
-                    put(r0 + i, x_col(k) + 3 + j, 1.0, (1, k, i, j))
-        order = sp.coo_matrix(
-            (np.arange(1, len(vals) + 1, dtype=float), (rows, cols)), shape=(self.n_con, self.n_var)
-        ).tocsc()
-        perm = order.data.astype(int) - 1  # csc position → entry
-        where = np.empty(len(vals), dtype=int)
-        where[perm] = np.arange(len(vals))  # entry → csc position
-        self.indptr, self.indices = order.indptr, order.indices
-        self.Ax = np.asarray(vals, dtype=float)[perm]
-        self.g_pos = np.zeros((N, 4, nu), dtype=int)
-        self.h_pos = np.zeros((N, 4, nu), dtype=int)
-        for entry, (kind, k, i, j) in zip(tagged, tags, strict=True):
-            (self.g_pos if kind == 0 else self.h_pos)[k, i, j] = where[entry]
-        self.Ax0 = self.Ax.copy()
-        self.lo = np.zeros(self.n_con)
-        self.hi = np.zeros(self.n_con)
-        self.settings = {
-            "verbose": False,
-            "warm_starting": True,
-            "polishing": False,
-            "eps_abs": gains.eps,
-            "eps_rel": gains.eps,
-            "max_iter": gains.max_iter,
-            # residuals checked every 5 iterations, not 25: a warm-started solve needs few
-            "check_termination": 5,
-        }
-        self.solver: osqp.OSQP | None = None
-        self.x = np.zeros(self.n_var)
-
-    def setup(self) -> None:
-        """A fresh solver (cold: no previous solution, OSQP's initial ρ), set up and scaled
-        with the constraint values at q = 0 (:attr:`Ax0`)."""
-        self.Ax[:] = self.Ax0
-        A = sp.csc_matrix((self.Ax, self.indices, self.indptr), shape=(self.n_con, self.n_var))
-        self.solver = osqp.OSQP()
-        self.solver.setup(self.hess, np.zeros(self.n_var), A, self.lo, self.hi, **self.settings)
-        self.x[:] = 0.0
-
-
-def _rotation(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def rotation_invariant(nominal: Any) -> bool:
-    """Whether ``D̂(q) = R D̂(0) Rᵀ``, ``Ĉ(q, q̇)|_{θ̇=0} = R Ĉ(0, 0) Rᵀ`` and ``B̂(q) = R B̂(0)``
-    (R = R(θ)), checked at 8 headings, 2 positions and 2 planar velocities to 1e-12 relative:
-    true of the derived model (M = diag(m, m, J) commutes with R, ``g(θ) = g(0) Rᵀ``)."""
-    D0, B0 = np.asarray(nominal.D(np.zeros(3))), np.asarray(nominal.B(np.zeros(3)))
-    C0 = np.asarray(nominal.C(np.zeros(3), np.zeros(3)))
-
-    def close(a: Any, b: np.ndarray) -> bool:
-        a = np.asarray(a, dtype=float)
-        return bool(np.allclose(a, b, rtol=1e-12, atol=1e-12 * float(np.abs(b).max())))
-
-    for th in np.linspace(-3.0, 9.0, 8):
-        R = _rotation(float(th))
-        for x in (0.0, 1.7):
-            q = np.array([x, -x, th])
-            if not (close(nominal.D(q), R @ D0 @ R.T) and close(nominal.B(q), R @ B0)):
-                return False
-            if not close(nominal.C(q, np.array([0.3 - x, x, 0.0])), R @ C0 @ R.T):
-                return False
-    return True
 
 
 def _isotropic(gains: MPCGains) -> bool:
@@ -330,7 +204,7 @@ class MPCLaw(BatchLaw):
         z = np.zeros(3)
         for i, m in enumerate(self.nominals):  # G(0), H(0): constant in the body frame
             self._voltage_terms(i, m.D(z), m.C(z, z), m.B(z))
-        self.qps = [_QP(g) for g in self.gains]
+        self.qps = [QP(g) for g in self.gains]
         for i, qp in enumerate(self.qps):  # the values the solver is set up (and scaled) with
             qp.Ax[qp.g_pos], qp.Ax[qp.h_pos] = self.G[i], self.H[i]
             qp.Ax0 = qp.Ax.copy()
@@ -416,7 +290,7 @@ class MPCLaw(BatchLaw):
     def _solve(self, i, q, qdot, wheel, qddot_d, D, C, Bm) -> None:  # type: ignore[no-untyped-def]
         qp, R = self.qps[i], self.frame[i]
         if self.body_frame[i]:
-            R[:] = _rotation(float(q[2]))
+            R[:] = rotation(float(q[2]))
             Bp = self._B0_pinv[i] @ R.T
         else:
             Bp = min_norm_pinv(Bm)

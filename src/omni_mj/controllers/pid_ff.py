@@ -49,7 +49,8 @@ class PIDFFGains:
     dynamics per axis without friction, m = :data:`DEFAULT_INERTIA`) is ``m (s + ω)³`` with
     ω = 10 rad/s (CTC's ω_n): ``K_p = 3ω² m``, ``K_d = 3ω m``, ``K_i = ω³ m``, i.e.
     K_p = (7500, 7500, 216), K_d = (750, 750, 21.6), K_i = (25000, 25000, 720). The axle
-    friction and back-EMF (C̃ ≈ 279 / 465 N s/m on x / y at θ = 0) only add damping.
+    friction (Ĉ ≈ 279 / 465 N s/m on x / y at θ = 0; the allocation compensates the back-EMF)
+    only adds damping.
 
     Attributes:
         Kp: Diagonal of K_p [N/m, N/m, N m/rad] (scalar or 3 entries, > 0).
