@@ -254,3 +254,45 @@ def frozen(value: ArrayLike, field: str, size: int) -> np.ndarray:
         raise ValueError(f"{field} must have shape ({size},), got {x.shape}")
     x.flags.writeable = False
     return x
+
+
+def _bounds(bound: ArrayLike | None) -> str:
+    if bound is None:
+        return ""
+    b = np.unique(np.abs(np.asarray(bound, dtype=float)))
+    shown = f"±{b[0]:g} V" if b.size == 1 else f"±{b.tolist()} V"
+    return f" within {shown} (beyond it the plant clips to the battery)"
+
+
+def voltages(
+    field: str, value: object, shape: tuple[int, ...], *, bound: ArrayLike | None = None
+) -> np.ndarray:
+    """``value`` as a float array of ``shape`` if every entry is a finite real number: the
+    motor voltages [V] an agent or a controller hands to the plant.
+
+    Args:
+        field: Name for the message (``"action"``, ``"ControlOutput.voltage"``).
+        value: The voltages.
+        shape: The shape required, e.g. ``(4,)``.
+        bound: The battery ±Vs (a number, or one per motor), stated in the message only:
+            values beyond it are legal and clipped by the plant.
+
+    Raises:
+        ValueError: ``"action must be 4 finite voltages [V] of shape (4,) within ±24 V
+            (beyond it the plant clips to the battery), got shape (3,)"`` (or the dtype, or
+            the non-finite values).
+    """
+    n = math.prod(shape)
+    what = f"{field} must be {n} finite voltages [V] of shape {shape}{_bounds(bound)}"
+    try:
+        x = value if isinstance(value, np.ndarray) else np.asarray(value)
+    except Exception:  # a ragged list, an object whose __array__ fails: not voltages
+        raise ValueError(f"{what}, got {type(value).__name__}") from None
+    if x.dtype.kind not in "fiu":
+        raise ValueError(f"{what}, got {type(value).__name__} of dtype {x.dtype}")
+    if x.shape != shape:
+        raise ValueError(f"{what}, got shape {x.shape}")
+    x = np.asarray(x, dtype=float)
+    if not np.isfinite(x).all():
+        raise ValueError(f"{what}, got {np.array2string(x, precision=3)}")
+    return x

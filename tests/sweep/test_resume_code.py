@@ -44,9 +44,9 @@ def _resume(first, tmp_path: Path, monkeypatch, edit=None):  # type: ignore[no-u
     calls: list[str] = []
     real = sweep_backends.run_cells
 
-    def counted(tasks, nthread=1):  # type: ignore[no-untyped-def]
+    def counted(tasks, nthread=1, on_record=None):  # type: ignore[no-untyped-def]
         calls.extend(task["cell_id"] for task in tasks)
-        return real(tasks, nthread)
+        return real(tasks, nthread, on_record)
 
     monkeypatch.setattr(sweep_backends, "run_cells", counted)
     notices: list[str] = []

@@ -92,9 +92,9 @@ def test_stale_cell_file_is_recomputed(pool_run, tmp_path: Path, monkeypatch) ->
     calls: list[str] = []
     real = sweep_backends.run_cells
 
-    def counted(tasks, nthread=1):  # type: ignore[no-untyped-def]
+    def counted(tasks, nthread=1, on_record=None):  # type: ignore[no-untyped-def]
         calls.extend(task["cell_id"] for task in tasks)
-        return real(tasks, nthread)
+        return real(tasks, nthread, on_record)
 
     monkeypatch.setattr(sweep_backends, "run_cells", counted)
     run_sweep(sweep, out, workers=1)

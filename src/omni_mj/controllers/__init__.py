@@ -57,6 +57,17 @@ def _too_large(value: Any) -> bool:
     )
 
 
+def _built(cls: type, gains: dict[str, Any]) -> Any:
+    """``cls(**gains)``; whatever a plugin's gains class raises is one ConfigError naming it
+    (its gains are the file's values)."""
+    try:
+        return cls(**gains)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(f"{cls.__name__}({gains}) raised {type(exc).__name__}: {exc}") from None
+
+
 def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
     """Build controller ``name``'s gains from a mapping of overrides (defaults for the rest).
 
@@ -71,7 +82,7 @@ def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
     """
     cls = controller_class(name).gains_type
     if gains is None:
-        return cls()
+        return _built(cls, {})
     if isinstance(gains, cls):
         return gains
     if not isinstance(gains, Mapping):
@@ -84,7 +95,7 @@ def make_gains(name: str, gains: Mapping[str, Any] | Any | None = None) -> Any:
             raise ConfigError(
                 f"unknown gain {key!r} for {cls.__name__}; allowed: {', '.join(fields)}"
             )
-    made = cls(**dict(gains))
+    made = _built(cls, dict(gains))
     for key in gains:
         if _too_large(getattr(made, key)):
             raise ConfigError(

@@ -19,7 +19,7 @@ its rows, so plugins need not be batched.
 from __future__ import annotations
 
 import abc
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -27,6 +27,8 @@ import numpy as np
 from omni_mj import checks
 from omni_mj.controllers.allocation import BatchAllocator
 from omni_mj.controllers.base import Controller, ControlOutput, Measurement, Reference
+from omni_mj.controllers.contract import ContractError, checked_output
+from omni_mj.errors import ConfigError
 from omni_mj.robot.batch_dynamics import BatchTerms
 
 __all__ = ["BatchLaw", "BatchedController", "RowwiseBatch", "gain_rows", "make_law"]
@@ -183,20 +185,39 @@ class BatchedController(Controller):
 
 class RowwiseBatch(BatchLaw):
     """N per-row controllers (anything with ``compute(t, Measurement, Reference)``) as a batch:
-    a loop over the rows. The diagnostics arrays are made at the first step, from its output.
+    a loop over the rows. The diagnostics arrays are made at the first step, from its first
+    output; every later output must hold the same keys with the same shapes.
+
+    A row's failure stays in its row (:mod:`omni_mj.controllers.contract`): a constructor that
+    raises leaves the row without a controller (listed in :attr:`broken`); a ``compute`` or
+    ``reset`` that raises or returns what the contract forbids is listed in :attr:`raised` for
+    that step, and the row's voltages are left as they were. Rows whose :attr:`live` entry is
+    False are skipped.
 
     Args:
-        controllers: One per row.
+        controllers: One per row (``None`` for a row whose constructor failed).
+        broken: Row → the exception its constructor raised.
+
+    Attributes:
+        live: (N,) bool, the rows to compute (the engine's mask, set by the guard).
+        raised: ``[(row, exception)]`` of the last step.
     """
 
     name = "rowwise"
 
-    def __init__(self, controllers: Sequence[Any]) -> None:
+    def __init__(
+        self, controllers: Sequence[Any], broken: dict[int, BaseException] | None = None
+    ) -> None:
         self.controllers, self.n = tuple(controllers), len(controllers)
-        self.dt = float(getattr(self.controllers[0], "dt", 0.0))
+        self.broken = dict(broken or {})
+        first = next((c for c in self.controllers if c is not None), None)
+        self.dt = float(getattr(first, "dt", 0.0) or 0.0)
         self._voltage = np.zeros((self.n, 4))
         self.diagnostics = {}
         self.scalar_diagnostics: tuple[str, ...] = ()  # type: ignore[misc]
+        self.live = np.array([c is not None for c in self.controllers])
+        self._made = False
+        self.raised: list[tuple[int, BaseException]] = []
 
     @property
     def voltage(self) -> np.ndarray:
@@ -204,28 +225,67 @@ class RowwiseBatch(BatchLaw):
         return self._voltage
 
     def reset(self) -> None:
-        """Reset every row's controller (those that have a ``reset``)."""
-        for c in self.controllers:
-            if hasattr(c, "reset"):
-                c.reset()
+        """Reset every row's controller (those that have a ``reset``); a row whose ``reset``
+        raises is listed in :attr:`broken`."""
+        for i, c in enumerate(self.controllers):
+            if c is not None and hasattr(c, "reset"):
+                try:
+                    c.reset()
+                except (Exception, SystemExit) as exc:
+                    self.broken[i] = exc
+                    self.live[i] = False
 
     def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
-        """Each row's ``compute`` on its own Measurement and Reference."""
+        """Each live row's ``compute`` on its own Measurement and Reference."""
         refs = [np.broadcast_to(r, (self.n, 3)) for r in (q_d, qdot_d, qddot_d)]
+        self.raised = []
+        live = self.live
         for i, c in enumerate(self.controllers):
+            if not live[i]:
+                continue
             meas = Measurement(q[i], qdot[i], wheel[i])
-            out = c.compute(t, meas, Reference(refs[0][i], refs[1][i], refs[2][i]))
-            self._voltage[i] = out.voltage
-            if not self.diagnostics and out.diagnostics:
-                self._make_diagnostics(out.diagnostics)
-            for key, arr in self.diagnostics.items():
-                arr[i] = out.diagnostics[key]
+            try:
+                out = c.compute(t, meas, Reference(refs[0][i], refs[1][i], refs[2][i]))
+                voltage, diagnostics = checked_output(out)
+                if not self._made:  # the keys and shapes of the first output, kept
+                    self._make_diagnostics(diagnostics)
+                self._record(i, diagnostics)
+            except (Exception, SystemExit) as exc:  # the row's fault, not the batch's
+                self.raised.append((i, exc))
+                continue
+            self._voltage[i] = voltage
         return self._voltage
 
-    def _make_diagnostics(self, first: dict[str, Any]) -> None:
+    def _record(self, i: int, diagnostics: Mapping[str, Any]) -> None:
+        """Row i's diagnostics into the arrays made at the first step (same keys and shapes)."""
+        for key, arr in self.diagnostics.items():
+            if key not in diagnostics:
+                raise ContractError(
+                    f"must return the same diagnostics at every step: {key!r} is missing"
+                )
+            try:
+                arr[i] = diagnostics[key]
+            except (TypeError, ValueError) as exc:
+                raise ContractError(
+                    f"must return the same diagnostics at every step: {key!r} changed "
+                    f"({type(exc).__name__}: {exc})"
+                ) from None
+
+    def _make_diagnostics(self, first: Mapping[str, Any]) -> None:
+        made = {}
         for key, value in first.items():
-            v = np.asarray(value)
-            self.diagnostics[key] = np.zeros((self.n, *v.shape), dtype=v.dtype)
+            if not isinstance(key, str):
+                raise ContractError(f"must name its diagnostics with strings, got {key!r}")
+            try:
+                v = np.asarray(value)
+            except Exception:  # a ragged list, an object whose __array__ fails
+                v = np.asarray(None)
+            if v.dtype.kind not in "biuf":
+                raise ContractError(
+                    f"must return numeric diagnostics: {key!r} is {type(value).__name__}"
+                )
+            made[key] = np.zeros((self.n, *v.shape), dtype=v.dtype)
+        self.diagnostics, self._made = made, True
         self.scalar_diagnostics = tuple(k for k, v in first.items() if np.ndim(v) == 0)
 
 
@@ -246,8 +306,17 @@ def make_law(
     own law if it is one (:class:`BatchedController`, not overridden), else a
     :class:`RowwiseBatch` of per-row instances."""
     if _runs_its_law(cls):
-        law = cls.law_type(nominals, dt, gains)
+        law: BatchLaw = cls.law_type(nominals, dt, gains)
     else:
-        law = RowwiseBatch([cls(m, dt, g) for m, g in zip(nominals, gains, strict=True)])
+        rows, broken = [], {}
+        for i, (m, g) in enumerate(zip(nominals, gains, strict=True)):
+            try:
+                rows.append(cls(m, dt, g))
+            except ConfigError:  # a refused input (a gain out of range) is the user's
+                raise
+            except (Exception, SystemExit) as exc:  # the plugin's fault: its row fails
+                rows.append(None)
+                broken[i] = exc
+        law = RowwiseBatch(rows, broken)
     law.reset()
     return law

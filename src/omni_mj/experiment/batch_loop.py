@@ -12,8 +12,11 @@ for operation, and ``Batch.step(nstep=n, stage=mjSTAGE_VEL)`` is the single loop
 (``tests/experiment/test_batch_loop.py``).
 
 A row stops, with its reason, on the single loop's conditions (non-finite state, a MuJoCo
-warning or error, tipping, leaving the floor or the workspace, a runaway wheel); the others go
-on.
+warning or error, tipping, leaving the floor or the workspace, a runaway wheel: ``diverged``;
+its controller breaking the contract, caught by the same
+:class:`~omni_mj.controllers.contract.LawGuard` as the single loop's: ``failed``); the others go
+on, bit for bit as if it had not been there. A stopped row is no longer stepped, and its record
+ends with its last complete step (for a failed row: the last step its controller completed).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from types import SimpleNamespace
 
 import mujoco
@@ -29,6 +32,7 @@ import mujoco.batch
 import numpy as np
 
 from omni_mj.controllers.batch import BatchLaw
+from omni_mj.controllers.contract import Fault, LawGuard
 from omni_mj.experiment.loop import (
     COS_TILT_LIMIT,
     NOISE_BLOCK,
@@ -76,9 +80,14 @@ class Row:
     rng: np.random.Generator
     delay: int
     samples: ReferenceSamples
+    name: str = "'controller'"
+    """How a reason names the row's controller (:func:`~omni_mj.controllers.contract.
+    controller_name`)."""
     status: str = "completed"
     reason: str = ""
     steps: int = 0
+    traceback: str = ""
+    """What a failed row's controller raised, in full."""
 
 
 class _RowData:
@@ -130,6 +139,9 @@ class BatchLoop:
         substeps: Physics steps per control period.
         control_period: [s].
         nthread: Threads of the batch.
+        on_stop: Called with the indices of the rows that stopped (their status, reason and
+            :attr:`steps` final), once per row: after the step in which they stopped, and for
+            the rows that ran to the end after the last step.
     """
 
     def __init__(
@@ -140,8 +152,10 @@ class BatchLoop:
         substeps: int,
         control_period: float,
         nthread: int,
+        on_stop: Callable[[list[int]], None] | None = None,
     ) -> None:
         self.rows, self.laws, self.trace = list(rows), list(laws), trace
+        self.on_stop = on_stop
         self.substeps, self.dt, n = substeps, control_period, len(rows)
         self.batch = b = open_batch(rows, nthread)
         self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
@@ -170,6 +184,16 @@ class BatchLoop:
         self._mq, self._mqd, self._mw = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
         self._shared_ref = all(_same_samples(rows[0].samples, r.samples) for r in rows)
         self._ref = np.zeros((3, n, 3))
+        # each law reads read-only views of its rows' inputs, made once (the loop writes them)
+        self._guards = [
+            LawGuard(law, [r.name for r in self.rows[sl]], live=self.active[sl])
+            for sl, law in self.laws
+        ]
+        self._inputs = [
+            tuple(_read_only(x[sl]) for x in (self._mq, self._mqd, self._mw, *self._ref))
+            for sl, _ in self.laws
+        ]
+        self._unreported = np.ones(n, dtype=bool)
 
     def observe(self, j: int) -> None:
         """Copy every row's state into trace row ``j``."""
@@ -197,6 +221,19 @@ class BatchLoop:
                 self.active[:] = False
         for r, steps in zip(self.rows, self.steps.tolist(), strict=True):
             r.steps = steps
+        self.active[:] = False
+        self._report()
+
+    def _report(self) -> None:
+        """Tell ``on_stop`` about the rows stopped since it was last told."""
+        stopped = self._unreported & ~self.active
+        if self.on_stop is None or not stopped.any():
+            return
+        self._unreported &= self.active
+        rows = np.flatnonzero(stopped).tolist()
+        for i in rows:
+            self.rows[i].steps = int(self.steps[i])
+        self.on_stop(rows)
 
     def _steps(self) -> None:
         tr, n, dt, stride = self.trace, self.trace.n, self.dt, self.trace.frame_stride
@@ -215,6 +252,8 @@ class BatchLoop:
             self._advance(k)
             if not self.active.any():
                 return
+            if self.on_stop is not None and (self._unreported & ~self.active).any():
+                self._report()
 
     def _measure(self, k: int, headings: ContinuousHeadings, start: np.ndarray) -> None:
         """Every row's measurement at step k (the single loop's arithmetic, row by row)."""
@@ -248,11 +287,13 @@ class BatchLoop:
                 self._ref[0, i], self._ref[1, i] = r.samples.q[k], r.samples.qdot[k]
                 self._ref[2, i] = r.samples.qddot[k]
             ref = (self._ref[0], self._ref[1], self._ref[2])
-        for rows, law in self.laws:
+        for (rows, law), guard, inputs in zip(self.laws, self._guards, self._inputs, strict=True):
             c0 = clock()
-            rr = ref if self._shared_ref else tuple(x[rows] for x in ref)
-            law.step(t, self._mq[rows], self._mqd[rows], self._mw[rows], *rr)
+            rr = ref if self._shared_ref else inputs[3:]
+            faults = guard.step(t, *inputs[:3], *rr)
             tr.compute_us[k, rows] = (clock() - c0) * 1e6 / (rows.stop - rows.start)
+            for fault in faults:
+                self._fail(rows.start + fault.row, fault)
             if k == 0:
                 tr.add_diagnostics(rows, law.diagnostics)
             for key, arr in law.diagnostics.items():
@@ -312,10 +353,24 @@ class BatchLoop:
             if why:
                 self._stop(i, why, t_end)
 
+    def _fail(self, i: int, fault: Fault) -> None:
+        """Row i's controller broke its contract at this step: the row stops before its
+        voltages reach the plant, its record ending with the step before."""
+        r = self.rows[i]
+        r.status, r.reason, r.traceback = "failed", fault.reason, fault.traceback
+        self.active[i] = False
+
     def _stop(self, i: int, why: str, t_end: float) -> None:
         r = self.rows[i]
         r.status, r.reason = "diverged", f"{why} at t = {t_end:.3f} s"
         self.active[i] = False
+
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    """A read-only view of ``arr`` (the loop writes ``arr``; the controllers only read)."""
+    view = arr.view()
+    view.flags.writeable = False
+    return view
 
 
 def _same_samples(a: ReferenceSamples, b: ReferenceSamples) -> bool:

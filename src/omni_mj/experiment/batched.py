@@ -12,14 +12,16 @@ the one :func:`~omni_mj.experiment.runner.run_controller` gives alone, bit for b
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from omni_mj.controllers import controller_class
 from omni_mj.controllers.batch import make_law
+from omni_mj.controllers.contract import controller_name
 from omni_mj.experiment.batch_loop import BatchLoop, Row
 from omni_mj.experiment.budget import frame_stride
+from omni_mj.experiment.config import ControllerConfig
 from omni_mj.experiment.loop import LoopLimits
 from omni_mj.experiment.runner import ExperimentResult, Prepared, start_plant
 from omni_mj.experiment.trace import BatchTrace, PlantFacts
@@ -48,7 +50,7 @@ def batch_key(prepared: Prepared) -> tuple:
     return (backend, layout, n, *timing, stride)
 
 
-def _row(prepared: Prepared) -> Row:
+def _row(prepared: Prepared, ctrl: ControllerConfig) -> Row:
     cfg = prepared.config
     dist = cfg.disturbances
     model, data, plant = start_plant(prepared)
@@ -61,15 +63,23 @@ def _row(prepared: Prepared) -> Row:
         rng=np.random.default_rng(cfg.seed),
         delay=dist.delay_steps,
         samples=prepared.samples,
+        name=controller_name(ctrl.label, ctrl.type),
     )
 
 
-def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[ExperimentResult]:
+def run_batched(
+    prepareds: Sequence[Prepared],
+    nthread: int = 1,
+    on_result: Callable[[int, ExperimentResult], None] | None = None,
+) -> list[ExperimentResult]:
     """Run every controller of every experiment, all in one batch.
 
     Args:
         prepareds: The experiments (equal :func:`batch_key`).
         nthread: Threads the batch steps the physics on.
+        on_result: Called with (index in ``prepareds``, result) as soon as every run of an
+            experiment has stopped (one that fails or diverges early is handed on while the
+            others still run), so that a caller can keep it before the batch ends.
 
     Returns:
         One :class:`ExperimentResult` per experiment, its runs in the order of its controllers.
@@ -85,7 +95,7 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
     types = list(dict.fromkeys(c.type for _, c in pairs))
     pairs.sort(key=lambda ec: types.index(ec[1].type))  # each law's rows are contiguous
     wall0 = time.perf_counter()
-    rows = [_row(prepareds[e]) for e, _ in pairs]
+    rows = [_row(prepareds[e], c) for e, c in pairs]
     first = prepareds[0].config.timing
     laws, start = [], 0
     for kind in types:
@@ -97,15 +107,34 @@ def run_batched(prepareds: Sequence[Prepared], nthread: int = 1) -> list[Experim
         start += len(mine)
     n_steps, stride = len(prepareds[0].samples.time), batch_key(prepareds[0])[-1]
     trace = BatchTrace(n_steps, len(rows), rows[0].model.nq, stride)
-    loop = BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread)
-    loop.run()
-    wall = (time.perf_counter() - wall0) / len(rows)  # each run's share of the batch
-    runs: list[list] = [[None] * len(p.config.controllers) for p in prepareds]
-    for i, ((e, c), r) in enumerate(zip(pairs, rows, strict=True)):
-        sl, law = next((sl, law) for sl, law in laws if sl.start <= i < sl.stop)
-        tr = trace.row(i, r.steps, sl, list(law.diagnostics))
-        facts = PlantFacts(r.model, r.plant.nominal_supply, r.plant.supply_changes, r.delay)
-        result = tr.result(c.label, first.control_period, r.samples, facts)
-        result.status, result.reason, result.wall_time = r.status, r.reason, wall  # type: ignore[assignment]
-        runs[e][prepareds[e].config.controllers.index(c)] = result
-    return [ExperimentResult(p, rs) for p, rs in zip(prepareds, runs, strict=True)]
+    results: list[ExperimentResult | None] = [None] * len(prepareds)
+    waiting = [sum(e == f for f, _ in pairs) for e in range(len(prepareds))]
+
+    def finished(stopped: list[int]) -> None:
+        """Build each experiment whose last run just stopped (and hand it on)."""
+        for i in stopped:
+            e = pairs[i][0]
+            waiting[e] -= 1
+            if waiting[e] == 0:
+                wall = (time.perf_counter() - wall0) / len(rows)  # a run's share of the batch
+                results[e] = _result(prepareds[e], [j for j, p in enumerate(pairs) if p[0] == e])
+                for run in results[e].runs:  # type: ignore[union-attr]
+                    run.wall_time = wall
+                if on_result is not None:
+                    on_result(e, results[e])  # type: ignore[arg-type]
+
+    def _result(prepared: Prepared, mine: list[int]) -> ExperimentResult:
+        runs: list = [None] * len(prepared.config.controllers)
+        for i in mine:
+            c, r = pairs[i][1], rows[i]
+            sl, law = next((sl, law) for sl, law in laws if sl.start <= i < sl.stop)
+            tr = trace.row(i, r.steps, sl, list(law.diagnostics))
+            facts = PlantFacts(r.model, r.plant.nominal_supply, r.plant.supply_changes, r.delay)
+            result = tr.result(c.label, first.control_period, r.samples, facts)
+            result.status, result.reason = r.status, r.reason  # type: ignore[assignment]
+            result.traceback = r.traceback
+            runs[prepared.config.controllers.index(c)] = result
+        return ExperimentResult(prepared, runs)
+
+    BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread, finished).run()
+    return results  # type: ignore[return-value]

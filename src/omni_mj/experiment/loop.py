@@ -4,9 +4,11 @@ The loop itself allocates no array: the state is read from views of ``qpos``, ``
 ``sensordata`` (created once) into the preallocated rows of a :class:`~omni_mj.experiment.trace.
 Trace` and handed on as plain floats, the noise is drawn in blocks, the delay line is an index
 into the recorded commands, and nothing derivable (slip, torque, current, …) is computed per
-step. The controller is a batch law (:mod:`omni_mj.controllers.batch`) run with one row: the
-measurement is written into its (1, 3) / (1, 4) input arrays and its voltages and diagnostics
-are read from its own preallocated arrays, so no object is built per step.
+step. The controller is a batch law (:mod:`omni_mj.controllers.batch`) run with one row
+through its contract's guard (:class:`~omni_mj.controllers.contract.LawGuard`): the measurement
+is written into (1, 3) / (1, 4) arrays it may only read, and its voltages and diagnostics are
+read from its own preallocated arrays, so no object is built per step. A controller that
+breaks its contract ends the run ``failed`` before its voltages reach the plant.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from omni_mj.controllers.batch import BatchLaw
+from omni_mj.controllers.contract import Fault, LawGuard
 from omni_mj.experiment.trace import ReferenceSamples, Trace
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant import WORKSPACE
@@ -143,26 +145,34 @@ class ClosedLoop:
 
     def run(
         self,
-        law: BatchLaw,
+        law: LawGuard,
         ref: ReferenceSamples,
         noise_std: np.ndarray,
         rng: np.random.Generator,
         delay: int,
         progress: Callable[[float, bool], None] | None,
     ) -> tuple[str, str]:
-        """Run up to ``len(ref.time)`` steps; return (status, reason)."""
+        """Run up to ``len(ref.time)`` steps; return (status, reason).
+
+        A controller's fault (:mod:`omni_mj.controllers.contract`) ends the run ``failed``
+        before its voltages reach the plant; the record ends with the last step the controller
+        completed, and :attr:`fault` keeps the fault (with its traceback).
+        """
+        self.fault: Fault | None = None
         try:
             why, k = self._steps(law, ref, MeasurementNoise(rng, noise_std), delay, progress)
         except KeyboardInterrupt:
             t = self.trace.rows * self.dt
             return "interrupted", f"interrupted by the user at t = {t:.3f} s"
+        if self.fault is not None:
+            return "failed", self.fault.reason
         if why:
             return "diverged", f"{why} at t = {k * self.dt + self.dt:.3f} s"
         return "completed", ""
 
     def _steps(
         self,
-        law: BatchLaw,
+        law: LawGuard,
         ref: ReferenceSamples,
         noise: MeasurementNoise,
         delay: int,
@@ -172,7 +182,8 @@ class ClosedLoop:
         tr, plant, n_sub, dt = self.trace, self.plant, self.substeps, self.dt
         n, stride, step, clock = tr.n, tr.frame_stride, law.step, time.perf_counter
         mq, mqd, mw_buf, zeros = np.empty((1, 3)), np.empty((1, 3)), np.empty((1, 4)), np.zeros(4)
-        mq0, mqd0, voltage = mq[0], mqd[0], law.voltage[0]
+        mq0, mqd0, voltage = mq[0], mqd[0], law.law.voltage[0]
+        mq_in, mqd_in, mw_in = _read_only(mq), _read_only(mqd), _read_only(mw_buf)
         diag_rows: list[tuple[np.ndarray, np.ndarray]] = []
         state, wheel = self.observe(0)
         theta_prev = theta_u = math.nan
@@ -190,17 +201,26 @@ class ClosedLoop:
             n0, n1, n2, n3, n4, n5 = block[k % NOISE_BLOCK].tolist()
             mq0[0], mq0[1], mq0[2] = x + n0, y + n1, theta_u + n2
             mqd0[0], mqd0[1], mqd0[2] = state[7] + n3, state[8] + n4, state[13] + n5
-            mw = tr.wheel_speed[k : k + 1]
             if noise.active:
-                mw = np.add(mw, block_w[k % NOISE_BLOCK], out=mw_buf)
+                np.add(tr.wheel_speed[k : k + 1], block_w[k % NOISE_BLOCK], out=mw_buf)
+                mw = mw_in
+            else:
+                mw = tr.wheel_speed[k : k + 1]
+                mw.flags.writeable = False  # the controller reads the record, never writes it
             if k % stride == 0:
                 np.copyto(tr.frames[tr.n_frames], self._qpos)
                 tr.frame_t[tr.n_frames] = k * dt
             c0 = clock()
-            step(k * dt, mq, mqd, mw, ref.q[k : k + 1], ref.qdot[k : k + 1], ref.qddot[k : k + 1])
+            faults = step(
+                k * dt, mq_in, mqd_in, mw, ref.q[k : k + 1], ref.qdot[k : k + 1],
+                ref.qddot[k : k + 1],
+            )  # fmt: skip
             tr.compute_us[k] = (clock() - c0) * 1e6
+            if faults:  # nothing of this step is the controller's: the record ends before it
+                self.fault = faults[0]
+                return "", k
             if k == 0:
-                diag_rows = tr.diagnostics_rows(law.diagnostics)
+                diag_rows = tr.diagnostics_rows(law.law.diagnostics)
             for dst, src in diag_rows:
                 dst[k] = src
             tr.command[k] = voltage
@@ -225,6 +245,13 @@ class ClosedLoop:
         self.trace.rows = k + 1
         if k % stride == 0:
             self.trace.n_frames += 1
+
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    """A read-only view of ``arr`` (the engine writes ``arr``; the controller only reads)."""
+    view = arr.view()
+    view.flags.writeable = False
+    return view
 
 
 def _contiguous(arr: np.ndarray, index: np.ndarray, what: str) -> np.ndarray:

@@ -273,7 +273,7 @@ def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> dict[str,
         "slip_threshold": slip_threshold,
         "slip_rms_per_wheel": tuple(_rms(run.slip[:, k]) for k in wheels),
         "slip_fraction_per_wheel": tuple(
-            float(np.mean(np.abs(run.slip[:, k]) > slip_threshold)) for k in wheels
+            float(np.mean(slipping[:, k])) if run.n_steps else math.nan for k in wheels
         ),
     }
 

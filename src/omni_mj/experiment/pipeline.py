@@ -1,8 +1,10 @@
 """Run an experiment and write its run folder: the one path every entry point shares.
 
 Order of writes: ``status.json`` (running), config, provenance; each controller's time series as
-soon as it finishes; then feasibility, metrics, timing, figures, the recording; ``status.json``
-last (``complete``, or ``incomplete`` if a run was interrupted or anything failed on the way).
+soon as it finishes (and the traceback of a controller that failed); then feasibility, metrics,
+timing, figures, the recording; ``status.json`` last (``complete``, or ``incomplete`` if a run
+was interrupted or anything failed on the way). A controller that fails (status ``failed``)
+costs only its own run: the folder is complete, with its run as far as it got.
 """
 
 from __future__ import annotations
@@ -115,8 +117,8 @@ def run_and_save(
     except WriteError as exc:  # a full disk, a read-only folder: one line, exit 2
         folder.mark_incomplete(str(exc))
         raise WriteError(f"{exc}; the run folder {folder.path} is marked incomplete") from None
-    except BaseException:
-        folder.mark_incomplete("stopped while writing the run folder")
+    except BaseException as exc:  # a bug of omni_mj's own: the traceback follows on stderr
+        folder.mark_incomplete(f"stopped by an error: {type(exc).__name__}: {exc}")
         raise
     finally:
         folder.release()

@@ -7,7 +7,10 @@ from typing import Literal
 
 import numpy as np
 
-Status = Literal["completed", "diverged", "interrupted"]
+Status = Literal["completed", "diverged", "failed", "interrupted"]
+"""How a run ended: to its duration; stopped by the plant's state (a runaway, a MuJoCo
+warning); stopped by its controller breaking the contract (:mod:`omni_mj.controllers.
+contract`: it raised, or returned what it may not); by the user (Ctrl-C)."""
 
 SAMPLED_FIELDS = (
     "t",
@@ -67,9 +70,11 @@ class RunResult:
             ``"T"`` (N, 3), ``"phi_hat"`` (N,)).
         compute_us: Wall-clock controller compute time per step [µs], shape (N,).
         control_period: Control period [s].
-        status: ``"completed"``, ``"diverged"`` or ``"interrupted"``.
-        reason: Why the run stopped early ("" when completed).
+        status: ``"completed"``, ``"diverged"``, ``"failed"`` or ``"interrupted"``
+            (:data:`Status`).
+        reason: Why the run stopped early ("" when completed), one line.
         wall_time: Wall-clock duration of the simulation loop [s].
+        traceback: The full traceback of what a failed run's controller raised ("" if none).
     """
 
     controller: str
@@ -92,6 +97,7 @@ class RunResult:
     status: Status = "completed"
     reason: str = ""
     wall_time: float = 0.0
+    traceback: str = ""
     supply_voltage: np.ndarray | None = None
     wheel_contact: np.ndarray | None = None
     tilt: np.ndarray | None = None

@@ -18,7 +18,10 @@ which writes its state into the same ``mjData``, so that nothing downstream chan
 A run stops early, with the reason, within one control period of:
 non-finite state or inputs, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
 more than 5 cm above its rest height), leaving the workspace (|X| or |Y| > 50 m), or a wheel
-faster than 3× its no-load speed. Ctrl-C stops it too (status ``interrupted``).
+faster than 3× its no-load speed (status ``diverged``); its controller breaking the contract
+(:mod:`omni_mj.controllers.contract`: it raised, returned a bad output or wrote into its
+inputs; status ``failed``, the other controllers run on). Ctrl-C stops it too (status
+``interrupted``).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import numpy as np
 
 from omni_mj.controllers import Controller, controller_class, make_controller, make_gains
 from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
+from omni_mj.controllers.contract import LawGuard, controller_name
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
@@ -192,6 +196,8 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
             make_controller(c.type, nominal, cfg.timing.control_period, gains[c.label])
         except ConfigError as exc:
             raise ConfigError(f"controllers[{i}] ({c.label!r}): {exc}") from None
+        except (Exception, SystemExit):  # a plugin's broken constructor fails its own run
+            pass
     return Prepared(
         config=cfg,
         model=model,
@@ -314,8 +320,9 @@ def run_controller(
     view = RunInProgress(ctrl_cfg.label, trace, prepared.samples, facts, timing.control_period)
     tick = progress if on_chunk is None else _with_chunks(progress, on_chunk, view)
     wall0 = time.perf_counter()
+    name = controller_name(ctrl_cfg.label, ctrl_cfg.type if controller is None else ctrl_cfg.label)
     status, reason = loop.run(
-        _law(prepared, ctrl_cfg, controller),
+        LawGuard(_law(prepared, ctrl_cfg, controller), [name]),
         prepared.samples,
         noise_std,
         np.random.default_rng(cfg.seed),
@@ -327,6 +334,7 @@ def run_controller(
     result = trace.result(ctrl_cfg.label, timing.control_period, prepared.samples, facts)
     wall = time.perf_counter() - wall0  # the loop and the signals derived after it
     result.status, result.reason, result.wall_time = status, reason, wall  # type: ignore[assignment]
+    result.traceback = loop.fault.traceback if loop.fault is not None else ""
     if progress is not None:
         progress(result.n_steps / n_steps, True)
     return result

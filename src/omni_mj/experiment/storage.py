@@ -9,6 +9,7 @@ Layout of a run folder::
     metrics.json       per controller, deterministic (same file + seed ⇒ same bytes)
     timing.json        per controller, wall-clock numbers (vary between runs)
     timeseries/<label>.npz   every signal of the RunResult
+    tracebacks/<label>.txt   what a failed run's controller raised, in full (only then)
     figures/*.png      paper-style figures
     recording.rrd      the Rerun recording
 
@@ -245,6 +246,7 @@ def provenance() -> dict[str, Any]:
 
 OUTPUTS = (
     "timeseries",
+    "tracebacks",
     "figures",
     "recording.rrd",
     "config.json",
@@ -362,8 +364,12 @@ class RunFolder:
             self.set_status("incomplete", reason=reason)
 
     def add_run(self, run: RunResult) -> None:
-        """Save one controller's time series and list it in ``status.json``."""
+        """Save one controller's time series (and its traceback, if it failed with one) and
+        list it in ``status.json``."""
         save_timeseries(self.file("timeseries", f"{run.controller}.npz"), run)
+        if run.traceback:
+            with atomic_path(self.file("tracebacks", f"{run.controller}.txt")) as tmp:
+                tmp.write_text(f"{run.reason}\n\n{run.traceback}", encoding="utf-8")
         self.runs[run.controller] = run.status
         self.set_status("running")
 

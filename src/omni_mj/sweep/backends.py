@@ -3,8 +3,10 @@
 Every backend runs the same task function, :func:`run_cells`, on batches of plain-data tasks
 (each cell's experiment document and ids): the cells of a batch that share the plant's structure
 step together in one ``mujoco.batch.Batch`` (:mod:`omni_mj.experiment.batched`), and a cell gives
-the same metrics, bit for bit, whatever batch it is in and wherever it runs. Results come back
-to the calling process, batch by batch, which writes each cell file as soon as it arrives.
+the same metrics, bit for bit, whatever batch it is in and wherever it runs. Each cell's record
+comes back to the calling process as soon as the cell is done, even in the middle of its batch
+(a pool worker sends it on a queue, a Ray task streams it), and is written at once: a kill
+loses only the cells in flight.
 
 Ray is optional and imported only when asked for. With ``--address`` the cells go to that
 cluster (omni_mj must be installed on its nodes); an already initialised Ray session is used as
@@ -19,10 +21,12 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import queue
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
@@ -38,6 +42,8 @@ RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 Record = dict[str, Any]
 MAX_BATCH = 32
 """Most cells one batch holds by default (rows: cells × controllers)."""
+POLL_S = 0.2
+"""How often the parent of a process pool checks its workers while no record arrives [s]."""
 
 
 def cpu_count() -> int:
@@ -58,32 +64,43 @@ def run_cell(task: Task) -> Record:
     Returns:
         The cell record written to ``cells/<cell_id>.json``: the task's ids, ``code_version``
         (:func:`omni_mj.sweep.version.code_version` of the process that ran it), ``status``
-        (``completed``, ``diverged``, ``infeasible``, ``rejected`` or ``interrupted``),
-        ``reason``, ``runs`` (per controller label,
-        :func:`omni_mj.experiment.pipeline.metrics_document`) and ``wall_time_s``.
+        (``completed``, ``diverged``, ``failed``, ``infeasible``, ``rejected`` or
+        ``interrupted``), ``reason`` (the first failed run's, else ""), ``runs`` (per
+        controller label, :func:`omni_mj.experiment.pipeline.metrics_document`),
+        ``tracebacks`` (per failed run's label, what its controller raised; only if any) and
+        ``wall_time_s``.
     """
     return run_cells([task])[0]
 
 
-def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
+CELL_STATUSES = ("interrupted", "failed", "diverged")
+"""A cell's status is the first of these that one of its runs has (else ``completed``)."""
+
+
+def run_cells(
+    tasks: list[Task], nthread: int = 1, on_record: Callable[[Record], None] | None = None
+) -> list[Record]:
     """Run cells together: those that share the plant's structure and timing in one batch
     (:func:`omni_mj.experiment.batched.run_batched`), each giving the record it gives alone.
 
     Args:
         tasks: Cells (see :func:`run_cell`).
         nthread: Threads each batch steps its physics on.
+        on_record: Called with each cell's record as soon as the cell is done (a refused cell
+            at once, a batched one when its last run stops), so that a kill loses only the
+            cells in flight.
 
     Returns:
         One record per task, in the order of ``tasks``; ``wall_time_s`` is the cell's share of
-        its batch's wall time.
+        the wall time of the group it ran in.
     """
-    t0 = time.perf_counter()
     records: list[Record] = [
         {**{k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")}, CODE_KEY: code_version()}
         for t in tasks
     ]
     groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
     for i, task in enumerate(tasks):
+        t0 = time.perf_counter()
         cfg = config.parse(task["document"], task["source"])
         try:
             prepared = runner.prepare(cfg)
@@ -94,22 +111,44 @@ def run_cells(tasks: list[Task], nthread: int = 1) -> list[Record]:
                 for c in cfg.controllers
             }
             records[i].update(status=status, reason=str(exc), runs=runs)
+            _done(records[i], time.perf_counter() - t0, on_record)
         else:
             key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
             groups.setdefault(key, []).append((i, prepared))
     for key, members in groups.items():
+        t0 = time.perf_counter()
+
+        def keep(
+            j: int, result: runner.ExperimentResult, members: list = members, t0: float = t0
+        ) -> None:
+            i, prepared = members[j]
+            records[i].update(_outcome(prepared, result))
+            _done(records[i], (time.perf_counter() - t0) / len(members), on_record)
+
         if key[0] == "alone" or len(members) == 1:  # the single loop: the same bits, cheaper
-            results = [runner.run_experiment(members[0][1].config, prepared=members[0][1])]
+            prepared = members[0][1]
+            keep(0, runner.run_experiment(prepared.config, prepared=prepared))
         else:
-            results = batched.run_batched([p for _, p in members], nthread)
-        for (i, prepared), result in zip(members, results, strict=True):
-            statuses = [r.status for r in result.runs]
-            status = next((s for s in ("interrupted", "diverged") if s in statuses), "completed")
-            metrics = pipeline.experiment_metrics(prepared.config, result.runs, prepared.gains)
-            records[i].update(status=status, reason="", runs=pipeline.metrics_document(metrics))
-    for record in records:
-        record["wall_time_s"] = (time.perf_counter() - t0) / len(tasks)
+            batched.run_batched([p for _, p in members], nthread, keep)
     return records
+
+
+def _outcome(prepared: runner.Prepared, result: runner.ExperimentResult) -> Record:
+    """A computed cell's status, reason, runs (their metrics) and tracebacks."""
+    statuses = [r.status for r in result.runs]
+    status = next((s for s in CELL_STATUSES if s in statuses), "completed")
+    failed = [r for r in result.runs if r.status == "failed"]
+    metrics = pipeline.experiment_metrics(prepared.config, result.runs, prepared.gains)
+    outcome = {"status": status, "reason": failed[0].reason if failed else ""}
+    outcome["runs"] = pipeline.metrics_document(metrics)
+    tracebacks = {r.controller: r.traceback for r in failed if r.traceback}
+    return outcome | ({"tracebacks": tracebacks} if tracebacks else {})
+
+
+def _done(record: Record, wall: float, on_record: Callable[[Record], None] | None) -> None:
+    record["wall_time_s"] = wall
+    if on_record is not None:
+        on_record(record)
 
 
 def batches(
@@ -194,9 +233,22 @@ def _finish(records: list[Record], on_done: Callable[[Record], None]) -> None:
         on_done(record)
 
 
-def _ignore_sigint() -> None:
-    """Pool workers leave Ctrl-C to the parent, which cancels the sweep."""
+_RECORDS: Any = None
+"""In a pool worker: the queue each finished cell's record goes back to the parent by."""
+
+
+def _init_worker(records: Any) -> None:
+    """Pool workers leave Ctrl-C to the parent, which cancels the sweep; they send each cell's
+    record back on ``records`` as soon as it is done."""
+    global _RECORDS
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _RECORDS = records
+
+
+def _pool_cells(tasks: list[Task], nthread: int) -> int:
+    """A pool worker's batch: its records go back one by one (:data:`_RECORDS`)."""
+    run_cells(tasks, nthread, _RECORDS.put)
+    return len(tasks)
 
 
 def _run_process(
@@ -204,22 +256,31 @@ def _run_process(
 ) -> None:
     if workers == 1:
         for tasks in work:
-            _finish(run_cells(tasks, nthread), on_done)
+            run_cells(tasks, nthread, lambda record: _finish([record], on_done))
         return
     # Fresh interpreters (forkserver or spawn), never a fork of a process holding MuJoCo state.
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+    context = multiprocessing.get_context(method)
+    records = context.Queue()
     pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=multiprocessing.get_context(method),
-        initializer=_ignore_sigint,
+        max_workers=workers, mp_context=context, initializer=_init_worker, initargs=(records,)
     )
     try:
-        futures = [pool.submit(run_cells, tasks, nthread) for tasks in work]
-        for future in as_completed(futures):
-            _finish(future.result(), on_done)
+        futures = [pool.submit(_pool_cells, tasks, nthread) for tasks in work]
+        expected = sum(len(tasks) for tasks in work)
+        while expected:
+            try:
+                record = records.get(timeout=POLL_S)
+            except queue.Empty:  # a batch that raised stops the sweep (the others' cells are kept)
+                failed = next((f for f in futures if f.done() and f.exception()), None)
+                if failed is not None:
+                    failed.result()  # raises the batch's exception here
+                continue
+            expected -= 1
+            _finish([record], on_done)
     except (
         BaseException
-    ):  # Ctrl-C or a failed cell: stop the workers now (cells in flight are lost)
+    ):  # Ctrl-C or a failed batch: stop the workers now (cells in flight are lost)
         _terminate(pool)
         raise
     pool.shutdown()
@@ -301,21 +362,46 @@ def _run_ray(
                 ray.shutdown()
 
 
+def streamed_cells(tasks: list[Task], nthread: int = 1) -> Iterator[Record]:
+    """:func:`run_cells` as an iterator of records, each yielded as soon as its cell is done
+    (what a Ray task streams back)."""
+    records: queue.Queue = queue.Queue()
+    end = object()
+
+    def work() -> None:
+        try:
+            run_cells(tasks, nthread, records.put)
+        except BaseException as exc:  # handed to the consumer, which raises it
+            records.put(exc)
+        finally:
+            records.put(end)
+
+    threading.Thread(target=work, name="omni-mj-cells", daemon=True).start()
+    while (item := records.get()) is not end:
+        if isinstance(item, BaseException):
+            raise item
+        yield item
+
+
 def _ray_loop(
     ray: Any, tasks: list[list[Task]], on_done: Callable[[Record], None], workers: int | None
 ) -> None:
-    remote = ray.remote(num_cpus=1, max_retries=0)(run_cells)
+    remote = ray.remote(num_cpus=1, max_retries=0, num_returns="streaming")(streamed_cells)
     limit = workers or len(tasks) or 1
-    queue, pending = list(tasks), {}
+    waiting, pending = list(tasks), []
     try:
-        while queue or pending:
-            while queue and len(pending) < limit:
-                pending[remote.remote(queue.pop(0))] = True
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                del pending[ref]
-                _finish(ray.get(ref), on_done)
+        while waiting or pending:
+            while waiting and len(pending) < limit:
+                pending.append(remote.remote(waiting.pop(0)))
+            ready, _ = ray.wait(pending, num_returns=1)
+            for stream in ready:
+                try:
+                    ref = next(stream)
+                except StopIteration:  # the batch's cells are all in
+                    pending.remove(stream)
+                    continue
+                _finish([ray.get(ref)], on_done)
     except BaseException:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        for stream in pending:
+            ray.cancel(stream, force=True)
         raise
