@@ -84,7 +84,10 @@ def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
             f"{m.position_rmse_after_settle:>12.3g}m {sat:>15.1f} %"
         )
         if m.reason:
-            print(f"    stopped: {m.reason}")
+            print(f"    {'failed' if m.status == 'failed' else 'stopped'}: {m.reason}")
+        traceback = saved.folder / "tracebacks" / f"{label}.txt"
+        if m.status == "failed" and traceback.is_file():
+            print(f"    traceback: {traceback}")
     if (saved.folder / "figures").is_dir():
         print(f"figures:   {saved.folder / 'figures'}")
     if (saved.folder / "recording.rrd").is_file():
@@ -230,6 +233,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         cost = f"same experiment as {same}" if same else f"{record['wall_time_s']:.1f} s"
         took = f"{record['status']} ({cost})"
         _note(args, f"  [{done}/{total}] {cell}: {took}")
+        if record["status"] == "failed":  # a warning: shown under --quiet too
+            print(f"    failed: {record['reason']}", file=sys.stderr)
 
     result = sweep.run_sweep(
         spec,

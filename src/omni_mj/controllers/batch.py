@@ -188,15 +188,15 @@ class RowwiseBatch(BatchLaw):
     a loop over the rows. The diagnostics arrays are made at the first step, from its first
     output; every later output must hold the same keys with the same shapes.
 
-    A row's failure stays in its row (:mod:`omni_mj.controllers.contract`): a constructor that
-    raises leaves the row without a controller (listed in :attr:`broken`); a ``compute`` or
-    ``reset`` that raises or returns what the contract forbids is listed in :attr:`raised` for
-    that step, and the row's voltages are left as they were. Rows whose :attr:`live` entry is
-    False are skipped.
+    A row's failure stays in its row (:mod:`omni_mj.controllers.contract`): a constructor or
+    ``reset`` that raises leaves the row out (listed in :attr:`broken`); a ``compute`` that
+    raises or returns what the contract forbids is listed in :attr:`raised` for that step, and
+    the row's voltages are left as they were. Rows whose :attr:`live` entry is False are
+    skipped.
 
     Args:
         controllers: One per row (``None`` for a row whose constructor failed).
-        broken: Row → the exception its constructor raised.
+        broken: Row → (``"constructor"``, the exception it raised).
 
     Attributes:
         live: (N,) bool, the rows to compute (the engine's mask, set by the guard).
@@ -206,7 +206,9 @@ class RowwiseBatch(BatchLaw):
     name = "rowwise"
 
     def __init__(
-        self, controllers: Sequence[Any], broken: dict[int, BaseException] | None = None
+        self,
+        controllers: Sequence[Any],
+        broken: dict[int, tuple[str, BaseException]] | None = None,
     ) -> None:
         self.controllers, self.n = tuple(controllers), len(controllers)
         self.broken = dict(broken or {})
@@ -215,7 +217,7 @@ class RowwiseBatch(BatchLaw):
         self._voltage = np.zeros((self.n, 4))
         self.diagnostics = {}
         self.scalar_diagnostics: tuple[str, ...] = ()  # type: ignore[misc]
-        self.live = np.array([c is not None for c in self.controllers])
+        self.live = np.ones(self.n, dtype=bool)
         self._made = False
         self.raised: list[tuple[int, BaseException]] = []
 
@@ -232,8 +234,7 @@ class RowwiseBatch(BatchLaw):
                 try:
                     c.reset()
                 except (Exception, SystemExit) as exc:
-                    self.broken[i] = exc
-                    self.live[i] = False
+                    self.broken[i] = ("reset", exc)
 
     def step(self, t, q, qdot, wheel, q_d, qdot_d, qddot_d):  # type: ignore[no-untyped-def]
         """Each live row's ``compute`` on its own Measurement and Reference."""
@@ -241,7 +242,7 @@ class RowwiseBatch(BatchLaw):
         self.raised = []
         live = self.live
         for i, c in enumerate(self.controllers):
-            if not live[i]:
+            if not live[i] or i in self.broken:
                 continue
             meas = Measurement(q[i], qdot[i], wheel[i])
             try:
@@ -291,10 +292,14 @@ class RowwiseBatch(BatchLaw):
 
 def _runs_its_law(cls: type[Controller]) -> bool:
     """Whether ``cls`` is its batch law and nothing else: a subclass that overrides
-    ``compute`` or changes the gains (a plugin built on a built-in) runs row by row."""
+    ``compute`` or its constructor, or changes the gains (a plugin built on a built-in), runs
+    row by row (its constructor is then what builds each row)."""
+    if not issubclass(cls, BatchedController):
+        return False
+    owner = next(k for k in cls.__mro__ if "law_type" in vars(k))  # who chose the law
     return (
-        issubclass(cls, BatchedController)
-        and cls.compute is BatchedController.compute
+        cls.compute is BatchedController.compute
+        and cls.__init__ is owner.__init__  # type: ignore[misc]
         and cls.gains_type is cls.law_type.gains_type
     )
 
@@ -316,7 +321,7 @@ def make_law(
                 raise
             except (Exception, SystemExit) as exc:  # the plugin's fault: its row fails
                 rows.append(None)
-                broken[i] = exc
+                broken[i] = ("constructor", exc)
         law = RowwiseBatch(rows, broken)
     law.reset()
     return law

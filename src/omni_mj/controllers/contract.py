@@ -127,12 +127,12 @@ class LawGuard:
 
     A law that loops over per-row controllers (:class:`~omni_mj.controllers.batch.
     RowwiseBatch`) catches its rows' failures itself and lists them: ``broken`` (row →
-    exception of the constructor) and, per step, ``raised`` ([(row, exception)]); it skips the
-    rows that ``live`` clears.
+    (``"constructor"`` or ``"reset"``, the exception)) and, per step, ``raised`` ([(row,
+    exception)]); it skips its broken rows and the rows that ``live`` clears.
 
     Attributes:
-        pending: Faults found before the first step (a row whose constructor failed), reported
-            by the first :meth:`step`.
+        pending: Faults found before the first step (a row whose constructor or reset raised),
+            reported by the first :meth:`step`.
     """
 
     def __init__(self, law: BatchLaw, names: Sequence[str], live: np.ndarray | None = None) -> None:
@@ -143,10 +143,8 @@ class LawGuard:
         rowwise = getattr(law, "live", None)
         if rowwise is not None:  # a loop over per-row controllers skips the stopped rows
             law.live = self.live  # type: ignore[attr-defined]
-        broken = getattr(law, "broken", {})  # rows whose constructor raised
-        self.pending = [
-            fault_of(e, i, 0.0, self.names[i], "constructor") for i, e in broken.items()
-        ]
+        broken = getattr(law, "broken", {})  # rows whose constructor or reset raised
+        self.pending = [fault_of(e, i, 0.0, self.names[i], d) for i, (d, e) in broken.items()]
         self._checked = False
 
     def step(

@@ -38,7 +38,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from omni_mj import resources
+from omni_mj import checks, resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.config import ExperimentConfig
@@ -187,13 +187,18 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return obs, self._info(q, zeros, self.plant.supply_voltage(self.data.time), "")
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """One control period with the voltages ``action`` [V], shape (4,)."""
+        """One control period with the voltages ``action`` [V], shape (4,).
+
+        Raises:
+            gymnasium.error.ResetNeeded: No episode yet (call :meth:`reset`).
+            ValueError: ``action`` is not 4 finite real numbers (the message gives the shape
+                and the battery's bounds; values beyond them are legal, the plant clips them).
+        """
         if self._k < 0:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
-        voltage = np.array(action, dtype=np.float64)  # a copy: the delay line keeps it
-        if voltage.shape != (4,):
-            raise ValueError(f"action must have shape (4,) (four voltages), got {voltage.shape}")
-        applied = voltage
+        vs = self.plant.nominal_supply
+        voltage = np.array(checks.voltages("action", action, (4,), bound=vs))  # a copy: the
+        applied = voltage  # delay line keeps it
         if self._pending:  # delayed by whole control periods, as in the runner's loop
             self._pending.append(voltage)
             applied = self._pending.popleft()
@@ -262,18 +267,20 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         }
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]
-        """The current frame, (height, width, 3) uint8, for ``render_mode="rgb_array"``."""
+        """The current frame, (height, width, 3) uint8, for ``render_mode="rgb_array"``.
+
+        Raises:
+            RuntimeError: No usable OpenGL backend (the message names ``MUJOCO_GL``, its
+                value and the values that render offscreen).
+        """
         if self.render_mode is None:
             return None
         if self._renderer is None:
             height, width = self._size
             try:
                 self._renderer = mujoco.Renderer(self.model, height, width)
-            except mujoco.FatalError as exc:  # e.g. GLFW without a display
-                raise RuntimeError(
-                    f"cannot render offscreen ({exc}); set MUJOCO_GL=egl (or osmesa) before "
-                    "mujoco is first imported"
-                ) from exc
+            except Exception as exc:  # no display for GLFW, MUJOCO_GL=disable, no EGL driver
+                raise RuntimeError(no_gl_message(exc)) from None
             self._camera = mujoco.MjvCamera()
             self._camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
             self._camera.trackbodyid = self.model.body("base").id
@@ -282,7 +289,28 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return self._renderer.render()
 
     def close(self) -> None:
-        """Free the renderer (safe to call twice)."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        """Free the renderer (idempotent: safe to call twice, before any episode, or after a
+        render that failed)."""
+        renderer, self._renderer = self._renderer, None
+        if renderer is not None:
+            renderer.close()
+
+
+GL_BACKENDS = {
+    "egl": "a GPU driver, headless",
+    "osmesa": "software rendering, headless",
+    "glfw": "a display",
+}
+"""The ``MUJOCO_GL`` values that render offscreen, and what each needs."""
+
+
+def no_gl_message(exc: BaseException) -> str:
+    """Why ``render()`` cannot render: the ``MUJOCO_GL`` in effect and the values that work."""
+    value = os.environ.get("MUJOCO_GL")
+    now = f"MUJOCO_GL={value}" if value else "MUJOCO_GL is unset (mujoco picks glfw)"
+    works = ", ".join(f"{k} ({v})" for k, v in GL_BACKENDS.items())
+    return (
+        f"cannot render offscreen: {now}, and mujoco could not open an OpenGL context "
+        f"({type(exc).__name__}: {exc}); set MUJOCO_GL to one of {works} before mujoco is "
+        "first imported"
+    )

@@ -22,6 +22,7 @@ import numpy as np
 from dm_control.rl import control
 from dm_env import specs
 
+from omni_mj import checks
 from omni_mj.sim.disturbances import DisturbanceConfig
 from omni_mj.sim.heading import ContinuousHeading, yaw
 from omni_mj.sim.physics import OmniPhysics
@@ -74,10 +75,16 @@ class TrackingTask(control.Task):
 
     def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
         """This period's inputs (:meth:`PlantStep.apply`): the voltages clipped to the battery
-        of the moment, and the external wrench."""
+        of the moment, and the external wrench.
+
+        Raises:
+            ValueError: ``action`` is not 4 finite real numbers (the message gives the shape
+                and the battery's bounds, beyond which the plant clips).
+        """
         if self._plant is None:  # dm_control resets before the first step; a caller may not
             raise RuntimeError("TrackingTask.before_step before initialize_episode (reset)")
-        self._plant.apply(action)
+        vs = self._plant.nominal_supply
+        self._plant.apply(checks.voltages("action", action, (4,), bound=vs))
 
     @property
     def applied_supply(self) -> np.ndarray:
