@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from omni_mj.controllers import CTC, ControlOutput, Controller, CTCLaw
+from omni_mj.controllers import CTC, Controller, ControlOutput, CTCLaw
 
 FAULT_TIME = 0.1
 """When the controllers that fault mid-run do [s] (step 100 at a 1 ms period)."""

@@ -14,9 +14,9 @@ import json
 import os
 from pathlib import Path
 
-import faulty_controllers
 import pytest
 
+import faulty_controllers
 from omni_mj import cli
 
 BASE = (cli.EXPERIMENTS_DIR / "paper_a_exact.toml").read_text(encoding="utf-8")

@@ -12,10 +12,10 @@ import dataclasses
 import json
 import tomllib
 
-import faulty_controllers
 import numpy as np
 import pytest
 
+import faulty_controllers
 from omni_mj import resources
 from omni_mj.experiment import config, pipeline, runner
 from omni_mj.experiment.batched import run_batched
