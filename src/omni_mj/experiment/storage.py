@@ -307,10 +307,24 @@ def claim_folder(path: Path, marker: str, kind: str) -> tuple[bool, FolderLock]:
     output_folder(path, marker, kind)
     lock = FolderLock(path, kind)
     try:
-        return output_folder(path, marker, kind), lock
+        earlier = output_folder(path, marker, kind)
+        if earlier:
+            remove_temporaries(path)
+        return earlier, lock
     except BaseException:
         lock.release()
         raise
+
+
+def remove_temporaries(folder: Path) -> None:
+    """Remove the temporary files :func:`atomic_path` left under ``folder`` when its writer was
+    killed (kill -9 runs no cleanup); only the holder of the folder's lock may call this."""
+    for root, _, files in os.walk(folder):  # never into a symlinked folder (it may lie outside)
+        for name in files:
+            path = Path(root, name)
+            if name.startswith(".") and name.endswith(".tmp") and not path.is_symlink():
+                with contextlib.suppress(OSError):  # gone meanwhile
+                    path.unlink()
 
 
 @dataclasses.dataclass
