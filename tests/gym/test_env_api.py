@@ -106,6 +106,49 @@ def test_rgb_array_render_shows_the_scene(paper_a):
     env.close()
 
 
+def test_render_without_opengl_names_mujoco_gl_and_the_values_that_work():
+    """MUJOCO_GL=disable (a common cluster setting): one clear error, and close() still works."""
+    code = (
+        "from omni_mj.gym import TrackingEnv\n"
+        "env = TrackingEnv('paper_a_exact', render_mode='rgb_array', width=64, height=48)\n"
+        "env.reset(seed=0)\n"
+        "try:\n"
+        "    env.render()\n"
+        "except RuntimeError as exc:\n"
+        "    print(exc)\n"
+        "env.close()\n"
+        "env.close()\n"
+        "print(env.step(env.action_space.sample())[0].shape)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MUJOCO_GL": "disable"},
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stderr
+    message, shape = out.stdout.strip().splitlines()
+    assert message.startswith("cannot render offscreen: MUJOCO_GL=disable, and mujoco could not")
+    assert message.endswith(
+        "set MUJOCO_GL to one of egl (a GPU driver, headless), osmesa (software rendering, "
+        "headless), glfw (a display) before mujoco is first imported"
+    )
+    assert shape == "(19,)"
+
+
+def test_close_is_idempotent_before_and_after_an_episode(paper_a):
+    env = TrackingEnv(paper_a, render_mode="rgb_array")
+    env.close()
+    env.close()
+    env.reset(seed=0)
+    env.render()
+    env.close()
+    env.close()
+    assert env.render().shape == (480, 640, 3)  # a new renderer after close
+    env.close()
+
+
 def test_no_render_mode_renders_nothing(paper_a):
     env = TrackingEnv(paper_a)
     env.reset(seed=0)
@@ -133,8 +176,21 @@ def test_bad_arguments_are_refused_with_the_field_named(paper_a):
     with pytest.raises(gymnasium.error.ResetNeeded):
         env.step(np.zeros(4))
     env.reset(seed=0)
-    with pytest.raises(ValueError, match=r"action must have shape \(4,\)"):
-        env.step(np.zeros(3))
+    bounds = r"of shape \(4,\) within ±24 V \(beyond it the plant clips to the battery\)"
+    for action, got in (
+        (np.zeros(3), r"got shape \(3,\)"),
+        (np.zeros((1, 4)), r"got shape \(1, 4\)"),
+        ([np.nan, 0, 0, 0], r"got \[nan  0\.  0\.  0\.\]"),
+        (np.zeros(4, dtype=complex), "got ndarray of dtype complex128"),
+        ("1234", "got str of dtype <U4"),
+        (None, "got NoneType of dtype object"),
+        ([1.0, 2.0, [3.0], 4.0], "got list"),
+    ):
+        with pytest.raises(
+            ValueError, match=rf"^action must be 4 finite voltages \[V\] {bounds}, {got}$"
+        ):
+            env.step(action)
+    env.step(np.array([1e6, -1e6, 0, 0]))  # legal: the plant clips it to the battery
 
 
 @pytest.mark.slow

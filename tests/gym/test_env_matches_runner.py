@@ -153,15 +153,26 @@ def test_terminated_when_the_robot_leaves_the_workspace(parse_experiment):
     assert "left the workspace" in info["reason"] and info["q"][0] > 50.0
 
 
-def test_terminated_on_a_non_finite_action(disturbed_toml, parse_experiment):
-    """Delayed, the NaN is caught by the runaway check; undelayed, MuJoCo warns of it first."""
-    nan = np.array([np.nan, 0.0, 0.0, 0.0])
-    for delay, reason in ((3, "non-finite state or input"), (0, "MuJoCo warning")):
-        text = disturbed_toml.replace("delay_steps = 3", f"delay_steps = {delay}")
-        env = TrackingEnv(parse_experiment(text))
+@pytest.mark.parametrize("delay", [0, 3])
+def test_a_non_finite_action_is_refused_and_changes_nothing(
+    delay, disturbed_toml, parse_experiment
+):
+    """Refused before it reaches the delay line or the plant: the episode goes on as if the
+    bad action had never been sent."""
+    text = disturbed_toml.replace("delay_steps = 3", f"delay_steps = {delay}")
+    envs = [TrackingEnv(parse_experiment(text)) for _ in range(2)]
+    for env in envs:
         env.reset(seed=0)
-        _, _, terminated, _, info = env.step(nan)
-        assert terminated and info["reason"].startswith(reason)
+    for bad in ([np.nan, 0.0, 0.0, 0.0], [0.0, np.inf, 0.0, 0.0], [0.0, 0.0, -np.inf, 1.0]):
+        with pytest.raises(ValueError, match=r"action must be 4 finite voltages \[V\] of shape"):
+            envs[0].step(np.array(bad))
+    for k in range(5):
+        a = np.full(4, 3.0 * k)
+        obs0, r0, *_, info0 = envs[0].step(a)
+        obs1, r1, *_, info1 = envs[1].step(a)
+        np.testing.assert_array_equal(obs0, obs1)
+        np.testing.assert_array_equal(info0["voltage"], info1["voltage"])
+        assert r0 == r1
 
 
 def test_the_env_leaves_a_prepared_experiment_untouched(disturbed):

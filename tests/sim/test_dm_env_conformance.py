@@ -121,5 +121,24 @@ def test_a_supply_above_the_nominal_range_reaches_the_motors():
     assert np.all(np.abs(torques[0]) > np.abs(torques[1]))
 
 
+def test_a_bad_action_is_refused_and_changes_nothing():
+    """A NaN or wrongly shaped action is a ValueError with the shape and bounds; the episode
+    goes on as if it had not been sent; close() may be called twice."""
+    env, twin = _environment(CONFIGS["forces"]), _environment(CONFIGS["forces"])
+    env.reset()
+    twin.reset()
+    for bad, got in ((np.zeros(3), r"got shape \(3,\)"), ([0, 0, np.nan, 0], r"got \[ 0\.")):
+        with pytest.raises(ValueError, match=r"^action must be 4 finite voltages \[V\] of shape "
+                           rf"\(4,\) within ±24 V \(beyond it the plant clips to the battery\), {got}"):  # fmt: skip
+            env.step(bad)
+    for _ in range(3):
+        a, b = env.step(np.full(4, 5.0)), twin.step(np.full(4, 5.0))
+        assert a.step_type == b.step_type
+        for key, value in a.observation.items():
+            np.testing.assert_array_equal(value, b.observation[key], err_msg=key)
+    env.close()
+    env.close()
+
+
 if __name__ == "__main__":
     absltest.main()
