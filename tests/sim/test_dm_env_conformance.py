@@ -127,9 +127,12 @@ def test_a_bad_action_is_refused_and_changes_nothing():
     env, twin = _environment(CONFIGS["forces"]), _environment(CONFIGS["forces"])
     env.reset()
     twin.reset()
+    refused = (
+        r"^action must be 4 finite voltages \[V\] of shape \(4,\) within ±24 V "
+        r"\(beyond it the plant clips to the battery\), "
+    )
     for bad, got in ((np.zeros(3), r"got shape \(3,\)"), ([0, 0, np.nan, 0], r"got \[ 0\.")):
-        with pytest.raises(ValueError, match=r"^action must be 4 finite voltages \[V\] of shape "
-                           rf"\(4,\) within ±24 V \(beyond it the plant clips to the battery\), {got}"):  # fmt: skip
+        with pytest.raises(ValueError, match=refused + got):
             env.step(bad)
     for _ in range(3):
         a, b = env.step(np.full(4, 5.0)), twin.step(np.full(4, 5.0))
