@@ -38,12 +38,15 @@ __all__ = [
     "checked_output",
     "controller_name",
     "fault_of",
+    "one_line",
 ]
 
-READ_ONLY = "read-only"
-"""What numpy's message says when a read-only array is written into."""
+READ_ONLY = ("assignment destination is read-only", "output array is read-only")
+"""numpy's messages when a read-only array is written into (by item, or as a ufunc's out)."""
 CONSTRUCTOR = "cls(nominal, dt, gains)"
 """How the engine builds every controller (the registry's contract)."""
+MAX_CAUSE = 300
+"""Longest cause in a reason [characters] (an exception's message may be any length)."""
 
 
 class ContractError(Exception):
@@ -73,13 +76,20 @@ def controller_name(label: str, kind: str) -> str:
     return f"{label!r}" if kind == label else f"{label!r} ({kind})"
 
 
+def one_line(text: str, limit: int = MAX_CAUSE) -> str:
+    """``text`` on one line (its line breaks made spaces), cut to ``limit`` characters."""
+    line = " ".join(text.splitlines())
+    return line if len(line) <= limit else line[: limit - 1] + "…"
+
+
 def cause_of(exc: BaseException, during: str = "compute") -> str:
-    """The cause of a controller's failure in words: the contract rule it broke, or the type
-    and message of what it raised."""
+    """The cause of a controller's failure in words, on one line: the contract rule it broke,
+    or the type and message of what it raised (the traceback keeps the full message)."""
     if isinstance(exc, ContractError):
-        return str(exc)
-    text = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-    if during == "compute" and isinstance(exc, ValueError) and READ_ONLY in str(exc):
+        return one_line(str(exc))
+    message = one_line(str(exc))
+    text = f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+    if during == "compute" and isinstance(exc, ValueError) and str(exc) in READ_ONLY:
         return (
             "wrote into its inputs (the arrays of Measurement and Reference are read-only; "
             f"copy one to change it): {text}"

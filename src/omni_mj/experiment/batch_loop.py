@@ -340,7 +340,6 @@ class BatchLoop:
         tr, j = self.trace, k + 1
         qp, qv, om, wh = tr.base_qpos[j], tr.base_qvel[j], tr.omega[j], tr.wheel_speed[j]
         total = qp.sum(axis=1) + qv.sum(axis=1) + om[:, 2] + wh.sum(axis=1)
-        total += tr.command[k].sum(axis=1)
         cos_tilt = 1.0 - 2.0 * (qp[:, 4] ** 2 + qp[:, 5] ** 2)
         flag = ~np.isfinite(total) | (cos_tilt < COS_TILT_SCREEN) | (qp[:, 2] > self._max_z)
         flag |= np.abs(qp[:, 0:2]).max(axis=1) > WORKSPACE - 1e-6
@@ -348,8 +347,7 @@ class BatchLoop:
         for i in np.flatnonzero(flag & self.active):
             r = self.rows[i]
             state = qp[i].tolist() + qv[i].tolist() + [om.item(i, 2)]
-            volts = sum(tr.command[k, i].tolist())
-            why = runaway(state, wh[i].tolist(), volts, r.limits, float(self._rest[i]))
+            why = runaway(state, wh[i].tolist(), r.limits, float(self._rest[i]))
             if why:
                 self._stop(i, why, t_end)
 

@@ -52,20 +52,21 @@ class LoopLimits:
         return cls(rest + LIFT_LIMIT, SPEED_FACTOR * no_load_speed)
 
 
-def runaway(
-    state: list[float], wheel: list[float], voltage: float, limits: LoopLimits, rest: float
-) -> str:
+def runaway(state: list[float], wheel: list[float], limits: LoopLimits, rest: float) -> str:
     """Why the state is beyond recovery, or "" if it is not (cheap: runs every control step).
+
+    The voltages are not looked at: they were checked finite before they reached the plant
+    (:mod:`omni_mj.controllers.contract`, :func:`omni_mj.checks.voltages`), and any magnitude
+    is legal (the plant clips).
 
     Args:
         state: ``qpos[0:7]`` and ``qvel[0:6]`` of the free joint (and the yaw rate), as floats.
         wheel: Wheel speeds [rad/s].
-        voltage: Sum of the controller's voltages [V].
         limits: The thresholds.
         rest: Rest height of the axle [m] (for the message).
     """
-    if not math.isfinite(sum(state) + sum(wheel) + voltage):  # NaN/Inf propagate through sums
-        return "non-finite state or input (NaN/Inf)"
+    if not math.isfinite(sum(state) + sum(wheel)):  # NaN/Inf propagate through sums
+        return "non-finite state (NaN/Inf)"
     x, y, z, _, qx, qy, _ = state[0:7]
     cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)  # cos of the base z axis' tilt
     if cos_tilt < COS_TILT_LIMIT:
@@ -234,7 +235,7 @@ class ClosedLoop:
             np.copyto(tr.actuator_force[k], self._force)
             state, wheel = self.observe(k + 1)
             self._complete_row(k, stride)
-            why = runaway(state, wheel, sum(voltage.tolist()), self.limits, self.rest)
+            why = runaway(state, wheel, self.limits, self.rest)
             if why:
                 return why, k
             if progress is not None and k % 100 == 0:

@@ -16,7 +16,7 @@ instead: the paper's own world (the nominal model integrated by RK4 with the mot
 which writes its state into the same ``mjData``, so that nothing downstream changes.
 
 A run stops early, with the reason, within one control period of:
-non-finite state or inputs, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
+a non-finite state, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
 more than 5 cm above its rest height), leaving the workspace (|X| or |Y| > 50 m), or a wheel
 faster than 3× its no-load speed (status ``diverged``); its controller breaking the contract
 (:mod:`omni_mj.controllers.contract`: it raised, returned a bad output or wrote into its

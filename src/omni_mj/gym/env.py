@@ -95,7 +95,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     """Track the experiment's reference with four wheel voltages (see the module doc).
 
     Episodes start at the experiment's initial pose. ``terminated``: the runner would declare
-    the run diverged (non-finite state or input, tipped over, left the floor or the workspace,
+    the run diverged (non-finite state, tipped over, left the floor or the workspace,
     a wheel beyond 3× its no-load speed) or MuJoCo raised a warning (after a bad acceleration
     it resets ``mjData``: the observation is then no continuation); ``info["reason"]`` says
     which. ``truncated``: the experiment's duration is reached (after
@@ -209,7 +209,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         if warning:
             reason = f"MuJoCo warning: {warning}"
         else:
-            reason = runaway(state, wheel, sum(voltage.tolist()), self.limits, self._rest)
+            reason = runaway(state, wheel, self.limits, self._rest)
         e = obs[OBSERVATION_FIELDS["q_ref"]] - q
         reward = -float(e[0] * e[0] + e[1] * e[1] + self.heading_weight * e[2] * e[2])
         info = self._info(q, self.data.ctrl, self.plant.applied_supply, reason)
