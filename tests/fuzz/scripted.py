@@ -10,7 +10,7 @@ import dataclasses
 
 import numpy as np
 
-from omni_mj.controllers import ControlOutput, Controller
+from omni_mj.controllers import Controller, ControlOutput
 
 SCRIPTS: dict[int, dict] = {}
 """Script number → what the controller does (:func:`outputs.faults`)."""

@@ -64,7 +64,7 @@ def test_fuzzed_actions(case: tuple[bool, str, object]) -> None:
             _refused(GYM.step, value)
             _refused(DM.step, value)
             return
-        obs, reward, terminated, truncated, info = GYM.step(value)
+        obs, _, terminated, truncated, info = GYM.step(value)
         clipped = np.clip(np.asarray(value, dtype=float), -24.0, 24.0)
         np.testing.assert_array_equal(info["voltage"], clipped)
         assert np.all(np.isfinite(obs)) or terminated
