@@ -108,3 +108,36 @@ def test_array_keeps_the_two_messages_of_its_callers() -> None:
     with pytest.raises(ValueError, match=r"^m\.q must have shape \(3,\), got \(2,\)$"):
         checks.array(np.zeros(2), "m.q", 3, finite=False)
     assert math.isnan(checks.array([math.nan] * 3, "m.q", 3, finite=False)[0])
+
+
+@pytest.mark.parametrize(
+    ("value", "got"),
+    [
+        (np.zeros(3), "got shape (3,)"),
+        ([[0.0] * 4], "got shape (1, 4)"),
+        ([0.0, np.nan, 0.0, 0.0], "got [ 0. nan  0.  0.]"),
+        ([np.inf] * 4, "got [inf inf inf inf]"),
+        (np.zeros(4, dtype=complex), "got ndarray of dtype complex128"),
+        (np.zeros(4, dtype=bool), "got ndarray of dtype bool"),
+        ("abcd", "got str of dtype <U4"),
+        ([1.0, [2.0], 3.0, 4.0], "got list"),
+    ],
+)
+def test_voltages_refuses_with_the_shape_and_the_bounds(value, got) -> None:
+    expected = (
+        "action must be 4 finite voltages [V] of shape (4,) within ±24 V (beyond it the plant "
+        f"clips to the battery), {got}"
+    )
+    with pytest.raises(ValueError) as caught:
+        checks.voltages("action", value, (4,), bound=np.full(4, 24.0))
+    assert str(caught.value) == expected
+
+
+def test_voltages_accepts_any_finite_magnitude_and_real_dtype() -> None:
+    for value in ([1e300, -1e300, 0, 5], np.arange(4, dtype=np.uint8), (1, 2, 3, 4)):
+        out = checks.voltages("v", value, (4,))
+        assert out.dtype == np.float64 and out.tolist() == [float(v) for v in value]
+    rows = checks.voltages("v", np.ones((2, 4)), (2, 4), bound=[12.0, 24.0])
+    assert rows.shape == (2, 4)
+    with pytest.raises(ValueError, match=r"within ±\[12\.0, 24\.0\] V"):
+        checks.voltages("v", np.ones(3), (2, 4), bound=[12.0, 24.0])

@@ -140,3 +140,16 @@ def test_a_sweep_records_the_failed_cells_and_finishes(
         assert "ZeroDivisionError: the plugin's own bug" in cell["tracebacks"]["Raises"]
     assert [r["status"] for r in table] == ["failed", "completed"] * 2
     assert [r for r in table if r["controller"] == "ctc"] == ctc_table
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["NotAnOutput", "Raises"])  # no step at all, and 100 steps
+def test_figures_and_the_recording_draw_the_failed_run_as_far_as_it_got(name, tmp_path, capsys):
+    path = _experiment(tmp_path, f"faulty_controllers:{name}", "ctc")
+    path.write_text(path.read_text().replace("= false", "= true"), encoding="utf-8")
+    out = tmp_path / "run"
+    assert cli.main(["run", str(path), "--out", str(out)]) == 1
+    assert "Traceback" not in capsys.readouterr().err
+    assert json.loads((out / "status.json").read_text())["status"] == "complete"
+    assert (out / "recording.rrd").stat().st_size > 0
+    assert len(list((out / "figures").glob("*.png"))) >= 5

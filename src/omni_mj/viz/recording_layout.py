@@ -80,7 +80,10 @@ def series_plan(
     diagnostics: Mapping[str, np.ndarray],
 ) -> SeriesPlan:
     """The time series of ``n`` steps of one run: its ``signals`` (:func:`run_signals`), the
-    tilt in degrees, then the numeric ``diagnostics`` with n rows and other keys."""
+    tilt in degrees, then the numeric ``diagnostics`` with n rows and other keys (none for a
+    run that stopped before its first step: a controller that failed at once)."""
+    if n == 0:
+        return []
     base = f"{controller_root(controller)}/series"
     arrays = {k: v for k, v in signals.items() if k != "tilt"}
     arrays["tilt_deg"] = np.degrees(np.asarray(signals["tilt"]))
