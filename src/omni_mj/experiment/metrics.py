@@ -76,7 +76,7 @@ class RunMetrics:
     type: str
     """Controller type (its registry name, e.g. ``"spac"``; ``""`` if not given)."""
     status: str
-    """``"completed"``, ``"diverged"`` or ``"interrupted"``."""
+    """``"completed"``, ``"diverged"``, ``"failed"`` or ``"interrupted"``."""
     reason: str
     """Why the run stopped early (``""`` when completed)."""
     t_end: float

@@ -3,8 +3,9 @@
 Figures are built on :class:`matplotlib.figure.Figure` directly (Agg rendering, no pyplot, no
 global state) and written atomically: to a temporary file in the output folder, then
 ``os.replace``-d into place, so a reader never sees a half-written PNG. Runs that stopped early
-(status ``"diverged"`` or ``"interrupted"``) are drawn as far as they got, flagged in the legend
-labels and explained in the figure title, and their last sample is marked with a cross.
+(status ``"diverged"``, ``"failed"`` or ``"interrupted"``) are drawn as far as they got, flagged
+in the legend labels and explained in the figure title, and their last sample is marked with a
+cross.
 """
 
 from __future__ import annotations
