@@ -134,6 +134,17 @@ class LawWritesItsInputs(CTC):
     law_type = _WritesItsInputs
 
 
+class _FailsToBuild(CTCLaw):
+    def __init__(self, nominals, dt, gains):  # type: ignore[no-untyped-def]
+        raise ArithmeticError("no law today")
+
+
+class LawFailsToBuild(CTC):
+    """A batch-law plugin whose law's constructor raises."""
+
+    law_type = _FailsToBuild
+
+
 @dataclasses.dataclass(frozen=True)
 class NoGains:
     """No gains."""

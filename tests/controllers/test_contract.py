@@ -98,5 +98,13 @@ def test_the_cause_is_one_line_and_names_what_was_raised(exc, cause) -> None:
     assert cause_of(exc).startswith(cause) and "\n" not in cause_of(exc)
 
 
+def test_an_exception_that_cannot_be_printed_is_still_named() -> None:
+    class Unprintable(Exception):
+        def __str__(self) -> str:
+            raise TypeError("no")
+
+    assert cause_of(Unprintable()) == "raised Unprintable: <its message could not be printed>"
+
+
 def test_a_long_message_is_cut() -> None:
     assert len(one_line("x" * 10_000)) == 300 and one_line("x" * 10_000).endswith("…")

@@ -41,6 +41,8 @@ AT_START = {  # plugin → what its reason must say (each faults at t = 0.000 s)
     "NoGainsArgument": "broke the constructor contract cls(nominal, dt, gains): TypeError:",
     "ResetRaises": "raised RuntimeError: cannot reset in reset()",
     "NotAnOutput": "must return a ControlOutput from compute, got ndarray",
+    "LawFailsToBuild": "broke the constructor contract cls(nominal, dt, gains): "
+    "ArithmeticError: no law today",
     "ComplexVolts": "returned a bad voltage: ControlOutput.voltage must be 4 finite voltages "
     "[V] of shape (4,), got ndarray of dtype complex128",
 }

@@ -309,19 +309,39 @@ def make_law(
 ) -> BatchLaw:
     """The batch law of controller class ``cls`` for one row per (nominal, gains) pair: its
     own law if it is one (:class:`BatchedController`, not overridden), else a
-    :class:`RowwiseBatch` of per-row instances."""
+    :class:`RowwiseBatch` of per-row instances.
+
+    What a plugin's constructor (or ``reset``) raises fails its rows, not the caller: those rows
+    are built as ``None`` and listed in :attr:`RowwiseBatch.broken` (a law that fails to build
+    or reset as a whole gives a RowwiseBatch whose rows are all broken). A ConfigError (a
+    refused gain) is raised: it is the user's input, refused before any run; so is what a
+    built-in law raises (a wrong number of rows: the caller's error).
+    """
+    if _runs_its_law(cls) and cls.law_type.__module__.startswith("omni_mj."):
+        law: BatchLaw = cls.law_type(nominals, dt, gains)  # what it raises is omni_mj's
+        law.reset()
+        return law
     if _runs_its_law(cls):
-        law: BatchLaw = cls.law_type(nominals, dt, gains)
-    else:
-        rows, broken = [], {}
-        for i, (m, g) in enumerate(zip(nominals, gains, strict=True)):
-            try:
-                rows.append(cls(m, dt, g))
-            except ConfigError:  # a refused input (a gain out of range) is the user's
-                raise
-            except (Exception, SystemExit) as exc:  # the plugin's fault: its row fails
-                rows.append(None)
-                broken[i] = ("constructor", exc)
-        law = RowwiseBatch(rows, broken)
+        during = "constructor"
+        try:
+            law = cls.law_type(nominals, dt, gains)
+            during = "reset"
+            law.reset()
+        except ConfigError:
+            raise
+        except (Exception, SystemExit) as exc:  # a plugin's own law: all its rows fail
+            every_row = dict.fromkeys(range(len(nominals)), (during, exc))
+            return RowwiseBatch([None] * len(nominals), every_row)
+        return law
+    rows, broken = [], {}
+    for i, (m, g) in enumerate(zip(nominals, gains, strict=True)):
+        try:
+            rows.append(cls(m, dt, g))
+        except ConfigError:  # a refused input (a gain out of range) is the user's
+            raise
+        except (Exception, SystemExit) as exc:  # the plugin's fault: its row fails
+            rows.append(None)
+            broken[i] = ("constructor", exc)
+    law = RowwiseBatch(rows, broken)
     law.reset()
     return law

@@ -82,14 +82,22 @@ def one_line(text: str, limit: int = MAX_CAUSE) -> str:
     return line if len(line) <= limit else line[: limit - 1] + "…"
 
 
+def _text(exc: BaseException) -> str:
+    """``str(exc)``, which a plugin's own exception class may make raise."""
+    try:
+        return str(exc)
+    except Exception:
+        return "<its message could not be printed>"
+
+
 def cause_of(exc: BaseException, during: str = "compute") -> str:
     """The cause of a controller's failure in words, on one line: the contract rule it broke,
     or the type and message of what it raised (the traceback keeps the full message)."""
     if isinstance(exc, ContractError):
         return one_line(str(exc))
-    message = one_line(str(exc))
+    message = one_line(_text(exc))
     text = f"{type(exc).__name__}: {message}" if message else type(exc).__name__
-    if during == "compute" and isinstance(exc, ValueError) and str(exc) in READ_ONLY:
+    if during == "compute" and isinstance(exc, ValueError) and message in READ_ONLY:
         return (
             "wrote into its inputs (the arrays of Measurement and Reference are read-only; "
             f"copy one to change it): {text}"
