@@ -99,11 +99,14 @@ def test_the_cause_is_one_line_and_names_what_was_raised(exc, cause) -> None:
 
 
 def test_an_exception_that_cannot_be_printed_is_still_named() -> None:
-    class Unprintable(Exception):
+    class UnprintableError(Exception):
         def __str__(self) -> str:
             raise TypeError("no")
 
-    assert cause_of(Unprintable()) == "raised Unprintable: <its message could not be printed>"
+    assert (
+        cause_of(UnprintableError())
+        == "raised UnprintableError: <its message could not be printed>"
+    )
 
 
 def test_a_long_message_is_cut() -> None:
