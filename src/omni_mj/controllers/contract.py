@@ -20,20 +20,18 @@ from __future__ import annotations
 import dataclasses
 import traceback
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.base import ControlOutput
 
-if TYPE_CHECKING:
-    from omni_mj.controllers.batch import BatchLaw
-
 __all__ = [
     "ContractError",
     "Fault",
     "LawGuard",
+    "SteppedLaw",
     "cause_of",
     "checked_output",
     "controller_name",
@@ -47,6 +45,30 @@ CONSTRUCTOR = "cls(nominal, dt, gains)"
 """How the engine builds every controller (the registry's contract)."""
 MAX_CAUSE = 300
 """Longest cause in a reason [characters] (an exception's message may be any length)."""
+
+
+class SteppedLaw(Protocol):
+    """What :class:`LawGuard` needs of a :class:`~omni_mj.controllers.batch.BatchLaw`."""
+
+    n: int
+
+    @property
+    def voltage(self) -> np.ndarray:
+        """The last step's voltages, (n, 4)."""
+        ...
+
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
+        """One control period of every row."""
+        ...
 
 
 class ContractError(Exception):
@@ -153,7 +175,9 @@ class LawGuard:
             reported by the first :meth:`step`.
     """
 
-    def __init__(self, law: BatchLaw, names: Sequence[str], live: np.ndarray | None = None) -> None:
+    def __init__(
+        self, law: SteppedLaw, names: Sequence[str], live: np.ndarray | None = None
+    ) -> None:
         if len(names) != law.n:
             raise ValueError(f"LawGuard: {law.n} rows and {len(names)} names")
         self.law, self.names = law, list(names)

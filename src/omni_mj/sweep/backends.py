@@ -1,9 +1,10 @@
 """Where sweep cells run: in this process, on a local process pool, or on a Ray cluster.
 
-Every backend runs the same task function, :func:`run_cells`, on batches of plain-data tasks
-(each cell's experiment document and ids): the cells of a batch that share the plant's structure
-step together in one ``mujoco.batch.Batch`` (:mod:`omni_mj.experiment.batched`), and a cell gives
-the same metrics, bit for bit, whatever batch it is in and wherever it runs. Each cell's record
+Every backend runs the same task function, :func:`~omni_mj.sweep.cells.run_cells`, on batches of
+plain-data tasks (each cell's experiment document and ids): the cells of a batch that share the
+plant's structure step together in one ``mujoco.batch.Batch`` (:mod:`omni_mj.experiment.
+batched`), and a cell gives the same metrics, bit for bit, whatever batch it is in and wherever
+it runs. Each cell's record
 comes back to the calling process as soon as the cell is done, even in the middle of its batch
 (a pool worker sends it on a queue, a Ray task streams it), and is written at once: a kill
 loses only the cells in flight.
@@ -23,23 +24,30 @@ import multiprocessing
 import os
 import queue
 import signal
-import threading
-import time
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-from omni_mj.errors import ArgumentError, ConfigError, InfeasibleReferenceError
-from omni_mj.experiment import batched, config, pipeline, runner
+from omni_mj.errors import ArgumentError, ConfigError
+from omni_mj.sweep.cells import Record, run_cell, run_cells, streamed_cells
 from omni_mj.sweep.spec import Task
-from omni_mj.sweep.version import CODE_KEY, code_version
 
 BACKENDS = ("process", "ray")
 RAY_MISSING = "backend 'ray' needs the optional dependency: pip install 'omni_mj[ray]'"
 RAY_LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 """``0``: Ray uses the loopback address as the node address (its single-machine mode)."""
 
-Record = dict[str, Any]
+__all__ = [
+    "BACKENDS",
+    "MAX_BATCH",
+    "Record",
+    "batches",
+    "check_options",
+    "execute",
+    "run_cell",
+    "run_cells",
+]
+
 MAX_BATCH = 32
 """Most cells one batch holds by default (rows: cells × controllers)."""
 POLL_S = 0.2
@@ -52,103 +60,6 @@ def cpu_count() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover - macOS, Windows
         return os.cpu_count() or 1
-
-
-def run_cell(task: Task) -> Record:
-    """Run one cell: every controller of its experiment, metrics only (no recording, no figures).
-
-    Args:
-        task: ``{"cell_id", "fingerprint", "seed", "axes", "document", "source"}`` as made by
-            :meth:`omni_mj.sweep.spec.Sweep.tasks`.
-
-    Returns:
-        The cell record written to ``cells/<cell_id>.json``: the task's ids, ``code_version``
-        (:func:`omni_mj.sweep.version.code_version` of the process that ran it), ``status``
-        (``completed``, ``diverged``, ``failed``, ``infeasible``, ``rejected`` or
-        ``interrupted``), ``reason`` (the first failed run's, else ""), ``runs`` (per
-        controller label, :func:`omni_mj.experiment.pipeline.metrics_document`),
-        ``tracebacks`` (per failed run's label, what its controller raised; only if any) and
-        ``wall_time_s``.
-    """
-    return run_cells([task])[0]
-
-
-CELL_STATUSES = ("interrupted", "failed", "diverged")
-"""A cell's status is the first of these that one of its runs has (else ``completed``)."""
-
-
-def run_cells(
-    tasks: list[Task], nthread: int = 1, on_record: Callable[[Record], None] | None = None
-) -> list[Record]:
-    """Run cells together: those that share the plant's structure and timing in one batch
-    (:func:`omni_mj.experiment.batched.run_batched`), each giving the record it gives alone.
-
-    Args:
-        tasks: Cells (see :func:`run_cell`).
-        nthread: Threads each batch steps its physics on.
-        on_record: Called with each cell's record as soon as the cell is done (a refused cell
-            at once, a batched one when its last run stops), so that a kill loses only the
-            cells in flight.
-
-    Returns:
-        One record per task, in the order of ``tasks``; ``wall_time_s`` is the cell's share of
-        the wall time of the group it ran in.
-    """
-    records: list[Record] = [
-        {**{k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")}, CODE_KEY: code_version()}
-        for t in tasks
-    ]
-    groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
-    for i, task in enumerate(tasks):
-        t0 = time.perf_counter()
-        cfg = config.parse(task["document"], task["source"])
-        try:
-            prepared = runner.prepare(cfg)
-        except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
-            status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
-            runs = {
-                c.label: {"type": c.type, "status": status, "reason": str(exc)}
-                for c in cfg.controllers
-            }
-            records[i].update(status=status, reason=str(exc), runs=runs)
-            _done(records[i], time.perf_counter() - t0, on_record)
-        else:
-            key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
-            groups.setdefault(key, []).append((i, prepared))
-    for key, members in groups.items():
-        t0 = time.perf_counter()
-
-        def keep(
-            j: int, result: runner.ExperimentResult, members: list = members, t0: float = t0
-        ) -> None:
-            i, prepared = members[j]
-            records[i].update(_outcome(prepared, result))
-            _done(records[i], (time.perf_counter() - t0) / len(members), on_record)
-
-        if key[0] == "alone" or len(members) == 1:  # the single loop: the same bits, cheaper
-            prepared = members[0][1]
-            keep(0, runner.run_experiment(prepared.config, prepared=prepared))
-        else:
-            batched.run_batched([p for _, p in members], nthread, keep)
-    return records
-
-
-def _outcome(prepared: runner.Prepared, result: runner.ExperimentResult) -> Record:
-    """A computed cell's status, reason, runs (their metrics) and tracebacks."""
-    statuses = [r.status for r in result.runs]
-    status = next((s for s in CELL_STATUSES if s in statuses), "completed")
-    failed = [r for r in result.runs if r.status == "failed"]
-    metrics = pipeline.experiment_metrics(prepared.config, result.runs, prepared.gains)
-    outcome = {"status": status, "reason": failed[0].reason if failed else ""}
-    outcome["runs"] = pipeline.metrics_document(metrics)
-    tracebacks = {r.controller: r.traceback for r in failed if r.traceback}
-    return outcome | ({"tracebacks": tracebacks} if tracebacks else {})
-
-
-def _done(record: Record, wall: float, on_record: Callable[[Record], None] | None) -> None:
-    record["wall_time_s"] = wall
-    if on_record is not None:
-        on_record(record)
 
 
 def batches(
@@ -360,27 +271,6 @@ def _run_ray(
                 _ray_loop(ray, tasks, on_done, workers)
             finally:
                 ray.shutdown()
-
-
-def streamed_cells(tasks: list[Task], nthread: int = 1) -> Iterator[Record]:
-    """:func:`run_cells` as an iterator of records, each yielded as soon as its cell is done
-    (what a Ray task streams back)."""
-    records: queue.Queue = queue.Queue()
-    end = object()
-
-    def work() -> None:
-        try:
-            run_cells(tasks, nthread, records.put)
-        except BaseException as exc:  # handed to the consumer, which raises it
-            records.put(exc)
-        finally:
-            records.put(end)
-
-    threading.Thread(target=work, name="omni-mj-cells", daemon=True).start()
-    while (item := records.get()) is not end:
-        if isinstance(item, BaseException):
-            raise item
-        yield item
 
 
 def _ray_loop(

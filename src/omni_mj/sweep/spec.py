@@ -61,7 +61,7 @@ SWEEP_KEYS = (
 """The keys of a sweep file."""
 
 Task = dict[str, Any]
-"""A cell as plain data, for :func:`omni_mj.sweep.backends.run_cell`."""
+"""A cell as plain data, for :func:`omni_mj.sweep.cells.run_cell`."""
 
 TABLE_METRICS = metric_names(
     (
@@ -155,7 +155,7 @@ class Sweep:
     scatter: Scatter | None = None
 
     def tasks(self, cells: list[Cell] | None = None) -> list[Task]:
-        """Plain-data tasks for :func:`omni_mj.sweep.backends.run_cell`."""
+        """Plain-data tasks for :func:`omni_mj.sweep.cells.run_cell`."""
         return [
             {"cell_id": c.cell_id, "fingerprint": c.fingerprint, "seed": c.seed, "axes": c.axes,
              "document": c.document, "source": f"{self.source} cell {c.cell_id}"}

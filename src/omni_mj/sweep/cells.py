@@ -1,0 +1,145 @@
+"""One batch of sweep cells, run where a backend puts it (:mod:`omni_mj.sweep.backends`).
+
+:func:`run_cells` turns plain-data tasks (each cell's experiment document and ids) into cell
+records: the cells that share the plant's structure and timing step together in one batch
+(:func:`omni_mj.experiment.batched.run_batched`), each giving the record it gives alone, and
+each record is handed on as soon as its cell is done. A controller that fails ends only its
+own run (:mod:`omni_mj.controllers.contract`): the cell is recorded ``failed``, with the
+tracebacks, and the batch goes on.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterator
+from typing import Any
+
+from omni_mj.errors import ConfigError, InfeasibleReferenceError
+from omni_mj.experiment import batched, config, pipeline, runner
+from omni_mj.sweep.spec import Task
+from omni_mj.sweep.version import CODE_KEY, code_version
+
+__all__ = ["CELL_STATUSES", "Record", "run_cell", "run_cells", "streamed_cells"]
+
+Record = dict[str, Any]
+"""A cell's record, as written to ``cells/<cell_id>.json``."""
+
+
+def run_cell(task: Task) -> Record:
+    """Run one cell: every controller of its experiment, metrics only (no recording, no figures).
+
+    Args:
+        task: ``{"cell_id", "fingerprint", "seed", "axes", "document", "source"}`` as made by
+            :meth:`omni_mj.sweep.spec.Sweep.tasks`.
+
+    Returns:
+        The cell record written to ``cells/<cell_id>.json``: the task's ids, ``code_version``
+        (:func:`omni_mj.sweep.version.code_version` of the process that ran it), ``status``
+        (``completed``, ``diverged``, ``failed``, ``infeasible``, ``rejected`` or
+        ``interrupted``), ``reason`` (the first failed run's, else ""), ``runs`` (per
+        controller label, :func:`omni_mj.experiment.pipeline.metrics_document`),
+        ``tracebacks`` (per failed run's label, what its controller raised; only if any) and
+        ``wall_time_s``.
+    """
+    return run_cells([task])[0]
+
+
+CELL_STATUSES = ("interrupted", "failed", "diverged")
+"""A cell's status is the first of these that one of its runs has (else ``completed``)."""
+
+
+def run_cells(
+    tasks: list[Task], nthread: int = 1, on_record: Callable[[Record], None] | None = None
+) -> list[Record]:
+    """Run cells together: those that share the plant's structure and timing in one batch
+    (:func:`omni_mj.experiment.batched.run_batched`), each giving the record it gives alone.
+
+    Args:
+        tasks: Cells (see :func:`run_cell`).
+        nthread: Threads each batch steps its physics on.
+        on_record: Called with each cell's record as soon as the cell is done (a refused cell
+            at once, a batched one when its last run stops), so that a kill loses only the
+            cells in flight.
+
+    Returns:
+        One record per task, in the order of ``tasks``; ``wall_time_s`` is the cell's share of
+        the wall time of the group it ran in.
+    """
+    records: list[Record] = [
+        {**{k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")}, CODE_KEY: code_version()}
+        for t in tasks
+    ]
+    groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
+    for i, task in enumerate(tasks):
+        t0 = time.perf_counter()
+        cfg = config.parse(task["document"], task["source"])
+        try:
+            prepared = runner.prepare(cfg)
+        except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
+            status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
+            runs = {
+                c.label: {"type": c.type, "status": status, "reason": str(exc)}
+                for c in cfg.controllers
+            }
+            records[i].update(status=status, reason=str(exc), runs=runs)
+            _done(records[i], time.perf_counter() - t0, on_record)
+        else:
+            key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
+            groups.setdefault(key, []).append((i, prepared))
+    for key, members in groups.items():
+        t0 = time.perf_counter()
+
+        def keep(
+            j: int, result: runner.ExperimentResult, members: list = members, t0: float = t0
+        ) -> None:
+            i, prepared = members[j]
+            records[i].update(_outcome(prepared, result))
+            _done(records[i], (time.perf_counter() - t0) / len(members), on_record)
+
+        if key[0] == "alone" or len(members) == 1:  # the single loop: the same bits, cheaper
+            prepared = members[0][1]
+            keep(0, runner.run_experiment(prepared.config, prepared=prepared))
+        else:
+            batched.run_batched([p for _, p in members], nthread, keep)
+    return records
+
+
+def _outcome(prepared: runner.Prepared, result: runner.ExperimentResult) -> Record:
+    """A computed cell's status, reason, runs (their metrics) and tracebacks."""
+    statuses = [r.status for r in result.runs]
+    status = next((s for s in CELL_STATUSES if s in statuses), "completed")
+    failed = [r for r in result.runs if r.status == "failed"]
+    metrics = pipeline.experiment_metrics(prepared.config, result.runs, prepared.gains)
+    outcome = {"status": status, "reason": failed[0].reason if failed else ""}
+    outcome["runs"] = pipeline.metrics_document(metrics)
+    tracebacks = {r.controller: r.traceback for r in failed if r.traceback}
+    return outcome | ({"tracebacks": tracebacks} if tracebacks else {})
+
+
+def _done(record: Record, wall: float, on_record: Callable[[Record], None] | None) -> None:
+    record["wall_time_s"] = wall
+    if on_record is not None:
+        on_record(record)
+
+
+def streamed_cells(tasks: list[Task], nthread: int = 1) -> Iterator[Record]:
+    """:func:`run_cells` as an iterator of records, each yielded as soon as its cell is done
+    (what a Ray task streams back)."""
+    records: queue.Queue = queue.Queue()
+    end = object()
+
+    def work() -> None:
+        try:
+            run_cells(tasks, nthread, records.put)
+        except BaseException as exc:  # handed to the consumer, which raises it
+            records.put(exc)
+        finally:
+            records.put(end)
+
+    threading.Thread(target=work, name="omni-mj-cells", daemon=True).start()
+    while (item := records.get()) is not end:
+        if isinstance(item, BaseException):
+            raise item
+        yield item
