@@ -69,6 +69,20 @@ def test_run_saves_the_other_controller_and_names_the_fault(name, tmp_path, caps
         assert f"traceback: {saved}" in printed.out
 
 
+def test_check_warns_of_a_constructor_that_breaks_the_contract(tmp_path, capsys) -> None:
+    path = _experiment(tmp_path, "faulty_controllers:NoGainsArgument", "ctc")
+    assert cli.main(["check", str(path)]) == 1
+    printed = capsys.readouterr()
+    assert printed.err.startswith(
+        "omni-mj: warning: controller 'NoGainsArgument' (faulty_controllers:NoGainsArgument) "
+        "broke the constructor contract cls(nominal, dt, gains): TypeError: "
+    )
+    assert printed.err.rstrip().endswith(": its run will fail") and "valid" in printed.out
+    assert cli.main(["check", str(path), "--json"]) == 1
+    broken = json.loads(capsys.readouterr().out)["broken_controllers"]
+    assert list(broken) == ["NoGainsArgument"]
+
+
 def test_json_output_says_failed_with_exit_status_1(tmp_path, capsys) -> None:
     path = _experiment(tmp_path, "faulty_controllers:Raises", "ctc")
     code = cli.main(["run", str(path), "--out", str(tmp_path / "run"), "--json"])

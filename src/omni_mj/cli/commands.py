@@ -142,10 +142,14 @@ def _cmd_run(args: argparse.Namespace, file: Path, only: str | None) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     cfg = config.load(args.file)
-    feas = runner.prepare(cfg).feasibility
+    prepared = runner.prepare(cfg)
+    feas = prepared.feasibility
+    for why in prepared.broken.values():  # the file is valid; the plugin is not
+        print(f"omni-mj: warning: {why}: its run will fail", file=sys.stderr)
     if args.json:
         summary = {"status": "valid", "file": str(args.file), "experiment": cfg.name}
         summary |= {"feasible": feas.feasible, "feasibility": dataclasses.asdict(feas)}
+        summary |= {"broken_controllers": dict(prepared.broken)}
         print(json.dumps(storage.jsonable(summary)))
     elif feas.feasible:
         print(f"{args.file}: valid; {feas.describe()}")
@@ -154,7 +158,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             f"{args.file}: valid, but the reference is infeasible (run_anyway = true): "
             f"{feas.describe()}"
         )
-    return 0
+    return 1 if prepared.broken else 0
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:

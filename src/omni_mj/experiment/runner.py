@@ -39,7 +39,7 @@ import numpy as np
 
 from omni_mj.controllers import Controller, controller_class, make_controller, make_gains
 from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
-from omni_mj.controllers.contract import LawGuard, controller_name
+from omni_mj.controllers.contract import LawGuard, cause_of, controller_name
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
@@ -71,6 +71,9 @@ class Prepared:
         samples: The reference at every control instant of a full run.
         feasibility: The reference's demands against the plant's limits.
         gains: Each controller's gains, by label.
+        broken: Label → why that controller cannot be built (a plugin whose constructor
+            raised: its run will fail at once, the others run; :mod:`omni_mj.controllers.
+            contract`).
     """
 
     config: ExperimentConfig
@@ -81,6 +84,7 @@ class Prepared:
     samples: ReferenceSamples
     feasibility: Feasibility
     gains: Mapping[str, Any]
+    broken: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass
@@ -191,13 +195,15 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
         )
     nominal = build_nominal(cfg, model, plant_params)
     gains = {c.label: make_gains(c.type, c.gains) for c in cfg.controllers}
+    broken = {}
     for i, c in enumerate(cfg.controllers):  # what a run builds is refused now, not mid-run
         try:
             make_controller(c.type, nominal, cfg.timing.control_period, gains[c.label])
         except ConfigError as exc:
             raise ConfigError(f"controllers[{i}] ({c.label!r}): {exc}") from None
-        except (Exception, SystemExit):  # a plugin's broken constructor fails its own run
-            pass
+        except (Exception, SystemExit) as exc:  # a plugin's broken constructor fails its run
+            name = controller_name(c.label, c.type)
+            broken[c.label] = f"controller {name} {cause_of(exc, 'constructor')}"
     return Prepared(
         config=cfg,
         model=model,
@@ -207,6 +213,7 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
         samples=sample_reference(reference, cfg),
         feasibility=feas,
         gains=gains,
+        broken=broken,
     )
 
 
