@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -70,6 +71,12 @@ def _overall(statuses: list[str]) -> str:
     )
 
 
+def _shown(value: float, spec: str, unit: str) -> str:
+    """A metric for the run table; "-" where it is undefined (NaN: a run that stopped before
+    its first step, or before the settle time)."""
+    return f"{value:{spec}}{unit}" if math.isfinite(value) else "-"
+
+
 def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
     after = f"t ≥ {settle:g} s"
     print(f"\nrun folder: {saved.folder}")
@@ -78,11 +85,12 @@ def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
         f"{'saturated ' + after:>17}"
     )
     for label, m in saved.metrics.items():
-        sat = 100 * m.saturation_fraction_after_settle
-        print(
-            f"  {label:<12} {m.status:<11} {m.position_rmse:>8.3g}m "
-            f"{m.position_rmse_after_settle:>12.3g}m {sat:>15.1f} %"
+        sat = _shown(100 * m.saturation_fraction_after_settle, ".1f", " %")
+        rmse, after_settle = (
+            _shown(m.position_rmse, ".3g", "m"),
+            _shown(m.position_rmse_after_settle, ".3g", "m"),
         )
+        print(f"  {label:<12} {m.status:<11} {rmse:>9} {after_settle:>13} {sat:>17}")
         if m.reason:
             print(f"    {'failed' if m.status == 'failed' else 'stopped'}: {m.reason}")
         traceback = saved.folder / "tracebacks" / f"{label}.txt"
