@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import sys
 import time
@@ -70,6 +71,12 @@ def _overall(statuses: Sequence[str]) -> str:
     )
 
 
+def _shown(value: float, spec: str, unit: str) -> str:
+    """A metric for the run table; "-" where it is undefined (NaN: a run that stopped before
+    its first step, or before the settle time)."""
+    return f"{value:{spec}}{unit}" if math.isfinite(value) else "-"
+
+
 def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
     after = f"t ≥ {settle:g} s"
     print(f"\nrun folder: {saved.folder}")
@@ -78,13 +85,17 @@ def _print_run_table(saved: pipeline.SavedRun, settle: float) -> None:
         f"{'saturated ' + after:>17}"
     )
     for label, m in saved.metrics.items():
-        sat = 100 * m.saturation_fraction_after_settle
-        print(
-            f"  {label:<12} {m.status:<11} {m.position_rmse:>8.3g}m "
-            f"{m.position_rmse_after_settle:>12.3g}m {sat:>15.1f} %"
+        sat = _shown(100 * m.saturation_fraction_after_settle, ".1f", " %")
+        rmse, after_settle = (
+            _shown(m.position_rmse, ".3g", "m"),
+            _shown(m.position_rmse_after_settle, ".3g", "m"),
         )
+        print(f"  {label:<12} {m.status:<11} {rmse:>9} {after_settle:>13} {sat:>17}")
         if m.reason:
-            print(f"    stopped: {m.reason}")
+            print(f"    {'failed' if m.status == 'failed' else 'stopped'}: {m.reason}")
+        traceback = saved.folder / "tracebacks" / f"{label}.txt"
+        if m.status == "failed" and traceback.is_file():
+            print(f"    traceback: {traceback}")
     if (saved.folder / "figures").is_dir():
         print(f"figures:   {saved.folder / 'figures'}")
     if (saved.folder / "recording.rrd").is_file():
@@ -139,7 +150,10 @@ def _cmd_run(args: argparse.Namespace, file: Path, only: str | None) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     cfg = config.load(args.file)
-    feas = runner.prepare(cfg).feasibility
+    prepared = runner.prepare(cfg)
+    feas = prepared.feasibility
+    for why in prepared.broken.values():  # the file is valid; the plugin is not
+        print(f"omni-mj: warning: {why}: its run will fail", file=sys.stderr)
     if args.json:
         summary: dict[str, object] = {
             "status": "valid",
@@ -147,6 +161,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             "experiment": cfg.name,
         }
         summary |= {"feasible": feas.feasible, "feasibility": dataclasses.asdict(feas)}
+        summary |= {"broken_controllers": dict(prepared.broken)}
         print(json.dumps(storage.jsonable(summary)))
     elif feas.feasible:
         print(f"{args.file}: valid; {feas.describe()}")
@@ -155,7 +170,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             f"{args.file}: valid, but the reference is infeasible (run_anyway = true): "
             f"{feas.describe()}"
         )
-    return 0
+    return 1 if prepared.broken else 0
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -228,6 +243,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         cost = f"same experiment as {same}" if same else f"{record['wall_time_s']:.1f} s"
         took = f"{record['status']} ({cost})"
         _note(args, f"  [{done}/{total}] {cell}: {took}")
+        if record["status"] == "failed":  # a warning: shown under --quiet too
+            print(f"    failed: {record['reason']}", file=sys.stderr)
 
     result = sweep.run_sweep(
         spec,

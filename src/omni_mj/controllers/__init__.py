@@ -60,6 +60,17 @@ def _too_large(value: object) -> bool:
     )
 
 
+def _built(cls: type, gains: dict[str, object]) -> object:
+    """``cls(**gains)``; whatever a plugin's gains class raises is one ConfigError naming it
+    (its gains are the file's values)."""
+    try:
+        return cls(**gains)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise ConfigError(f"{cls.__name__}({gains}) raised {type(exc).__name__}: {exc}") from None
+
+
 def make_gains(name: str, gains: Mapping[str, object] | object | None = None) -> object:
     """Build controller ``name``'s gains from a mapping of overrides (defaults for the rest).
 
@@ -74,7 +85,7 @@ def make_gains(name: str, gains: Mapping[str, object] | object | None = None) ->
     """
     cls = controller_class(name).gains_type
     if gains is None:
-        return cls()
+        return _built(cls, {})
     if isinstance(gains, cls):
         return gains
     if not isinstance(gains, Mapping):
@@ -87,7 +98,7 @@ def make_gains(name: str, gains: Mapping[str, object] | object | None = None) ->
             raise ConfigError(
                 f"unknown gain {key!r} for {cls.__name__}; allowed: {', '.join(fields)}"
             )
-    made = cls(**dict(gains))
+    made = _built(cls, dict(gains))
     for key in gains:
         if _too_large(getattr(made, key)):
             raise ConfigError(

@@ -76,7 +76,7 @@ class RunMetrics:
     type: str
     """Controller type (its registry name, e.g. ``"spac"``; ``""`` if not given)."""
     status: Status
-    """``"completed"``, ``"diverged"`` or ``"interrupted"``."""
+    """``"completed"``, ``"diverged"``, ``"failed"`` or ``"interrupted"``."""
     reason: str
     """Why the run stopped early (``""`` when completed)."""
     t_end: float
@@ -291,7 +291,7 @@ def _slip(run: RunResult, slip_threshold: float, after: np.ndarray) -> parts.Sli
         "slip_threshold": slip_threshold,
         "slip_rms_per_wheel": tuple(_rms(run.slip[:, k]) for k in wheels),
         "slip_fraction_per_wheel": tuple(
-            float(np.mean(np.abs(run.slip[:, k]) > slip_threshold)) for k in wheels
+            float(np.mean(slipping[:, k])) if run.n_steps else math.nan for k in wheels
         ),
     }
 

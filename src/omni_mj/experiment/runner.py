@@ -16,9 +16,12 @@ instead: the paper's own world (the nominal model integrated by RK4 with the mot
 which writes its state into the same ``mjData``, so that nothing downstream changes.
 
 A run stops early, with the reason, within one control period of:
-non-finite state or inputs, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
+a non-finite state, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
 more than 5 cm above its rest height), leaving the workspace (|X| or |Y| > 50 m), or a wheel
-faster than 3× its no-load speed. Ctrl-C stops it too (status ``interrupted``).
+faster than 3× its no-load speed (status ``diverged``); its controller breaking the contract
+(:mod:`omni_mj.controllers.contract`: it raised, returned a bad output or wrote into its
+inputs; status ``failed``, the other controllers run on). Ctrl-C stops it too (status
+``interrupted``).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import numpy as np
 
 from omni_mj.controllers import Controller, controller_class, make_controller, make_gains
 from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
+from omni_mj.controllers.contract import LawGuard, cause_of, controller_name
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import perturb
 from omni_mj.experiment.budget import check_run_storage, frame_stride
@@ -68,6 +72,9 @@ class Prepared:
         samples: The reference at every control instant of a full run.
         feasibility: The reference's demands against the plant's limits.
         gains: Each controller's gains, by label.
+        broken: Label → why that controller cannot be built (a plugin whose constructor
+            raised: its run will fail at once, the others run; :mod:`omni_mj.controllers.
+            contract`).
     """
 
     config: ExperimentConfig
@@ -78,6 +85,7 @@ class Prepared:
     samples: ReferenceSamples
     feasibility: Feasibility
     gains: Mapping[str, Any]
+    broken: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass
@@ -189,11 +197,15 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
         )
     nominal = build_nominal(cfg, model, plant_params)
     gains = {c.label: make_gains(c.type, c.gains) for c in cfg.controllers}
+    broken = {}
     for i, c in enumerate(cfg.controllers):  # what a run builds is refused now, not mid-run
         try:
             make_controller(c.type, nominal, cfg.timing.control_period, gains[c.label])
         except ConfigError as exc:
             raise ConfigError(f"controllers[{i}] ({c.label!r}): {exc}") from None
+        except (Exception, SystemExit) as exc:  # a plugin's broken constructor fails its run
+            name = controller_name(c.label, c.type)
+            broken[c.label] = f"controller {name} {cause_of(exc, 'constructor')}"
     return Prepared(
         config=cfg,
         model=model,
@@ -203,6 +215,7 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
         samples=sample_reference(reference, cfg),
         feasibility=feas,
         gains=gains,
+        broken=broken,
     )
 
 
@@ -317,8 +330,9 @@ def run_controller(
     view = RunInProgress(ctrl_cfg.label, trace, prepared.samples, facts, timing.control_period)
     tick = progress if on_chunk is None else _with_chunks(progress, on_chunk, view)
     wall0 = time.perf_counter()
+    name = controller_name(ctrl_cfg.label, ctrl_cfg.type if controller is None else ctrl_cfg.label)
     status, reason = loop.run(
-        _law(prepared, ctrl_cfg, controller),
+        LawGuard(_law(prepared, ctrl_cfg, controller), [name]),
         prepared.samples,
         noise_std,
         np.random.default_rng(cfg.seed),
@@ -330,6 +344,7 @@ def run_controller(
     result = trace.result(ctrl_cfg.label, timing.control_period, prepared.samples, facts)
     wall = time.perf_counter() - wall0  # the loop and the signals derived after it
     result.status, result.reason, result.wall_time = status, reason, wall
+    result.traceback = loop.fault.traceback if loop.fault is not None else ""
     if progress is not None:
         progress(result.n_steps / n_steps, True)
     return result

@@ -9,6 +9,7 @@ Layout of a run folder::
     metrics.json       per controller, deterministic (same file + seed ⇒ same bytes)
     timing.json        per controller, wall-clock numbers (vary between runs)
     timeseries/<label>.npz   every signal of the RunResult
+    tracebacks/<label>.txt   what a failed run's controller raised, in full (only then)
     figures/*.png      paper-style figures
     recording.rrd      the Rerun recording
 
@@ -240,6 +241,7 @@ def provenance() -> dict[str, Any]:
 
 OUTPUTS = (
     "timeseries",
+    "tracebacks",
     "figures",
     "recording.rrd",
     "config.json",
@@ -300,10 +302,24 @@ def claim_folder(path: Path, marker: str, kind: str) -> tuple[bool, FolderLock]:
     output_folder(path, marker, kind)
     lock = FolderLock(path, kind)
     try:
-        return output_folder(path, marker, kind), lock
+        earlier = output_folder(path, marker, kind)
+        if earlier:
+            remove_temporaries(path)
+        return earlier, lock
     except BaseException:
         lock.release()
         raise
+
+
+def remove_temporaries(folder: Path) -> None:
+    """Remove the temporary files :func:`atomic_path` left under ``folder`` when its writer was
+    killed (kill -9 runs no cleanup); only the holder of the folder's lock may call this."""
+    for root, _, files in os.walk(folder):  # never into a symlinked folder (it may lie outside)
+        for name in files:
+            path = Path(root, name)
+            if name.startswith(".") and name.endswith(".tmp") and not path.is_symlink():
+                with contextlib.suppress(OSError):  # gone meanwhile
+                    path.unlink()
 
 
 @dataclasses.dataclass
@@ -359,8 +375,12 @@ class RunFolder:
             self.set_status("incomplete", reason=reason)
 
     def add_run(self, run: RunResult) -> None:
-        """Save one controller's time series and list it in ``status.json``."""
+        """Save one controller's time series (and its traceback, if it failed with one) and
+        list it in ``status.json``."""
         save_timeseries(self.file("timeseries", f"{run.controller}.npz"), run)
+        if run.traceback:
+            with atomic_path(self.file("tracebacks", f"{run.controller}.txt")) as tmp:
+                tmp.write_text(f"{run.reason}\n\n{run.traceback}", encoding="utf-8")
         self.runs[run.controller] = run.status
         self.set_status("running")
 
