@@ -4,6 +4,7 @@ environment holds exactly its versions (the committed numbers were made with the
 from __future__ import annotations
 
 import re
+import sysconfig
 import tomllib
 from importlib import metadata
 
@@ -30,9 +31,12 @@ def _lock(name: str) -> dict[str, str]:
 
 
 def _installed() -> dict[str, str]:
+    """The distributions installed in this environment's own site-packages (what ``pip freeze``
+    lists), not whatever else a test may have put on ``sys.path``."""
+    paths = sorted({sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]})
     return {
         _norm(d.metadata["Name"]): d.version
-        for d in metadata.distributions()
+        for d in metadata.distributions(path=paths)
         if d.metadata.get("Name") and _norm(d.metadata["Name"]) != "omni-mj"
     }
 
