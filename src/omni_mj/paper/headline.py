@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from omni_mj.experiment import storage
+from omni_mj.fingerprint import summary
 from omni_mj.paper.claims import LOST, SATURATES, TRACKS
 from omni_mj.paper.prose import fmt_pm, num, pct_pm
 from omni_mj.paper.settings import VARIANTS
@@ -89,13 +90,10 @@ def headline(numbers: dict[str, Any]) -> str:
     env = numbers.get("fingerprint", {})
     runs = numbers.get("noise_floor", {}).get("runs")
     if runs:
-        pk = env.get("packages", {})
         made = (
             f"Each number is the median of {runs} runs whose start poses differ by 1e-12 "
             "(± the runs' half-range where it exceeds the printed precision: SPAC's chatter is "
-            f"chaotic), made with {env.get('python', '?')}, mujoco {pk.get('mujoco', '?')}, "
-            f"numpy {pk.get('numpy', '?')} on {env.get('cpu', '?')} — the versions of "
-            "`requirements.lock`."
+            f"chaotic), made with {summary(env)} — the versions of `requirements.lock`."
         )
         lines += ["", *textwrap.wrap(made, 100, break_on_hyphens=False)]
     return "\n".join([*lines, END])

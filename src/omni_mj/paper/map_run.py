@@ -21,7 +21,7 @@ from typing import Any
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import perturb, storage
-from omni_mj.fingerprint import differences, fingerprint
+from omni_mj.fingerprint import fingerprint
 from omni_mj.paper import noise
 from omni_mj.paper.map_exact import experiment_keys, judge_exact
 from omni_mj.paper.map_judge import judge, mechanisms
@@ -252,11 +252,9 @@ def check_map(spec: MapSpec, out: Path | None = None, fast: bool = True) -> Chec
         new = run_map(spec, Path(tmp) / "cells", fast=fast, workers=None if not fast else 1)
     old_numbers, new_numbers = _numbers(committed), _numbers(new)
     floors = committed.get("noise_floor", 0.0)
-    diffs = Check(noise.compare(old_numbers, new_numbers, floors, k=MAP_K))
+    diffs = noise.compare(old_numbers, new_numbers, floors, k=MAP_K)
     diffs += inconsistent_intervals(old_numbers["rows"], new_numbers["rows"])
-    diffs.committed = committed.get("fingerprint")
-    diffs.environment = differences(diffs.committed, fingerprint())
-    return diffs
+    return Check(diffs, committed.get("fingerprint"))
 
 
 def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> Path:

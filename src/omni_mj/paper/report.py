@@ -10,6 +10,7 @@ import math
 from typing import Any
 
 from omni_mj.experiment import perturb
+from omni_mj.fingerprint import summary
 from omni_mj.paper import validation
 from omni_mj.paper.causes import before_settling, hop_sentence, slip_clause, slips
 from omni_mj.paper.claims import LOST, SATURATES, TRACKS, verdicts
@@ -305,14 +306,9 @@ def _noise_paragraph(numbers: dict[str, Any]) -> list[str]:
     floors = numbers.get("noise_floor")
     if not floors:
         return []
-    env = numbers.get("fingerprint", {})
-    pk = env.get("packages", {})
-    simd = env.get("numpy_simd", {})
     made = (
-        f"Made with {env.get('python', '?')}, mujoco {pk.get('mujoco', '?')}, numpy "
-        f"{pk.get('numpy', '?')} ({', '.join(simd.get('dispatched', [])) or 'baseline'} SIMD, "
-        f"{simd.get('blas', '?')}) on {env.get('cpu', '?')} ({env.get('os', '?')}); "
-        "every package's version is in `claims.json` (`fingerprint`) and in `requirements.lock`."
+        f"Made with {summary(numbers.get('fingerprint'))}; every package's version is in "
+        "`claims.json` (`fingerprint`) and in `requirements.lock`."
     )
     return [
         f"Every number below is the median of {floors['runs']} runs of its experiment: unperturbed "

@@ -141,10 +141,16 @@ def _committed_map(out: Path) -> dict[str, Any] | None:
 
 class Check(list[str]):
     """The differences ``--check`` found (a list of lines; empty: reproduced), with the
-    committed and this machine's fingerprints set apart when they differ."""
+    fingerprint the committed numbers were made in (``committed``)."""
 
-    environment: list[str]
-    committed: dict[str, Any] | None
+    def __init__(self, lines: list[str], committed: dict[str, Any] | None) -> None:
+        super().__init__(lines)
+        self.committed = committed
+
+    @property
+    def environment(self) -> list[str]:
+        """How the committed fingerprint differs from this machine's, a line per field."""
+        return differences(self.committed, fingerprint())
 
 
 def _merged(committed: Any, new: Any) -> Any:
@@ -202,11 +208,8 @@ def check(
         new["cost"] = run_cost()
     floors = committed["noise_floor"]
     old = {g: _subset(committed[g], new[g]) for g in new}
-    diffs = Check(compare(storage.jsonable(old), storage.jsonable(new), floors))
-    diffs += _verdict_changes(committed, new)
-    diffs.committed = committed.get("fingerprint")
-    diffs.environment = differences(diffs.committed, fingerprint())
-    return diffs
+    diffs = compare(storage.jsonable(old), storage.jsonable(new), floors)
+    return Check(diffs + _verdict_changes(committed, new), committed.get("fingerprint"))
 
 
 def _subset(committed: Any, new: Any) -> Any:
@@ -226,7 +229,7 @@ def print_check(diffs: Check, what: str) -> None:
         print(f"{what} reproduced")
         return
     print(f"{len(diffs)} {what} differ beyond their tolerances and noise floors")
-    env = getattr(diffs, "environment", [])
+    env = diffs.environment
     if env:
         print("the committed numbers were made in another environment:")
         print(f"  committed: {summary(diffs.committed)}")
