@@ -107,3 +107,17 @@ def test_source_hash_changes_with_a_file_and_its_name(tmp_path: Path) -> None:
     assert edited != before
     (tmp_path / "b.py").rename(tmp_path / "c.py")
     assert version._hash_files(tmp_path, "*.py") not in (before, edited)
+
+
+def test_the_source_hash_covers_what_computes_a_cell_and_not_what_judges_it(tmp_path: Path):
+    """Editing a controller changes the hash; editing paper/, viz/, gym/ or cli/ (above the sweep
+    by the layer contract) does not, so a re-judged map keeps its cells."""
+    for sub in ("controllers", *version.NOT_IN_A_CELL):
+        (tmp_path / sub).mkdir()
+        (tmp_path / sub / "m.py").write_text("x = 1\n")
+    before = version._hash_files(tmp_path, "*.py")
+    for sub in version.NOT_IN_A_CELL:
+        (tmp_path / sub / "m.py").write_text("x = 2\n")
+    assert version._hash_files(tmp_path, "*.py") == before
+    (tmp_path / "controllers" / "m.py").write_text("x = 2\n")
+    assert version._hash_files(tmp_path, "*.py") != before
