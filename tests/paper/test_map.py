@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import pytest
 
 from omni_mj import cli
 from omni_mj.experiment import storage
-from omni_mj.paper import map_run, reproduce, stats
+from omni_mj.paper import map_rules, map_run, reproduce, stats
 from omni_mj.paper.map_judge import measure_values
 from omni_mj.paper.map_report import cell_text, render_map
 from omni_mj.paper.map_spec import OPERATING_POINT, Measure, Predicate, load_map, map_cells
@@ -105,9 +106,13 @@ def test_cell_text_states_the_interval_in_the_measure_s_units():
     assert cell_text(paired, {"verdict": "confirmed", "interval": [0.0, math.log(2)]}) == (
         "**confirmed** ×[1, 2]"
     )
-    frac = {"kind": "fraction"}
-    cell = {"verdict": "refuted", "interval": [0.0, 0.19], "k": 0, "n": 16}
-    assert cell_text(frac, cell) == "**refuted** 0/16 [0, 0.19]"
+    times = {"kind": "paired", "compare": "difference"}
+    assert cell_text(times, {"verdict": "refuted", "interval": [-2.5, -0.75]}) == (
+        "**refuted** [-2.5, -0.75]"
+    )
+    frac = {"kind": "fraction", "threshold": 0.5}
+    cell = {"verdict": "refuted", "interval": [0.0, 0.21], "k": 0, "n": 16}
+    assert cell_text(frac, cell) == "**refuted** 0/16 [0, 0.21]"
     assert cell_text(frac, {"verdict": "not available"}) == "**not available**"
 
 
@@ -130,7 +135,7 @@ def test_committed_map_names_every_condition_and_claim():
     for row in shown["rows"]:
         assert row["claim"] in text
         for cell in row["cells"].values():
-            assert cell["verdict"] in (*stats.VERDICTS, "not available")
+            assert cell["verdict"] in (*map_rules.VERDICTS, "not available")
     if committed["full"] is None:
         assert "fast subset only" in text
 
@@ -201,11 +206,16 @@ def test_map_md_lists_conditions_in_map_order_whatever_the_json_key_order() -> N
 
     text = render_map(full, {}, True)
     assert render_map(reversed_keys(full), {}, True) == text
-    first = text.split("## Verdicts that change across the map")[1].split("\n- ")[1]
-    listed = first.split("differs at ", 1)[1].rstrip(".").split("), ")
     ids = [c["id"] for c in full["conditions"]]
-    positions = [ids.index(item.rsplit(" (", 1)[0]) for item in listed]
-    assert positions == sorted(positions) and len(positions) > 5
+    section = text.split("## Verdicts that change across the map")[1].split("\n## ")[0]
+    counted = 0
+    for line in section.split("\n- ")[1:]:
+        for part in re.split(r"changes significantly at |no significant change at ", line)[1:]:
+            listed = part.split("; a different verdict")[0].rstrip(".\n").split("), ")
+            positions = [ids.index(item.rsplit(" (", 1)[0]) for item in listed]
+            assert positions == sorted(positions)
+            counted += len(positions)
+    assert counted > 5
 
 
 def test_map_md_states_the_run_time_and_its_processes() -> None:

@@ -11,9 +11,10 @@ import pytest
 from omni_mj.errors import ConfigError
 from omni_mj.paper import map_rules
 from omni_mj.paper.exact import FRAGILE
-from omni_mj.paper.map_exact import judge_exact, settle_times_of
+from omni_mj.paper.map_contrasts import judge_contrasts
+from omni_mj.paper.map_judge import settle_times_of
 from omni_mj.paper.map_margins import d_margin
-from omni_mj.paper.map_report import exact_section
+from omni_mj.paper.map_report import cell_text, contrasts_section
 from omni_mj.paper.map_spec import OPERATING_POINT, Measure, Predicate, _measure, load_map
 from omni_mj.paper.settling import NEITHER
 
@@ -146,62 +147,55 @@ def _result() -> dict:
     conditions = [{"id": OPERATING_POINT, "group": OPERATING_POINT}, {"id": cond, "group": "k"}]
     keys = {(OPERATING_POINT, "B"): ("x",), (cond, "B"): ("y",)}
     return {"rows": [row], "conditions": conditions,
-            "exact": judge_exact(SPEC, [row], keys, conditions)}  # fmt: skip
+            "contrasts": judge_contrasts(SPEC, [row], keys, conditions)}  # fmt: skip
 
 
-def test_judge_exact_and_its_section_in_map_md():
-    result = _result()
-    cells = result["exact"]["rows"][0]["cells"]
-    assert cells[OPERATING_POINT]["adjusted"] == "confirmed"
-    (flip,) = result["exact"]["contrasts"]
-    assert flip["p"] == pytest.approx(2 / 512) and flip["significant"]
-    text = "\n".join(exact_section(result))
-    assert "The exact rules beside the present verdicts" in text
+def test_the_iv_b_contrast_is_stated_tested_and_in_map_md():
+    """k = 1.5 against k = 1: 9 seeds lose the path only at k = 1.5, none only at k = 1, so
+    McNemar's exact p = 2 · 2⁻⁹ = 2/512; a stated contrast that is also a flip."""
+    (c,) = _result()["contrasts"]
+    assert (c["b"], c["c"]) == (9, 0) and c["p"] == pytest.approx(2 / 512) and c["significant"]
+    assert c["kind"] == "flip+stated" and "§IV.B" in c["why"]
+    text = "\n".join(contrasts_section(_result()))
+    assert "## Contrasts" in text and "McNemar exact p = 0.0039" in text
     assert "1 of 1 significant" in text
-    assert exact_section({"rows": []}) == []
+    assert contrasts_section({"rows": []}) == []
 
 
-def test_present_p_inverts_the_present_intervals():
-    from omni_mj.paper.map_rejudge import present_p
-
-    frac = {"kind": "fraction"}
-    # 12/16: z = (0.75 − 0.5) / √(0.25/16) = 2 → p = 0.0455 (Wilson lower bound 0.505 > 0.5)
-    assert present_p(frac, {"k": 12, "n": 16, "values": []}) == pytest.approx(0.0455, abs=1e-4)
-    paired = {"kind": "paired"}
-    assert present_p(paired, {"values": [1.0] * 16}) == 0.0  # every resample above 0
-    assert math.isnan(present_p(paired, {"verdict": "not available"}))
+def test_a_contrast_uses_the_seeds_both_conditions_ran():
+    """A condition given 64 seeds against one with 16: the contrast pairs seeds 0–15."""
+    base = np.array([1.0] * 14 + [0.0] * 2 + [1.0] * 48)
+    other = np.array([1.0] * 5 + [0.0] * 11)
+    (row,) = map_rules.contrasts(LOSES, {"a": base, "b": other}, [("a", "b")], {"a": 1, "b": 2})
+    assert row["n"] == 16 and (row["b"], row["c"]) == (9, 0)
 
 
-def test_rejudge_reports_the_iv_b_contrast():
-    from omni_mj.paper.map_rejudge import rejudge
+def test_cell_text_shows_the_adjusted_verdict_and_the_unadjusted_beside_it():
+    frac = {"kind": "fraction", "threshold": 0.9}
+    cell = {"verdict": "undecided", "unadjusted": "undecided", "k": 16, "n": 16,
+            "interval": [0.794, 1.0], "n_seeds": 16}  # fmt: skip
+    assert cell_text(frac, cell) == "**undecided** 16/16 [0.79, 1] of 0.9"
+    cell = {**cell, "k": 64, "n": 64, "n_seeds": 64, "interval": [0.944, 1.0],
+            "verdict": "confirmed", "unadjusted": "confirmed"}  # fmt: skip
+    assert cell_text(frac, cell) == "**confirmed** 64/64 [0.94, 1] of 0.9 (64 seeds)"
+    paired = {"kind": "paired", "compare": "log_ratio"}
+    cell = {"verdict": "undecided (FDR)", "unadjusted": "confirmed",
+            "interval": [0.0, math.log(2)], "scatter_limited": True}  # fmt: skip
+    assert cell_text(paired, cell) == "**undecided (FDR)** ×[1, 2] ‡ (unadjusted: confirmed)"
+    settle = {"kind": "paired", "compare": "difference"}
+    cell = {"verdict": "confirmed", "first": 12, "other_first": 3, "ties": 1, "neither": 0}
+    assert cell_text(settle, cell) == "**confirmed** 12:3, 1 tie"
+    assert cell_text(frac, {"verdict": "not available"}) == "**not available**"
 
-    conds = ["plant mass scale k (F → kF) = 1", "plant mass scale k (F → kF) = 1.5",
-             "floor friction μ = 1", "floor friction μ = 0.3"]  # fmt: skip
-    values = {conds[0]: [1.0] * 5 + [0.0] * 11, conds[1]: [1.0] * 14 + [0.0] * 2,
-              conds[2]: [1.0] * 14 + [0.0] * 2, conds[3]: [1.0] * 16}  # fmt: skip
-    values[OPERATING_POINT] = values[conds[1]]
-    cells = {c: {"verdict": "confirmed" if sum(v) > 12 else "undecided", "k": int(sum(v)),
-                 "n": 16, "values": v} for c, v in values.items()}  # fmt: skip
-    row = {"claim_id": "uncertain", "measure": 1, "scenario": "B", "kind": "fraction",
-           "compare": "", "short": "TSMC loses", "cells": cells}  # fmt: skip
-    conditions = [{"id": c, "group": "axis"} for c in [OPERATING_POINT, *conds]]
-    text = "\n".join(rejudge({"rows": [row], "conditions": conditions}, SPEC))
-    assert "k = 1.5 against k = 1: 14/16 against 5/16 seeds" in text
-    assert "McNemar exact p = 0.003906 (Fisher, as if independent: p = 0.003189)" in text
 
-
-def test_the_measures_the_next_run_adds_parse(tmp_path):
-    """The map file's "#~ " lines (settle bands, IAE, high-passed amplitudes) are valid
-    measures once uncommented, on metrics every run now records."""
+def test_the_map_file_states_its_contrasts_and_rejects_a_bad_one(tmp_path):
     from omni_mj.paper.map_spec import MAP_FILE
 
+    assert (SPEC.contrasts[0].claim_id, SPEC.contrasts[0].measure) == ("uncertain", 1)
     text = MAP_FILE.read_text(encoding="utf-8")
     for key, path in SPEC.scenarios.items():  # the scenario paths, absolute
         text = text.replace(f'{key} = "../{path.name}"', f'{key} = "{path.as_posix()}"')
-    text = "\n".join(line.removeprefix("#~ ") for line in text.splitlines())
-    (tmp_path / "map.toml").write_text(text, encoding="utf-8")
-    spec = load_map(tmp_path / "map.toml")
-    shorts = {m.short for c in spec.claims for m in c.measures}
-    assert {"2 cm", "3 cm", "7 cm", "10 cm", "IAE", "T RMS > 5 Hz", "V RMS > 5 Hz"} <= shorts
-    faster = next(c for c in spec.claims if c.id == "faster")
-    assert [m.components for m in faster.measures[1:]] == [(0,), (1,), (3,), (4,)]
+    bad = text.replace('other = "floor friction μ = 0.3"', 'other = "floor friction μ = 0.4"')
+    (tmp_path / "map.toml").write_text(bad, encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"contrasts\[1\]\.other must be one of"):
+        load_map(tmp_path / "map.toml")

@@ -1,10 +1,13 @@
 """Verdicts of the claim map: each measure of each claim judged in each condition over seeds.
 
 Reads the sweep cell records (``cells/<id>.json``: per controller label the
-:class:`~omni_mj.experiment.metrics.RunMetrics` document) and applies
-:mod:`omni_mj.paper.stats`: a paired measure on the per-seed differences (bootstrap interval,
-verdict), a fraction measure on the per-seed events (Wilson interval, verdict). The result is
-plain data (``map.json``'s ``rows``).
+:class:`~omni_mj.experiment.metrics.RunMetrics` document) and applies the exact rules of
+:mod:`omni_mj.paper.map_rules` to the per-seed values: a paired measure against its margin
+(sign-flip test), a settling time censored, a fraction against its threshold (Clopper–Pearson),
+no verdict decided by one seed; then Benjamini–Hochberg within each row (one claim measure
+across the map's distinct experiments). A cell's ``verdict`` is the adjusted one, its
+``unadjusted`` the verdict before the adjustment. The result is plain data (``map.json``'s
+``rows``).
 """
 
 from __future__ import annotations
@@ -14,13 +17,57 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.paper import stats
+from omni_mj.paper import map_rules
 from omni_mj.paper.map_spec import MapCells, MapSpec, Measure, Predicate
 from omni_mj.paper.prose import num
+from omni_mj.sweep.plan import experiment_key
 
-__all__ = ["MECHANISMS", "judge", "measure_values", "mechanisms"]
+__all__ = [
+    "MECHANISMS",
+    "experiment_keys",
+    "judge",
+    "measure_values",
+    "mechanisms",
+    "settle_times_of",
+]
 
 Record = dict[str, Any]
+Keys = dict[tuple[str, str], tuple[str, ...]]
+
+
+def experiment_keys(cells: MapCells) -> Keys:
+    """(condition id, scenario) → its experiments over its seeds
+    (:func:`omni_mj.sweep.plan.experiment_key`): equal keys are one test, counted once."""
+    by_id = {c.cell_id: c for c in cells.cells}
+    memo: dict[str, str] = {}
+    out: dict[tuple[str, str], list[str]] = {}
+    for (cid, scenario, _), cell_id in sorted(cells.index.items(), key=lambda kv: kv[0][2]):
+        if cell_id not in memo:
+            task = {"document": by_id[cell_id].document, "source": "", "cell_id": cell_id}
+            memo[cell_id] = experiment_key(task)
+        out.setdefault((cid, scenario), []).append(memo[cell_id])
+    return {k: tuple(v) for k, v in out.items()}
+
+
+def _time(run: dict[str, Any], measure: Measure) -> float:
+    """One controller's settling time (NaN: never within the run, or the run stopped)."""
+    value = run.get(measure.metric)
+    if isinstance(value, list):
+        value = value[measure.components[0]] if len(measure.components) == 1 else None
+    if run.get("status") != "completed" or not isinstance(value, (int, float)):
+        return math.nan
+    return float(value)
+
+
+def settle_times_of(
+    measure: Measure, runs: list[dict[str, dict[str, Any]]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per seed, the settling times of the measure's ``lower`` and ``than`` controllers [s]
+    (NaN where one never settles within its run: censored, not the run's end)."""
+    return (
+        np.array([_time(r.get(measure.lower, {}), measure) for r in runs], dtype=float),
+        np.array([_time(r.get(measure.than, {}), measure) for r in runs], dtype=float),
+    )
 
 
 def _metric(run: dict[str, Any], measure: Measure) -> float:
@@ -66,30 +113,32 @@ def measure_values(measure: Measure, runs: list[dict[str, dict[str, Any]]]) -> n
     return _transform(than, measure.compare) - _transform(lower, measure.compare)
 
 
-def _judged(measure: Measure, values: np.ndarray) -> dict[str, Any]:
-    """One cell of the map: verdict, interval and the per-seed values (NaN → None)."""
-    per_seed = [None if math.isnan(v) else float(v) for v in values]
-    if measure.kind == "fraction":
-        f = stats.fraction_of_seeds(values)
-        return {"verdict": f.verdict, "k": f.k, "n": f.n, "n_seeds": f.n_seeds,
-                "interval": list(f.wilson), "values": per_seed}  # fmt: skip
-    p = stats.paired_comparison(values, np.zeros_like(values), claimed=1)
-    return {"verdict": p.verdict, "mean": p.mean, "n": p.n, "n_seeds": p.n_seeds,
-            "interval": list(p.bootstrap), "t_interval": list(p.t), "values": per_seed}  # fmt: skip
+def _judged(measure: Measure, runs: list[dict[str, dict[str, Any]]]) -> dict[str, Any]:
+    """One cell of the map under the exact rules (:func:`omni_mj.paper.map_rules.judge_values`),
+    with its per-seed values (NaN → None) and its number of seeds."""
+    values = measure_values(measure, runs)
+    t_lower, t_than = settle_times_of(measure, runs) if measure.never_as_end else (None, None)
+    cell = map_rules.judge_values(measure, values, t_lower=t_lower, t_than=t_than)
+    cell["n_seeds"] = int(values.size)
+    cell["values"] = [None if math.isnan(v) else float(v) for v in values]
+    return cell
 
 
 def judge(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> list[dict[str, Any]]:
-    """One row per claim measure: its claim, window, kind and the judged cell per condition.
+    """One row per claim measure: its claim, window, kind and the judged cell per condition,
+    adjusted for multiplicity within the row.
 
     Args:
         spec: The map.
-        cells: The map's cells and their index.
+        cells: The map's cells and their index (a condition may run more seeds than
+            ``cells.seeds``: :meth:`~omni_mj.paper.map_spec.MapCells.seeds_of`).
         records: Cell records by cell id (every cell of ``cells``).
     """
     settle = {
         key: cells.settle_time if cells.settle_time is not None else _settle_of(records, cells, key)
         for key in spec.scenarios
     }
+    keys = experiment_keys(cells)
     rows = []
     for claim in spec.claims:
         for i, m in enumerate(claim.measures):
@@ -102,17 +151,27 @@ def judge(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> list[di
                 "scenario": m.scenario,
                 "kind": m.kind,
                 "compare": m.compare if m.kind == "paired" else "",
+                "margin": m.margin if m.kind == "paired" else None,
+                "threshold": m.threshold if m.kind == "fraction" else None,
                 "cells": {},
             }
+            judged = {}
             for cond in cells.conditions:
                 if cond.id in cells.unavailable:
-                    row["cells"][cond.id] = {"verdict": "not available"}
                     continue
                 runs = [
                     records[cells.index[(cond.id, m.scenario, seed)]]["runs"]
-                    for seed in cells.seeds
+                    for seed in cells.seeds_of(cond.id, m.scenario)
                 ]
-                row["cells"][cond.id] = _judged(m, measure_values(m, runs))
+                judged[cond.id] = _judged(m, runs)
+            rk = {cid: keys[(cid, m.scenario)] for cid in judged}
+            for cid, adj in map_rules.adjust_families(judged, rk).items():
+                cell = judged[cid]
+                cell["unadjusted"] = cell["verdict"]
+                cell["verdict"] = adj["adjusted"]
+                cell["p_adjusted"], cell["m"] = adj["p_adjusted"], adj["m"]
+            for cond in cells.conditions:
+                row["cells"][cond.id] = judged.get(cond.id, {"verdict": "not available"})
             rows.append(row)
     return rows
 
@@ -153,7 +212,8 @@ def mechanisms(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> di
             continue
         per_scenario: dict[str, Any] = {}
         for key in spec.scenarios:
-            runs = [records[cells.index[(cond.id, key, s)]]["runs"] for s in cells.seeds]
+            seeds = cells.seeds_of(cond.id, key)
+            runs = [records[cells.index[(cond.id, key, s)]]["runs"] for s in seeds]
             per_scenario[key] = {}
             for label in spec.controllers:
                 mine = [r.get(label, {}) for r in runs]

@@ -1,51 +1,79 @@
-"""``docs/reproduction/MAP.md`` and the heat maps, generated from ``map.json``'s numbers.
+"""``docs/reproduction/MAP.md``, generated from ``map.json``'s numbers.
 
-Every verdict and interval comes from :mod:`omni_mj.paper.map_judge`; this module only writes
-them out: one table and one heat map per group of conditions (the operating point with the
-ladder, each axis, each grid), the claims' windows, where two windows of a claim disagree, and
-which verdicts change away from the operating point.
+Every verdict and interval comes from :mod:`omni_mj.paper.map_judge`, every contrast from
+:mod:`omni_mj.paper.map_contrasts`; this module only writes them out: one table (and its
+figure, :mod:`omni_mj.paper.map_figures`) per group of conditions (the operating point with the
+ladder, each axis, each grid), the claims' windows, the contrasts, where two windows of a claim
+disagree, and which verdicts change (significantly) away from the operating point.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 from typing import Any
 
 from omni_mj.fingerprint import summary
-from omni_mj.paper import stats
+from omni_mj.paper.map_figures import groups
 from omni_mj.paper.map_judge import MECHANISMS
 from omni_mj.paper.map_spec import OPERATING_POINT
 from omni_mj.paper.prose import fmt, pct
-from omni_mj.viz.heatmap import verdict_heatmap
 
-__all__ = ["cell_text", "exact_section", "exact_text", "render_map", "write_heatmaps"]
+__all__ = ["cell_text", "contrasts_section", "render_map"]
 
 
 def cell_text(row: dict[str, Any], cell: dict[str, Any], markdown: bool = True) -> str:
-    """``"**confirmed** TSMC/SPAC ×[1.2, 3.4]"``, ``"**refuted** 0/16 [0, 0.19]"``, …"""
+    """One judged cell: its (adjusted) verdict and the numbers behind it, e.g.
+    ``"**confirmed** ×[1.2, 3.4]"``, ``"**undecided** 16/16 [0.79, 1] of 0.9"``,
+    ``"**confirmed** 12:3, 1 tie"`` (SPAC first : TSMC first), with the unadjusted verdict
+    where the adjustment changed it and ‡ where the interval reflects the seeds' chosen
+    scatter (every seed one sign, spread ≤ 5 % of the mean) rather than sampling error."""
     v = cell["verdict"]
     head = f"**{v}**" if markdown else v
-    if v in ("not available", "not measured") or "interval" not in cell:
+    if v in ("not available", "not measured"):
         return head
-    lo, hi = cell["interval"]
-    if row["kind"] == "fraction":
+    if "k" in cell:
+        lo, hi = cell["interval"]
         body = f"{cell['k']}/{cell['n']} [{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
-    elif row.get("compare") == "log_ratio":
-        body = f"×[{fmt(math.exp(lo), digits=2)}, {fmt(math.exp(hi), digits=2)}]"
+        threshold = cell.get("threshold", row.get("threshold"))
+        body += f" of {threshold:g}" if threshold not in (None, 0.5) else ""
+    elif "first" in cell:
+        body = f"{cell['first']}:{cell['other_first']}"
+        extra = [f"{cell['ties']} tie" if cell["ties"] else "",
+                 f"{cell['neither']} neither" if cell["neither"] else ""]  # fmt: skip
+        body += "".join(f", {e}" for e in extra if e)
+    elif cell.get("interval") is not None:
+        lo, hi = (math.nan if x is None else x for x in cell["interval"])
+        if row.get("compare") == "log_ratio":
+            body = f"×[{fmt(math.exp(lo), digits=2)}, {fmt(math.exp(hi), digits=2)}]"
+        else:
+            body = f"[{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
+        body += " ‡" if cell.get("scatter_limited") else ""
     else:
-        body = f"[{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
+        return head
+    if cell.get("n_seeds", 0) > 16:
+        body += f" ({cell['n_seeds']} seeds)"
+    if cell.get("unadjusted") not in (None, v):
+        body += f" (unadjusted: {cell['unadjusted']})"
     return f"{head} {body}" if markdown else body
 
 
+def _contrasts(result: dict[str, Any]) -> dict[tuple[str, int, str, str], dict[str, Any]]:
+    """(claim id, measure, base, other) → its contrast."""
+    return {(c["claim_id"], c["measure"], c["base"], c["other"]): c
+            for c in result.get("contrasts", [])}  # fmt: skip
+
+
+def _change_text(contrast: dict[str, Any] | None) -> str:
+    """How a flip's contrast came out: ``"p_BH = 0.004"`` or ``"not significant, p_BH = 0.4"``."""
+    if contrast is None:
+        return "the same experiment"
+    p = contrast["p_adjusted"]
+    return f"p_BH = {p:.2g}" if contrast["significant"] else f"not significant, p_BH = {p:.2g}"
+
+
 def _groups(result: dict[str, Any]) -> dict[str, list[str]]:
-    """Condition ids by group, in map order (the operating point opens the ladder's group)."""
-    groups: dict[str, list[str]] = {}
-    for c in result["conditions"]:
-        group = "ladder" if c["group"] in ("ladder", OPERATING_POINT) else c["group"]
-        groups.setdefault(group, []).append(c["id"])
-    return groups
+    return groups(result)
 
 
 def _order(result: dict[str, Any]) -> list[str]:
@@ -59,12 +87,21 @@ def _label(row: dict[str, Any]) -> str:
     return f"{row['claim_id']} ({row['scenario']}{short})"
 
 
-def _table(result: dict[str, Any], ids: list[str]) -> list[str]:
+def _table(result: dict[str, Any], ids: list[str], by_condition: bool) -> list[str]:
+    """A group's table: one line per condition (a grid's many) or one per measure."""
     rows = result["rows"]
-    head = "| condition | " + " | ".join(_label(r) for r in rows) + " |"
-    lines = [head, "|" + "---|" * (len(rows) + 1)]
-    for cid in ids:
-        lines.append(f"| {cid} | " + " | ".join(cell_text(r, r["cells"][cid]) for r in rows) + " |")
+    if by_condition:
+        head = "| condition | " + " | ".join(_label(r) for r in rows) + " |"
+        lines = [head, "|" + "---|" * (len(rows) + 1)]
+        for cid in ids:
+            cells = " | ".join(cell_text(r, r["cells"][cid]) for r in rows)
+            lines.append(f"| {cid} | {cells} |")
+        return lines
+    lines = ["| measure | " + " | ".join(ids) + " |", "|" + "---|" * (len(ids) + 1)]
+    for r in rows:
+        lines.append(
+            f"| {_label(r)} | " + " | ".join(cell_text(r, r["cells"][c]) for c in ids) + " |"
+        )
     return lines
 
 
@@ -90,42 +127,50 @@ def _disagreements(result: dict[str, Any]) -> list[str]:
 
 
 def _changes(result: dict[str, Any]) -> list[str]:
-    """Per measure: its verdict at the operating point and every condition where it differs."""
-    out = []
+    """Per measure: its verdict at the operating point and every condition where it differs,
+    the significant changes (the contrast over the shared seeds) apart from the others."""
+    out, tested = [], _contrasts(result)
     for r in result["rows"]:
         at_op = r["cells"].get(OPERATING_POINT, {}).get("verdict", "not measured")
         cells = [(cid, r["cells"][cid]) for cid in _order(result) if cid in r["cells"]]
-        flips = [
-            f"{cid} ({c['verdict']})"
-            for cid, c in cells
-            if c["verdict"] not in (at_op, "not available")
-        ]
-        out.append(
-            f"- {_label(r)}: **{at_op}** at the operating point; "
-            + (f"differs at {', '.join(flips)}." if flips else "the same in every condition run.")
-        )
+        differ = [(cid, c) for cid, c in cells if c["verdict"] not in (at_op, "not available")]
+        contrast = {cid: tested.get((r["claim_id"], r["measure"], OPERATING_POINT, cid))
+                    for cid, _ in differ}  # fmt: skip
+        significant = {cid for cid, c in contrast.items() if c is not None and c["significant"]}
+        sig = [f"{cid} ({c['verdict']}, {_change_text(contrast[cid])})" for cid, c in differ
+               if cid in significant]  # fmt: skip
+        not_sig = [f"{cid} ({c['verdict']})" for cid, c in differ if cid not in significant]
+        text = f"- {_label(r)}: **{at_op}** at the operating point; "
+        if not differ:
+            text += "the same in every condition run."
+        else:
+            text += f"changes significantly at {', '.join(sig)}" if sig else "no significant change"
+            text += f"; a different verdict but no significant change at {', '.join(not_sig)}." if (
+                not_sig) else "."  # fmt: skip
+        out.append(text)
     return out
 
 
 def _ladder_flips(result: dict[str, Any]) -> list[str]:
     """Per measure: its verdict on rung 0 and each rung where it changes from the rung below
-    (the non-ideality that flips it), then whether the operating point (no noise) agrees with
-    the last rung."""
+    (the non-ideality that flips it, with the contrast of the two rungs: a flip is claimed
+    only where it is significant)."""
     rungs = [c["id"] for c in result["conditions"] if c["group"] == "ladder"]
     if not rungs:
         return []
-    out = []
+    out, tested = [], _contrasts(result)
     for r in result["rows"]:
         verdicts = [r["cells"][cid]["verdict"] for cid in rungs]
-        steps, before = [], None
+        steps, before, below = [], None, ""
         for cid, v in zip(rungs, verdicts, strict=True):
             if v == "not available":
                 continue
             if before is None:
                 steps.append(f"**{v}** on {_rung(cid)}")
             elif v != before:
-                steps.append(f"**{v}** from {_rung(cid)}")
-            before = v
+                c = tested.get((r["claim_id"], r["measure"], below, cid))
+                steps.append(f"**{v}** from {_rung(cid)} ({_change_text(c)})")
+            before, below = v, cid
         if not steps:
             continue
         flipped = len(steps) > 1
@@ -142,23 +187,53 @@ def _rung(cid: str) -> str:
 
 def _statistics(result: dict[str, Any]) -> list[str]:
     s = result["setup"]
+    more = s.get("more_seeds")
+    extended = result.get("more_seeds") or []
     return [
         f"{s['seeds']} seeds per condition and scenario, {fmt(s['duration'])} s runs. A seed is "
         "the same measurement-noise realisation, start-pose scatter "
         f"(±{', ±'.join(fmt(x) for x in s['scatter']['pose'])} m, m, rad on q(0)) and parameter "
         f"scatter (±{100 * s['scatter']['params']:g} % on the plant's base mass, wheel mass, "
         "armature and axle friction) for both controllers and in every condition: comparisons "
-        "are paired.",
+        "are paired, and an interval states how the result varies over this chosen scatter of "
+        "starts, plants and noise — not a sampling error of some population of robots. Where "
+        "every seed has one sign and the seeds spread by ≤ 5 % of the mean (‡), the interval "
+        "is as narrow as the scatter makes it.",
         "",
         "- **Paired measures**: per seed d = g(TSMC) − g(SPAC) (g = ln for ratios, shown as "
-        "TSMC/SPAC ×[interval]; g = identity for times, in s); the 95 % percentile-bootstrap "
-        f"interval of the mean d ({stats.N_RESAMPLES} resamples, numpy Generator seed "
-        f"{stats.BOOTSTRAP_SEED}) decides: **confirmed** if it lies above 0 (SPAC better), "
-        "**refuted** if below, **undecided** if it contains 0. The Student-t interval is in "
-        "`map.json` beside it.",
-        "- **Fraction measures** (claims about one controller, or an event per seed): k/n seeds "
-        "in which it holds, 95 % Wilson interval; **confirmed** if above "
-        f"{stats.FRACTION_THRESHOLD:g}, **refuted** if below, **undecided** if it contains it.",
+        "TSMC/SPAC ×[interval]; g = identity for times, in s). The exact sign-flip test of the "
+        "mean d and the 95 % interval it inverts, against the claim's margin (its minimum "
+        "important difference, stated per measure in the map file): **confirmed** if the "
+        "interval lies above +margin, **refuted** below −margin, **equivalent** within "
+        "±margin, **undecided** otherwise.",
+        "- **Settling times** are censored (a controller that never stays within the band has "
+        "no time, not the run's end): per seed SPAC first, TSMC first, a tie (within the "
+        "margin), or neither settles, shown as SPAC first : TSMC first; **neither settles** in "
+        "more than half the seeds is a verdict of its own, otherwise the exact sign test of "
+        "first against first.",
+        "- **Fraction measures** (an event per seed): k/n seeds in which it holds, the exact "
+        "Clopper–Pearson 95 % interval against the claim's threshold (0.5 where the paper "
+        'reports what its run shows; 0.9, shown as "of 0.9", where it states a guarantee): '
+        "**confirmed** above it, **refuted** below, **undecided** if it contains it."
+        + (
+            f" A fraction cell that {s['seeds']} seeds leave undecided or fragile, and that "
+            f"{more} seeds could decide, runs {more} seeds (off the grids, whose pattern is "
+            f"read rather than one cell): {len(extended)} condition–scenario pairs."
+            if more
+            else ""
+        ),
+        "- **No verdict is decided by one seed**: a decided verdict that one seed's outcome "
+        "flipped towards the threshold (or across the margin) would undo is **undecided (one "
+        "seed)**.",
+        "- **Multiplicity**: the family is one claim measure (a row of the tables) across the "
+        "map's distinct experiments (conditions that are the same experiment count once); "
+        "Benjamini–Hochberg at 5 % within it. Every verdict shown is the adjusted one; a "
+        "decided verdict the adjustment undoes is **undecided (FDR)**, the unadjusted verdict "
+        "beside it.",
+        "- **Changes are contrasts**: a verdict that differs between two conditions is claimed "
+        "as a change only where the change itself is significant, tested over the shared "
+        "seeds (McNemar's exact test for events, the sign-flip test of the per-seed change "
+        "otherwise; Benjamini–Hochberg within the row): see Contrasts.",
         f'- "1×" measurement noise: per-sample σ of q = {s["sensor"]["q"]} (m, m, rad) and of '
         f"q̇ = {s['sensor']['qdot']} (m/s, m/s, rad/s).",
     ]
@@ -187,80 +262,44 @@ def _mechanism_table(result: dict[str, Any]) -> list[str]:
     return lines
 
 
-def exact_text(row: dict[str, Any], cell: dict[str, Any]) -> str:
-    """An exact-rules cell: ``"**equivalent** ×[0.95, 1.04], p_BH = 0.003"``,
-    ``"**undecided (one seed)** 13/16 [0.54, 0.96] vs 0.5 (needs 32 seeds)"``, ..."""
-    v = cell.get("adjusted", cell["verdict"])
-    head = f"**{v}**"
-    if "k" in cell:
-        lo, hi = cell["interval"]
-        body = f"{cell['k']}/{cell['n']} [{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
-        body += f" vs {cell['threshold']:g}"
-        if cell.get("seeds_needed"):
-            body += f" (needs {cell['seeds_needed']} seeds)"
-    elif "first" in cell:
-        body = (f"SPAC first {cell['first']}, TSMC first {cell['other_first']}, tie "
-                f"{cell['ties']}, neither {cell['neither']}")  # fmt: skip
-    elif cell.get("interval") is not None:
-        lo, hi = (math.nan if x is None else x for x in cell["interval"])
-        if row.get("compare") == "log_ratio":
-            body = f"×[{fmt(math.exp(lo), digits=2)}, {fmt(math.exp(hi), digits=2)}]"
-        else:
-            body = f"[{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]"
-        body += " ‡" if cell.get("scatter_limited") else ""
-    else:
-        return head
-    p_adj = cell.get("p_adjusted")
-    tail = f", p_BH = {p_adj:.2g}" if p_adj is not None and math.isfinite(p_adj) else ""
-    return f"{head} {body}{tail}"
+def _contrast_numbers(c: dict[str, Any]) -> str:
+    if c["test"] == "McNemar exact":
+        return (f"{c['k_base']}/{c['n']} against {c['k_other']}/{c['n']} seeds, {c['b']} only "
+                f"in the first, {c['c']} only in the second; McNemar exact p = {c['p']:.2g} "
+                f"(Fisher, as if independent: {c['p_fisher']:.2g})")  # fmt: skip
+    if "up" in c:
+        return (f"{c['up']} seeds moved towards the claim, {c['down']} away; sign-flip "
+                f"p = {c['p']:.2g}")  # fmt: skip
+    lo, hi = c["interval"]
+    return (f"change of d {fmt(c['mean'], digits=2)} [{fmt(lo, digits=2)}, {fmt(hi, digits=2)}]; "
+            f"sign-flip p = {c['p']:.2g}")  # fmt: skip
 
 
-def exact_section(result: dict[str, Any]) -> list[str]:
-    """MAP.md's section on the exact rules: the cells whose verdict they change (the present
-    verdict beside the adjusted one) and the map's flips tested as contrasts."""
-    ex = result.get("exact")
-    if not ex:
+def contrasts_section(result: dict[str, Any]) -> list[str]:
+    """MAP.md's Contrasts: the stated contrasts, then how many flips are significant and which
+    are not."""
+    tested = result.get("contrasts")
+    if not tested:
         return []
-    out = [
-        "## The exact rules beside the present verdicts",
-        "",
-        "Paired measures: the exact sign-flip test of the mean per-seed difference and the "
-        "interval it inverts, against the claim's margin (confirmed above +margin, refuted below "
-        "−margin, equivalent within ±margin); a settling time censored (per seed: SPAC first, "
-        "TSMC first, a tie within the margin, or neither settles; **neither settles** in more "
-        "than half the seeds is a verdict of its own, otherwise the exact sign test); fractions: "
-        "the Clopper–Pearson interval against the claim's stated threshold. A verdict that one "
-        "seed decides is **undecided (one seed)**. Family: one claim measure across the map's "
-        "distinct experiments; Benjamini–Hochberg at 5 % within it (**undecided (FDR)**). ‡: "
-        "every seed has the same sign and the seeds spread by ≤ 5 % of the mean: the interval "
-        "states how robust the result is over the seeds' chosen scatter, not a sampling error.",
-        "",
-    ]
-    order = _order(result)
-    for row, new in zip(result["rows"], ex["rows"], strict=True):
-        changed = [
-            f"{cid}: {row['cells'][cid]['verdict']} → {exact_text(row, new['cells'][cid])}"
-            for cid in order
-            if cid in new["cells"]
-            and new["cells"][cid].get("adjusted", new["cells"][cid]["verdict"])
-            != row["cells"][cid]["verdict"]
-        ]
+    labels = {(r["claim_id"], r["measure"]): _label(r) for r in result["rows"]}
+    out = ["## Contrasts", ""]
+    for c in (c for c in tested if "stated" in c["kind"]):
+        sig = "**significant**" if c["significant"] else "not significant"
         out.append(
-            f"- {_label(row)}: "
-            + ("; ".join(changed) + "." if changed else "the same verdict in every condition.")
+            f"- {labels[(c['claim_id'], c['measure'])]}, {c['base']} → {c['other']}: "
+            f"{_contrast_numbers(c)}; p_BH = {c['p_adjusted']:.2g}, {sig}. {c['why']}"
         )
-    flips = ex.get("contrasts", [])
-    sig = [c for c in flips if c["significant"]]
+    flips = [c for c in tested if "flip" in c["kind"]]
+    sig_flips = [c for c in flips if c["significant"]]
     out += [
         "",
         f"Flips (a verdict that differs from the operating point's, or a rung's from the rung "
-        f"below) tested as contrasts over the shared seeds (McNemar exact for events, sign-flip "
-        f"on the per-seed change otherwise; BH within the row): {len(sig)} of {len(flips)} "
-        "significant.",
+        f"below), each tested as a contrast: {len(sig_flips)} of {len(flips)} significant after "
+        "Benjamini–Hochberg within the row.",
     ]
     out += [
-        f"- not significant: {c['claim_id']} ({c['base']} → {c['other']}): p = {c['p']:.2g}, "
-        f"p_BH = {c['p_adjusted']:.2g}"
+        f"- not significant: {labels[(c['claim_id'], c['measure'])]}, {c['base']} → "
+        f"{c['other']}: {_contrast_numbers(c)}; p_BH = {c['p_adjusted']:.2g}"
         for c in flips
         if not c["significant"]
     ]
@@ -295,7 +334,7 @@ def render_map(
     out += ["", "## Claims and their windows", ""]
     out += [f"- **{_label(r)}**: {r['claim']} — {r['window']} ({r['kind']})" for r in rows]
     for group, ids in _groups(result).items():
-        out += ["", f"## {group}", "", *_table(result, ids), ""]
+        out += ["", f"## {group}", "", *_table(result, ids, " × " in group), ""]
         if group in figures:
             out += [f"![{group}]({figures[group]})"]
     out += [
@@ -311,9 +350,9 @@ def render_map(
     flips = _ladder_flips(result)
     if flips:
         out += ["", "## The ladder: the rung that flips each claim", "", *flips]
-    exact = exact_section(result)
-    if exact:
-        out += ["", *exact]
+    contrasts = contrasts_section(result)
+    if contrasts:
+        out += ["", *contrasts]
     out += ["", "## Where two windows of a claim disagree", "", *_disagreements(result)]
     out += ["", "## Verdicts that change across the map", "", *_changes(result)]
     if result["unavailable"]:
@@ -337,23 +376,3 @@ def render_map(
             f"The fast subset (`--check --fast`): {summary(fast.get('fingerprint'))}{floors}.",
         ]
     return "\n".join(out) + "\n"
-
-
-def write_heatmaps(result: dict[str, Any], folder: Path) -> dict[str, str]:
-    """One heat map per group of conditions; returns group → file name (relative to MAP.md)."""
-    made = {}
-    rows = result["rows"]
-    for group, ids in _groups(result).items():
-        slug = re.sub(r"[^A-Za-z0-9]+", "_", group).strip("_").lower()
-        path = folder / f"{slug}.png"
-        verdict_heatmap(
-            path,
-            [_label(r) for r in rows],
-            ids,
-            [[r["cells"][cid]["verdict"] for cid in ids] for r in rows],
-            [[cell_text(r, r["cells"][cid], markdown=False) for cid in ids] for r in rows],
-            f"{group}\ncolour = verdict; text = 95 % interval (TSMC/SPAC ratio, difference [s] "
-            "or fraction of seeds)",
-        )
-        made[group] = f"{folder.name}/{path.name}"
-    return made

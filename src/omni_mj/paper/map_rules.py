@@ -1,7 +1,6 @@
 """The claim map's exact rules: margins, exact tests, censoring, multiplicity and contrasts.
 
-Beside the map's present verdicts (:mod:`omni_mj.paper.map_judge`: percentile bootstrap and
-Wilson intervals, each cell at 95 % on its own) these rules judge the same per-seed values:
+The map's verdicts (:mod:`omni_mj.paper.map_judge`) are these rules over its per-seed values:
 
 - a **paired** measure with the sign-flip test and its interval against the measure's margin
   (:func:`omni_mj.paper.paired.paired_margin`: confirmed / refuted / equivalent / undecided);
@@ -18,8 +17,7 @@ Wilson intervals, each cell at 95 % on its own) these rules judge the same per-s
   test for events, the sign-flip test of the change of the censored outcome for settling and
   of the change in d otherwise), Benjamini–Hochberg within the row's contrasts.
 
-Everything here works on per-seed values (``map.json``'s ``values``), never on runs, so it
-re-judges a committed map (:mod:`omni_mj.paper.map_rejudge`).
+Everything here works on per-seed values (``map.json``'s ``values``), never on runs.
 """
 
 from __future__ import annotations
@@ -38,6 +36,7 @@ from omni_mj.paper.multiplicity import FDR, bh_adjust
 __all__ = [
     "DECIDED",
     "FDR_UNDECIDED",
+    "VERDICTS",
     "adjust_families",
     "contrast",
     "contrasts",
@@ -49,6 +48,8 @@ DECIDED = ("confirmed", "refuted", "equivalent")
 """The verdicts a test decides (and multiplicity can undo)."""
 FDR_UNDECIDED = "undecided (FDR)"
 """A decided verdict whose Benjamini–Hochberg adjusted p-value exceeds the FDR."""
+VERDICTS = (*DECIDED, "undecided", exact.FRAGILE, FDR_UNDECIDED, settling.NEITHER, "not measured")
+"""Every verdict a judged cell can have (besides "not available": a condition not run)."""
 
 
 def values_array(values: Sequence[float | None]) -> np.ndarray:
@@ -257,7 +258,8 @@ def contrasts(
         if key[0] == key[1]:
             continue
         if key not in done:
-            done[key] = contrast(measure, values[base], values[other])
+            n = min(values[base].size, values[other].size)  # the seeds both ran
+            done[key] = contrast(measure, values[base][:n], values[other][:n])
         rows.append({"base": base, "other": other, **done[key], "_key": key})
     reps = list(done)
     adj = dict(

@@ -23,10 +23,12 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import perturb, storage
 from omni_mj.fingerprint import fingerprint
 from omni_mj.paper import noise
-from omni_mj.paper.map_exact import experiment_keys, judge_exact
-from omni_mj.paper.map_judge import judge, mechanisms
-from omni_mj.paper.map_report import render_map, write_heatmaps
-from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells
+from omni_mj.paper.exact import FRAGILE
+from omni_mj.paper.map_contrasts import judge_contrasts
+from omni_mj.paper.map_figures import write_figures
+from omni_mj.paper.map_judge import experiment_keys, judge, mechanisms
+from omni_mj.paper.map_report import render_map
+from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells, with_more_seeds
 from omni_mj.paper.reproduce import Check, print_check, report_dir, rerender
 from omni_mj.sweep.backends import Record, cpu_count
 from omni_mj.sweep.plan import experiment_key
@@ -36,6 +38,7 @@ from omni_mj.sweep.spec import Axis, Sweep
 __all__ = [
     "MAP_K",
     "RUNS_DIR",
+    "borderline",
     "check_map",
     "estimate_seconds",
     "fast_floors",
@@ -110,15 +113,38 @@ def estimate_seconds(cells: MapCells, n_controllers: int, workers: int) -> float
     return total / workers
 
 
-def _sweep_of(spec: MapSpec, cells: MapCells) -> Sweep:
+def _sweep_of(spec: MapSpec, cells: MapCells, seeds: tuple[int, ...] | None = None) -> Sweep:
     """The map's cells as one sweep: axes condition × scenario, no figures."""
     axes = (
         Axis("condition", "condition", "set", tuple(c.id for c in cells.conditions)),
         Axis("scenario", "scenario", "set", tuple(spec.scenarios)),
     )
     first = next(iter(spec.scenarios.values()))
-    return Sweep(spec.name, spec.source, first, axes, cells.seeds, spec.controllers, (),
+    return Sweep(spec.name, spec.source, first, axes, seeds or cells.seeds, spec.controllers, (),
                  cells.cells)  # fmt: skip
+
+
+def borderline(
+    spec: MapSpec, cells: MapCells, rows: list[dict[str, Any]]
+) -> dict[tuple[str, str], int]:
+    """(condition id, scenario) → :attr:`~MapSpec.borderline_seeds` for every fraction cell
+    that the map's seeds leave undecided or fragile and that as many seeds could decide
+    (its ``seeds_needed``), off the grids unless :attr:`~MapSpec.borderline_on_grids`."""
+    on_grid = {c.id for c in cells.conditions if " × " in c.group}
+    out = {}
+    for row in rows:
+        if row["kind"] != "fraction":
+            continue
+        for cid, cell in row["cells"].items():
+            needed = cell.get("seeds_needed")
+            if (
+                cell.get("unadjusted") in ("undecided", FRAGILE)
+                and needed is not None
+                and needed <= spec.borderline_seeds
+                and (spec.borderline_on_grids or cid not in on_grid)
+            ):
+                out[(cid, row["scenario"])] = spec.borderline_seeds
+    return out
 
 
 def run_map(
@@ -135,52 +161,66 @@ def run_map(
 
     Returns:
         The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
-        measure, per condition: verdict, interval, per-seed values), ``exact`` (the exact rules
-        beside them: :func:`omni_mj.paper.map_exact.judge_exact`), ``cells``, ``wall_time_s``,
+        measure, per condition: the adjusted and unadjusted verdicts, the exact interval, the
+        margin or threshold, the censored counts, per-seed values), ``contrasts``
+        (:func:`omni_mj.paper.map_contrasts.judge_contrasts`), ``more_seeds`` (the
+        "condition / scenario" pairs run on :attr:`~MapSpec.borderline_seeds`: :func:`borderline`;
+        their further seeds in ``runs``'s sibling ``<name>-more``), ``cells``, ``wall_time_s``,
         ``workers`` (processes asked for), ``cores`` (of this machine) and ``fingerprint``
         (:func:`omni_mj.fingerprint.fingerprint`: the environment the numbers were made in).
     """
     cells = map_cells(spec, fast=fast)
-    sweep = _sweep_of(spec, cells)
-    swept = run_sweep(sweep, runs, workers=workers, progress=progress, notice=notice)
-    records = {r["cell_id"]: r for r in swept.records}
-    cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in swept.records)
-    same = sum("same_as" in r for r in swept.records)
+    swept = [run_sweep(_sweep_of(spec, cells), runs, workers=workers, progress=progress,
+                       notice=notice)]  # fmt: skip
+    records = {r["cell_id"]: r for r in swept[0].records}
     rows = judge(spec, cells, records)
+    more = {} if fast else borderline(spec, cells, rows)
+    if more:  # a second sweep beside the first: the borderline cells' further seeds
+        added, cells = with_more_seeds(spec, cells, more)
+        seeds = tuple(range(len(cells.seeds), spec.borderline_seeds))
+        swept.append(run_sweep(_sweep_of(spec, added, seeds), runs.with_name(f"{runs.name}-more"),
+                               workers=workers, progress=progress, notice=notice))  # fmt: skip
+        records.update({r["cell_id"]: r for r in swept[1].records})
+        rows = judge(spec, cells, records)
+    every = [r for s in swept for r in s.records]
+    cell_s = sum(float(r.get("wall_time_s", 0.0)) for r in every)
+    same = sum("same_as" in r for r in every)
+    computed, skipped = sum(s.computed for s in swept), sum(s.skipped for s in swept)
+    wall = sum(s.wall_time_s for s in swept)
     conditions = [
         {"id": c.id, "group": c.group, "plant": dict(c.settings).get("plant.backend", "mujoco")}
         for c in cells.conditions
     ]
-    seed_runs = {
-        f"{cid}|{key}": [records[cells.index[(cid, key, s)]]["runs"] for s in cells.seeds]
-        for cid, key in sorted({(c, k) for c, k, _ in cells.index})
-    }
+    extended = sorted({f"{cid} / {key}" for cid, key in more})
     return {
-        "setup": _setup(spec, cells),
+        "setup": {**_setup(spec, cells), "more_seeds": spec.borderline_seeds if more else None},
         "conditions": conditions,
         "unavailable": cells.unavailable,
         "rows": rows,
-        "exact": judge_exact(spec, rows, experiment_keys(cells), conditions, seed_runs),
+        "contrasts": judge_contrasts(spec, rows, experiment_keys(cells), conditions),
+        "more_seeds": extended,
         "mechanisms": mechanisms(spec, cells, records),
         "cells": len(cells.cells),
-        "wall_time_s": swept.wall_time_s,
+        "wall_time_s": wall,
         "cell_time_s": cell_s,
         "workers": workers or cpu_count(),
         "cores": cpu_count(),
         "fingerprint": fingerprint(),
         "timing_sentence": (
-            f"{len(cells.cells)} cells ({swept.computed} computed now, {swept.skipped} resumed), "
+            f"{len(cells.cells)} cells ({computed} computed now, {skipped} resumed), "
             f"of which {same} the same experiment as another cell, run once; "
-            f"{cell_s:.0f} s of cell time, {swept.wall_time_s:.0f} s wall in this invocation."
+            f"{cell_s:.0f} s of cell time, {wall:.0f} s wall in this invocation."
         ),
     }
 
 
 def _numbers(result: dict[str, Any]) -> dict[str, Any]:
-    """What ``--check`` compares: the judged rows, the mechanisms and the unavailable ones."""
+    """What ``--check`` compares: the judged rows, the contrasts, the mechanisms and the
+    unavailable ones."""
     return storage.jsonable(
         {
             "rows": result["rows"],
+            "contrasts": result.get("contrasts", []),
             "mechanisms": result["mechanisms"],
             "unavailable": sorted(result["unavailable"]),
         }
@@ -262,7 +302,7 @@ def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> P
     out.mkdir(parents=True, exist_ok=True)
     storage.write_json(out / "map.json", {"full": full, "fast": fast})
     shown = full if full is not None else fast
-    figures = write_heatmaps(shown, out / "map_figures")
+    figures = write_figures(shown, out / "map_figures")
     with storage.atomic_path(out / "MAP.md") as tmp:
         tmp.write_text(render_map(shown, figures, full is not None, fast), encoding="utf-8")
     return out / "MAP.md"

@@ -35,9 +35,11 @@ __all__ = [
     "MapSpec",
     "Measure",
     "Predicate",
+    "StatedContrast",
     "condition_document",
     "load_map",
     "map_cells",
+    "with_more_seeds",
 ]
 
 MAP_FILE = resources.experiments_dir() / "map" / "claim_map.toml"
@@ -111,6 +113,19 @@ class Condition:
 
 
 @dataclasses.dataclass(frozen=True)
+class StatedContrast:
+    """A change between two conditions that a claim's evidence rests on, tested whatever the
+    two verdicts (:mod:`omni_mj.paper.map_contrasts`)."""
+
+    claim_id: str
+    measure: int
+    """The index of the claim's measure (the map file names it by its ``short``)."""
+    base: str
+    other: str
+    why: str
+
+
+@dataclasses.dataclass(frozen=True)
 class FastSubset:
     """What ``--check --fast`` recomputes: a few conditions, few seeds, short runs."""
 
@@ -137,6 +152,9 @@ class MapSpec:
     fast: FastSubset
     borderline_seeds: int = 64
     """Seeds for a fraction cell that the map's seeds leave undecided or fragile."""
+    borderline_on_grids: bool = False
+    """Whether the grids' cells get :attr:`borderline_seeds` too."""
+    contrasts: tuple[StatedContrast, ...] = ()
 
     def condition(self, cid: str) -> Condition:
         """The condition ``cid``; ConfigError naming the known ones otherwise."""
@@ -306,9 +324,34 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
         conditions=conditions,
         fast=_fast(root.get("fast", {}), conditions),
         borderline_seeds=root.whole("borderline_seeds", 64, minimum=seeds),
+        borderline_on_grids=root.boolean("borderline_on_grids", False),
     )
+    spec = dataclasses.replace(spec, contrasts=_stated(root.get("contrasts", []), spec))
     root.finish()
     return spec
+
+
+def _stated(value: Any, spec: MapSpec) -> tuple[StatedContrast, ...]:
+    """The ``[[contrasts]]`` entries: ``claim`` (a claim id), ``short`` (its measure's short
+    name), ``base`` and ``other`` (condition ids), ``why``."""
+    if not isinstance(value, list):
+        raise ConfigError("contrasts must be a list of tables ([[contrasts]])")
+    out = []
+    ids = [c.id for c in spec.conditions]
+    for i, entry in enumerate(value):
+        where = f"contrasts[{i}]"
+        t = Table(entry, where)
+        claim = t.choice("claim", "", tuple(c.id for c in spec.claims))
+        measures = next(c for c in spec.claims if c.id == claim).measures
+        shorts = tuple(m.short for m in measures)
+        index = shorts.index(t.choice("short", shorts[0], shorts))
+        base, other = t.choice("base", "", tuple(ids)), t.choice("other", "", tuple(ids))
+        why = checks.text(f"{where}.why", t.get("why", ""))
+        t.finish()
+        if base == other:
+            raise ConfigError(f"{where}: base and other must be two conditions, got {base!r} twice")
+        out.append(StatedContrast(claim, index, base, other, why))
+    return tuple(out)
 
 
 def _apply(doc: dict[str, Any], field: str, value: Any, spec: MapSpec) -> None:
@@ -356,9 +399,67 @@ class MapCells:
     conditions: tuple[Condition, ...]
     """The conditions in map order (available or not)."""
     seeds: tuple[int, ...]
+    """The seeds every available condition and scenario runs."""
     duration: float
     settle_time: float | None
     """The settling time of every cell (None: each scenario file's own)."""
+
+    def seeds_of(self, cid: str, scenario: str) -> tuple[int, ...]:
+        """The seeds condition ``cid`` runs in ``scenario``: :attr:`seeds`, and more where a
+        borderline cell was given them (:func:`with_more_seeds`)."""
+        return tuple(sorted(s for c, k, s in self.index if c == cid and k == scenario))
+
+
+def with_more_seeds(
+    spec: MapSpec, base: MapCells, more: dict[tuple[str, str], int]
+) -> tuple[MapCells, MapCells]:
+    """``base`` with the (condition id, scenario) pairs of ``more`` run on that many seeds.
+
+    Every other condition whose cells in that scenario are the same experiments (the same
+    cell ids seed by seed) gets the same seeds: one experiment, one verdict.
+
+    Returns:
+        (the added cells only, to run; the union, to judge).
+    """
+    same: dict[tuple[str, ...], list[tuple[str, str]]] = {}
+    for cond in base.conditions:
+        for key in spec.scenarios:
+            ids = tuple(base.index.get((cond.id, key, s), "") for s in base.seeds)
+            if all(ids):
+                same.setdefault(ids, []).append((cond.id, key))
+    wanted: dict[tuple[str, str], int] = {}
+    for pairs in same.values():
+        n = max((more.get(p, 0) for p in pairs), default=0)
+        wanted.update({p: n for p in pairs if n > len(base.seeds)})
+    cells: dict[str, Cell] = {}
+    index: dict[tuple[str, str, int], str] = {}
+    by_id = {c.id: (i, c) for i, c in enumerate(base.conditions)}
+    keys = list(spec.scenarios)
+    for (cid, key), n in sorted(wanted.items()):
+        i, cond = by_id[cid]
+        doc = condition_document(spec, cond, key, base.duration, base.settle_time)
+        for seed in range(len(base.seeds), n):
+            cell = _seed_cell(spec, doc, seed, (i, keys.index(key)), cond.id, key)
+            cells.setdefault(cell.cell_id, cell)
+            index[(cid, key, seed)] = cell.cell_id
+    added = dataclasses.replace(base, cells=tuple(cells.values()), index=index)
+    union = dataclasses.replace(
+        base,
+        cells=base.cells + tuple(c for c in cells.values() if c.cell_id not in base.index.values()),
+        index={**base.index, **index},
+    )
+    return added, union
+
+
+def _seed_cell(
+    spec: MapSpec, doc: dict[str, Any], seed: int, at: tuple[int, int], cid: str, key: str
+) -> Cell:
+    """One seed's cell of a condition's scenario document (its id: its fingerprint)."""
+    cell_doc = copy.deepcopy(doc)
+    spec.scatter.apply(cell_doc, seed)
+    cell_doc["seed"] = seed
+    cell = Cell("", seed, at, {"condition": cid, "scenario": key}, cell_doc)
+    return dataclasses.replace(cell, cell_id=cell.fingerprint)
 
 
 def condition_document(
@@ -390,11 +491,7 @@ def map_cells(spec: MapSpec, *, fast: bool = False) -> MapCells:
             continue
         for j, (key, doc) in enumerate(docs.items()):
             for seed in seeds:
-                cell_doc = copy.deepcopy(doc)
-                spec.scatter.apply(cell_doc, seed)
-                cell_doc["seed"] = seed
-                cell = Cell("", seed, (i, j), {"condition": cond.id, "scenario": key}, cell_doc)
-                cid = cell.fingerprint
-                cells.setdefault(cid, dataclasses.replace(cell, cell_id=cid))
-                index[(cond.id, key, seed)] = cid
+                cell = _seed_cell(spec, doc, seed, (i, j), cond.id, key)
+                cells.setdefault(cell.cell_id, cell)
+                index[(cond.id, key, seed)] = cell.cell_id
     return MapCells(tuple(cells.values()), index, unavailable, conds, seeds, duration, settle)
