@@ -32,7 +32,8 @@ def test_the_map_has_every_axis_value_grid_point_and_rung():
     assert len(rungs) == 5 and dict(rungs[0].settings)["plant.backend"] == "ode"
     assert "plant.backend" not in dict(rungs[-1].settings)  # the MuJoCo rung
     claims = {c.id: len(c.measures) for c in SPEC.claims}
-    assert claims["smaller_error"] == 2  # both windows of §IV.A
+    assert claims["smaller_error"] == 3  # both windows of §IV.A and the whole run's IAE
+    assert claims["faster"] == 5  # the settle band swept: 5, 2, 3, 7, 10 cm
 
 
 def test_cells_are_paired_and_the_scatter_is_the_seeds():

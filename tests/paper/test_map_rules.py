@@ -199,3 +199,27 @@ def test_the_map_file_states_its_contrasts_and_rejects_a_bad_one(tmp_path):
     (tmp_path / "map.toml").write_text(bad, encoding="utf-8")
     with pytest.raises(ConfigError, match=r"contrasts\[1\]\.other must be one of"):
         load_map(tmp_path / "map.toml")
+
+
+def test_a_borderline_cell_and_its_twins_get_more_seeds_run_once():
+    """The operating point's B cells, given 64 seeds, add 48 experiments (the sweep runs each
+    once): every condition that is the same experiment (supply 24 V, k = 1.5, …) is judged on
+    the same 64 seeds."""
+    from omni_mj.paper.map_run import borderline
+    from omni_mj.paper.map_spec import experiment_keys, map_cells, with_more_seeds
+
+    cells = map_cells(SPEC)
+    row = {"kind": "fraction", "scenario": "B", "cells": {
+        OPERATING_POINT: {"unadjusted": "undecided", "seeds_needed": 64},
+        "supply [V] = 36": {"unadjusted": "undecided", "seeds_needed": 32},  # an axis: not here
+        "ladder 4: + the MuJoCo contact plant": {"unadjusted": "confirmed", "seeds_needed": None},
+    }}  # fmt: skip
+    more = borderline(SPEC, cells, [row])
+    assert more == {(OPERATING_POINT, "B"): 64}
+    added, union = with_more_seeds(SPEC, cells, more)
+    assert {c.seed for c in added.cells} == set(range(16, 64))
+    assert len(set(experiment_keys(added).values())) == 1  # every twin: the same 48 experiments
+    assert union.seeds_of(OPERATING_POINT, "B") == tuple(range(64))
+    assert union.seeds_of("supply [V] = 24", "B") == tuple(range(64))  # the same experiment
+    assert union.seeds_of("supply [V] = 36", "B") == tuple(range(16))
+    assert union.seeds_of(OPERATING_POINT, "A") == tuple(range(16))

@@ -18,13 +18,11 @@ from typing import Any
 import numpy as np
 
 from omni_mj.paper import map_rules
-from omni_mj.paper.map_spec import MapCells, MapSpec, Measure, Predicate
+from omni_mj.paper.map_spec import MapCells, MapSpec, Measure, Predicate, experiment_keys
 from omni_mj.paper.prose import num
-from omni_mj.sweep.plan import experiment_key
 
 __all__ = [
     "MECHANISMS",
-    "experiment_keys",
     "judge",
     "measure_values",
     "mechanisms",
@@ -32,21 +30,6 @@ __all__ = [
 ]
 
 Record = dict[str, Any]
-Keys = dict[tuple[str, str], tuple[str, ...]]
-
-
-def experiment_keys(cells: MapCells) -> Keys:
-    """(condition id, scenario) → its experiments over its seeds
-    (:func:`omni_mj.sweep.plan.experiment_key`): equal keys are one test, counted once."""
-    by_id = {c.cell_id: c for c in cells.cells}
-    memo: dict[str, str] = {}
-    out: dict[tuple[str, str], list[str]] = {}
-    for (cid, scenario, _), cell_id in sorted(cells.index.items(), key=lambda kv: kv[0][2]):
-        if cell_id not in memo:
-            task = {"document": by_id[cell_id].document, "source": "", "cell_id": cell_id}
-            memo[cell_id] = experiment_key(task)
-        out.setdefault((cid, scenario), []).append(memo[cell_id])
-    return {k: tuple(v) for k, v in out.items()}
 
 
 def _time(run: dict[str, Any], measure: Measure) -> float:

@@ -217,8 +217,9 @@ def _statistics(result: dict[str, Any]) -> list[str]:
         "**confirmed** above it, **refuted** below, **undecided** if it contains it."
         + (
             f" A fraction cell that {s['seeds']} seeds leave undecided or fragile, and that "
-            f"{more} seeds could decide, runs {more} seeds (off the grids, whose pattern is "
-            f"read rather than one cell): {len(extended)} condition–scenario pairs."
+            f"{more} seeds could decide, runs {more} seeds where the claims' evidence is (the "
+            f"map file's `borderline_in`: {', '.join(s.get('more_seeds_in', []))}): "
+            f"{', '.join(extended)}; elsewhere such a cell stays undecided at {s['seeds']}."
             if more
             else ""
         ),

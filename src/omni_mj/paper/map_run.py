@@ -129,8 +129,8 @@ def borderline(
 ) -> dict[tuple[str, str], int]:
     """(condition id, scenario) → :attr:`~MapSpec.borderline_seeds` for every fraction cell
     that the map's seeds leave undecided or fragile and that as many seeds could decide
-    (its ``seeds_needed``), off the grids unless :attr:`~MapSpec.borderline_on_grids`."""
-    on_grid = {c.id for c in cells.conditions if " × " in c.group}
+    (its ``seeds_needed``), in the kinds of condition :attr:`~MapSpec.borderline_in`."""
+    elsewhere = {c.id for c in cells.conditions if c.kind not in spec.borderline_in}
     out = {}
     for row in rows:
         if row["kind"] != "fraction":
@@ -141,7 +141,7 @@ def borderline(
                 cell.get("unadjusted") in ("undecided", FRAGILE)
                 and needed is not None
                 and needed <= spec.borderline_seeds
-                and (spec.borderline_on_grids or cid not in on_grid)
+                and cid not in elsewhere
             ):
                 out[(cid, row["scenario"])] = spec.borderline_seeds
     return out
@@ -193,7 +193,11 @@ def run_map(
     ]
     extended = sorted({f"{cid} / {key}" for cid, key in more})
     return {
-        "setup": {**_setup(spec, cells), "more_seeds": spec.borderline_seeds if more else None},
+        "setup": {
+            **_setup(spec, cells),
+            "more_seeds": spec.borderline_seeds if more else None,
+            "more_seeds_in": list(spec.borderline_in),
+        },
         "conditions": conditions,
         "unavailable": cells.unavailable,
         "rows": rows,

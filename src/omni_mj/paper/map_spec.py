@@ -22,10 +22,12 @@ from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
 from omni_mj.paper.map_margins import margin_of, threshold_of
+from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.scatter import Scatter, scatter_from_table
 from omni_mj.sweep.spec import Axis, Cell
 
 __all__ = [
+    "CONDITION_KINDS",
     "MAP_FILE",
     "OPERATING_POINT",
     "Claim",
@@ -37,6 +39,7 @@ __all__ = [
     "Predicate",
     "StatedContrast",
     "condition_document",
+    "experiment_keys",
     "load_map",
     "map_cells",
     "with_more_seeds",
@@ -103,6 +106,10 @@ class Claim:
     measures: tuple[Measure, ...]
 
 
+CONDITION_KINDS = ("operating point", "ladder", "axes", "grids")
+"""The kinds of condition a map has."""
+
+
 @dataclasses.dataclass(frozen=True)
 class Condition:
     """A column of the map: the operating point with the fields ``settings`` changed."""
@@ -110,6 +117,13 @@ class Condition:
     id: str
     group: str
     settings: tuple[tuple[str, Any], ...]
+
+    @property
+    def kind(self) -> str:
+        """Which of :data:`CONDITION_KINDS` it is."""
+        if self.group in (OPERATING_POINT, "ladder"):
+            return self.group
+        return "grids" if " × " in self.group else "axes"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -152,8 +166,9 @@ class MapSpec:
     fast: FastSubset
     borderline_seeds: int = 64
     """Seeds for a fraction cell that the map's seeds leave undecided or fragile."""
-    borderline_on_grids: bool = False
-    """Whether the grids' cells get :attr:`borderline_seeds` too."""
+    borderline_in: tuple[str, ...] = ("operating point", "ladder")
+    """The kinds of condition (:data:`CONDITION_KINDS`) whose borderline cells get
+    :attr:`borderline_seeds`."""
     contrasts: tuple[StatedContrast, ...] = ()
 
     def condition(self, cid: str) -> Condition:
@@ -324,7 +339,10 @@ def load_map(path: str | Path = MAP_FILE) -> MapSpec:
         conditions=conditions,
         fast=_fast(root.get("fast", {}), conditions),
         borderline_seeds=root.whole("borderline_seeds", 64, minimum=seeds),
-        borderline_on_grids=root.boolean("borderline_on_grids", False),
+        borderline_in=tuple(
+            checks.choice(f"borderline_in[{i}]", k, CONDITION_KINDS)
+            for i, k in enumerate(root.get("borderline_in", ["operating point", "ladder"]))
+        ),
     )
     spec = dataclasses.replace(spec, contrasts=_stated(root.get("contrasts", []), spec))
     root.finish()
@@ -410,6 +428,20 @@ class MapCells:
         return tuple(sorted(s for c, k, s in self.index if c == cid and k == scenario))
 
 
+def experiment_keys(cells: MapCells) -> dict[tuple[str, str], tuple[str, ...]]:
+    """(condition id, scenario) → its experiments over its seeds
+    (:func:`omni_mj.sweep.plan.experiment_key`): equal keys are one test, counted once."""
+    by_id = {c.cell_id: c for c in cells.cells}
+    memo: dict[str, str] = {}
+    out: dict[tuple[str, str], list[str]] = {}
+    for (cid, scenario, _), cell_id in sorted(cells.index.items(), key=lambda kv: kv[0][2]):
+        if cell_id not in memo:
+            task = {"document": by_id[cell_id].document, "source": "", "cell_id": cell_id}
+            memo[cell_id] = experiment_key(task)
+        out.setdefault((cid, scenario), []).append(memo[cell_id])
+    return {k: tuple(v) for k, v in out.items()}
+
+
 def with_more_seeds(
     spec: MapSpec, base: MapCells, more: dict[tuple[str, str], int]
 ) -> tuple[MapCells, MapCells]:
@@ -422,11 +454,8 @@ def with_more_seeds(
         (the added cells only, to run; the union, to judge).
     """
     same: dict[tuple[str, ...], list[tuple[str, str]]] = {}
-    for cond in base.conditions:
-        for key in spec.scenarios:
-            ids = tuple(base.index.get((cond.id, key, s), "") for s in base.seeds)
-            if all(ids):
-                same.setdefault(ids, []).append((cond.id, key))
+    for pair, experiments in experiment_keys(base).items():
+        same.setdefault(experiments, []).append(pair)
     wanted: dict[tuple[str, str], int] = {}
     for pairs in same.values():
         n = max((more.get(p, 0) for p in pairs), default=0)
