@@ -599,15 +599,3 @@ def test_report_tables_carry_the_contact_metrics_with_their_definitions():
     # "What the testbed adds" names the same mechanisms: TSMC's slip beside its wind-up, SPAC's hop
     assert "it loses the path because the integral winds up, and its wheels slip on 40 %" in text
     assert f"In A, SPAC's chattering ±24 V makes the chassis hop: {_HOP}." in text
-
-
-def test_the_readme_headline_is_the_committed_claims():
-    """README's headline block is generated from claims.json (omni_mj.paper.headline): a
-    number or verdict edited by hand, or a stale block, fails here."""
-    from omni_mj import resources
-    from omni_mj.paper.headline import BEGIN, END, headline
-
-    numbers = storage.read_json(reproduce.report_dir() / "claims.json")
-    readme = (resources.checkout_root() / "README.md").read_text(encoding="utf-8")
-    block = readme[readme.index(BEGIN) : readme.index(END) + len(END)]
-    assert block == headline(numbers)

@@ -11,8 +11,8 @@ import textwrap
 from pathlib import Path
 from typing import Any
 
-from omni_mj.experiment import storage
 from omni_mj.fingerprint import summary
+from omni_mj.paper.blocks import update_block
 from omni_mj.paper.claims import LOST, SATURATES, TRACKS
 from omni_mj.paper.prose import fmt_pm, num, pct_pm
 from omni_mj.paper.settings import VARIANTS
@@ -100,15 +100,5 @@ def headline(numbers: dict[str, Any]) -> str:
 
 
 def update_readme(readme: Path, numbers: dict[str, Any]) -> bool:
-    """Replace the headline block of ``readme`` (if it has one); True if it was rewritten."""
-    if not readme.is_file():
-        return False
-    text = readme.read_text(encoding="utf-8")
-    start, end = text.find(BEGIN), text.find(END)
-    if start < 0 or end < start:
-        return False
-    new = text[:start] + headline(numbers) + text[end + len(END) :]
-    if new != text:
-        with storage.atomic_path(readme) as tmp:
-            tmp.write_text(new, encoding="utf-8")
-    return True
+    """Replace the headline block of ``readme`` (if it has one); True if it has one."""
+    return update_block(readme, BEGIN, END, headline(numbers))

@@ -16,7 +16,7 @@ from typing import Any
 from omni_mj.paper.map_spec import OPERATING_POINT
 from omni_mj.viz.heatmap import effect_matrix, effect_small_multiples
 
-__all__ = ["EFFECT_SCALE", "effect", "grid_axes", "write_figures"]
+__all__ = ["EFFECT_SCALE", "effect", "figure_names", "grid_axes", "groups", "write_figures"]
 
 RATIO_FULL = math.log(10)
 """A log-ratio measure's full colour: a tenfold ratio (TSMC/SPAC ×10 or ×0.1)."""
@@ -79,14 +79,21 @@ def grid_axes(group: str, ids: list[str]) -> tuple[tuple[str, list[str]], tuple[
     return (n1, xs), (n2, ys)
 
 
+def figure_names(result: dict[str, Any], folder: str = "map_figures") -> dict[str, str]:
+    """Group → its figure's file name relative to MAP.md (``map_figures/<slug>.png``)."""
+    return {
+        group: f"{folder}/{re.sub(r'[^A-Za-z0-9]+', '_', group).strip('_').lower()}.png"
+        for group in groups(result)
+    }
+
+
 def write_figures(result: dict[str, Any], folder: Path) -> dict[str, str]:
     """One figure per group of conditions; returns group → file name (relative to MAP.md)."""
-    made = {}
+    made = figure_names(result, folder.name)
     rows = result["rows"]
     labels = [_label(r) for r in rows]
     for group, ids in groups(result).items():
-        slug = re.sub(r"[^A-Za-z0-9]+", "_", group).strip("_").lower()
-        path = folder / f"{slug}.png"
+        path = folder.parent / made[group]
         if " × " in group:
             (xn, xs), (yn, ys) = grid_axes(group, ids)
             cid = {(a, b): f"{xn} = {a}, {yn} = {b}" for a in xs for b in ys}
@@ -106,5 +113,4 @@ def write_figures(result: dict[str, Any], folder: Path) -> dict[str, str]:
                 f"{group}: every claim measure per condition",
                 EFFECT_SCALE,
             )
-        made[group] = f"{folder.name}/{path.name}"
     return made

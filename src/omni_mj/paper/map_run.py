@@ -23,12 +23,14 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import perturb, storage
 from omni_mj.fingerprint import fingerprint
 from omni_mj.paper import noise
+from omni_mj.paper.blocks import update_block
 from omni_mj.paper.exact import FRAGILE
 from omni_mj.paper.map_contrasts import judge_contrasts
 from omni_mj.paper.map_figures import write_figures
 from omni_mj.paper.map_judge import experiment_keys, judge, mechanisms
 from omni_mj.paper.map_report import render_map
 from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells, with_more_seeds
+from omni_mj.paper.map_summary import BEGIN, END, map_summary
 from omni_mj.paper.reproduce import Check, print_check, report_dir, rerender
 from omni_mj.sweep.backends import Record, cpu_count
 from omni_mj.sweep.plan import experiment_key
@@ -44,6 +46,7 @@ __all__ = [
     "fast_floors",
     "inconsistent_intervals",
     "main_map",
+    "render_committed",
     "run_map",
     "write_map",
 ]
@@ -302,13 +305,23 @@ def check_map(spec: MapSpec, out: Path | None = None, fast: bool = True) -> Chec
 
 
 def write_map(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> Path:
-    """Write map.json (both results), the heat maps and MAP.md (from the full map if any)."""
+    """Write map.json (both results), the figures and MAP.md (from the full map if any), and
+    the map summary of the findings page beside ``out`` (``../findings.md``, if it has one)."""
     out.mkdir(parents=True, exist_ok=True)
     storage.write_json(out / "map.json", {"full": full, "fast": fast})
+    return render_committed(out)
+
+
+def render_committed(out: Path) -> Path:
+    """Write MAP.md, its figures and the findings page's map summary from ``out/map.json``."""
+    committed = storage.read_json(out / "map.json")
+    full, fast = committed.get("full"), committed["fast"]
     shown = full if full is not None else fast
     figures = write_figures(shown, out / "map_figures")
     with storage.atomic_path(out / "MAP.md") as tmp:
         tmp.write_text(render_map(shown, figures, full is not None, fast), encoding="utf-8")
+    if full is not None:
+        update_block(out.parent / "findings.md", BEGIN, END, map_summary(full))
     return out / "MAP.md"
 
 

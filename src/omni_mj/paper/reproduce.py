@@ -110,6 +110,7 @@ def _write(out: Path, numbers: dict[str, Any]) -> dict[str, Any]:
     numbers["map_ladder"] = ladder_evidence(_committed_map(out))
     numbers["claims"] = claims.verdicts(numbers)
     storage.write_json(out / "claims.json", numbers)
+    numbers = storage.read_json(out / "claims.json")  # render what a reader of the file gets
     with storage.atomic_path(out / "REPORT.md") as tmp:
         tmp.write_text(report.render(numbers), encoding="utf-8")
     root = resources.checkout_root()
