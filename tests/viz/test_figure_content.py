@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -81,3 +82,27 @@ def test_errors_have_a_log_panel_and_every_axis_a_unit(drawn, tmp_path):
             assert "[" in ax.get_ylabel(), ax.get_ylabel()
     assert sliding.axes[1].get_ylabel() == f"φ̂ [{figures.PHI_UNIT}]"
     assert not math.isnan(figures.saturation_after_settling(run, None))
+
+
+def test_force_range_shows_the_late_behaviour_not_a_start_up_spike(drawn, tmp_path):
+    """An 8 kN applied spike in the first second (the motors at stall) would flatten the
+    t ≥ 2 s behaviour: the y range is 1.6 × the applied T after settling, and says so."""
+    run, p = _run(), Params.table1()
+    torque = run.torque.copy()
+    torque[:100, 0] = 1000.0  # t < 1 s: |T_x| ≈ 1000 · |sin α1| / r ≫ the 1 N·m after
+    run = dataclasses.replace(run, torque=torque)
+    figures.plot_generalized_forces([run], tmp_path, params=p, settle_time=2.0)
+    ax = drawn["generalized_forces.png"].axes[0]
+    late = abs(figures.applied_generalized_force(run, p)[-1, 0])
+    assert ax.get_ylim() == pytest.approx((-1.6 * late, 1.6 * late))
+    assert any("for t ≥ 2 s" in t.get_text() and "off scale" in t.get_text() for t in ax.texts)
+
+
+def test_the_sliding_title_is_true_for_each_controller(drawn, tmp_path):
+    spac, tsmc = _run(), dataclasses.replace(_run(), controller="tsmc_aw")
+    figures.plot_sliding([spac, tsmc], tmp_path)
+    title = drawn["sliding.png"]._suptitle.get_text()
+    assert "SPAC s = ė + Λe (eq. 10)" in title and "TSMC σ = ė + Λe + Λ_I∫e" in title
+    drawn.clear()
+    figures.plot_sliding([dataclasses.replace(_run(), controller="mine")], tmp_path)
+    assert "as each controller defines it" in drawn["sliding.png"]._suptitle.get_text()

@@ -28,6 +28,7 @@ from omni_mj.paper.map_spec import condition_document, load_map
 from omni_mj.paper.settings import FAST, KEYS, SCENARIOS, VARIANTS
 from omni_mj.robot.params import Params
 from omni_mj.viz.artifacts import artifacts
+from omni_mj.viz.figures import PHI_UNIT
 
 __all__ = [
     "Job",
@@ -202,9 +203,12 @@ def _drift_figure(result: ExperimentResult, path: Path) -> None:
     fig = Figure(figsize=(8, 3.5), dpi=110)
     ax = fig.add_subplot()
     for run in result.runs:
-        ax.plot(run.t, run.diagnostics["phi_hat"], label=run.controller)
-    ax.set(xlabel="time [s]", ylabel="φ̂", title="Parameter drift: φ̂ with measurement noise")
-    ax.grid(alpha=0.3)
+        phi = np.asarray(run.diagnostics["phi_hat"], dtype=float)
+        ax.plot(run.t, np.where(phi > 0, phi, np.nan), label=run.controller)  # log scale
+    ax.set_yscale("log")
+    ax.set(xlabel="time [s]", ylabel=f"φ̂ [{PHI_UNIT}]",
+           title="Parameter drift: φ̂ with measurement noise (log scale)")  # fmt: skip
+    ax.grid(alpha=0.3, which="both")
     ax.legend()
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -188,9 +188,12 @@ def plot_errors(
     return _save(fig, out, "errors.png")
 
 
-def _force_panel(ax: Axes, run: RunResult, j: int, color: str, applied: np.ndarray | None) -> None:
-    """One axis of T: the commanded T and, where known, the applied B(θ)τ; when the commanded
-    T dwarfs what the motors deliver, the y range follows the applied T and says so."""
+def _force_panel(
+    ax: Axes, run: RunResult, j: int, color: str, applied: np.ndarray | None, settle: float
+) -> None:
+    """One axis of T: the commanded T and, where known, the applied B(θ)τ. The y range shows
+    the behaviour after ``settle`` [s] (of the applied T where known: a commanded T that dwarfs
+    what the motors deliver, or a start-up spike, would hide it); what it cuts off is said."""
     T = run.diagnostics.get("T")
     if T is None or not run.n_steps:
         note = "no samples" if not run.n_steps else "no T recorded"
@@ -199,19 +202,27 @@ def _force_panel(ax: Axes, run: RunResult, j: int, color: str, applied: np.ndarr
     t, y = _finite(run.t), _finite(T[:, j])
     ax.plot(t, y, color=color, lw=0.8, alpha=0.55, label="commanded T")
     _mark_end(ax, run, t, y, color)
-    if applied is None:
-        return
-    a = _finite(applied[:, j])
-    ax.plot(t, a, color="k", lw=0.8, label="applied T = B(θ)τ")
-    span_a, span_c = np.nanmax(np.abs(a), initial=0.0), np.nanmax(np.abs(y), initial=0.0)
-    if span_a > 0 and span_c > 3 * span_a:
-        ax.set_ylim(-1.6 * span_a, 1.6 * span_a)
-        ax.text(0.99, 0.97, f"commanded |T| up to {span_c:.3g} (off scale)", ha="right",
-                va="top", fontsize=7, transform=ax.transAxes)  # fmt: skip
+    shown = y
+    if applied is not None:
+        shown = _finite(applied[:, j])
+        ax.plot(t, shown, color="k", lw=0.8, label="applied T = B(θ)τ")
+    late = t >= settle if np.any(t >= settle) else np.ones_like(t, dtype=bool)
+    span = float(np.nanmax(np.abs(shown[late]), initial=0.0))
+    peak = max(
+        float(np.nanmax(np.abs(y), initial=0.0)), float(np.nanmax(np.abs(shown), initial=0.0))
+    )
+    if span > 0 and peak > 1.6 * span:
+        ax.set_ylim(-1.6 * span, 1.6 * span)
+        what = "applied T" if applied is not None else "T"
+        ax.text(0.99, 0.97, f"scaled to the {what} for t ≥ {settle:g} s; |T| up to {peak:.3g} "
+                "off scale", ha="right", va="top", fontsize=7, transform=ax.transAxes)  # fmt: skip
 
 
 def plot_generalized_forces(
-    runs: Sequence[RunResult], out: str | os.PathLike[str], params: Params | None = None
+    runs: Sequence[RunResult],
+    out: str | os.PathLike[str],
+    params: Params | None = None,
+    settle_time: float | None = None,
 ) -> Path:
     """Generalized forces: the T each controller commands (paper Figs. 3, 5) and, given the
     plant's ``params``, the T = B(θ)τ the motors actually applied (τ: the run's torque signal).
@@ -223,16 +234,18 @@ def plot_generalized_forces(
         runs: The runs of one experiment.
         out: Output folder (created if missing).
         params: The plant's parameters (r, l of B(θ) = gᵀ(θ)/r); None draws the commanded T only.
+        settle_time: The y range shows t ≥ this [s] (None: the paper's 5 s).
 
     Returns:
         Path of ``generalized_forces.png``.
     """
+    settle = 5.0 if settle_time is None else settle_time
     fig = _new_figure(runs, 12.0, 2.3 * len(runs) + 0.8)
     axes = fig.subplots(len(runs), 3, sharex=True, squeeze=False)
     for i, (row, run) in enumerate(zip(axes, runs, strict=True)):
         applied = applied_generalized_force(run, params) if params and run.n_steps else None
         for j, (ax, axis, unit) in enumerate(zip(row, _AXES, ("N", "N", "N·m"), strict=True)):
-            _force_panel(ax, run, j, f"C{i}", applied)
+            _force_panel(ax, run, j, f"C{i}", applied, settle)
             ax.set_ylabel(f"$T_{{{axis}}}$ [{unit}]")
             ax.grid(alpha=0.3)
         row[0].set_title(_label(run), loc="left", fontsize=10)
@@ -292,6 +305,20 @@ def plot_voltages(
     return _save(fig, out, "voltages.png")
 
 
+SLIDING_DEFINITIONS = {
+    "spac": "SPAC s = ė + Λe (eq. 10)",
+    "rbf_smc": "RBF-SMC s = ė + Λe",
+    "tsmc": "TSMC σ = ė + Λe + Λ_I∫e (its integral included)",
+}
+"""What the bundled controllers log as ``s``, by label (a variant's label starts with its
+controller's, e.g. ``tsmc_aw``)."""
+
+
+def _sliding_definition(label: str) -> str | None:
+    match = [k for k in SLIDING_DEFINITIONS if label == k or label.startswith(f"{k}_")]
+    return SLIDING_DEFINITIONS[max(match, key=len)] if match else None
+
+
 def plot_sliding(
     runs: Sequence[RunResult],
     out: str | os.PathLike[str],
@@ -329,7 +356,7 @@ def plot_sliding(
         text = f"bound √(n/2K_min) = {bound:.3g} ({', '.join(labels)})"
         ax.axhline(bound, color=color, ls="--", lw=1.2, label=text)
     ax.set_yscale("log")
-    ax.set_ylabel("‖s‖ [m/s, rad/s]")
+    ax.set_ylabel("‖s‖, ‖σ‖ [m/s, rad/s]")
     ax.grid(alpha=0.3, which="both")
     _legend(ax, fontsize=8)
     if with_phi:
@@ -341,9 +368,10 @@ def plot_sliding(
         axes[1].grid(alpha=0.3)
         _legend(axes[1], fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    _title(
-        fig, "Sliding variable s = ė + Λe" + (" and adaptive estimate φ̂" if with_phi else ""), runs
-    )
+    defined = sorted({d for r in runs if (d := _sliding_definition(r.controller))})
+    what = "; ".join(defined) if defined else "as each controller defines it"
+    title = f"Each controller's own sliding variable: {what}"
+    _title(fig, title + ("; below: the adaptive estimate φ̂" if with_phi else ""), runs)
     return _save(fig, out, "sliding.png")
 
 
@@ -372,7 +400,7 @@ def make_all(
     return [
         plot_paths(runs, out),
         plot_errors(runs, out, settle_time=settle_time),
-        plot_generalized_forces(runs, out, params=params),
+        plot_generalized_forces(runs, out, params=params, settle_time=settle_time),
         plot_voltages(runs, out, vs=vs, settle_time=settle_time),
         plot_sliding(runs, out, s_bounds=s_bounds),
     ]
