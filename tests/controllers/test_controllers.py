@@ -215,6 +215,41 @@ def test_spac_feedforward_and_boundary_layer_variants_by_hand() -> None:
     np.testing.assert_allclose(ctl.compute(0.0, meas(), ref()).diagnostics["T"], T, rtol=1e-12)
 
 
+def test_spac_feedforward_alone_by_hand() -> None:
+    """The variant adds F̂ = D̂(q)(q̈_d + Λė) + Ĉ(q, q̇)(q̇_d + Λe) to eq. (20), nothing else."""
+    lam = 45.0
+    ctl = SPAC(NOM, DT, SPACGains(feedforward=True))
+    e, edot = hand_e_edot()
+    _, _, T0 = hand_spac_t(0.0, e, edot, hand_h(e, edot))  # φ̂ = 0 at step 0: K s + 0.7 sgn(s)
+    Fd = matvec(hand_D(Q), [QDDREF[i] + lam * edot[i] for i in range(3)])
+    Fc = matvec(hand_C(Q, QD), [QDREF[i] + lam * e[i] for i in range(3)])
+    T = [T0[i] + Fd[i] + Fc[i] for i in range(3)]
+    # each entry is a sum of ≤ 9 rounded products and sums of terms no larger than the largest
+    # |term| here, so the two evaluation orders differ by ≤ 16 ε of it
+    terms = np.abs([*T0, *Fd, *Fc])
+    got = ctl.compute(0.0, meas(), ref()).diagnostics["T"]
+    np.testing.assert_allclose(got, T, rtol=0, atol=16 * np.finfo(float).eps * terms.max())
+    assert not np.allclose(T, T0)  # the feed-forward is not negligible at this state
+
+
+@pytest.mark.parametrize(
+    ("cls", "options"),
+    [(SPAC, {"feedforward": False, "boundary_layer": 0.0, "leakage": 0.0}),
+     (TSMC, {"reaching_free": False, "anti_windup": False})],
+)  # fmt: skip
+def test_options_off_are_the_default_law_bit_for_bit(cls, options) -> None:
+    """The options written out as off give the default law's bits on every step, as does a
+    fresh default controller (no state leaks between instances)."""
+    rng = np.random.default_rng(7)
+    gains_type = SPACGains if cls is SPAC else TSMCGains
+    default, explicit = cls(NOM, DT), cls(NOM, DT, gains_type(**options))
+    for k, (m, r) in enumerate(random_inputs(rng, 200)):
+        a, b = default.compute(k * DT, m, r), explicit.compute(k * DT, m, r)
+        np.testing.assert_array_equal(a.voltage, b.voltage)
+        for key in a.diagnostics:
+            np.testing.assert_array_equal(a.diagnostics[key], b.diagnostics[key], err_msg=key)
+
+
 def random_inputs(rng, n):
     for _ in range(n):
         yield (
