@@ -24,14 +24,19 @@ END = "<!-- /headline -->"
 ROWS = (
     ("A", "spac", "SPAC"),
     ("A", "tsmc", "TSMC"),
-    ("A", "tsmc_aw", "TSMC + anti-windup"),
+    ("A", "tsmc_aw", VARIANTS["tsmc_aw"].name),
+    ("A", "spac_ff", VARIANTS["spac_ff"].name),
     ("A", "rbf_smc", "RBF-SMC"),
     ("A", "ctc", "CTC"),
     ("B", "spac", "SPAC"),
     ("B", "tsmc", "TSMC"),
-    ("B", "tsmc_aw", "TSMC + anti-windup"),
+    ("B", "tsmc_aw", VARIANTS["tsmc_aw"].name),
+    ("B", "tsmc_rf", VARIANTS["tsmc_rf"].name),
+    ("B", "tsmc_ksw", VARIANTS["tsmc_ksw"].name),
 )
-"""The table's rows: scenario, label in ``claims.json``, name."""
+"""The table's rows: scenario, label in ``claims.json``, name (a label the numbers lack is
+left out). The variants shown are the fair baselines of each scenario: TSMC's integrator, and
+in A the model SPAC lacks; in B TSMC's reaching phase and a switching gain sized to 1.5F."""
 
 
 def _length(value: Any, floor: Any) -> str:

@@ -110,19 +110,27 @@ def _setup_sentence(A: dict[str, Any]) -> str:
     )
 
 
-_GAIN_PROSE = {
-    "boundary_layer": "a boundary layer Φ = {}",
-    "leakage": "σ-leakage {}",
-    "anti_windup": "conditional integration (anti-windup)",
-}
-
-
-def _variants() -> str:
-    parts = []
-    for label, (kind, gains) in VARIANTS.items():
-        prose = [_GAIN_PROSE.get(k, f"{k} = {{}}").format(v) for k, v in gains.items()]
-        parts.append(f"`{label}` = {kind.upper()} with {' and '.join(prose)}")
-    return "; ".join(parts)
+def _variants(B: dict[str, Any]) -> str:
+    """Each variant's one change; the derivation of ``tsmc_ksw``'s gain from scenario B's
+    uncertainty bound (``_uncertainty``) where the numbers hold it."""
+    parts = [f"`{label}` = {v.kind.upper()} with {v.change}" for label, v in VARIANTS.items()]
+    text = "; ".join(parts) + "."
+    delta = [num(x) for x in B.get("_uncertainty", [])]
+    if len(delta) == 3 and not any(math.isnan(x) for x in delta):
+        k_sw = num(VARIANTS["tsmc_ksw"].value)
+        text += (
+            " TSMC's closed loop on the 1.5F plant is D σ̇ = Δ − Kσ − k_sw sgn(σ) with "
+            "Δ = (D − D̂) a + (C − Ĉ) q̇; σ reaches 0 and stays there when k_sw exceeds |Δ_i| on "
+            "every axis (Ḋ = 0 on the reference, θ_d = 0). Near the surface Δ ≈ ΔD q̈_d + ΔC q̇_d "
+            "with ΔD, ΔC = 0.5 (D̂, Ĉ) (F is linear in m, J, Jw, Fv); its maximum along the "
+            f"reference is {fmt(delta[0], 'N', 4)}, {fmt(delta[1], 'N', 4)} and "
+            f"{fmt(delta[2], 'N·m', 4)} "
+            "on x, y and θ (the axle friction 0.5 (Fv/r²) gᵀg q̇_d dominates). "
+            f"`tsmc_ksw`'s one scalar k_sw = {k_sw:g} N is the largest plus the printed "
+            "0.7 N (b_d = 0.2 and ε_N = 0.5 as the reaching margin), rounded up to 0.1 N "
+            "(`omni_mj.paper.switching_bound`)."
+        )
+    return text
 
 
 def _verdict_of(numbers: dict[str, Any], prefix: str) -> str:
@@ -359,7 +367,7 @@ def render(numbers: dict[str, Any]) -> str:
         ]
     out += [
         "",
-        f"Variants (named, never replacing the paper's controllers): {_variants()}.",
+        f"Variants (named, never replacing the paper's controllers): {_variants(numbers['scenarios']['B'])}",
         "Figures 2–7 of the paper correspond to `paths.png` (Figs. 2, 4, 6, 7) and",
         "`generalized_forces.png` (Figs. 3, 5).",
         "",

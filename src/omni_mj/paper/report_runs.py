@@ -26,6 +26,8 @@ from omni_mj.experiment.runner import ExperimentResult, run_experiment
 from omni_mj.paper import noise, validation
 from omni_mj.paper.map_spec import condition_document, load_map
 from omni_mj.paper.settings import FAST, KEYS, SCENARIOS, VARIANTS
+from omni_mj.paper.switching_bound import uncertainty_bound
+from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
 from omni_mj.viz.artifacts import artifacts
 
@@ -72,8 +74,8 @@ def _with_variants(
     cfg: config.ExperimentConfig, labels: tuple[str, ...] | None
 ) -> config.ExperimentConfig:
     ctrls = list(cfg.controllers)
-    for label, (kind, gains) in VARIANTS.items():
-        ctrls.append(config.ControllerConfig(kind, label, gains))
+    for label, variant in VARIANTS.items():
+        ctrls.append(config.ControllerConfig(variant.kind, label, variant.gains))
     if labels is not None:
         ctrls = [c for c in ctrls if c.label in labels]
     outputs = dataclasses.replace(cfg.outputs, record=False)
@@ -137,8 +139,11 @@ def _scenario_numbers(
 
     Besides the metrics, the report's prose quotes: the steady-state RMSE of §IV.A's claim, the
     in-loop compute cost, the plant's and the nominal model's parameters with Table I for
-    comparison, the reference's demands against the limits and the setup (the unperturbed
-    start pose: a perturbation is no part of the setup).
+    comparison, the uncertainty bound the nominal model leaves along the reference
+    (``_uncertainty``: :func:`~omni_mj.paper.switching_bound.uncertainty_bound` with the derived
+    model of the plant's parameters, what ``tsmc_ksw``'s gain is sized to), the reference's
+    demands against the limits and the setup (the unperturbed start pose: a perturbation is no
+    part of the setup).
     """
     numbers: dict[str, Any] = {
         label: {k: getattr(m, k) for k in KEYS} for label, m in metrics.items()
@@ -153,9 +158,19 @@ def _scenario_numbers(
         "nominal": result.nominal_params.to_dict(),
         "table1": Params.table1().to_dict(),
     }
+    numbers["_uncertainty"] = _uncertainty(result)
     numbers["_feasibility"] = dataclasses.asdict(result.feasibility)
     numbers["_setup"] = _setup(cfg)
     return storage.jsonable(numbers)  # as read back from claims.json: NaN → None, lists
+
+
+def _uncertainty(result: ExperimentResult) -> list[float]:
+    """Δ̄ per axis [N, N, N m] between the derived model with the plant's parameters and the
+    controllers' nominal model, along the sampled reference (0 where the nominal model is the
+    plant's)."""
+    samples, nominal = result.prepared.samples, result.prepared.nominal
+    plant = make_nominal("derived", result.plant_params, back_emf=nominal.back_emf)
+    return list(uncertainty_bound(plant, nominal, samples.q, samples.qdot, samples.qddot))
 
 
 def _run_scenario(
