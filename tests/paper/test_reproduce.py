@@ -155,11 +155,16 @@ def test_verdict_rules_follow_the_numbers():
     why = [r["why"] for r in rows]
     assert "SPAC stays within 5 cm from 1 s, TSMC from 2 s" in why[0] and "2× smaller" in why[0]
     assert "5× less in x and 3× less in y" in why[1] and "voltages vary 5× less" in why[1]
-    assert "loses it too (max 1 m)" in why[2]
+    assert "TSMC as specified loses the path (max 2 m > 0.5 m)" in why[2]
     assert "stays within the bound 100 % (A) and 100 % (B)" in why[3]
     assert "500× as much as SPAC" in why[4] and "RBF-SMC exceeds the 1 ms" in why[4]
     assert "stays ≤ 0" in why[5] and "within 0.2" in why[5]
-    assert "grows only 0.5 %" in why[6] and "levels off" in why[6]
+    assert "grows only 0.5 %" in why[6] and "σ-leakage" not in why[6]
+    notes = [r["variants"] for r in rows]
+    assert "TSMC with conditional integration (anti-windup) loses the path (max 1 m)" in notes[2]
+    assert "tsmc_aw keeps it" in notes[2]  # in place of TSMC it loses the path too
+    assert "With σ-leakage the position RMSE is 0.02 m; φ̂ levels off" in notes[6]
+    assert notes[4] == notes[5] == ""  # the cost and the model: no variant is read
     # Without T's total variation (a law that logs no T: NaN, null in JSON) it is not judged.
     no_t = _all_confirmed()
     no_t["scenarios"]["A"]["spac"]["chattering_T_per_s"] = [None] * 3
@@ -272,9 +277,9 @@ CASES = [
     (
         2,
         {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.001},
-        "partly",
-        ["loses the path (max 2 m > 0.5 m)", "anti-windup) stays within 0.001 m", "wind"],
-        [],
+        "confirmed",  # the rule judges the printed TSMC; anti-windup explains, in the note
+        ["loses the path (max 2 m > 0.5 m)"],
+        ["wind", "anti-windup"],
     ),
     (
         2,
@@ -324,25 +329,11 @@ CASES = [
         ["only"],
     ),
     (
-        2,
-        {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.3},
-        "confirmed",
-        ["does not lose it but does not track within 0.1 m either (max 0.3 m)"],
-        ["loses it too"],
-    ),
-    (
         5,
         {"validation.models.derived/mjcf.skew.max_positive": 0.2},
         "confirmed",
         ["violates the inequality (max +0.2"],
         ["too"],
-    ),
-    (
-        6,
-        {"drift.spac_leak.growth_last_half": -5.0, "drift.spac_leak.phi_hat_final": 5.0},
-        "confirmed",
-        ["φ̂ decreases (-50 %"],
-        ["levels off"],
     ),
     (4, {"cost.rbf_smc.median_us": 8.0}, "refuted", ["no more than SPAC (0.8×"], ["only"]),
     (
@@ -381,8 +372,8 @@ CASES = [
         6,
         {"drift.spac.growth_last_half": 5.0, "drift.spac.phi_hat_final": 105.0},
         "partly",
-        ["still grows 5 % over the last 60 s (100 → 105)", "levels off (0.1 %"],
-        ["still growing"],
+        ["still grows 5 % over the last 60 s (100 → 105)"],
+        ["still growing", "σ-leakage"],
     ),
     (
         6,
@@ -393,8 +384,8 @@ CASES = [
             "drift.spac_leak.phi_hat_final": 20.0,
         },
         "refuted",
-        ["grows 100 % over the last 60 s (100 → 200)", "still growing (100 %", "ends 10× smaller"],
-        ["levels off"],
+        ["grows 100 % over the last 60 s (100 → 200)"],
+        ["levels off", "σ-leakage"],
     ),
 ]
 
@@ -422,55 +413,34 @@ CONTACT_CASES = [
         2,
         {**_B_AW_TRACKS, **_B_SLIPS, **_B_SATURATED,
          "scenarios.B.tsmc_aw.slip_fraction_before_settle": 0.05},
-        "partly",
+        "confirmed",
         [
             "TSMC's wheels slip on 40 % of the wheel-steps for t < 5 s and 10 % for t ≥ 5 s "
             "(|slip| > 20 mm/s; the traction limit of the wheel closest to slipping is 40 N "
-            "(μ N_k) against a stall force of 224 N per wheel, so the motors can break traction)",
-            "its integrator winds up while its voltage request is clipped at ±24 V in 90 % of the "
-            "wheel-steps for t ≥ 5 s",
+            "(μ N_k) against a stall force of 224 N per wheel, so the motors can break traction), "
+            "its voltage request is clipped at ±24 V in 90 % of the wheel-steps for t ≥ 5 s",
             "and a wheel is off the floor in 0 % of the control steps for t ≥ 5 s",
-            "so the loss is wind-up under saturation and slip together (with anti-windup the "
-            "wheels slip on 5 % of the wheel-steps for t < 5 s and 0 % for t ≥ 5 s",
         ],
-        ["hopping", "not slip"],
-    ),
-    (
-        2,
-        {**_B_AW_TRACKS, **_B_SATURATED, "scenarios.B.tsmc.slip_fraction_before_settle": 0.01},
-        "partly",
-        ["TSMC's wheels slip on 1 % of the wheel-steps",
-         "so the loss is TSMC's integrator wind-up under saturation, not slip"],
-        ["traction limit", "together"],
+        ["hopping", "winds up", "so the loss"],
     ),
     (
         2,
         {**_B_AW_TRACKS, **_B_SLIPS, "scenarios.A._feasibility.traction_limit": 300.0,
          "scenarios.B._feasibility": {"traction_limit": 300.0, "peak_traction": 2.0},
          "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": 0.5},
-        "partly",
+        "confirmed",
         ["300 N (μ N_k) against a stall force of 224 N per wheel, so a stalled motor alone cannot",
-         "its integrator winds up, and a wheel is off the floor in 50 %",
-         "so the loss is wind-up and slip together", "with the chassis hopping on its contacts"],
-        ["clipped", "under saturation"],
-    ),
-    (
-        2,
-        _B_SLIPS,
-        "confirmed",  # anti-windup loses the path too (max 1 m): wind-up is not the mechanism
-        ["loses it too (max 1 m)",
-         "so the loss is not wind-up alone (anti-windup does not keep the path); slip is what"],
-        ["winds up"],
+         "alone cannot), and a wheel is off the floor in 50 %"],
+        ["clipped", "winds up"],
     ),
     (2, {}, "confirmed", ["TSMC's wheels slip on 0 %"], ["so the loss"]),
     (
         2,
         {**_B_AW_TRACKS, "scenarios.B.tsmc.slip_fraction_before_settle": None,
          "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": None},
-        "partly",  # a claims.json without the contact numbers: only what is measured is said
-        ["stays within 0.001 m. TSMC's integrator winds up — so the loss is TSMC's integrator "
-         "wind-up."],
-        ["slip", "floor"],
+        "confirmed",  # a claims.json without the contact numbers: only what is measured is said
+        ["SPAC stays on it (max 0.02 m < 0.1 m)."],
+        ["slip", "floor", "winds up"],
     ),
     (
         1,
@@ -509,17 +479,155 @@ CONTACT_CASES = [
 ]  # fmt: skip
 
 
-@pytest.mark.parametrize(("index", "changes", "verdict", "says", "not_says"), CASES + CONTACT_CASES)
-def test_each_branch_has_a_true_sentence(index, changes, verdict, says, not_says):
+# What the variants' notes say (omni_mj.paper.variant_notes): the verdict a variant would give
+# in place of its printed controller, and the mechanism its one change isolates. The verdict is
+# the printed controllers' in every case.
+VARIANT_CASES = [
+    (
+        2,
+        {**_B_AW_TRACKS, **_B_SLIPS, **_B_SATURATED,
+         "scenarios.B.tsmc_aw.slip_fraction_before_settle": 0.05},
+        "confirmed",
+        [
+            "In place of its printed controller, tsmc_aw would make it refuted.",
+            "TSMC with conditional integration (anti-windup) stays on the path (max 0.001 m): the "
+            "printed TSMC's integrator winds up while its voltage request is clipped at ±24 V in "
+            "90 % of the wheel-steps for t ≥ 5 s",
+            "so the loss is wind-up under saturation and slip together (with anti-windup the "
+            "wheels slip on 5 % of the wheel-steps for t < 5 s and 0 % for t ≥ 5 s",
+        ],
+        ["hopping", "not slip"],
+    ),
+    (
+        2,
+        {**_B_AW_TRACKS, **_B_SATURATED, "scenarios.B.tsmc.slip_fraction_before_settle": 0.01},
+        "confirmed",
+        ["so the loss is TSMC's integrator wind-up under saturation, not slip"],
+        ["together"],
+    ),
+    (
+        2,
+        {**_B_AW_TRACKS, **_B_SLIPS, "scenarios.A._feasibility.traction_limit": 300.0,
+         "scenarios.B._feasibility": {"traction_limit": 300.0, "peak_traction": 2.0},
+         "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": 0.5},
+        "confirmed",
+        ["the printed TSMC's integrator winds up — so the loss is wind-up and slip together, "
+         "with the chassis hopping on its contacts"],
+        ["clipped", "under saturation"],
+    ),
+    (
+        2,
+        _B_SLIPS,
+        "confirmed",  # anti-windup loses the path too (max 1 m): wind-up is not the mechanism
+        ["anti-windup) loses the path (max 1 m) — so the loss is not wind-up alone (anti-windup "
+         "does not keep the path); slip is what", "tsmc_aw keeps it"],
+        ["winds up"],
+    ),
+    (
+        2,
+        {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.3},
+        "confirmed",
+        ["anti-windup) neither loses the path nor tracks within 0.1 m (max 0.3 m)",
+         "tsmc_aw would make it refuted"],
+        ["loses the path (max"],
+    ),
+    (
+        2,
+        {**_B_AW_TRACKS, "scenarios.B.tsmc.slip_fraction_before_settle": None,
+         "scenarios.B.tsmc.wheel_off_floor_fraction_after_settle": None},
+        "confirmed",  # a claims.json without the contact numbers: only what is measured is said
+        ["stays on the path (max 0.001 m): the printed TSMC's integrator winds up — so the loss "
+         "is TSMC's integrator wind-up."],
+        ["slip", "floor"],
+    ),
+    (
+        6,
+        {"drift.spac_leak.growth_last_half": -5.0, "drift.spac_leak.phi_hat_final": 5.0},
+        "confirmed",
+        ["φ̂ decreases (-50 %", "spac_leak keeps it"],
+        ["levels off"],
+    ),
+    (
+        6,
+        {"drift.spac.growth_last_half": 5.0, "drift.spac.phi_hat_final": 105.0},
+        "partly",
+        ["levels off (0.1 %", "spac_leak would make it confirmed"],
+        ["still growing"],
+    ),
+    (
+        6,
+        {
+            "drift.spac.growth_last_half": 100.0,
+            "drift.spac.phi_hat_final": 200.0,
+            "drift.spac_leak.growth_last_half": 10.0,
+            "drift.spac_leak.phi_hat_final": 20.0,
+        },
+        "refuted",
+        ["still growing (100 %", "ends 10× smaller", "spac_leak keeps it"],
+        ["levels off"],
+    ),
+]  # fmt: skip
+
+
+def _row(index, changes):
     numbers = _all_confirmed()
     for path, value in changes.items():
         _set(numbers, path, value)
-    row = verdicts(numbers)[index]
+    return verdicts(numbers)[index]
+
+
+@pytest.mark.parametrize(("index", "changes", "verdict", "says", "not_says"), CASES + CONTACT_CASES)
+def test_each_branch_has_a_true_sentence(index, changes, verdict, says, not_says):
+    row = _row(index, changes)
     assert row["verdict"] == verdict, row
     for phrase in says:
         assert phrase in row["why"], (phrase, row["why"])
     for phrase in not_says:
         assert phrase not in row["why"], (phrase, row["why"])
+
+
+@pytest.mark.parametrize(("index", "changes", "verdict", "says", "not_says"), VARIANT_CASES)
+def test_each_variant_note_has_a_true_sentence(index, changes, verdict, says, not_says):
+    row = _row(index, changes)
+    assert row["verdict"] == verdict, row
+    for phrase in says:
+        assert phrase in row["variants"], (phrase, row["variants"])
+    for phrase in not_says:
+        assert phrase not in row["variants"], (phrase, row["variants"])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_no_variant_decides_a_verdict(seed):
+    """The rules judge the printed controllers: removing every named variant from the numbers,
+    or giving each one random numbers, leaves every verdict and every "why" as it was."""
+    import numpy as np
+
+    from omni_mj.paper.settings import VARIANTS
+
+    rng = np.random.default_rng(seed)
+    base = _all_confirmed()
+    for key in ("A", "B"):  # every variant present, with the printed TSMC's or SPAC's numbers
+        for label, variant in VARIANTS.items():
+            base["scenarios"][key][label] = copy.deepcopy(base["scenarios"][key][variant.kind])
+    judged = [(r["verdict"], r["why"]) for r in verdicts(base)]
+    without = copy.deepcopy(base)
+    for key in ("A", "B"):
+        for label in VARIANTS:
+            del without["scenarios"][key][label]
+    del without["drift"]["spac_leak"]
+    assert [(r["verdict"], r["why"]) for r in verdicts(without)] == judged
+    shuffled = copy.deepcopy(base)
+    for key in ("A", "B"):
+        for label in VARIANTS:
+            m = shuffled["scenarios"][key][label]
+            for k, v in m.items():
+                if isinstance(v, float):
+                    m[k] = float(rng.uniform(0.0, 3.0))
+                elif isinstance(v, list):
+                    m[k] = [float(x) for x in rng.uniform(0.0, 3.0, len(v))]
+    for k in ("growth_last_half", "phi_hat_final", "position_rmse_after_settle"):
+        shuffled["drift"]["spac_leak"][k] = float(rng.uniform(0.0, 300.0))
+    assert [(r["verdict"], r["why"]) for r in verdicts(shuffled)] == judged
 
 
 def test_report_prose_quotes_the_numbers():
@@ -611,3 +719,4 @@ def test_the_readme_headline_is_the_committed_claims():
     readme = (resources.checkout_root() / "README.md").read_text(encoding="utf-8")
     block = readme[readme.index(BEGIN) : readme.index(END) + len(END)]
     assert block == headline(numbers)
+

@@ -1,7 +1,8 @@
 """Contact mechanisms in the report's cause sentences: wheel slip, the traction limit, hopping.
 
-The verdict rules (:mod:`omni_mj.paper.claims`) name a mechanism only when the numbers of
-``claims.json`` support it: slip when a controller's wheels slip on more than :data:`SLIPS` of
+The verdict rules (:mod:`omni_mj.paper.claims`) and the variants' notes
+(:mod:`omni_mj.paper.variant_notes`) name a mechanism only when the numbers of ``claims.json``
+support it: slip when a controller's wheels slip on more than :data:`SLIPS` of
 the wheel-steps in a window, hopping when a wheel is off the floor in more than :data:`HOPS` of
 the control steps after settling. Each clause quotes its numbers and their definitions; a clause
 whose numbers are missing (NaN, or a ``claims.json`` written before they existed) is ``""``.
@@ -107,15 +108,26 @@ def hop_sentence(scenario: dict[str, Any], label: str, other: str, lead: str) ->
     return f" {lead}: {contact_clause(scenario, label, other)}."
 
 
-def _loss_conclusion(
-    B: dict[str, Any],
-    aw_tracks: bool,
-    slip: bool | None,
-    saturated: bool,
-    slip_needed: bool | None = None,
-) -> str:
-    """What the mechanisms add up to (the branch the numbers choose; ``slip`` None: not
-    measured; ``slip_needed`` from the claim map's ladder, None: not known)."""
+def _tsmc_slip(B: dict[str, Any]) -> bool | None:
+    """Do the printed TSMC's wheels slip under 1.5F (None: not measured)?"""
+    return slips(B, "tsmc") if slip_clause(B, "tsmc") else None
+
+
+def _saturated(B: dict[str, Any]) -> bool:
+    return num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+
+
+def loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None = None) -> str:
+    """What the mechanisms add up to once the anti-windup variant is known: ``" — so the loss is
+    wind-up under saturation and slip together (…)"`` ("" where the numbers choose no branch).
+
+    Args:
+        B: Scenario B's numbers, the variant ``tsmc_aw`` among them.
+        aw_tracks: TSMC with anti-windup keeps the path (the one change: its integrator).
+        slip_needed: What the claim map's ladder says
+            (:func:`omni_mj.paper.ladder_evidence.slip_needed`), None where it is not known.
+    """
+    slip, saturated = _tsmc_slip(B), _saturated(B)
     windup = "wind-up under saturation" if saturated else "wind-up"
     if aw_tracks and slip and slip_needed is False:
         what = f"{windup}; slip comes with it on the contact plant but is not needed for it"
@@ -131,7 +143,7 @@ def _loss_conclusion(
         return ""
     if hops(B, "tsmc"):
         what += ", with the chassis hopping on its contacts"
-    aw = B["tsmc_aw"]
+    aw = B.get("tsmc_aw", {})
     early, late = (num(aw.get(f"slip_fraction_{w}_settle")) for w in ("before", "after"))
     if aw_tracks and slip and not any_nan(early, late):
         what += (
@@ -141,22 +153,20 @@ def _loss_conclusion(
     return f" — so the loss is {what}"
 
 
-def loss_cause(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None = None) -> str:
-    """Why TSMC loses the path under 1.5F (§IV.B): slip against the traction limit, wind-up
-    while saturated (when anti-windup keeps the path), wheel contact; ``". TSMC's wheels slip
-    on … — so the loss is wind-up under saturation and slip together"`` ("" if nothing is
-    measured). ``slip_needed``: what the claim map's ladder says
-    (:func:`omni_mj.paper.ladder_evidence.slip_needed`), None where it is not known."""
+def loss_evidence(B: dict[str, Any]) -> str:
+    """What the printed TSMC's own numbers show while it loses the path under 1.5F (§IV.B): slip
+    against the traction limit, its voltage request clipped, wheel contact; ``". TSMC's wheels
+    slip on … (…), its voltage request is clipped at ±24 V in 88 % …, and a wheel is off the
+    floor in …"`` ("" if nothing is measured). No mechanism is concluded here: that needs the
+    variants (:func:`loss_conclusion`)."""
     slip = slips(B, "tsmc")
-    saturated = num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
     parts: list[tuple[bool, str]] = []  # (TSMC's own: "TSMC's"/"its" before it, text)
     wheels = slip_clause(B, "tsmc", subject="wheels")
     if wheels:
         traction = traction_clause(B)
         parts.append((True, wheels + (f"; {traction})" if slip and traction else ")")))
-    if aw_tracks:
-        clip = f" while {clipped(B, 'tsmc')}" if saturated else ""
-        parts.append((True, f"integrator winds up{clip}"))
+    if _saturated(B):
+        parts.append((True, clipped(B, "tsmc").removeprefix("its ")))
     contact = contact_clause(B, "tsmc")
     if contact:
         parts.append((False, contact))
@@ -167,6 +177,4 @@ def loss_cause(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None = No
         for i, (own, text) in enumerate(parts)
     ]
     listed = said[0] if len(said) == 1 else ", ".join(said[:-1]) + ", and " + said[-1]
-    measured = slip if wheels else None
-    conclusion = _loss_conclusion(B, aw_tracks, measured, saturated, slip_needed)
-    return f". {listed}{conclusion}"
+    return f". {listed}"

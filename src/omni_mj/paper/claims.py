@@ -4,6 +4,12 @@ Every verdict is a rule on the measured numbers (``claims.json``), written next 
 and every sentence of the report is generated from those numbers or chosen by the branch of
 the rule that fired, so the report cannot say more than the numbers do. A claim whose numbers
 are undefined (NaN, e.g. a controller that logs no T) gets the verdict ``not measured``.
+
+The rules judge the controllers as printed: :func:`verdicts` hands them the scenarios without
+the named variants (:data:`~omni_mj.paper.settings.VARIANTS`), so no variant can decide a
+verdict. What the variants show is each row's ``variants`` note
+(:mod:`omni_mj.paper.variant_notes`): the verdict each rule would give with a variant in place
+of its printed controller, and the mechanisms a variant's one change isolates.
 """
 
 from __future__ import annotations
@@ -12,8 +18,9 @@ import math
 from typing import Any
 
 from omni_mj.experiment.metrics import CONVERGENCE_BAND
-from omni_mj.paper.causes import hop_sentence, loss_cause
-from omni_mj.paper.ladder_evidence import ladder_sentence, slip_needed
+from omni_mj.paper import variant_notes
+from omni_mj.paper.causes import hop_sentence, loss_evidence
+from omni_mj.paper.ladder_evidence import ladder_sentence
 from omni_mj.paper.prose import (
     after_settling,
     any_nan,
@@ -26,22 +33,18 @@ from omni_mj.paper.prose import (
     rel_growth,
     times,
 )
+from omni_mj.paper.thresholds import (
+    LOST,
+    MODEL_FITS,
+    NOT_MEASURED,
+    SATURATES,
+    SETTLED,
+    SLOWING,
+    TRACKS,
+)
 
-LOST = 0.5
-"""‖e_xy‖ after settling above which a controller has lost the path [m]."""
-TRACKS = 0.1
-"""‖e_xy‖ after settling below which a controller tracks the path [m]."""
-MODEL_FITS = 0.2
-"""q̈ prediction NRMSE against MuJoCo below which a nominal model predicts the plant."""
-SETTLED = 0.01
-"""Growth of φ̂ over the second half of the drift run, relative to φ̂ at its middle, below
-which φ̂ has levelled off."""
-SLOWING = 0.1
-"""… below which φ̂ still grows, but slowly (the claim holds only partly)."""
-SATURATES = 0.5
-"""Fraction of control steps with a clipped voltage request above which a controller runs
-mostly against the voltage limits."""
-NOT_MEASURED = "not measured"
+__all__ = ["LOST", "MODEL_FITS", "NOT_MEASURED", "SATURATES", "SETTLED", "SLOWING", "TRACKS",
+           "smoother", "verdicts"]  # fmt: skip
 
 
 def _lt(a: float, b: float) -> bool:
@@ -83,7 +86,6 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
     spac_t, tsmc_t = num(A["spac"]["convergence_time"]), num(A["tsmc"]["convergence_time"])
     spac_e = num(A["spac"]["position_rmse_after_settle"])
     tsmc_e = num(A["tsmc"]["position_rmse_after_settle"])
-    aw_e = num(A["tsmc_aw"]["position_rmse_after_settle"])
     faster, smaller = _lt(spac_t, tsmc_t), spac_e < tsmc_e
     band = f"{CONVERGENCE_BAND * 100:.0f} cm"
     after = after_settling(A)
@@ -115,11 +117,6 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
             )
         else:
             error = f"{first}, but {late} SPAC's is smaller ({fmt(spac_l, 'm')} against TSMC's {fmt(tsmc_l, 'm')})"
-        if spac_e < tsmc_e and aw_e < spac_e:
-            error += (
-                f"; TSMC with anti-windup reaches {fmt(aw_e, 'm')} {after}, so TSMC's larger "
-                "early error is its integrator wind-up, not its sliding law"
-            )
     measured_l = (
         "" if any_nan(spac_l, tsmc_l) else f" ({fmt(spac_l, 'm')} {late})",
         "" if any_nan(spac_l, tsmc_l) else f" ({fmt(tsmc_l, 'm')} {late})",
@@ -135,6 +132,16 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
     }
 
 
+def smoother(spac_xy: tuple[float, float], tsmc_xy: tuple[float, float]) -> str:
+    """The §IV.A smoothness rule on one chattering measure of T's x and y axes (any unit, the
+    same for both controllers): ``confirmed`` if SPAC's is smaller on both axes, ``refuted`` on
+    neither, else ``partly``; ``not measured`` if a value is NaN."""
+    if any_nan(*spac_xy, *tsmc_xy):
+        return NOT_MEASURED
+    less = [a < b for a, b in zip(spac_xy, tsmc_xy, strict=True)]
+    return "confirmed" if all(less) else ("refuted" if not any(less) else "partly")
+
+
 def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
     spac_c, tsmc_c = num(A["spac"]["chattering_v_per_s"]), num(A["tsmc"]["chattering_v_per_s"])
     sx, sy = (num(A["spac"]["chattering_T_per_s"][i]) for i in (0, 1))
@@ -144,12 +151,10 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
         f"wheel voltages vary {times(spac_c, tsmc_c)} than TSMC's "
         f"({fmt(spac_c, 'V/s')} against {fmt(tsmc_c, 'V/s')})"
     )
-    if any_nan(sx, sy, tx, ty):
-        verdict = NOT_MEASURED
+    verdict = smoother((sx, sy), (tx, ty))
+    if verdict == NOT_MEASURED:
         why = f"The total variation of T is not in these numbers; SPAC's {volts}."
     else:
-        less = (sx < tx, sy < ty)
-        verdict = "confirmed" if all(less) else ("refuted" if not any(less) else "partly")
         x, y = times(sx, tx), times(sy, ty)
         if verdict == "partly":
             why = f"SPAC's T varies {x} than TSMC's in x but {y} in y"
@@ -178,26 +183,12 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
 def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[str, str]:
     spac_b = num(B["spac"]["position_max_error_after_settle"])
     tsmc_b = num(B["tsmc"]["position_max_error_after_settle"])
-    aw_b = num(B["tsmc_aw"]["position_max_error_after_settle"])
     literal = tsmc_b > LOST and spac_b < TRACKS
     if literal:
         why = (
             f"TSMC as specified loses the path (max {fmt(tsmc_b, 'm')} > {LOST:g} m), "
             f"SPAC stays on it (max {fmt(spac_b, 'm')} < {TRACKS:g} m)"
-        )
-        if aw_b < TRACKS:
-            why += (
-                f"; but the same TSMC with conditional integration (anti-windup) stays within "
-                f"{fmt(aw_b, 'm')}"
-            )
-        elif aw_b > LOST:
-            why += f"; TSMC with anti-windup loses it too (max {fmt(aw_b, 'm')})"
-        elif not math.isnan(aw_b):
-            why += (
-                f"; TSMC with anti-windup does not lose it but does not track within "
-                f"{TRACKS:g} m either (max {fmt(aw_b, 'm')})"
-            )
-        why += loss_cause(B, aw_tracks=aw_b < TRACKS, slip_needed=slip_needed(ladder))
+        ) + loss_evidence(B)
     else:
         parts = []
         if not tsmc_b > LOST:
@@ -208,8 +199,8 @@ def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[st
     return {
         "claim": "§IV.B: under F → 1.5F, TSMC loses the path and SPAC does not",
         "metric": f"B: max ‖e_xy‖ {after_settling(B)}",
-        "measured": f"SPAC {fmt(spac_b, 'm')}; TSMC {fmt(tsmc_b, 'm')}; TSMC with anti-windup {fmt(aw_b, 'm')}",
-        "verdict": ("partly" if aw_b < TRACKS else "confirmed") if literal else "refuted",
+        "measured": f"SPAC {fmt(spac_b, 'm')}; TSMC {fmt(tsmc_b, 'm')}",
+        "verdict": "confirmed" if literal else "refuted",
         "why": why + "." + ladder_sentence(ladder),
     }
 
@@ -345,9 +336,8 @@ def _claim_model(val: dict[str, Any]) -> dict[str, str]:
 
 
 def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
-    s0, s1 = drift["spac"], drift["spac_leak"]
-    g0, g1 = num(s0["growth_last_half"]), num(s1["growth_last_half"])
-    r0, r1 = rel_growth(s0), rel_growth(s1)
+    s0 = drift["spac"]
+    g0, r0 = num(s0["growth_last_half"]), rel_growth(s0)
     mid, end = drift_times(s0)
     last = f"the last {end - mid:.0f} s"
     verdict = "confirmed" if r0 <= SETTLED else ("partly" if r0 <= SLOWING else "refuted")
@@ -357,28 +347,19 @@ def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
         "partly": f"Without leakage (eq. 21) φ̂ still grows {pct(r0)} over {last} ({start} → {final}): slowing, not settled",
         "refuted": f"Eq. (21) has no leakage: φ̂ grows {pct(r0)} over {last} ({start} → {final}), parameter drift",
     }[verdict]
-    e0, e1 = num(s0["position_rmse_after_settle"]), num(s1["position_rmse_after_settle"])
-    why += f"; position RMSE {fmt(e0, 'm')}, against {fmt(e1, 'm')} with σ-leakage. "
-    smaller = times(num(s1["phi_hat_final"]), num(s0["phi_hat_final"]), "larger", "smaller")
-    lf = f"{fmt(s1['phi_hat_at_60s'])} → {fmt(s1['phi_hat_final'])}"
-    if r1 < -SETTLED:
-        why += f"With σ-modification φ̂ decreases ({pct(r1)} over {last}, {lf}) and ends {smaller}."
-    elif r1 <= SETTLED:
-        why += f"With σ-modification φ̂ levels off ({pct(r1)} over {last}, {lf}) and ends {smaller}."
-    else:
-        why += f"With σ-modification φ̂ is still growing ({pct(r1)} over {last}, {lf}), but ends {smaller}."
+    why += f"; position RMSE {fmt(s0['position_rmse_after_settle'], 'm')}."
     return {
         "claim": "§III.C: the adapting process converges",
         "metric": f"growth of φ̂ over the second half of a {end:.0f} s run with measurement noise, relative to φ̂ at {mid:.0f} s",
-        "measured": f"SPAC {g0:+.3g} ({pct(r0)}); SPAC with σ-leakage {g1:+.3g} ({pct(r1)})",
+        "measured": f"SPAC {g0:+.3g} ({pct(r0)})",
         "verdict": verdict,
         "why": why,
     }
 
 
-def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
-    """One row per claim: claim, metric, measured values, verdict, why."""
-    A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
+def _judged(numbers: dict[str, Any]) -> list[dict[str, str]]:
+    """The rules on the printed controllers' numbers (the variants left out), one row per claim."""
+    A, B = (variant_notes.printed(numbers["scenarios"][k]) for k in ("A", "B"))
     validation = numbers["validation"]
     return [
         _claim_speed(A),
@@ -387,5 +368,17 @@ def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
         _claim_bound(A, B, validation),
         _claim_cost(A, numbers["cost"]),
         _claim_model(validation["models"]),
-        _claim_drift(numbers["drift"]),
+        _claim_drift({"spac": numbers["drift"]["spac"]}),
     ]
+
+
+def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
+    """One row per claim: claim, metric, measured values, verdict, why (the printed
+    controllers), and ``variants`` (what the named variants show; never part of the verdict)."""
+    rows = _judged(numbers)
+    swapped = {
+        label: [row["verdict"] for row in _judged(numbers_with)]
+        for label, numbers_with in variant_notes.in_place(numbers).items()
+    }
+    notes = variant_notes.notes(numbers, [row["verdict"] for row in rows], swapped)
+    return [{**row, "variants": note} for row, note in zip(rows, notes, strict=True)]

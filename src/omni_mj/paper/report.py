@@ -348,13 +348,17 @@ def render(numbers: dict[str, Any]) -> str:
         *_noise_paragraph(numbers),
         "## Claims",
         "",
-        "| claim | metric | measured | verdict | why |",
-        "|---|---|---|---|---|",
+        "The verdicts judge the controllers as printed; the named variants (each one change, "
+        "below) explain them and never decide one.",
+        "",
+        "| claim | metric | measured | verdict | why | named variants (not judged) |",
+        "|---|---|---|---|---|---|",
     ]
     for row in numbers["claims"]:
-        out.append(
-            f"| {row['claim']} | {row['metric']} | {row['measured']} | **{row['verdict']}** | {row['why']} |"
-        )
+        cells = [row["claim"], row["metric"], row["measured"], f"**{row['verdict']}**",
+                 row["why"], row.get("variants") or "—"]  # fmt: skip
+        # a "|" inside a cell (|slip|, |Δ|) would end the cell: Markdown's escape keeps it text
+        out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     for key, title in (("A", "Scenario A — model known exactly"), ("B", "Scenario B — F → 1.5F")):
         table = _metrics_table(numbers["scenarios"][key], floors.get("scenarios", {}).get(key, {}))
         out += ["", f"## {title}", "", *table, ""]
