@@ -720,3 +720,79 @@ def test_the_readme_headline_is_the_committed_claims():
     block = readme[readme.index(BEGIN) : readme.index(END) + len(END)]
     assert block == headline(numbers)
 
+
+def _with_variants_and_bands():
+    """_all_confirmed with every named variant (the printed controller's numbers, TSMC + k_sw
+    keeping the path in B) and the settle-band and chattering-amplitude metrics."""
+    from omni_mj.paper.settings import VARIANTS
+
+    numbers = _all_confirmed()
+    numbers["validation"] = storage.read_json(reproduce.report_dir() / "claims.json")["validation"]
+    for key in ("A", "B"):
+        scenario = numbers["scenarios"][key]
+        for label, variant in VARIANTS.items():
+            scenario[label] = copy.deepcopy(scenario[variant.kind])
+            scenario["_cost_us"][label] = 9.0
+        for label, m in scenario.items():
+            if not label.startswith("_"):
+                m.update(convergence_bands=[0.02, 0.03, 0.05, 0.07, 0.1],
+                         convergence_time_bands=[None, 4.0, 2.0, 1.0, 0.5], iae=0.5,
+                         chattering_T_hp_rms=[1.0, 2.0, 3.0], chattering_v_hp_rms=0.5,
+                         chattering_cutoff_hz=5.0)  # fmt: skip
+    numbers["scenarios"]["B"]["tsmc_ksw"]["position_max_error_after_settle"] = 0.05
+    numbers["scenarios"]["B"]["_uncertainty"] = [69.818, 116.295, 3.3254]
+    numbers["claims"] = verdicts(numbers)
+    return numbers
+
+
+def test_the_report_shows_the_variants_bands_and_amplitudes():
+    numbers = _with_variants_and_bands()
+    text = render(numbers)
+    lines = text.splitlines()
+    head = next(line for line in lines if line.startswith("| claim |"))
+    assert head.endswith("| why | named variants (not judged) |")
+    row = next(line for line in lines if line.startswith("| §IV.B"))
+    assert row.count("|") - row.count("\\|") == head.count("|")  # "|slip|" escaped in a cell
+    assert "(\\|slip\\| > 20 mm/s" in row
+    row = row.replace("\\|", "|")
+    assert "**confirmed**" in row  # the printed TSMC loses the path; the variants only explain
+    assert (
+        "In place of its printed controller, tsmc_ksw would make it refuted; spac_bl, spac_leak, "
+        "spac_ff, spac_k10, tsmc_aw, tsmc_rf keep it. TSMC with conditional integration "
+        "(anti-windup) loses the path (max 2 m)." in row
+    )
+    assert (
+        "TSMC with k_sw = 117 N (the uncertainty bound, the largest magnitude of ΔD q̈_d + "
+        "ΔC q̇_d along the reference, is 69.82 N, 116.3 N, 3.325 N·m on x, y, θ) stays on the "
+        "path (max 0.05 m)." in row
+    )
+    for key in ("A", "B"):
+        assert f"Settling per band ({key}):" in text
+        assert f"Chattering ({key}, t ≥ 5 s): total variation and amplitude" in text
+    for label in ("spac_bl", "spac_leak", "spac_ff", "spac_k10", "tsmc_rf", "tsmc_ksw"):
+        # in the metrics, band and chattering tables of both scenarios (and the drift table)
+        rows = sum(line.startswith(f"| {label} |") for line in lines)
+        assert rows == 6 + (label in numbers["drift"]), label
+    assert "| spac | never | 4 | 2 | 1 | 0.5 | 0.5 |" in text
+    # equal amplitudes: not smaller on either axis, while its total variation is
+    assert "it is confirmed on the total variation and refuted on the amplitude" in text
+    assert "So that verdict depends on the measure." in text
+    assert "`tsmc_ksw`'s one scalar k_sw = 117 N is the largest plus the printed 0.7 N" in text
+    assert "its maximum along the reference is 69.82 N, 116.3 N and 3.325 N·m on x, y and θ" in text
+
+
+def test_the_headline_lists_the_fair_baselines_when_the_numbers_hold_them():
+    from omni_mj.paper.headline import headline
+
+    numbers = _with_variants_and_bands()
+    block = headline(numbers)
+    for row in ("| A | SPAC + feed-forward |", "| B | TSMC, reaching-free |",
+                "| B | TSMC, k_sw = 117 N |", "| B | TSMC + anti-windup |"):  # fmt: skip
+        assert row in block
+    assert "| B | TSMC, k_sw = 117 N | 0 mm | 50 mm | 0 % | named variant; stays on the path |" in (
+        block
+    )
+    assert "- §IV.B: under F → 1.5F, TSMC loses the path and SPAC does not — **confirmed**" in block
+    old = _all_confirmed()  # numbers written before the variants existed: their rows left out
+    old["claims"] = verdicts(old)
+    assert "TSMC, reaching-free" not in headline(old)

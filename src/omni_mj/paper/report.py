@@ -27,6 +27,12 @@ from omni_mj.paper.prose import (
     pct_pm,
     rel_growth,
 )
+from omni_mj.paper.report_bands import (
+    band_sentence,
+    chattering_table,
+    measure_sentence,
+    settle_band_table,
+)
 from omni_mj.paper.settings import VARIANTS
 from omni_mj.robot.motor import max_wheel_speed, stall_torque
 from omni_mj.robot.params import Params
@@ -332,6 +338,23 @@ def _noise_paragraph(numbers: dict[str, Any]) -> list[str]:
     ]
 
 
+def _extra_tables(numbers: dict[str, Any], key: str, floors: dict[str, Any]) -> list[str]:
+    """Scenario ``key``'s settle bands and chattering amplitudes (nothing for numbers written
+    before these metrics existed)."""
+    scenario = numbers["scenarios"][key]
+    out = []
+    bands = settle_band_table(scenario, floors)
+    if bands:
+        out += [f"Settling per band ({key}):", "", *bands, "", band_sentence(scenario), ""]
+    chatter = chattering_table(scenario, floors)
+    if chatter:
+        window = after_settling(scenario).removeprefix("for ")
+        out += [f"Chattering ({key}, {window}): total variation and amplitude", "", *chatter, ""]
+        if key == "A":
+            out += [measure_sentence(numbers), ""]
+    return out
+
+
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
     A = numbers["scenarios"]["A"]
@@ -360,8 +383,11 @@ def render(numbers: dict[str, Any]) -> str:
         # a "|" inside a cell (|slip|, |Δ|) would end the cell: Markdown's escape keeps it text
         out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     for key, title in (("A", "Scenario A — model known exactly"), ("B", "Scenario B — F → 1.5F")):
-        table = _metrics_table(numbers["scenarios"][key], floors.get("scenarios", {}).get(key, {}))
+        scenario = numbers["scenarios"][key]
+        scenario_floors = floors.get("scenarios", {}).get(key, {})
+        table = _metrics_table(scenario, scenario_floors)
         out += ["", f"## {title}", "", *table, ""]
+        out += _extra_tables(numbers, key, scenario_floors)
         out += [
             f"![paths](figures_{key}/paths.png)",
             "",
