@@ -40,7 +40,7 @@ def test_settle_band_table_shows_each_band_never_and_noise_floors():
     lines = settle_band_table(A, floors)
     assert lines[0] == (
         "| controller | within 2 cm from [s] | within 3 cm from [s] "
-        "| within 5 cm (the claim's) from [s] | within 7 cm from [s] | within 10 cm from [s] "
+        "| within 5 cm (the settle time's) from [s] | within 7 cm from [s] | within 10 cm from [s] "
         "| IAE, whole run [m·s] |"
     )
     assert lines[1] == "|---|---|---|---|---|---|---|"
@@ -61,6 +61,19 @@ def test_band_sentence_neither_both_and_a_verdict_that_holds_in_every_band():
     assert "2 cm neither settles, 3 cm both at once, 5 cm SPAC, 7 cm SPAC" in sentence
     B = _scenario(_m([2.0, 2.0, 2.0, 1.0, 0.5]), _m([None] * 5))
     assert band_sentence(B).endswith("so the speed half does not depend on the band.")
+    # a scenario no claim on speed is judged in: only who settles first
+    assert band_sentence(B, claim=False) == (
+        "Who stays within each band first, SPAC or TSMC: 2 cm SPAC, 3 cm SPAC, 5 cm SPAC, "
+        "7 cm SPAC, 10 cm SPAC."
+    )
+
+
+def test_a_controller_without_the_metric_reads_not_measured_not_never():
+    A = _scenario(_m([None, 1.0, 1.0, 1.0, 1.0]), {"convergence_time": 2.0})
+    lines = settle_band_table(A, {})
+    assert lines[2].startswith("| spac | never | 1 |")
+    assert lines[3] == "| tsmc | — | — | — | — | — | — |"
+    assert band_sentence(A) == ""
 
 
 def test_tables_are_left_out_for_numbers_without_the_metrics():

@@ -345,7 +345,8 @@ def _extra_tables(numbers: dict[str, Any], key: str, floors: dict[str, Any]) -> 
     out = []
     bands = settle_band_table(scenario, floors)
     if bands:
-        out += [f"Settling per band ({key}):", "", *bands, "", band_sentence(scenario), ""]
+        said = band_sentence(scenario, claim=key == "A")
+        out += [f"Settling per band ({key}):", "", *bands, "", said, ""]
     chatter = chattering_table(scenario, floors)
     if chatter:
         window = after_settling(scenario).removeprefix("for ")

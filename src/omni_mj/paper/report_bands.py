@@ -43,8 +43,12 @@ def _cm(band: float) -> str:
 
 
 def _list_pm(values: Any, floors: Any, n: int, unit: str = "", digits: int = 3) -> list[str]:
-    """Each of ``n`` values with its noise floor (a floor list shorter or absent reads 0)."""
-    values = list(values) if isinstance(values, (list, tuple)) else [None] * n
+    """Each of ``n`` values with its noise floor (a floor list shorter or absent reads 0); "—"
+    for each where the metric is missing (a None inside the list is a NaN: "never" for a
+    time)."""
+    if not isinstance(values, (list, tuple)):
+        return ["—"] * n
+    values = list(values)
     floors = list(floors) if isinstance(floors, (list, tuple)) else [0.0] * n
     floors += [0.0] * (n - len(floors))
     return [fmt_pm(values[i] if i < len(values) else None, floors[i], unit, digits)
@@ -56,7 +60,7 @@ def settle_band_table(scenario: dict[str, Any], floors: dict[str, Any]) -> list[
     bands = _bands(scenario)
     if not bands:
         return []
-    marks = [_cm(b) + (" (the claim's)" if b == CONVERGENCE_BAND else "") for b in bands]
+    marks = [_cm(b) + (" (the settle time's)" if b == CONVERGENCE_BAND else "") for b in bands]
     lines = [
         "| controller | " + " | ".join(f"within {m} from [s]" for m in marks)
         + " | IAE, whole run [m·s] |",
@@ -81,17 +85,26 @@ def _first(spac_t: float, tsmc_t: float) -> str:
     return "SPAC" if s < t else "TSMC"
 
 
-def band_sentence(scenario: dict[str, Any]) -> str:
-    """``"Who stays within each band first: 2 cm TSMC, …; so the speed half of §IV.A depends on
-    the band."`` ("" without bands or without SPAC and TSMC)."""
+def band_sentence(scenario: dict[str, Any], claim: bool = True) -> str:
+    """``"Who stays within each band first, SPAC or TSMC (…): 2 cm TSMC, …; so the speed half
+    of §IV.A depends on the band."`` ("" without bands or without SPAC and TSMC).
+
+    Args:
+        scenario: One scenario's numbers.
+        claim: The scenario is the one §IV.A's speed claim is judged on (A): say what the bands
+            do to it; else only who settles first.
+    """
     bands = _bands(scenario)
-    if not bands or "spac" not in scenario or "tsmc" not in scenario:
+    if not bands or any(not isinstance(scenario.get(k, {}).get("convergence_time_bands"), list)
+                        for k in ("spac", "tsmc")):  # fmt: skip
         return ""
     times_ = [
         [num(v) for v in scenario[label]["convergence_time_bands"]] for label in ("spac", "tsmc")
     ]
     first = [_first(a, b) for a, b in zip(*times_, strict=True)]
     listed = ", ".join(f"{_cm(b)} {who}" for b, who in zip(bands, first, strict=True))
+    if not claim:
+        return f"Who stays within each band first, SPAC or TSMC: {listed}."
     same = len(set(first)) == 1
     return (
         f"Who stays within each band first, SPAC or TSMC (the speed half of §IV.A; its rule "

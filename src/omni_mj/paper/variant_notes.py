@@ -156,7 +156,7 @@ def _bound(B: dict[str, Any]) -> str:
     )
     text = f" TSMC with k_sw = {k_sw:g} N{sized} {_max_error(B, 'tsmc_ksw')}"
     if num(B["tsmc_ksw"]["saturation_fraction_after_settle"]) > 0:
-        text += f"; {clipped(B, 'tsmc_ksw')}, where no switching gain acts as designed"
+        text += f"; {clipped(B, 'tsmc_ksw')}, and a saturated motor gives no switching term"
     return text + "."
 
 
