@@ -13,9 +13,9 @@ from typing import Any
 
 from omni_mj.fingerprint import summary
 from omni_mj.paper.blocks import update_block
-from omni_mj.paper.claims import LOST, SATURATES, TRACKS
 from omni_mj.paper.prose import fmt_pm, num, pct_pm
 from omni_mj.paper.settings import VARIANTS
+from omni_mj.paper.thresholds import LOST, SATURATES, TRACKS
 
 __all__ = ["BEGIN", "END", "headline", "update_readme"]
 
@@ -24,14 +24,19 @@ END = "<!-- /headline -->"
 ROWS = (
     ("A", "spac", "SPAC"),
     ("A", "tsmc", "TSMC"),
-    ("A", "tsmc_aw", "TSMC + anti-windup"),
+    ("A", "tsmc_aw", VARIANTS["tsmc_aw"].name),
+    ("A", "spac_ff", VARIANTS["spac_ff"].name),
     ("A", "rbf_smc", "RBF-SMC"),
     ("A", "ctc", "CTC"),
     ("B", "spac", "SPAC"),
     ("B", "tsmc", "TSMC"),
-    ("B", "tsmc_aw", "TSMC + anti-windup"),
+    ("B", "tsmc_aw", VARIANTS["tsmc_aw"].name),
+    ("B", "tsmc_rf", VARIANTS["tsmc_rf"].name),
+    ("B", "tsmc_ksw", VARIANTS["tsmc_ksw"].name),
 )
-"""The table's rows: scenario, label in ``claims.json``, name."""
+"""The table's rows: scenario, label in ``claims.json``, name (a label the numbers lack is
+left out). The variants shown are the fair baselines of each scenario: TSMC's integrator, and
+in A the model SPAC lacks; in B TSMC's reaching phase and a switching gain sized to 1.5F."""
 
 
 def _length(value: Any, floor: Any) -> str:

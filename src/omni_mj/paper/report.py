@@ -27,6 +27,12 @@ from omni_mj.paper.prose import (
     pct_pm,
     rel_growth,
 )
+from omni_mj.paper.report_bands import (
+    band_sentence,
+    chattering_table,
+    measure_sentence,
+    settle_band_table,
+)
 from omni_mj.paper.settings import VARIANTS
 from omni_mj.robot.motor import max_wheel_speed, stall_torque
 from omni_mj.robot.params import Params
@@ -110,19 +116,27 @@ def _setup_sentence(A: dict[str, Any]) -> str:
     )
 
 
-_GAIN_PROSE = {
-    "boundary_layer": "a boundary layer Φ = {}",
-    "leakage": "σ-leakage {}",
-    "anti_windup": "conditional integration (anti-windup)",
-}
-
-
-def _variants() -> str:
-    parts = []
-    for label, (kind, gains) in VARIANTS.items():
-        prose = [_GAIN_PROSE.get(k, f"{k} = {{}}").format(v) for k, v in gains.items()]
-        parts.append(f"`{label}` = {kind.upper()} with {' and '.join(prose)}")
-    return "; ".join(parts)
+def _variants(B: dict[str, Any]) -> str:
+    """Each variant's one change; the derivation of ``tsmc_ksw``'s gain from scenario B's
+    uncertainty bound (``_uncertainty``) where the numbers hold it."""
+    parts = [f"`{label}` = {v.kind.upper()} with {v.change}" for label, v in VARIANTS.items()]
+    text = "; ".join(parts) + "."
+    delta = [num(x) for x in B.get("_uncertainty", [])]
+    if len(delta) == 3 and not any(math.isnan(x) for x in delta):
+        k_sw = num(VARIANTS["tsmc_ksw"].value)
+        text += (
+            " TSMC's closed loop on the 1.5F plant is D σ̇ = Δ − Kσ − k_sw sgn(σ) with "
+            "Δ = (D − D̂) a + (C − Ĉ) q̇; σ reaches 0 and stays there when k_sw exceeds |Δ_i| on "
+            "every axis (Ḋ = 0 on the reference, θ_d = 0). Near the surface Δ ≈ ΔD q̈_d + ΔC q̇_d "
+            "with ΔD, ΔC = 0.5 (D̂, Ĉ) (F is linear in m, J, Jw, Fv); its maximum along the "
+            f"reference is {fmt(delta[0], 'N', 4)}, {fmt(delta[1], 'N', 4)} and "
+            f"{fmt(delta[2], 'N·m', 4)} "
+            "on x, y and θ (the axle friction 0.5 (Fv/r²) gᵀg q̇_d dominates). "
+            f"`tsmc_ksw`'s one scalar k_sw = {k_sw:g} N is the largest plus the printed "
+            "0.7 N (b_d = 0.2 and ε_N = 0.5 as the reaching margin), rounded up to 0.1 N "
+            "(`omni_mj.paper.switching_bound`)."
+        )
+    return text
 
 
 def _verdict_of(numbers: dict[str, Any], prefix: str) -> str:
@@ -324,6 +338,24 @@ def _noise_paragraph(numbers: dict[str, Any]) -> list[str]:
     ]
 
 
+def _extra_tables(numbers: dict[str, Any], key: str, floors: dict[str, Any]) -> list[str]:
+    """Scenario ``key``'s settle bands and chattering amplitudes (nothing for numbers written
+    before these metrics existed)."""
+    scenario = numbers["scenarios"][key]
+    out = []
+    bands = settle_band_table(scenario, floors)
+    if bands:
+        said = band_sentence(scenario, claim=key == "A")
+        out += [f"Settling per band ({key}):", "", *bands, "", said, ""]
+    chatter = chattering_table(scenario, floors)
+    if chatter:
+        window = after_settling(scenario).removeprefix("for ")
+        out += [f"Chattering ({key}, {window}): total variation and amplitude", "", *chatter, ""]
+        if key == "A":
+            out += [measure_sentence(numbers), ""]
+    return out
+
+
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
     A = numbers["scenarios"]["A"]
@@ -340,16 +372,23 @@ def render(numbers: dict[str, Any]) -> str:
         *_noise_paragraph(numbers),
         "## Claims",
         "",
-        "| claim | metric | measured | verdict | why |",
-        "|---|---|---|---|---|",
+        "The verdicts judge the controllers as printed; the named variants (each one change, "
+        "below) explain them and never decide one.",
+        "",
+        "| claim | metric | measured | verdict | why | named variants (not judged) |",
+        "|---|---|---|---|---|---|",
     ]
     for row in numbers["claims"]:
-        out.append(
-            f"| {row['claim']} | {row['metric']} | {row['measured']} | **{row['verdict']}** | {row['why']} |"
-        )
+        cells = [row["claim"], row["metric"], row["measured"], f"**{row['verdict']}**",
+                 row["why"], row.get("variants") or "—"]  # fmt: skip
+        # a "|" inside a cell (|slip|, |Δ|) would end the cell: Markdown's escape keeps it text
+        out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     for key, title in (("A", "Scenario A — model known exactly"), ("B", "Scenario B — F → 1.5F")):
-        table = _metrics_table(numbers["scenarios"][key], floors.get("scenarios", {}).get(key, {}))
+        scenario = numbers["scenarios"][key]
+        scenario_floors = floors.get("scenarios", {}).get(key, {})
+        table = _metrics_table(scenario, scenario_floors)
         out += ["", f"## {title}", "", *table, ""]
+        out += _extra_tables(numbers, key, scenario_floors)
         out += [
             f"![paths](figures_{key}/paths.png)",
             "",
@@ -359,7 +398,7 @@ def render(numbers: dict[str, Any]) -> str:
         ]
     out += [
         "",
-        f"Variants (named, never replacing the paper's controllers): {_variants()}.",
+        f"Variants (named, never replacing the paper's controllers): {_variants(numbers['scenarios']['B'])}",
         "Figures 2–7 of the paper correspond to `paths.png` (Figs. 2, 4, 6, 7) and",
         "`generalized_forces.png` (Figs. 3, 5).",
         "",
