@@ -98,8 +98,8 @@ def map_summary(result: dict[str, Any]) -> str:
     more = f", {s['more_seeds']} where a fraction is borderline" if s.get("more_seeds") else ""
     head = (
         f"The claim map at {s['seeds']} paired seeds per condition{more} "
-        f"({result['cells']} cells, {fmt(result['wall_time_s'] / 60, digits=2)} min on "
-        f"{result['workers']} processes; verdicts adjusted for multiplicity within each claim "
+        f"({result['cells']} cells, {fmt(result['cell_time_s'] / 3600, digits=2)} h of cell "
+        "time; verdicts adjusted for multiplicity within each claim "
         "measure, a change claimed only where its contrast over the shared seeds is "
         "significant; [MAP.md](reproduction/MAP.md) has every cell)."
     )
