@@ -7,13 +7,15 @@ from __future__ import annotations
 
 from omni_mj import resources
 from omni_mj.experiment import storage
-from omni_mj.paper import claims, map_summary, report
 from omni_mj.paper.blocks import block_of
-from omni_mj.paper.headline import BEGIN, END, headline
-from omni_mj.paper.ladder_evidence import ladder_evidence
-from omni_mj.paper.map_figures import figure_names
-from omni_mj.paper.map_report import render_map
-from omni_mj.paper.reproduce import report_dir
+from omni_mj.paper.map import summary as map_summary
+from omni_mj.paper.map.figures import figure_names
+from omni_mj.paper.map.render import render_map
+from omni_mj.paper.report import claims
+from omni_mj.paper.report import render as report
+from omni_mj.paper.report.headline import BEGIN, END, headline
+from omni_mj.paper.report.ladder_evidence import ladder_evidence
+from omni_mj.paper.report.reproduce import report_dir
 
 OUT = report_dir()
 ROOT = resources.checkout_root()

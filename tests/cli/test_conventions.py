@@ -13,7 +13,7 @@ import pytest
 
 from omni_mj import cli, resources
 from omni_mj.experiment import storage
-from omni_mj.paper import reproduce
+from omni_mj.paper.report import reproduce
 from omni_mj.sweep import run as sweep
 from omni_mj.viz import recording
 

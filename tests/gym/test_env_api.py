@@ -223,7 +223,8 @@ def test_nothing_else_in_omni_mj_imports_gymnasium():
     """gymnasium is an optional extra: importing the rest of the package must not need it."""
     code = (
         "import sys\n"
-        "import omni_mj.cli, omni_mj.paper.reproduce, omni_mj.sweep.run, omni_mj.viz.artifacts\n"
+        "import omni_mj.cli, omni_mj.paper.report.reproduce, omni_mj.sweep.run\n"
+        "import omni_mj.viz.artifacts\n"
         "import omni_mj.experiment.environment\n"
         "print(sorted(m for m in sys.modules if m.startswith(('gymnasium', 'omni_mj.gym'))))\n"
     )

@@ -1,4 +1,4 @@
-"""Exact intervals and tests for counts of seeds (omni_mj.paper.exact) against hand values."""
+"""Exact intervals and tests for counts of seeds (omni_mj.paper.stats.exact) against hand values."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj.paper import exact
+from omni_mj.paper.stats import exact
 
 
 @pytest.mark.parametrize(

@@ -1,11 +1,12 @@
-"""The claim map's ladder as evidence for §IV.B's cause sentence (omni_mj.paper.ladder_evidence):
+"""The claim map's ladder as evidence for §IV.B's cause sentence
+(omni_mj.paper.report.ladder_evidence):
 which rung's verdict decides whether slip is needed for TSMC's loss, and what the sentence says."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from omni_mj.paper.ladder_evidence import ladder_evidence, ladder_sentence, slip_needed
+from omni_mj.paper.report.ladder_evidence import ladder_evidence, ladder_sentence, slip_needed
 
 RUNGS = [
     "ladder 0: ode, no voltage limit, 0.2 ms, no noise",

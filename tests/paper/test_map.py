@@ -10,10 +10,13 @@ import pytest
 
 from omni_mj import cli
 from omni_mj.experiment import storage
-from omni_mj.paper import map_rules, map_run, reproduce, stats
-from omni_mj.paper.map_judge import measure_values
-from omni_mj.paper.map_report import cell_text, render_map
-from omni_mj.paper.map_spec import OPERATING_POINT, Measure, Predicate, load_map, map_cells
+from omni_mj.paper.map import rules as map_rules
+from omni_mj.paper.map import run as map_run
+from omni_mj.paper.map.judge import measure_values
+from omni_mj.paper.map.render import cell_text, render_map
+from omni_mj.paper.map.spec import OPERATING_POINT, Measure, Predicate, load_map, map_cells
+from omni_mj.paper.report import reproduce
+from omni_mj.paper.stats import intervals as stats
 
 SPEC = load_map()
 
@@ -142,8 +145,8 @@ def test_committed_map_names_every_condition_and_claim():
 
 
 def test_mechanisms_are_medians_over_seeds():
-    from omni_mj.paper.map_judge import mechanisms
-    from omni_mj.paper.map_spec import Condition, MapCells
+    from omni_mj.paper.map.judge import mechanisms
+    from omni_mj.paper.map.spec import Condition, MapCells
 
     runs = [
         {"spac": {"status": "completed", "saturation_fraction_after_settle": s,
@@ -165,7 +168,7 @@ def test_mechanisms_are_medians_over_seeds():
 def test_estimate_counts_physics_and_control_steps():
     """One MuJoCo cell of 20 s at 5 ms control / 1 ms physics, two controllers, one worker:
     2 · (20000 · c_phys + 4000 · c_ctrl); an ode cell at 1 ms: 2 · 20000 · c_ode."""
-    from omni_mj.paper.map_spec import MapCells
+    from omni_mj.paper.map.spec import MapCells
     from omni_mj.sweep.spec import Cell
 
     timing = {"duration": 20.0, "physics_step": 0.001, "control_period": 0.005}
@@ -182,7 +185,7 @@ def test_estimate_counts_physics_and_control_steps():
 def test_estimate_counts_one_experiment_once() -> None:
     """The operating point and "supply = 24 V" (its value, written out) are one experiment
     (``omni_mj.sweep.plan``): the map runs it once, and the estimate counts it once."""
-    from omni_mj.paper.map_spec import MapCells
+    from omni_mj.paper.map.spec import MapCells
 
     cells = map_cells(SPEC)
     pick = [next(c for c in cells.cells if c.axes == {"condition": cond, "scenario": "A"}

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from omni_mj.errors import ConfigError
-from omni_mj.paper import map_rules
-from omni_mj.paper.exact import FRAGILE
-from omni_mj.paper.map_contrasts import judge_contrasts
-from omni_mj.paper.map_judge import settle_times_of
-from omni_mj.paper.map_margins import d_margin
-from omni_mj.paper.map_report import cell_text, contrasts_section
-from omni_mj.paper.map_spec import OPERATING_POINT, Measure, Predicate, _measure, load_map
-from omni_mj.paper.settling import NEITHER
+from omni_mj.paper.map import rules as map_rules
+from omni_mj.paper.map.contrasts import judge_contrasts
+from omni_mj.paper.map.judge import settle_times_of
+from omni_mj.paper.map.margins import d_margin
+from omni_mj.paper.map.render import cell_text, contrasts_section
+from omni_mj.paper.map.spec import OPERATING_POINT, Measure, Predicate, _measure, load_map
+from omni_mj.paper.stats.exact import FRAGILE
+from omni_mj.paper.stats.settling import NEITHER
 
 SPEC = load_map()
 CTRLS = ("spac", "tsmc")
@@ -189,7 +189,7 @@ def test_cell_text_shows_the_adjusted_verdict_and_the_unadjusted_beside_it():
 
 
 def test_the_map_file_states_its_contrasts_and_rejects_a_bad_one(tmp_path):
-    from omni_mj.paper.map_spec import MAP_FILE
+    from omni_mj.paper.map.spec import MAP_FILE
 
     assert (SPEC.contrasts[0].claim_id, SPEC.contrasts[0].measure) == ("uncertain", 1)
     text = MAP_FILE.read_text(encoding="utf-8")
@@ -205,8 +205,8 @@ def test_a_borderline_cell_and_its_twins_get_more_seeds_run_once():
     """The operating point's B cells, given 64 seeds, add 48 experiments (the sweep runs each
     once): every condition that is the same experiment (supply 24 V, k = 1.5, …) is judged on
     the same 64 seeds."""
-    from omni_mj.paper.map_run import borderline
-    from omni_mj.paper.map_spec import experiment_keys, map_cells, with_more_seeds
+    from omni_mj.paper.map.run import borderline
+    from omni_mj.paper.map.spec import experiment_keys, map_cells, with_more_seeds
 
     cells = map_cells(SPEC)
     row = {"kind": "fraction", "scenario": "B", "cells": {

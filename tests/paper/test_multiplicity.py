@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj.paper.multiplicity import bh_adjust, holm_adjust, rejected
+from omni_mj.paper.stats.multiplicity import bh_adjust, holm_adjust, rejected
 
 # Benjamini & Hochberg (1995), J. R. Stat. Soc. B 57:289, section 4: 15 p-values; at q = 0.05
 # the step-up procedure rejects the four smallest, Bonferroni (and Holm) the three smallest.

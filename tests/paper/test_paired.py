@@ -1,5 +1,5 @@
-"""Sign-flip tests, margins, contrasts (omni_mj.paper.paired) and censored settling
-(omni_mj.paper.settling) against hand values."""
+"""Sign-flip tests, margins, contrasts (omni_mj.paper.stats.paired) and censored settling
+(omni_mj.paper.stats.settling) against hand values."""
 
 from __future__ import annotations
 
@@ -8,8 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj.paper import paired, settling, stats
-from omni_mj.paper.exact import FRAGILE
+from omni_mj.paper.stats import intervals as stats
+from omni_mj.paper.stats import paired, settling
+from omni_mj.paper.stats.exact import FRAGILE
 
 
 def test_sign_flip_tails_by_hand():

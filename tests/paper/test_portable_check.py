@@ -16,8 +16,9 @@ import pytest
 
 from omni_mj import cli, resources
 from omni_mj.experiment import perturb, storage
-from omni_mj.paper import noise, reproduce
-from omni_mj.paper.report_runs import Measured
+from omni_mj.paper import noise
+from omni_mj.paper.report import reproduce
+from omni_mj.paper.report.runs import Measured
 
 MOTORCONST = 'motorconst="0.0259 0.0259"'
 """Table I's Kt = Kb in the robot's MJCF (models/omni4/omni4.xml)."""
@@ -107,7 +108,7 @@ def test_fast_map_check_passes_on_other_last_bits(monkeypatch, capsys):
 
 
 def test_map_intervals_must_overlap():
-    from omni_mj.paper.map_run import inconsistent_intervals
+    from omni_mj.paper.map.run import inconsistent_intervals
 
     row = {"claim": "c", "short": "s", "window": "w"}
     old = [{**row, "cells": {"op": {"interval": [0.1, 0.3]}, "x": {"interval": [0.0, 0.0]}}}]

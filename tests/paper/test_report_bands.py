@@ -1,8 +1,8 @@
-"""REPORT.md's settle-band and chattering tables (omni_mj.paper.report_bands), on small numbers."""
+"""REPORT.md's settle-band and chattering tables (omni_mj.paper.report.bands), on small numbers."""
 
 from __future__ import annotations
 
-from omni_mj.paper.report_bands import (
+from omni_mj.paper.report.bands import (
     band_sentence,
     chattering_table,
     measure_sentence,

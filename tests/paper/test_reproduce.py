@@ -9,9 +9,9 @@ import pytest
 
 from omni_mj import cli
 from omni_mj.experiment import config, storage
-from omni_mj.paper import reproduce
-from omni_mj.paper.claims import verdicts
-from omni_mj.paper.report import render
+from omni_mj.paper.report import reproduce
+from omni_mj.paper.report.claims import verdicts
+from omni_mj.paper.report.render import render
 from omni_mj.robot.params import Params
 
 
@@ -390,7 +390,7 @@ CASES = [
 ]
 
 
-# The contact mechanisms in the cause sentences (omni_mj.paper.causes): slip against the
+# The contact mechanisms in the cause sentences (omni_mj.paper.report.causes): slip against the
 # traction limit (Table I's stall force: Kt n Vs / (Ra r) = 0.0259·22·24 / (0.611·0.1) = 224 N),
 # wind-up under saturation, a wheel off the floor.
 _B_AW_TRACKS = {"scenarios.B.tsmc_aw.position_max_error_after_settle": 0.001}
@@ -479,7 +479,8 @@ CONTACT_CASES = [
 ]  # fmt: skip
 
 
-# What the variants' notes say (omni_mj.paper.variant_notes): the verdict a variant would give
+# What the variants' notes say (omni_mj.paper.report.variant_notes): the verdict a variant would
+# give
 # in place of its printed controller, and the mechanism its one change isolates. The verdict is
 # the printed controllers' in every case.
 VARIANT_CASES = [
@@ -602,7 +603,7 @@ def test_no_variant_decides_a_verdict(seed):
     or giving each one random numbers, leaves every verdict and every "why" as it was."""
     import numpy as np
 
-    from omni_mj.paper.settings import VARIANTS
+    from omni_mj.paper.report.settings import VARIANTS
 
     rng = np.random.default_rng(seed)
     base = _all_confirmed()
@@ -712,7 +713,7 @@ def test_report_tables_carry_the_contact_metrics_with_their_definitions():
 def _with_variants_and_bands():
     """_all_confirmed with every named variant (the printed controller's numbers, TSMC + k_sw
     keeping the path in B) and the settle-band and chattering-amplitude metrics."""
-    from omni_mj.paper.settings import VARIANTS
+    from omni_mj.paper.report.settings import VARIANTS
 
     numbers = _all_confirmed()
     numbers["validation"] = storage.read_json(reproduce.report_dir() / "claims.json")["validation"]
@@ -770,7 +771,7 @@ def test_the_report_shows_the_variants_bands_and_amplitudes():
 
 
 def test_the_headline_lists_the_fair_baselines_when_the_numbers_hold_them():
-    from omni_mj.paper.headline import headline
+    from omni_mj.paper.report.headline import headline
 
     numbers = _with_variants_and_bands()
     block = headline(numbers)

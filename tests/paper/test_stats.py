@@ -1,4 +1,5 @@
-"""The claim map's statistics (omni_mj.paper.stats) against hand-computed and textbook values."""
+"""The claim map's statistics (omni_mj.paper.stats.intervals) against hand-computed and textbook
+values."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj.paper import stats
+from omni_mj.paper.stats import intervals as stats
 
 
 @pytest.mark.parametrize(

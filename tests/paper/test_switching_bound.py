@@ -1,4 +1,4 @@
-"""TSMC's switching gain against the uncertainty of F → 1.5F (omni_mj.paper.switching_bound).
+"""TSMC's switching gain against the uncertainty of F → 1.5F (omni_mj.paper.report.switching_bound).
 
 The bound is checked against the closed form of the module docstring: on the paper's circle with
 θ_d = 0, D and C are constant matrices, q̇_d and q̈_d are in quadrature, and each axis' maximum
@@ -15,8 +15,8 @@ import pytest
 from omni_mj import resources
 from omni_mj.experiment import config
 from omni_mj.experiment.runner import prepare
-from omni_mj.paper.settings import TSMC_KSW, VARIANTS
-from omni_mj.paper.switching_bound import PRINTED_K_SW, switching_gain, uncertainty_bound
+from omni_mj.paper.report.settings import TSMC_KSW, VARIANTS
+from omni_mj.paper.report.switching_bound import PRINTED_K_SW, switching_gain, uncertainty_bound
 from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
 

@@ -1,4 +1,5 @@
-"""Model validation against the MuJoCo plant (issue 3, items 3–4): omni_mj.paper.validation."""
+"""Model validation against the MuJoCo plant (issue 3, items 3–4):
+omni_mj.paper.validation.models."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from omni_mj.errors import ConfigError
-from omni_mj.paper import validation
+from omni_mj.paper.validation import models as validation
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.dynamics import DerivedModel
 from omni_mj.robot.motor import motor_voltage

@@ -8,8 +8,8 @@ import re
 import pytest
 
 from omni_mj.controllers import make_gains
-from omni_mj.paper.report_runs import scenario_config
-from omni_mj.paper.settings import TSMC_KSW, VARIANTS, Variant
+from omni_mj.paper.report.runs import scenario_config
+from omni_mj.paper.report.settings import TSMC_KSW, VARIANTS, Variant
 
 
 @pytest.mark.parametrize("label", sorted(VARIANTS))

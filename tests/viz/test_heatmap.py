@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from matplotlib import image as mpimg
 
-from omni_mj.paper.map_figures import effect, grid_axes
+from omni_mj.paper.map.figures import effect, grid_axes
 from omni_mj.viz.heatmap import CMAP, DPI, WIDTH_IN, effect_matrix, effect_small_multiples
 
 

@@ -21,7 +21,9 @@ from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config, pipeline, runner, storage
 from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
-from omni_mj.paper import map_run, reproduce, validation
+from omni_mj.paper.map import run as map_run
+from omni_mj.paper.report import reproduce
+from omni_mj.paper.validation import models as validation
 from omni_mj.sweep import run as sweep
 from omni_mj.sweep.backends import Record, check_options
 from omni_mj.viz.artifacts import artifacts, live_stream
@@ -197,7 +199,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     out = args.out or reproduce.report_dir()
     if args.map:
-        return map_run.main_map(args.check, args.fast, out)
+        code = map_run.main_map(args.check, args.fast, out)
+        if code == 0 and not args.check and reproduce.rerender(out) is not None:
+            print(f"report: {out / 'REPORT.md'} (judged again with this map: its ladder)")
+        return code
     if args.fast and not args.check:
         raise ConfigError("--fast goes with --check (the committed report is always the full one)")
     if args.check:

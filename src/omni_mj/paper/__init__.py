@@ -1,13 +1,16 @@
-"""The paper's claims, checked: model validation, controller cost, verdicts and the report.
+"""The paper's claims, checked against the testbed, by concept:
 
-:mod:`~omni_mj.paper.validation` measures the nominal models against MuJoCo;
-:mod:`~omni_mj.paper.cost` times the control laws apart from the simulation;
-:mod:`~omni_mj.paper.claims` turns numbers into verdicts with generated reasons (prose helpers
-in :mod:`~omni_mj.paper.prose`); :mod:`~omni_mj.paper.report` renders ``REPORT.md``;
-:mod:`~omni_mj.paper.reproduce` runs it all (``omni-mj reproduce``) with the settings of
-:mod:`~omni_mj.paper.settings`.
+- :mod:`omni_mj.paper.stats`: statistics of paired seeds (intervals, exact tests, censored
+  settling, multiplicity);
+- :mod:`omni_mj.paper.validation`: the nominal models measured against MuJoCo;
+- :mod:`omni_mj.paper.cost`: the control laws timed apart from the simulation;
+- :mod:`omni_mj.paper.report`: REPORT.md, the claims judged on single runs with noise floors
+  (``omni-mj reproduce``);
+- :mod:`omni_mj.paper.map`: MAP.md, the claims judged across conditions on paired seeds
+  (``omni-mj reproduce --map``).
+
+Shared by the report and the map: :mod:`~omni_mj.paper.noise` (noise floors),
+:mod:`~omni_mj.paper.committed` (where the committed numbers live, and how a check of them
+reports), :mod:`~omni_mj.paper.prose` and :mod:`~omni_mj.paper.blocks`. The map does not import
+the report (an import-linter contract); the report reads the map's committed numbers.
 """
-
-from omni_mj.paper import claims, report, reproduce, validation
-
-__all__ = ["claims", "report", "reproduce", "validation"]

@@ -1,7 +1,7 @@
 """Prose helpers of the reproduction report: numbers and windows from ``claims.json`` as words.
 
-Shared by the verdict rules (:mod:`omni_mj.paper.claims`) and the report
-(:mod:`omni_mj.paper.report`), so that a number reads the same in a claim's "why" and in the
+Shared by the verdict rules (:mod:`omni_mj.paper.report.claims`) and the report
+(:mod:`omni_mj.paper.report.render`), so that a number reads the same in a claim's "why" and in the
 report's tables and prose. ``None`` (a NaN written to JSON) reads as "—" (or "never" for a time).
 """
 

@@ -1,7 +1,7 @@
 """Effect maps of verdicts: colour = effect size towards or against a claim, symbol = verdict.
 
 Plain data in, a PNG out (matplotlib's Agg canvas, no display). The claim map
-(:mod:`omni_mj.paper.map_figures`) draws one per group of conditions: a matrix (rows = claim
+(:mod:`omni_mj.paper.map.figures`) draws one per group of conditions: a matrix (rows = claim
 measures, columns = conditions) for the ladder and each axis, and small multiples (one panel
 per claim measure, the two conditions on its axes) for each grid.
 

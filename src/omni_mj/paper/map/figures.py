@@ -13,7 +13,7 @@ import re
 from pathlib import Path
 from typing import Any
 
-from omni_mj.paper.map_spec import OPERATING_POINT
+from omni_mj.paper.map.spec import OPERATING_POINT
 from omni_mj.viz.heatmap import effect_matrix, effect_small_multiples
 
 __all__ = ["EFFECT_SCALE", "effect", "figure_names", "grid_axes", "groups", "write_figures"]

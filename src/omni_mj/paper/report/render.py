@@ -1,7 +1,7 @@
 """The Markdown of ``docs/reproduction/REPORT.md``, generated from its numbers.
 
 Every sentence is generated from the numbers (``claims.json``) or chosen by the branch of a
-verdict rule in :mod:`omni_mj.paper.claims`, so the report cannot say more than the numbers do.
+verdict rule in :mod:`omni_mj.paper.report.claims`, so the report cannot say more than the numbers do.
 """
 
 from __future__ import annotations
@@ -11,9 +11,6 @@ from typing import Any
 
 from omni_mj.experiment import perturb
 from omni_mj.fingerprint import summary
-from omni_mj.paper import validation
-from omni_mj.paper.causes import before_settling, hop_sentence, slip_clause, slips
-from omni_mj.paper.claims import LOST, SATURATES, TRACKS, verdicts
 from omni_mj.paper.noise import TOLERANCES, K
 from omni_mj.paper.prose import (
     after_settling,
@@ -27,13 +24,16 @@ from omni_mj.paper.prose import (
     pct_pm,
     rel_growth,
 )
-from omni_mj.paper.report_bands import (
+from omni_mj.paper.report.bands import (
     band_sentence,
     chattering_table,
     measure_sentence,
     settle_band_table,
 )
-from omni_mj.paper.settings import VARIANTS
+from omni_mj.paper.report.causes import before_settling, hop_sentence, slip_clause, slips
+from omni_mj.paper.report.claims import LOST, SATURATES, TRACKS, verdicts
+from omni_mj.paper.report.settings import VARIANTS
+from omni_mj.paper.validation import models as validation
 from omni_mj.robot.motor import max_wheel_speed, stall_torque
 from omni_mj.robot.params import Params
 
@@ -134,7 +134,7 @@ def _variants(B: dict[str, Any]) -> str:
             "on x, y and θ (the axle friction 0.5 (Fv/r²) gᵀg q̇_d dominates). "
             f"`tsmc_ksw`'s one scalar k_sw = {k_sw:g} N is the largest plus the printed "
             "0.7 N (b_d = 0.2 and ε_N = 0.5 as the reaching margin), rounded up to 0.1 N "
-            "(`omni_mj.paper.switching_bound`)."
+            "(`omni_mj.paper.report.switching_bound`)."
         )
     return text
 

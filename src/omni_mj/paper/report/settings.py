@@ -1,6 +1,7 @@
 """What ``omni-mj reproduce`` runs and keeps: scenarios, variants, tolerances, kept numbers.
 
-Read by :mod:`omni_mj.paper.reproduce` (which runs them) and :mod:`omni_mj.paper.report`
+Read by :mod:`omni_mj.paper.report.reproduce` (which runs them) and
+:mod:`omni_mj.paper.report.render`
 (which describes them), so neither imports the other for them.
 """
 
@@ -23,7 +24,7 @@ class Variant:
 
     One field and one value by construction, so that what a variant shows is due to that one
     change. Variants run beside the paper's controllers in both scenarios; they explain the
-    verdicts and never decide one (:func:`omni_mj.paper.claims.verdicts` does not see them).
+    verdicts and never decide one (:func:`omni_mj.paper.report.claims.verdicts` does not see them).
 
     Attributes:
         kind: The controller type (``"spac"`` or ``"tsmc"``).
@@ -60,7 +61,7 @@ class Variant:
 
 
 TSMC_KSW = 117.0
-"""``tsmc_ksw``'s switching gain [N]: :func:`omni_mj.paper.switching_bound.switching_gain` of
+"""``tsmc_ksw``'s switching gain [N]: :func:`omni_mj.paper.report.switching_bound.switching_gain` of
 the uncertainty bound that F → 1.5F creates along the paper's circle for the nominal MJCF robot
 (Δ̄ = 69.8 N, 116.3 N, 3.33 N m on x, y, θ: the axle friction 0.5 Fv/r² gᵀg q̇_d dominates), the
 largest plus the printed 0.7, rounded up to 0.1 N; ``tests/paper/test_switching_bound.py``

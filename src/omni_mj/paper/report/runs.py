@@ -23,10 +23,11 @@ from omni_mj import resources
 from omni_mj.experiment import config, perturb, pipeline, storage
 from omni_mj.experiment.metrics import RunMetrics, position_rmse
 from omni_mj.experiment.runner import ExperimentResult, run_experiment
-from omni_mj.paper import noise, validation
-from omni_mj.paper.map_spec import condition_document, load_map
-from omni_mj.paper.settings import FAST, KEYS, SCENARIOS, VARIANTS
-from omni_mj.paper.switching_bound import uncertainty_bound
+from omni_mj.paper import noise
+from omni_mj.paper.map.spec import condition_document, load_map
+from omni_mj.paper.report.settings import FAST, KEYS, SCENARIOS, VARIANTS
+from omni_mj.paper.report.switching_bound import uncertainty_bound
+from omni_mj.paper.validation import models as validation
 from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
 from omni_mj.viz.artifacts import artifacts
@@ -141,7 +142,8 @@ def _scenario_numbers(
     Besides the metrics, the report's prose quotes: the steady-state RMSE of §IV.A's claim, the
     in-loop compute cost, the plant's and the nominal model's parameters with Table I for
     comparison, the uncertainty bound the nominal model leaves along the reference
-    (``_uncertainty``: :func:`~omni_mj.paper.switching_bound.uncertainty_bound` with the derived
+    (``_uncertainty``: :func:`~omni_mj.paper.report.switching_bound.uncertainty_bound` with the
+    derived
     model of the plant's parameters, what ``tsmc_ksw``'s gain is sized to), the reference's
     demands against the limits and the setup (the unperturbed start pose: a perturbation is no
     part of the setup).

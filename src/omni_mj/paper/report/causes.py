@@ -1,7 +1,8 @@
 """Contact mechanisms in the report's cause sentences: wheel slip, the traction limit, hopping.
 
-The verdict rules (:mod:`omni_mj.paper.claims`) and the variants' notes
-(:mod:`omni_mj.paper.variant_notes`) name a mechanism only when the numbers of ``claims.json``
+The verdict rules (:mod:`omni_mj.paper.report.claims`) and the variants' notes
+(:mod:`omni_mj.paper.report.variant_notes`) name a mechanism only when the numbers of
+``claims.json``
 support it: slip when a controller's wheels slip on more than :data:`SLIPS` of
 the wheel-steps in a window, hopping when a wheel is off the floor in more than :data:`HOPS` of
 the control steps after settling. Each clause quotes its numbers and their definitions; a clause
@@ -125,7 +126,7 @@ def loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None
         B: Scenario B's numbers, the variant ``tsmc_aw`` among them.
         aw_tracks: TSMC with anti-windup keeps the path (the one change: its integrator).
         slip_needed: What the claim map's ladder says
-            (:func:`omni_mj.paper.ladder_evidence.slip_needed`), None where it is not known.
+            (:func:`omni_mj.paper.report.ladder_evidence.slip_needed`), None where it is not known.
     """
     slip, saturated = _tsmc_slip(B), _saturated(B)
     windup = "wind-up under saturation" if saturated else "wind-up"

@@ -1,7 +1,8 @@
 """The thresholds of the verdict rules: where a number turns a claim's verdict.
 
-Shared by the rules (:mod:`omni_mj.paper.claims`), the variants' notes
-(:mod:`omni_mj.paper.variant_notes`) and the README's headline (:mod:`omni_mj.paper.headline`),
+Shared by the rules (:mod:`omni_mj.paper.report.claims`), the variants' notes
+(:mod:`omni_mj.paper.report.variant_notes`) and the README's headline
+(:mod:`omni_mj.paper.report.headline`),
 so a controller that "loses the path" does so by one definition everywhere.
 """
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 import textwrap
 from typing import Any
 
-from omni_mj.paper.map_figures import groups
-from omni_mj.paper.map_spec import OPERATING_POINT
+from omni_mj.paper.map.figures import groups
+from omni_mj.paper.map.spec import OPERATING_POINT
 from omni_mj.paper.prose import fmt
 
 __all__ = ["BEGIN", "END", "map_summary"]

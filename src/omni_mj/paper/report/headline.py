@@ -14,8 +14,8 @@ from typing import Any
 from omni_mj.fingerprint import summary
 from omni_mj.paper.blocks import update_block
 from omni_mj.paper.prose import fmt_pm, num, pct_pm
-from omni_mj.paper.settings import VARIANTS
-from omni_mj.paper.thresholds import LOST, SATURATES, TRACKS
+from omni_mj.paper.report.settings import VARIANTS
+from omni_mj.paper.report.thresholds import LOST, SATURATES, TRACKS
 
 __all__ = ["BEGIN", "END", "headline", "update_readme"]
 

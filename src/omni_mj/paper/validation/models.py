@@ -51,7 +51,7 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import perturb
 from omni_mj.experiment.feasibility import static_wheel_loads
 from omni_mj.experiment.storage import inside, output_folder, write_json
-from omni_mj.paper.validation_report import figure, summary
+from omni_mj.paper.validation.render import figure, summary
 from omni_mj.robot import dynamics
 from omni_mj.robot import kinematics as kin
 from omni_mj.robot.motor import motor_voltage

@@ -1,8 +1,8 @@
 """``docs/reproduction/MAP.md``, generated from ``map.json``'s numbers.
 
-Every verdict and interval comes from :mod:`omni_mj.paper.map_judge`, every contrast from
-:mod:`omni_mj.paper.map_contrasts`; this module only writes them out: one table (and its
-figure, :mod:`omni_mj.paper.map_figures`) per group of conditions (the operating point with the
+Every verdict and interval comes from :mod:`omni_mj.paper.map.judge`, every contrast from
+:mod:`omni_mj.paper.map.contrasts`; this module only writes them out: one table (and its
+figure, :mod:`omni_mj.paper.map.figures`) per group of conditions (the operating point with the
 ladder, each axis, each grid), the claims' windows, the contrasts, where two windows of a claim
 disagree, and which verdicts change (significantly) away from the operating point.
 """
@@ -14,9 +14,9 @@ import re
 from typing import Any
 
 from omni_mj.fingerprint import summary
-from omni_mj.paper.map_figures import groups
-from omni_mj.paper.map_judge import MECHANISMS
-from omni_mj.paper.map_spec import OPERATING_POINT
+from omni_mj.paper.map.figures import groups
+from omni_mj.paper.map.judge import MECHANISMS
+from omni_mj.paper.map.spec import OPERATING_POINT
 from omni_mj.paper.prose import fmt, pct
 
 __all__ = ["cell_text", "contrasts_section", "render_map"]

@@ -4,10 +4,10 @@ Runs the paper's two scenarios (all controllers, plus named variants), the same 
 paper's own world (the claim map's ladder rung 0: SPAC and TSMC on the ``ode`` plant), the
 nominal-model validation, a long parameter-drift run — each :data:`~omni_mj.paper.noise.RUNS`
 times, unperturbed and with last-bit perturbations of the start pose, for every number's noise
-floor (:mod:`omni_mj.paper.report_runs`) — and the controller cost benchmark; derives a verdict
+floor (:mod:`omni_mj.paper.report.runs`) — and the controller cost benchmark; derives a verdict
 per claim from the median numbers; writes ``docs/reproduction/REPORT.md``, its figures, and
 ``claims.json`` (the median numbers, their ``noise_floor`` tree and the environment's
-``fingerprint``), and the README's headline block (:mod:`omni_mj.paper.headline`).
+``fingerprint``), and the README's headline block (:mod:`omni_mj.paper.report.headline`).
 ``--check`` recomputes the numbers the same way and passes when every verdict
 is the committed one and every number lies within its noise floor
 (:func:`omni_mj.paper.noise.compare`); ``--fast`` restricts that to scenario A's SPAC and TSMC
@@ -23,12 +23,15 @@ from typing import Any
 from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import storage
-from omni_mj.fingerprint import differences, fingerprint, summary
-from omni_mj.paper import claims, noise, report
+from omni_mj.fingerprint import fingerprint
+from omni_mj.paper import noise
+from omni_mj.paper.committed import Check, print_check, report_dir
 from omni_mj.paper.cost import controller_costs
-from omni_mj.paper.headline import update_readme
-from omni_mj.paper.ladder_evidence import ladder_evidence
-from omni_mj.paper.report_runs import (
+from omni_mj.paper.report import claims
+from omni_mj.paper.report import render as report
+from omni_mj.paper.report.headline import update_readme
+from omni_mj.paper.report.ladder_evidence import ladder_evidence
+from omni_mj.paper.report.runs import (
     Job,
     Measured,
     fast_jobs,
@@ -36,7 +39,7 @@ from omni_mj.paper.report_runs import (
     paper_world_config,
     scenario_config,
 )
-from omni_mj.paper.settings import COST_VARIANTS, FAST, KEYS, SCENARIOS, VARIANTS
+from omni_mj.paper.report.settings import COST_VARIANTS, FAST, KEYS, SCENARIOS, VARIANTS
 
 __all__ = [
     "COST_VARIANTS",
@@ -57,13 +60,6 @@ __all__ = [
 ]
 
 compare = noise.compare
-
-
-def report_dir() -> Path:
-    """Where the report goes by default: ``docs/reproduction`` of the checkout this package
-    runs from, else ``reproduction/`` under the current directory (an installed wheel)."""
-    root = resources.checkout_root()
-    return (root / "docs" if root is not None else Path.cwd()) / "reproduction"
 
 
 def _jobs(out: Path) -> dict[str, Job]:
@@ -135,23 +131,10 @@ def rerender(out: Path | None = None) -> dict[str, Any] | None:
 
 def _committed_map(out: Path) -> dict[str, Any] | None:
     """The full claim map committed beside the report (``map.json``'s ``full``), if any: its
-    ladder is evidence for the §IV.B cause sentence (:mod:`omni_mj.paper.ladder_evidence`)."""
+    ladder is evidence for the §IV.B cause sentence
+    (:mod:`omni_mj.paper.report.ladder_evidence`)."""
     path = out / "map.json"
     return storage.read_json(path).get("full") if path.is_file() else None
-
-
-class Check(list[str]):
-    """The differences ``--check`` found (a list of lines; empty: reproduced), with the
-    fingerprint the committed numbers were made in (``committed``)."""
-
-    def __init__(self, lines: list[str], committed: dict[str, Any] | None) -> None:
-        super().__init__(lines)
-        self.committed = committed
-
-    @property
-    def environment(self) -> list[str]:
-        """How the committed fingerprint differs from this machine's, a line per field."""
-        return differences(self.committed, fingerprint())
 
 
 def _merged(committed: Any, new: Any) -> Any:
@@ -184,7 +167,7 @@ def check(
     every number within its noise floor (:func:`omni_mj.paper.noise.compare`).
 
     ``perturbation`` (tests: another machine's bits) replaces the committed runs' seeds by
-    ``perturbation`` … ``perturbation + runs − 1`` (:func:`~omni_mj.paper.report_runs.measured`).
+    ``perturbation`` … ``perturbation + runs − 1`` (:func:`~omni_mj.paper.report.runs.measured`).
 
     Returns:
         The differences (empty: reproduced); ``.environment`` lists how the committed
@@ -219,21 +202,3 @@ def _subset(committed: Any, new: Any) -> Any:
     if isinstance(committed, dict) and isinstance(new, dict):
         return {k: _subset(committed[k], new[k]) for k in new if k in committed}
     return committed
-
-
-def print_check(diffs: Check, what: str) -> None:
-    """Print a check's differences (``what``: "report numbers", "map numbers"), then, when
-    there are any and the environments differ, the committed fingerprint against this one."""
-    for line in diffs:
-        print(f"  differs: {line}")
-    if not diffs:
-        print(f"{what} reproduced")
-        return
-    print(f"{len(diffs)} {what} differ beyond their tolerances and noise floors")
-    env = diffs.environment
-    if env:
-        print("the committed numbers were made in another environment:")
-        print(f"  committed: {summary(diffs.committed)}")
-        print(f"  here:      {summary(fingerprint())}")
-        for line in env:
-            print(f"  {line}")

@@ -1,7 +1,9 @@
 """What the named variants show beside each verdict: explanation, never a verdict's input.
 
-A variant (:data:`~omni_mj.paper.settings.VARIANTS`) is one of the paper's controllers with one
-gain changed. The verdict rules (:mod:`omni_mj.paper.claims`) see only the printed controllers
+A variant (:data:`~omni_mj.paper.report.settings.VARIANTS`) is one of the paper's controllers with
+one
+gain changed. The verdict rules (:mod:`omni_mj.paper.report.claims`) see only the printed
+controllers
 (:func:`printed`); each claim's ``variants`` note says
 
 - which verdicts a variant would change if it stood in place of its printed controller
@@ -16,8 +18,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from omni_mj.paper.causes import loss_conclusion
-from omni_mj.paper.ladder_evidence import slip_needed
 from omni_mj.paper.prose import (
     after_settling,
     any_nan,
@@ -29,8 +29,10 @@ from omni_mj.paper.prose import (
     rel_growth,
     times,
 )
-from omni_mj.paper.settings import VARIANTS
-from omni_mj.paper.thresholds import LOST, SETTLED, TRACKS
+from omni_mj.paper.report.causes import loss_conclusion
+from omni_mj.paper.report.ladder_evidence import slip_needed
+from omni_mj.paper.report.settings import VARIANTS
+from omni_mj.paper.report.thresholds import LOST, SETTLED, TRACKS
 
 __all__ = ["in_place", "notes", "printed"]
 
@@ -43,7 +45,7 @@ _READS: tuple[tuple[tuple[str, ...], tuple[str, ...]], ...] = (
     ((), ()),  # the model
     (("drift",), ("spac",)),  # φ̂ converges: the drift run
 )
-"""Per claim (in :func:`omni_mj.paper.claims.verdicts`' order): where its rule reads the
+"""Per claim (in :func:`omni_mj.paper.report.claims.verdicts`' order): where its rule reads the
 controllers (scenario keys, or the drift run) and which printed controllers it reads."""
 
 

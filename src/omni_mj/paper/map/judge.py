@@ -2,7 +2,7 @@
 
 Reads the sweep cell records (``cells/<id>.json``: per controller label the
 :class:`~omni_mj.experiment.metrics.RunMetrics` document) and applies the exact rules of
-:mod:`omni_mj.paper.map_rules` to the per-seed values: a paired measure against its margin
+:mod:`omni_mj.paper.map.rules` to the per-seed values: a paired measure against its margin
 (sign-flip test), a settling time censored, a fraction against its threshold (Clopper–Pearson),
 no verdict decided by one seed; then Benjamini–Hochberg within each row (one claim measure
 across the map's distinct experiments). A cell's ``verdict`` is the adjusted one, its
@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.paper import map_rules
-from omni_mj.paper.map_spec import MapCells, MapSpec, Measure, Predicate, experiment_keys
+from omni_mj.paper.map import rules as map_rules
+from omni_mj.paper.map.spec import MapCells, MapSpec, Measure, Predicate, experiment_keys
 from omni_mj.paper.prose import num
 
 __all__ = [
@@ -97,7 +97,7 @@ def measure_values(measure: Measure, runs: list[dict[str, dict[str, Any]]]) -> n
 
 
 def _judged(measure: Measure, runs: list[dict[str, dict[str, Any]]]) -> dict[str, Any]:
-    """One cell of the map under the exact rules (:func:`omni_mj.paper.map_rules.judge_values`),
+    """One cell of the map under the exact rules (:func:`omni_mj.paper.map.rules.judge_values`),
     with its per-seed values (NaN → None) and its number of seeds."""
     values = measure_values(measure, runs)
     t_lower, t_than = settle_times_of(measure, runs) if measure.never_as_end else (None, None)
@@ -114,7 +114,7 @@ def judge(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> list[di
     Args:
         spec: The map.
         cells: The map's cells and their index (a condition may run more seeds than
-            ``cells.seeds``: :meth:`~omni_mj.paper.map_spec.MapCells.seeds_of`).
+            ``cells.seeds``: :meth:`~omni_mj.paper.map.spec.MapCells.seeds_of`).
         records: Cell records by cell id (every cell of ``cells``).
     """
     settle = {

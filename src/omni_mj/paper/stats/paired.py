@@ -1,8 +1,8 @@
 """Paired tests over seeds with a minimum important difference, and contrasts.
 
 The claim map's paired measures are per-seed differences ``d_i = g(than) − g(lower)`` (the
-claim says d > 0; :mod:`omni_mj.paper.stats`; censored settling times:
-:mod:`omni_mj.paper.settling`). This module adds what a referee asks of them:
+claim says d > 0; :mod:`omni_mj.paper.stats.intervals`; censored settling times:
+:mod:`omni_mj.paper.stats.settling`). This module adds what a referee asks of them:
 
 - **p-values** (:func:`sign_flip_tails`): the exact two-sided **sign-flip permutation test**
   of the mean of ``d``. Under "the controller does not matter" the two runs of a seed are
@@ -18,7 +18,7 @@ claim says d > 0; :mod:`omni_mj.paper.stats`; censored settling times:
 - **Margins** (:func:`margin_verdict`, :func:`paired_margin`): with a stated minimum important
   difference δ ≥ 0, *confirmed* means the interval lies above +δ, *refuted* below −δ,
   *equivalent* within [−δ, +δ] (δ > 0), *undecided* otherwise; a decided verdict that leaving
-  out one seed undoes is reported :data:`~omni_mj.paper.exact.FRAGILE`.
+  out one seed undoes is reported :data:`~omni_mj.paper.stats.exact.FRAGILE`.
 - **Contrasts** (:func:`paired_contrast`): a change of verdict between two conditions is
   judged on the per-seed difference of their paired measures (the seeds are shared), e.g. the
   difference of two paired log-ratios (a ratio of ratios).
@@ -32,8 +32,13 @@ import math
 
 import numpy as np
 
-from omni_mj.paper.exact import FRAGILE
-from omni_mj.paper.stats import BOOTSTRAP_SEED, CONFIDENCE, N_RESAMPLES, bootstrap_mean_interval
+from omni_mj.paper.stats.exact import FRAGILE
+from omni_mj.paper.stats.intervals import (
+    BOOTSTRAP_SEED,
+    CONFIDENCE,
+    N_RESAMPLES,
+    bootstrap_mean_interval,
+)
 
 __all__ = [
     "EXACT_MAX",
@@ -159,7 +164,8 @@ def bootstrap_pvalue(
 ) -> float:
     """The p-value of the map's present rule: 2 · min(P*(mean* ≤ 0), P*(mean* ≥ 0)) over the
     percentile bootstrap's resampled means (the same resamples as
-    :func:`omni_mj.paper.stats.bootstrap_mean_interval` with the same Generator), so that it
+    :func:`omni_mj.paper.stats.intervals.bootstrap_mean_interval` with the same Generator), so that
+    it
     is < 1 − confidence exactly when that interval excludes 0 (up to the quantiles'
     interpolation). 0 when every resample has one sign (e.g. one sign in every seed)."""
     x = _finite(d)

@@ -1,13 +1,13 @@
 """The claim map's exact rules: margins, exact tests, censoring, multiplicity and contrasts.
 
-The map's verdicts (:mod:`omni_mj.paper.map_judge`) are these rules over its per-seed values:
+The map's verdicts (:mod:`omni_mj.paper.map.judge`) are these rules over its per-seed values:
 
 - a **paired** measure with the sign-flip test and its interval against the measure's margin
-  (:func:`omni_mj.paper.paired.paired_margin`: confirmed / refuted / equivalent / undecided);
+  (:func:`omni_mj.paper.stats.paired.paired_margin`: confirmed / refuted / equivalent / undecided);
 - a **settling time** (``never_as_end``) censored: who settles first, or neither
-  (:mod:`omni_mj.paper.settling`), the margin its tie;
+  (:mod:`omni_mj.paper.stats.settling`), the margin its tie;
 - a **fraction** with the Clopper–Pearson interval against the measure's threshold
-  (:func:`omni_mj.paper.exact.exact_fraction`);
+  (:func:`omni_mj.paper.stats.exact.exact_fraction`);
 - no verdict decided by one seed (``undecided (one seed)``);
 - **multiplicity** (:func:`adjust_families`): the family is one claim measure (a row of the map)
   across the map's distinct experiments; Benjamini–Hochberg at 5 % within it; a decided verdict
@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from omni_mj.paper import exact, paired, settling
-from omni_mj.paper.map_margins import d_margin
-from omni_mj.paper.map_spec import Measure
-from omni_mj.paper.multiplicity import FDR, bh_adjust
+from omni_mj.paper.map.margins import d_margin
+from omni_mj.paper.map.spec import Measure
+from omni_mj.paper.stats import exact, paired, settling
+from omni_mj.paper.stats.multiplicity import FDR, bh_adjust
 
 __all__ = [
     "DECIDED",
@@ -76,7 +76,7 @@ def judge_values(
             event (1, 0, NaN).
         t_lower, t_than: For a settling-time measure, each controller's settling time per seed
             (NaN: never within the run); without them the outcomes are reconstructed from d
-            (:func:`omni_mj.paper.settling.outcomes_from_differences`).
+            (:func:`omni_mj.paper.stats.settling.outcomes_from_differences`).
 
     Returns:
         ``verdict`` (after the one-seed rule), ``raw`` (the test's), ``p`` (the decided

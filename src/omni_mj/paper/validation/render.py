@@ -1,6 +1,6 @@
 """The model-validation report made readable: the summary table and ``validation.png``.
 
-Both read what :func:`omni_mj.paper.validation.run_validation` computed; neither computes.
+Both read what :func:`omni_mj.paper.validation.models.run_validation` computed; neither computes.
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The map's cells run through the sweep machinery (:func:`omni_mj.sweep.run.run_sweep`): one
 sweep whose two axes are the condition and the scenario, its cells the map's
-(:func:`omni_mj.paper.map_spec.map_cells`), so a run is resumable (``runs/map/<name>/cells``:
+(:func:`omni_mj.paper.map.spec.map_cells`), so a run is resumable (``runs/map/<name>/cells``:
 a finished cell is never recomputed; an interrupted run loses only the cells in flight) and
 reports its progress per cell. ``map.json`` keeps two results: ``full`` (the whole map) and
 ``fast`` (the stated subset of ``--check --fast``); ``--fast`` alone recomputes and writes the
@@ -24,14 +24,14 @@ from omni_mj.experiment import perturb, storage
 from omni_mj.fingerprint import fingerprint
 from omni_mj.paper import noise
 from omni_mj.paper.blocks import update_block
-from omni_mj.paper.exact import FRAGILE
-from omni_mj.paper.map_contrasts import judge_contrasts
-from omni_mj.paper.map_figures import write_figures
-from omni_mj.paper.map_judge import experiment_keys, judge, mechanisms
-from omni_mj.paper.map_report import render_map
-from omni_mj.paper.map_spec import MapCells, MapSpec, load_map, map_cells, with_more_seeds
-from omni_mj.paper.map_summary import BEGIN, END, map_summary
-from omni_mj.paper.reproduce import Check, print_check, report_dir, rerender
+from omni_mj.paper.committed import Check, print_check, report_dir
+from omni_mj.paper.map.contrasts import judge_contrasts
+from omni_mj.paper.map.figures import write_figures
+from omni_mj.paper.map.judge import experiment_keys, judge, mechanisms
+from omni_mj.paper.map.render import render_map
+from omni_mj.paper.map.spec import MapCells, MapSpec, load_map, map_cells, with_more_seeds
+from omni_mj.paper.map.summary import BEGIN, END, map_summary
+from omni_mj.paper.stats.exact import FRAGILE
 from omni_mj.sweep.backends import Record, cpu_count
 from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.run import run_sweep
@@ -166,7 +166,7 @@ def run_map(
         The result: ``setup``, ``conditions`` (id, group), ``unavailable``, ``rows`` (per claim
         measure, per condition: the adjusted and unadjusted verdicts, the exact interval, the
         margin or threshold, the censored counts, per-seed values), ``contrasts``
-        (:func:`omni_mj.paper.map_contrasts.judge_contrasts`), ``more_seeds`` (the
+        (:func:`omni_mj.paper.map.contrasts.judge_contrasts`), ``more_seeds`` (the
         "condition / scenario" pairs run on :attr:`~MapSpec.borderline_seeds`: :func:`borderline`;
         their further seeds in ``runs``'s sibling ``<name>-more``), ``cells``, ``wall_time_s``,
         ``workers`` (processes asked for), ``cores`` (of this machine) and ``fingerprint``
@@ -365,10 +365,8 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
         full = run_map(spec, RUNS_DIR / spec.name, workers=workers, progress=_progress,
                        notice=_notice)  # fmt: skip
     fast_result["estimate"] = (
-        f"{estimate} ({len(cells.cells)} cells; omni_mj.paper.map_run.estimate_seconds)"
+        f"{estimate} ({len(cells.cells)} cells; omni_mj.paper.map.run.estimate_seconds)"
     )
     written = write_map(out, full, fast_result)
     print(f"map: {written} ({time.perf_counter() - t0:.0f} s)")
-    if rerender(out) is not None:  # the report's reasons quote the map's ladder
-        print(f"report: {out / 'REPORT.md'} (judged again with this map)")
     return 0

@@ -6,9 +6,9 @@ the rule that fired, so the report cannot say more than the numbers do. A claim 
 are undefined (NaN, e.g. a controller that logs no T) gets the verdict ``not measured``.
 
 The rules judge the controllers as printed: :func:`verdicts` hands them the scenarios without
-the named variants (:data:`~omni_mj.paper.settings.VARIANTS`), so no variant can decide a
+the named variants (:data:`~omni_mj.paper.report.settings.VARIANTS`), so no variant can decide a
 verdict. What the variants show is each row's ``variants`` note
-(:mod:`omni_mj.paper.variant_notes`): the verdict each rule would give with a variant in place
+(:mod:`omni_mj.paper.report.variant_notes`): the verdict each rule would give with a variant in place
 of its printed controller, and the mechanisms a variant's one change isolates.
 """
 
@@ -18,9 +18,6 @@ import math
 from typing import Any
 
 from omni_mj.experiment.metrics import CONVERGENCE_BAND
-from omni_mj.paper import variant_notes
-from omni_mj.paper.causes import hop_sentence, loss_evidence
-from omni_mj.paper.ladder_evidence import ladder_sentence
 from omni_mj.paper.prose import (
     after_settling,
     any_nan,
@@ -33,7 +30,10 @@ from omni_mj.paper.prose import (
     rel_growth,
     times,
 )
-from omni_mj.paper.thresholds import (
+from omni_mj.paper.report import variant_notes
+from omni_mj.paper.report.causes import hop_sentence, loss_evidence
+from omni_mj.paper.report.ladder_evidence import ladder_sentence
+from omni_mj.paper.report.thresholds import (
     LOST,
     MODEL_FITS,
     NOT_MEASURED,

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from omni_mj.paper.exact import FRAGILE, binomial_test
-from omni_mj.paper.stats import CONFIDENCE
+from omni_mj.paper.stats.exact import FRAGILE, binomial_test
+from omni_mj.paper.stats.intervals import CONFIDENCE
 
 __all__ = [
     "NEITHER",
@@ -83,7 +83,7 @@ def censored_verdict(outcome: np.ndarray, confidence: float = CONFIDENCE) -> Set
     neither left out): confirmed / refuted at two-sided p ≤ 1 − confidence; else
     ``equivalent`` when ties are more than half the seeds by the exact binomial test (ties of
     n against ½ at the same level), else undecided. A decided verdict that one seed's outcome
-    moved one step towards undecided undoes is :data:`~omni_mj.paper.exact.FRAGILE`.
+    moved one step towards undecided undoes is :data:`~omni_mj.paper.stats.exact.FRAGILE`.
     """
     o = np.asarray(outcome, dtype=float)
     n = int(o.size)

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from scipy import stats as sps
 
-from omni_mj.paper.stats import CONFIDENCE
+from omni_mj.paper.stats.intervals import CONFIDENCE
 
 __all__ = [
     "FRAGILE",

@@ -19,8 +19,8 @@ import math
 from typing import Any
 
 from omni_mj.experiment.signals import CONVERGENCE_BAND
-from omni_mj.paper.claims import smoother
 from omni_mj.paper.prose import fmt_pm, num, times
+from omni_mj.paper.report.claims import smoother
 
 __all__ = ["band_sentence", "chattering_table", "measure_sentence", "settle_band_table"]
 

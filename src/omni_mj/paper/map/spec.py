@@ -21,7 +21,7 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.metrics import metric_names
 from omni_mj.experiment.tables import Table, read_toml
-from omni_mj.paper.map_margins import margin_of, threshold_of
+from omni_mj.paper.map.margins import margin_of, threshold_of
 from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.scatter import Scatter, scatter_from_table
 from omni_mj.sweep.spec import Axis, Cell
@@ -80,7 +80,7 @@ class Measure:
     short: str = ""
     """A short name of the window for table headers (``{settle}`` etc. filled in too)."""
     margin: float = 0.0
-    """Paired: the minimum important difference (:mod:`omni_mj.paper.map_margins`)."""
+    """Paired: the minimum important difference (:mod:`omni_mj.paper.map.margins`)."""
     threshold: float = 0.5
     """Fraction: the fraction of seeds the claim states."""
 
@@ -129,7 +129,7 @@ class Condition:
 @dataclasses.dataclass(frozen=True)
 class StatedContrast:
     """A change between two conditions that a claim's evidence rests on, tested whatever the
-    two verdicts (:mod:`omni_mj.paper.map_contrasts`)."""
+    two verdicts (:mod:`omni_mj.paper.map.contrasts`)."""
 
     claim_id: str
     measure: int

@@ -3,7 +3,7 @@
 Two verdicts at two significance levels are no evidence that anything changed between the
 conditions. Because every condition shares the seeds (the same noise, start pose and
 parameter scatter), the change is tested directly on the per-seed values
-(:func:`omni_mj.paper.map_rules.contrasts`: McNemar's exact test for events, the sign-flip
+(:func:`omni_mj.paper.map.rules.contrasts`: McNemar's exact test for events, the sign-flip
 test of the per-seed change otherwise; Benjamini–Hochberg within the row). The pairs tested:
 
 - every **flip**: a condition whose verdict differs from the operating point's, and a rung of
@@ -20,8 +20,8 @@ from __future__ import annotations
 import itertools
 from typing import Any
 
-from omni_mj.paper import map_rules
-from omni_mj.paper.map_spec import OPERATING_POINT, MapSpec, Measure
+from omni_mj.paper.map import rules as map_rules
+from omni_mj.paper.map.spec import OPERATING_POINT, MapSpec, Measure
 
 __all__ = ["flip_pairs", "judge_contrasts", "measure_of"]
 
@@ -52,16 +52,16 @@ def judge_contrasts(
 
     Args:
         spec: The map (its measures and stated contrasts).
-        rows: The judged rows (:func:`omni_mj.paper.map_judge.judge`).
+        rows: The judged rows (:func:`omni_mj.paper.map.judge.judge`).
         keys: (condition id, scenario) → its experiments
-            (:func:`omni_mj.paper.map_judge.experiment_keys`): a pair of one experiment is no
+            (:func:`omni_mj.paper.map.judge.experiment_keys`): a pair of one experiment is no
             contrast.
         conditions: The map's conditions in order (``id``, ``group``).
 
     Returns:
         Per tested pair: ``claim_id``, ``measure``, ``base``, ``other``, ``kind`` ("flip",
         "stated" or both), ``why`` (a stated contrast's reason), the
-        :func:`~omni_mj.paper.map_rules.contrast` numbers, ``p_adjusted`` and ``significant``.
+        :func:`~omni_mj.paper.map.rules.contrast` numbers, ``p_adjusted`` and ``significant``.
     """
     ids = [c["id"] for c in conditions]
     rungs = [c["id"] for c in conditions if c["group"] == "ladder"]

@@ -4,7 +4,7 @@ A paired measure states its ``margin``, the claim's minimum important difference
 ``compare = "difference"``, a relative difference for ``"log_ratio"``: 0.1 = 10 %); a fraction
 measure its ``threshold``, the fraction of seeds the claim states. Both are required: a map
 that does not say what difference matters, or in how many seeds, cannot be judged by
-:mod:`omni_mj.paper.map_rules`.
+:mod:`omni_mj.paper.map.rules`.
 """
 
 from __future__ import annotations

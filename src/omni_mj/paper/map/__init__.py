@@ -1,0 +1,1 @@
+"""The claim map: where the paper's claims hold across conditions, on paired seeds."""

@@ -1,0 +1,1 @@
+"""REPORT.md: the paper's claims on single runs with noise floors, their verdicts and reasons."""

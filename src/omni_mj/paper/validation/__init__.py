@@ -1,0 +1,1 @@
+"""The nominal models measured against MuJoCo, and their report."""
