@@ -320,11 +320,11 @@ CASES = [
         ],
         [],
     ),
-    (4, {"cost.rbf_smc.median_us": 15.0}, "partly", ["only 1.5× as much"], []),
+    (4, {"cost.rbf_smc.median_us": 15.0}, "refuted", ["only 1.5× as much"], []),
     (
         4,
         {"cost.rbf_smc.median_us": 50.0},
-        "partly",  # 5× the cost, but both fit in the period: real time does not separate them
+        "refuted",  # 5× the cost, but both fit in the period: real time does not separate them
         ["costs 5× as much", "at most 5 % of the 1 ms", "does not separate them"],
         ["only"],
     ),
@@ -670,7 +670,7 @@ def test_cost_claim_uses_the_separate_timing():
     numbers = _all_confirmed()  # in-loop: RBF-SMC 500× SPAC
     numbers["cost"] = {"spac": {"median_us": 10.0}, "rbf_smc": {"median_us": 12.0}}
     row = verdicts(numbers)[4]
-    assert row["verdict"] == "partly" and "only 1.2× as much" in row["why"]
+    assert row["verdict"] == "refuted" and "only 1.2× as much" in row["why"]
     assert "timed apart from the simulation" in row["metric"]
 
 
@@ -785,3 +785,21 @@ def test_the_headline_lists_the_fair_baselines_when_the_numbers_hold_them():
     old = _all_confirmed()  # numbers written before the variants existed: their rows left out
     old["claims"] = verdicts(old)
     assert "TSMC, reaching-free" not in headline(old)
+
+
+def test_the_bound_s_refutation_names_rung_0_not_the_voltage_limit():
+    """The map's rung 0 (the analytic plant, no voltage limit) has the bound fail in every seed:
+    the reason then says the voltage limit is not why; without a map it says nothing of it."""
+    numbers = _all_confirmed()
+    numbers["scenarios"]["A"]["spac"]["s_bound_fraction_after_settle"] = 0.0
+    half = {"k": 0, "n": 16, "verdict": "refuted"}
+    numbers["map_ladder"] = [{"name": "0: ode", "ode": True, "tsmc_loses": half,
+                              "spac_keeps": half, "bound_A": half,
+                              "bound_B": {"k": 0, "n": 64, "verdict": "refuted"}}]  # fmt: skip
+    why = verdicts(numbers)[3]["why"]
+    assert (
+        "(the claim map's rung 0: the analytic plant, no voltage limit, within it in 0/16 " in why
+    )
+    assert "seeds in A, 0/64 in B), so the voltage limit is not why." in why
+    numbers["map_ladder"] = []
+    assert "voltage limit is not why" not in verdicts(numbers)[3]["why"]

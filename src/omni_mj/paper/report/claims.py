@@ -205,8 +205,22 @@ def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[st
     }
 
 
+def _rung0_bound(ladder: list[dict[str, Any]]) -> str:
+    """The bound's seeds on the map's rung 0 (``"0/16 seeds in A, 0/64 in B"``; "" if the
+    committed map does not tell)."""
+    rung = ladder[0] if ladder else {}
+    parts = [(key, rung.get(f"bound_{key}") or {}) for key in ("A", "B")]
+    if not all(p.get("n") for _, p in parts) or any(p.get("k") for _, p in parts):
+        return ""
+    (a, pa), (b, pb) = parts
+    return f"within it in {pa['k']}/{pa['n']} seeds in {a}, {pb['k']}/{pb['n']} in {b}"
+
+
 def _claim_bound(
-    A: dict[str, Any], B: dict[str, Any], validation: dict[str, Any]
+    A: dict[str, Any],
+    B: dict[str, Any],
+    validation: dict[str, Any],
+    ladder: list[dict[str, Any]] | None = None,
 ) -> dict[str, str]:
     bound = num(A["spac"]["s_norm_bound"])
     fa = num(A["spac"]["s_bound_fraction_after_settle"])
@@ -225,6 +239,12 @@ def _claim_bound(
             f"‖s‖ is within the bound only {share}; it stays bounded, but its max "
             f"({fmt(ma)} in A, {fmt(mb)} in B) is {over:.2g}× the bound."
         )
+        rung0 = _rung0_bound(ladder)
+        if rung0:
+            why += (
+                f" It fails in the paper's own world too (the claim map's rung 0: the analytic "
+                f"plant, no voltage limit, {rung0}), so the voltage limit is not why."
+            )
         reasons = []
         sat = num(A["spac"]["saturation_fraction_after_settle"])
         if sat > 0:
@@ -245,10 +265,10 @@ def _claim_bound(
         }
         why += (
             f"{lead[len(reasons)]} cause that needs neither: eq. (20) has no model term, so the"
-            " force the plant needs can only come as (K + ½φ̂‖h‖²)s; on a slow circle with no"
-            " voltage clipped ‖s‖ follows ‖F‖/(K + ½φ̂‖h‖²) within 10 % on ≥ 90 % of the steps,"
-            " above the bound while φ̂ is still small"
-            " (tests/experiment/test_tracking_bounds.py::test_spac_sliding_variable_carries_the_plant_force)."
+            " force the plant needs can only come as (K + ½φ̂‖h‖²)s, which keeps ‖s‖ near"
+            " ‖F‖/(K + ½φ̂‖h‖²), above the bound while φ̂ is still small (on a slow circle with no"
+            " voltage clipped, a test asserts it:"
+            " tests/experiment/test_tracking_bounds.py::test_spac_sliding_variable_carries_the_plant_force)."
         )
     return {
         "claim": f"§III.C, eq. (31): ultimately ‖s‖ ≤ √(n/(2K)) = {bound:.3f} (and e → 0)",
@@ -266,9 +286,16 @@ def _claim_cost(A: dict[str, Any], timed: dict[str, Any]) -> dict[str, str]:
     ratio = rbf / spac
     period = num(A["_setup"]["timing"]["control_period"]) * 1e6
     # Real time is the claim: confirmed only if SPAC fits in the control period and the
-    # full-weight law does not; partly if the full-weight law merely costs more.
+    # full-weight law does not; refuted if the full-weight law fits too (or costs no more):
+    # then real time does not separate them, whatever the ratio; partly if neither fits but
+    # the full-weight law costs more.
     separates = spac < period <= rbf
-    verdict = "confirmed" if separates else ("partly" if ratio > 1 else "refuted")
+    if separates:
+        verdict = "confirmed"
+    elif rbf < period or ratio <= 1:
+        verdict = "refuted"
+    else:
+        verdict = "partly"
     why = (
         f"The full-weight law costs {ratio:.3g}× as much as SPAC per step"
         if ratio > 2
@@ -365,7 +392,7 @@ def _judged(numbers: dict[str, Any]) -> list[dict[str, str]]:
         _claim_speed(A),
         _claim_chattering(A),
         _claim_uncertain(B, numbers.get("map_ladder") or []),
-        _claim_bound(A, B, validation),
+        _claim_bound(A, B, validation, numbers.get("map_ladder") or []),
         _claim_cost(A, numbers["cost"]),
         _claim_model(validation["models"]),
         _claim_drift({"spac": numbers["drift"]["spac"]}),

@@ -20,21 +20,25 @@ HALVES = {"tsmc_loses": "TSMC loses", "spac_keeps": "SPAC keeps"}
 
 def ladder_evidence(full: dict[str, Any] | None) -> list[dict[str, Any]]:
     """Per ladder rung: ``name``, ``ode`` (its plant is the ode one: no slip by construction)
-    and, per half of the §IV.B
-    claim, ``k``, ``n``, ``verdict`` (``[]`` without a full map or without those measures)."""
+    and, per half of the §IV.B claim and per scenario of the bound of eq. (31) (``bound_A``,
+    ``bound_B``), ``k``, ``n``, ``verdict`` (``[]`` without a full map or without the §IV.B
+    measures)."""
     if not full:
         return []
     rows = {r.get("short"): r for r in full.get("rows", []) if r.get("claim_id") == "uncertain"}
     if not all(short in rows for short in HALVES.values()):
         return []
+    bound = {r["scenario"]: r for r in full.get("rows", []) if r.get("claim_id") == "bound"}
     out = []
     for c in full.get("conditions", []):
         if c.get("group") != "ladder":
             continue
         name = c["id"].removeprefix("ladder ")
         entry: dict[str, Any] = {"name": name, "ode": c.get("plant") == "ode"}
-        for key, short in HALVES.items():
-            cell = rows[short]["cells"].get(c["id"], {})
+        halves = {key: rows[short] for key, short in HALVES.items()}
+        halves.update({f"bound_{k}": r for k, r in bound.items()})
+        for key, row in halves.items():
+            cell = row["cells"].get(c["id"], {})
             entry[key] = {k: cell.get(k) for k in ("k", "n", "verdict")}
         out.append(entry)
     return out
