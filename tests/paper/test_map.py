@@ -16,7 +16,7 @@ from omni_mj.paper.map.judge import measure_values
 from omni_mj.paper.map.render import cell_text, render_map
 from omni_mj.paper.map.spec import OPERATING_POINT, Measure, Predicate, load_map, map_cells
 from omni_mj.paper.report import reproduce
-from omni_mj.paper.stats import intervals as stats
+from omni_mj.paper.stats.exact import exact_fraction
 
 SPEC = load_map()
 
@@ -101,7 +101,7 @@ def test_fraction_events_need_every_predicate():
     )
     events = measure_values(m, runs)
     assert events[:3].tolist() == [1.0, 0.0, 0.0] and math.isnan(events[3])
-    f = stats.fraction_of_seeds(events)
+    f = exact_fraction(events, 0.5)
     assert (f.k, f.n) == (1, 3)
 
 

@@ -79,13 +79,6 @@ def test_paired_margin_confirms_only_past_the_margin_and_flags_one_seed():
     assert eq.verdict == "equivalent" and eq.p <= 0.05
 
 
-def test_bootstrap_pvalue_agrees_with_the_percentile_interval():
-    d = np.random.default_rng(3).normal(0.4, 1.0, 16)
-    lo, hi = stats.bootstrap_mean_interval(d)
-    assert (paired.bootstrap_pvalue(d) < 0.05) == (lo > 0 or hi < 0)
-    assert paired.bootstrap_pvalue(np.full(16, 1.0)) == 0.0  # every resample one sign
-
-
 def test_paired_contrast_is_the_per_seed_change():
     d_a = np.random.default_rng(4).normal(0.0, 1.0, 16)
     c = paired.paired_contrast(d_a, d_a + 1.0)

@@ -239,7 +239,7 @@ def _claim_bound(
             f"‖s‖ is within the bound only {share}; it stays bounded, but its max "
             f"({fmt(ma)} in A, {fmt(mb)} in B) is {over:.2g}× the bound."
         )
-        rung0 = _rung0_bound(ladder)
+        rung0 = _rung0_bound(ladder or [])
         if rung0:
             why += (
                 f" It fails in the paper's own world too (the claim map's rung 0: the analytic "

@@ -9,8 +9,7 @@ claim says d > 0; :mod:`omni_mj.paper.stats.intervals`; censored settling times:
   exchangeable, so each ``d_i`` is as likely ``−d_i``: every one of the 2ⁿ sign vectors is
   enumerated for n ≤ :data:`EXACT_MAX` (Monte Carlo with an injected Generator above). The
   p-value can never fall below 2^(1 − m) for m non-zero differences, so 15 zero differences
-  and one non-zero cannot decide anything (p = 1). :func:`bootstrap_pvalue` is the p-value of
-  the map's present rule (its percentile-bootstrap interval), for reference.
+  and one non-zero cannot decide anything (p = 1).
 - **Intervals** (:func:`sign_flip_interval`): the inversion of that test, the shifts δ for
   which "d − δ is symmetric about 0" is not rejected at (1 − confidence)/2 on either side;
   computed exactly (each sign vector rejects on one side of one shift). An interval and its
@@ -36,7 +35,6 @@ from omni_mj.paper.stats.exact import FRAGILE
 from omni_mj.paper.stats.intervals import (
     BOOTSTRAP_SEED,
     CONFIDENCE,
-    N_RESAMPLES,
     bootstrap_mean_interval,
 )
 
@@ -45,7 +43,6 @@ __all__ = [
     "N_SIGN_FLIPS",
     "Contrast",
     "PairedMargin",
-    "bootstrap_pvalue",
     "margin_verdict",
     "paired_contrast",
     "paired_margin",
@@ -157,23 +154,6 @@ def sign_flip_interval(
     if x.size < 2:
         return math.nan, math.nan
     return _Flips(x, rng).bounds((1 - confidence) / 2)
-
-
-def bootstrap_pvalue(
-    d: np.ndarray, rng: np.random.Generator | None = None, n_resamples: int = N_RESAMPLES
-) -> float:
-    """The p-value of the map's present rule: 2 · min(P*(mean* ≤ 0), P*(mean* ≥ 0)) over the
-    percentile bootstrap's resampled means (the same resamples as
-    :func:`omni_mj.paper.stats.intervals.bootstrap_mean_interval` with the same Generator), so that
-    it
-    is < 1 − confidence exactly when that interval excludes 0 (up to the quantiles'
-    interpolation). 0 when every resample has one sign (e.g. one sign in every seed)."""
-    x = _finite(d)
-    if x.size < 2:
-        return math.nan
-    rng = np.random.default_rng(BOOTSTRAP_SEED) if rng is None else rng
-    means = x[rng.integers(0, x.size, size=(n_resamples, x.size))].mean(axis=1)
-    return min(1.0, 2 * min(float(np.mean(means <= 0)), float(np.mean(means >= 0))))
 
 
 def margin_verdict(lo: float, hi: float, margin: float = 0.0) -> str:
