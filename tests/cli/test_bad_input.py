@@ -288,6 +288,13 @@ CASES = [
         "reference.rate is only used with kind = 'circle' or 'figure8', got kind 'line'",
     ),
     (
+        "center-on-line",
+        edit('kind = "circle"\nradius = 1.0\nrate = 0.5', 'kind = "line"\ncenter = [1.0, 0.0]'),
+        "reference.center is only used with kind = 'circle' or 'figure8', got kind 'line' (the "
+        "keys of kind 'line': ['heading', 'heading_mode', 'kind', 'spin_rate', 'start', "
+        "'velocity'])",
+    ),
+    (
         "heading-with-tangent",
         edit('kind = "circle"', 'kind = "circle"\nheading_mode = "tangent"\nheading = 1.0'),
         "reference.heading is only used with heading_mode = 'fixed' or 'spin', "

@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import itertools
+import typing
 from typing import Any
 
 from hypothesis import strategies as st
@@ -141,12 +142,14 @@ ANY_VALUE = st.one_of(
 )
 
 
-def _fields(cls: type) -> list[str]:
-    return [f.name for f in dataclasses.fields(cls)]
+def fields_of(cls: Any) -> list[str]:
+    """The fields of a config dataclass, or of any member of a tagged union of them."""
+    members = typing.get_args(cls) or (cls,)
+    return list(dict.fromkeys(f.name for member in members for f in dataclasses.fields(member)))
 
 
 def _gain_fields() -> dict[str, list[str]]:
-    return {name: _fields(controller_class(name).gains_type) for name in available()}
+    return {name: fields_of(controller_class(name).gains_type) for name in available()}
 
 
 GAINS = _gain_fields()
@@ -195,7 +198,7 @@ FIELDS: dict[Path_, list[Any]] = {
         [{"kind": "constant", "value": [0.5, 0.0, 0.0]}],
     ],
     ("disturbances", "supply_voltage"): [[{"time": 0.01, "value": 12.0}], []],
-    **{("plant", f): [1.2, 0.8] for f in _fields(PlantVariant) if f.endswith("_scale")},
+    **{("plant", f): [1.2, 0.8] for f in fields_of(PlantVariant) if f.endswith("_scale")},
     ("plant", "payload_mass"): [0.0, 1.0],
     ("plant", "payload_offset"): [[0.0, 0.0, 0.08], [0.05, 0.0, 0.1]],
     ("plant", "floor_friction"): [1.0, 0.5],
@@ -213,8 +216,8 @@ TABLE_TYPES = {
     "feasibility": schema.FeasibilityConfig,
     "plant": PlantVariant,
 }
-"""The config dataclass of each table whose keys are its fields (for a test that
-:data:`FIELDS` knows every field)."""
+"""The config dataclass (or tagged union of them) of each table whose keys are its fields (for
+a test that :data:`FIELDS` knows every field)."""
 SWEEP_FIELDS: dict[Path_, list[Any]] = {
     ("name",): ["s", "sweep-2"],
     ("seeds",): [1, 2, [0, 7]],

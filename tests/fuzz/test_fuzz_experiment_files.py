@@ -10,7 +10,6 @@ invariants, and that ``check`` and ``run`` agree on whether the file is valid.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -112,5 +111,5 @@ def test_the_fuzzer_knows_every_field() -> None:
     """A field added to a config dataclass is fuzzed too (add it to mutations.FIELDS)."""
     known = set(mutations.FIELDS)
     for table, cls in mutations.TABLE_TYPES.items():
-        for field in dataclasses.fields(cls):
-            assert (table, field.name) in known, f"mutations.FIELDS lacks {table}.{field.name}"
+        for field in mutations.fields_of(cls):
+            assert (table, field) in known, f"mutations.FIELDS lacks {table}.{field}"

@@ -14,7 +14,7 @@ import pytest
 from absl.testing import absltest
 from dm_env import test_utils
 
-from omni_mj.experiment.config import DisturbanceConfig, ForceConfig, ReferenceConfig
+from omni_mj.experiment.config import CircleReference, DisturbanceConfig, ForceConfig
 from omni_mj.sim import plant
 from omni_mj.sim.task import TrackingTask, make_environment
 
@@ -40,7 +40,7 @@ CONFIGS = {
 
 
 def _environment(disturbances: DisturbanceConfig):
-    task = TrackingTask(ReferenceConfig().build(), (1.0, 0.0, 0.0), disturbances)
+    task = TrackingTask(CircleReference().build(), (1.0, 0.0, 0.0), disturbances)
     return make_environment(plant.load_model(), task, CONTROL_PERIOD, duration=DURATION)
 
 

@@ -27,7 +27,7 @@ def test_mjcf_params_of_1p5f_are_1p5x_nominal():
 
 
 def test_a_dm_env_agent_can_drive_the_plant():
-    ref = config.ReferenceConfig().build()
+    ref = config.CircleReference().build()
     env = make_environment(
         plant.load_model(), TrackingTask(ref, (0.0, 0.0, 0.0)), 0.004, duration=0.2
     )
@@ -47,7 +47,7 @@ def test_a_dm_env_agent_can_drive_the_plant():
 
 
 def test_control_period_must_be_a_multiple_of_the_step():
-    ref = config.ReferenceConfig().build()
+    ref = config.CircleReference().build()
     with pytest.raises(ValueError, match="integer multiple"):
         make_environment(plant.load_model(), TrackingTask(ref, (0.0, 0.0, 0.0)), 0.0025)
 

@@ -13,17 +13,11 @@ from omni_mj.sim import plant
 from omni_mj.sim.model_params import params_from_model
 
 REFS = [
-    config.ReferenceConfig(kind="circle", radius=1.0, rate=0.5),
-    config.ReferenceConfig(
-        kind="circle", radius=0.7, rate=-0.3, center=(0.2, -0.1), heading_mode="tangent"
-    ),
-    config.ReferenceConfig(kind="figure8", size=1.2, rate=0.4),
-    config.ReferenceConfig(
-        kind="figure8", size=1.0, rate=0.3, heading_mode="spin", spin_rate=0.2, heading=0.3
-    ),
-    config.ReferenceConfig(
-        kind="line", start=(0.1, 0.2), velocity=(0.3, -0.1), heading_mode="tangent"
-    ),
+    config.CircleReference(radius=1.0, rate=0.5),
+    config.CircleReference(radius=0.7, rate=-0.3, center=(0.2, -0.1), heading_mode="tangent"),
+    config.Figure8Reference(size=1.2, rate=0.4),
+    config.Figure8Reference(size=1.0, rate=0.3, heading_mode="spin", spin_rate=0.2, heading=0.3),
+    config.LineReference(start=(0.1, 0.2), velocity=(0.3, -0.1), heading_mode="tangent"),
 ]
 
 
@@ -42,7 +36,7 @@ def test_derivatives_match_finite_differences(ref_cfg):
 
 
 def test_circle_values():
-    q, qd, qdd = config.ReferenceConfig(kind="circle", radius=1.0, rate=0.5).build()(0.0)
+    q, qd, qdd = config.CircleReference(radius=1.0, rate=0.5).build()(0.0)
     np.testing.assert_allclose(q, [1.0, 0.0, 0.0])
     np.testing.assert_allclose(qd, [0.0, 0.5, 0.0])
     np.testing.assert_allclose(qdd, [-0.25, 0.0, 0.0])
@@ -53,7 +47,7 @@ def test_position_and_heading_offsets():
     figure-8 passes through its centre at t = 0, θ_d = heading + spin_rate·t in spin mode and
     θ_d = heading in fixed mode. Exact closed forms: only rounding (1e-12) separates them."""
     c, R, w = np.array([0.2, -0.1]), 0.7, -0.3
-    circ = config.ReferenceConfig(kind="circle", radius=R, rate=w, center=tuple(c)).build()
+    circ = config.CircleReference(radius=R, rate=w, center=tuple(c)).build()
     np.testing.assert_allclose(
         circ(0.0)[0], [*(c + R * np.array([1.0, 0.0])), 0.0], rtol=0, atol=1e-12
     )
@@ -61,15 +55,15 @@ def test_position_and_heading_offsets():
     np.testing.assert_allclose(
         circ(t)[0][:2], c + R * np.array([np.cos(w * t), np.sin(w * t)]), rtol=0, atol=1e-12
     )
-    fig8 = config.ReferenceConfig(
-        kind="figure8", size=1.0, rate=0.3, center=(-0.4, 0.6), heading_mode="spin",
+    fig8 = config.Figure8Reference(
+        size=1.0, rate=0.3, center=(-0.4, 0.6), heading_mode="spin",
         spin_rate=0.2, heading=0.3,
     ).build()  # fmt: skip
     q0, qd0, _ = fig8(0.0)
     np.testing.assert_allclose(q0, [-0.4, 0.6, 0.3], rtol=0, atol=1e-12)
     assert qd0[2] == pytest.approx(0.2, abs=1e-12)
     assert fig8(5.0)[0][2] == pytest.approx(0.3 + 0.2 * 5.0, abs=1e-12)
-    fixed = config.ReferenceConfig(kind="line", heading=-0.7).build()
+    fixed = config.LineReference(heading=-0.7).build()
     assert fixed(3.0)[0][2] == pytest.approx(-0.7, abs=1e-12)
 
 
@@ -90,7 +84,7 @@ def test_feasibility_of_the_paper_circle_by_hand():
     """
     params = Params.table1()
     R, w = 1.0, 0.5
-    ref = config.ReferenceConfig(kind="circle", radius=R, rate=w).build()
+    ref = config.CircleReference(radius=R, rate=w).build()
     feas = check_reference(ref, params, duration=4 * np.pi, friction=1.0, dt=0.01)
     # Every wheel's rim speed is |g_k q̇_d| = Rω |cos(ωt − α_k)| ⇒ peak Rω/r = 5 rad/s.
     assert feas.peak_wheel_speed == pytest.approx(R * w / params.r, rel=1e-5)
@@ -118,7 +112,7 @@ def test_feasibility_of_the_paper_circle_by_hand():
 
 
 def test_too_fast_circle_is_infeasible():
-    ref = config.ReferenceConfig(kind="circle", radius=1.0, rate=1.2).build()
+    ref = config.CircleReference(radius=1.0, rate=1.2).build()
     feas = check_reference(ref, Params.table1(), duration=6.0, friction=1.0)
     assert not feas.feasible
     assert feas.peak_wheel_speed == pytest.approx(12.0, rel=1e-3)

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from omni_mj.experiment import config
-from omni_mj.experiment.config import ReferenceConfig
+from omni_mj.experiment.config import CircleReference
 from omni_mj.experiment.environment import tracking_environment
 from omni_mj.experiment.runner import prepare
 from omni_mj.sim import plant
@@ -33,7 +33,7 @@ def _whole_turns(angles: np.ndarray, wrapped: np.ndarray) -> np.ndarray:
 def test_heading_and_reference_heading_are_continuous_across_pi():
     """A robot spun at full voltage from θ = 3 rad turns ~12 rad in 3 s; a tangent reference on
     a circle at 2 rad/s turns 6 rad. Both cross ±π, neither jumps."""
-    ref = ReferenceConfig(kind="circle", rate=2.0, heading_mode="tangent").build()
+    ref = CircleReference(rate=2.0, heading_mode="tangent").build()
     env = make_environment(plant.load_model(), TrackingTask(ref, (1.0, 0.0, 3.0)), 0.004)
     ts = env.reset()
     theta, theta_ref, yaw, yaw_ref = [], [], [], []
@@ -55,7 +55,7 @@ def test_heading_and_reference_heading_are_continuous_across_pi():
 
 def test_the_first_heading_is_on_the_branch_nearest_the_reference():
     """Start at θ0 = −3 rad with the reference at +3 rad: θ is reported as 2π − 3 ≈ 3.28."""
-    ref = ReferenceConfig(heading=3.0).build()
+    ref = CircleReference(heading=3.0).build()
     env = make_environment(plant.load_model(), TrackingTask(ref, (0.5, 0.5, -3.0)), 0.004)
     q = env.reset().observation["q"]
     assert q[2] == pytest.approx(2 * math.pi - 3.0, abs=1e-12)
@@ -95,7 +95,7 @@ def test_an_experiments_environment_ends_after_the_runners_steps(period, duratio
 
 
 def test_make_environment_without_a_duration_has_no_time_limit():
-    ref = ReferenceConfig().build()
+    ref = CircleReference().build()
     env = make_environment(plant.load_model(), TrackingTask(ref, (0.5, 0.5, 0.5)), 0.004)
     ts = env.reset()
     for _ in range(3000):  # 12 s: far beyond any default

@@ -13,22 +13,27 @@ checks that involve several tables (``_check_across``) run on the assembled conf
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any, TypedDict, get_args
 
 from omni_mj import checks
 from omni_mj.controllers import available, controller_class, default_label, make_gains
 from omni_mj.errors import ConfigError
 from omni_mj.experiment.schema import (
     PARAM_SOURCES,
+    REFERENCE_TYPES,
+    CircleReference,
     ControllerConfig,
     DisturbanceConfig,
     ExperimentConfig,
     FeasibilityConfig,
+    Figure8Reference,
     ForceConfig,
     InitialConfig,
+    LineReference,
     MetricsConfig,
     NominalConfig,
     OutputsConfig,
@@ -39,19 +44,22 @@ from omni_mj.experiment.tables import Table, read_toml
 from omni_mj.robot.dynamics import MODEL_NAMES, ModelName
 from omni_mj.sim.disturbances import ForceKind
 from omni_mj.sim.plant import WORKSPACE, variant_from_mapping
-from omni_mj.sim.references import HEADING_MODES, PathKind
+from omni_mj.sim.references import HEADING_MODES, HeadingMode, PathKind
 
 __all__ = [
     "FORCE_KINDS",
     "MAX_PHYSICS_STEP",
     "MIN_PHYSICS_STEP",
     "REFERENCE_KINDS",
+    "CircleReference",
     "ControllerConfig",
     "DisturbanceConfig",
     "ExperimentConfig",
     "FeasibilityConfig",
+    "Figure8Reference",
     "ForceConfig",
     "InitialConfig",
+    "LineReference",
     "MetricsConfig",
     "NominalConfig",
     "OutputsConfig",
@@ -64,13 +72,18 @@ __all__ = [
 REFERENCE_KINDS: tuple[PathKind, ...] = get_args(PathKind)
 NOMINAL_MODELS: tuple[ModelName, ...] = MODEL_NAMES
 FORCE_KINDS: tuple[ForceKind, ...] = get_args(ForceKind)
-REFERENCE_KEYS = {
-    "radius": ("circle",),
-    "size": ("figure8",),
-    "rate": ("circle", "figure8"),
-    "center": ("circle", "figure8"),
-    "start": ("line",),
-    "velocity": ("line",),
+
+
+REFERENCE_KIND_KEYS: dict[PathKind, list[str]] = {
+    kind: sorted(f.name for f in dataclasses.fields(cls)) for kind, cls in REFERENCE_TYPES.items()
+}
+"""The keys of ``[reference]`` for each kind: the fields of its class, ``kind`` included."""
+_REFERENCE_USERS = {
+    key: tuple(kind for kind, keys in REFERENCE_KIND_KEYS.items() if key in keys)
+    for key in sorted({key for keys in REFERENCE_KIND_KEYS.values() for key in keys})
+}
+REFERENCE_KEYS: dict[str, tuple[PathKind, ...]] = {
+    key: kinds for key, kinds in _REFERENCE_USERS.items() if len(kinds) < len(REFERENCE_KINDS)
 }
 """The ``[reference]`` keys that only some kinds use, and those kinds (others are refused)."""
 HEADING_KEYS = {"heading": ("fixed", "spin"), "spin_rate": ("spin",)}
@@ -117,40 +130,68 @@ def _nominal(t: Table) -> NominalConfig:
     return cfg
 
 
-def _reference(t: Table) -> ReferenceConfig:
-    kind = t.choice("kind", "circle", REFERENCE_KINDS)
-    d = ReferenceConfig()
-    cfg = ReferenceConfig(
-        kind=kind,
-        radius=t.positive("radius", d.radius),
-        rate=t.number("rate", d.rate),
-        center=t.vector("center", d.center, 2),
-        size=t.positive("size", d.size),
-        start=t.vector("start", d.start, 2),
-        velocity=t.vector("velocity", d.velocity, 2),
-        heading_mode=t.choice("heading_mode", "fixed", HEADING_MODES),
-        heading=t.number("heading", 0.0),
-        spin_rate=t.number("spin_rate", 0.0),
-    )
-    t.finish()
-    t.unused_by("kind", kind, REFERENCE_KEYS)
-    t.unused_by("heading_mode", cfg.heading_mode, HEADING_KEYS)
-    if kind in ("circle", "figure8") and cfg.rate == 0.0:
-        raise ConfigError(f"reference.rate must be non-zero for a {kind}, got 0")
-    if cfg.heading_mode == "spin" and cfg.spin_rate == 0.0:
+class _HeadingLaw(TypedDict):
+    """The heading keys of ``[reference]``, as its classes take them."""
+
+    heading_mode: HeadingMode
+    heading: float
+    spin_rate: float
+
+
+def _heading_law(t: Table) -> _HeadingLaw:
+    """``heading_mode``, ``heading`` and ``spin_rate`` of ``[reference]``, read and checked."""
+    mode = t.choice("heading_mode", "fixed", HEADING_MODES)
+    t.unused_by("heading_mode", mode, HEADING_KEYS)
+    heading, spin_rate = t.number("heading", 0.0), t.number("spin_rate", 0.0)
+    if mode == "spin" and spin_rate == 0.0:
         raise ConfigError(
             "reference.spin_rate must be non-zero with heading_mode = 'spin' (0 is 'fixed'), got 0"
         )
-    for key in ("rate", "spin_rate"):
-        if abs(getattr(cfg, key)) > MAX_RATE:
-            raise ConfigError(
-                f"reference.{key} must be within ±{MAX_RATE:g} rad/s, got {getattr(cfg, key)}"
-            )
-    if abs(cfg.heading) > MAX_HEADING:
+    if abs(spin_rate) > MAX_RATE:
         raise ConfigError(
-            f"reference.heading must be within ±{MAX_HEADING:g} rad, got {cfg.heading}"
+            f"reference.spin_rate must be within ±{MAX_RATE:g} rad/s, got {spin_rate}"
         )
-    return cfg
+    if abs(heading) > MAX_HEADING:
+        raise ConfigError(f"reference.heading must be within ±{MAX_HEADING:g} rad, got {heading}")
+    return {"heading_mode": mode, "heading": heading, "spin_rate": spin_rate}
+
+
+def _rate(t: Table, kind: PathKind) -> float:
+    """``rate`` of a closed path [rad/s]: non-zero, within ±:data:`MAX_RATE`."""
+    rate = t.number("rate", CircleReference.rate)
+    if rate == 0.0:
+        raise ConfigError(f"reference.rate must be non-zero for a {kind}, got 0")
+    if abs(rate) > MAX_RATE:
+        raise ConfigError(f"reference.rate must be within ±{MAX_RATE:g} rad/s, got {rate}")
+    return rate
+
+
+def _reference(t: Table) -> ReferenceConfig:
+    """``[reference]``: the class of its ``kind`` (:data:`~omni_mj.experiment.schema.
+    REFERENCE_TYPES`), from the keys that kind has; a key of another kind is refused, naming
+    the kind's keys."""
+    kind = t.choice("kind", "circle", REFERENCE_KINDS)
+    keys = REFERENCE_KIND_KEYS[kind]
+    t.unused_by("kind", kind, REFERENCE_KEYS, keys)
+    law = _heading_law(t)
+    ref: ReferenceConfig
+    if kind == "circle":
+        radius = t.positive("radius", CircleReference.radius)
+        ref = CircleReference(radius=radius, rate=_rate(t, kind), center=_center(t), **law)
+    elif kind == "figure8":
+        size = t.positive("size", Figure8Reference.size)
+        ref = Figure8Reference(size=size, rate=_rate(t, kind), center=_center(t), **law)
+    else:
+        start = t.vector("start", LineReference.start, 2)
+        velocity = t.vector("velocity", LineReference.velocity, 2)
+        ref = LineReference(start=start, velocity=velocity, **law)
+    t.finish(keys)
+    return ref
+
+
+def _center(t: Table) -> tuple[float, float]:
+    """``center`` of a closed path [m]."""
+    return t.vector("center", CircleReference.center, 2)
 
 
 def _controllers(value: Any) -> tuple[ControllerConfig, ...]:

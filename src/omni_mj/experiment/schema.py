@@ -3,10 +3,16 @@
 ``cfg.timing.duration`` is ``[timing] duration``, ``cfg.initial.q`` is ``[initial] q``,
 ``cfg.metrics.settle_time`` is ``[metrics] settle_time``, and so on;
 :mod:`omni_mj.experiment.config` reads and validates the file into them (and re-exports them).
+
+Two tables are tagged unions, one class per value of their tag: ``[reference]`` by ``kind``
+(:data:`ReferenceConfig`: :class:`CircleReference`, :class:`Figure8Reference`,
+:class:`LineReference`) and ``[plant]`` by ``backend`` (:data:`~omni_mj.sim.plant.
+PlantVariant`). Each class holds only the fields its kind uses.
 """
 
 from __future__ import annotations
 
+import abc
 import dataclasses
 from collections.abc import Mapping
 from typing import Any, Literal, get_args
@@ -15,16 +21,28 @@ from omni_mj.errors import ArgumentError
 from omni_mj.robot.dynamics import ModelName
 from omni_mj.sim.disturbances import DisturbanceConfig, ForceConfig
 from omni_mj.sim.plant import PlantVariant
-from omni_mj.sim.references import HeadingMode, PathKind, Trajectory, circle, figure8, line
+from omni_mj.sim.references import (
+    HeadingMode,
+    Path,
+    PathKind,
+    Trajectory,
+    circle,
+    figure8,
+    line,
+)
 
 __all__ = [
     "PARAM_SOURCES",
+    "REFERENCE_TYPES",
+    "CircleReference",
     "ControllerConfig",
     "DisturbanceConfig",
     "ExperimentConfig",
     "FeasibilityConfig",
+    "Figure8Reference",
     "ForceConfig",
     "InitialConfig",
+    "LineReference",
     "MetricsConfig",
     "NominalConfig",
     "OutputsConfig",
@@ -48,39 +66,122 @@ class NominalConfig:
     back_emf: bool = False
 
 
-@dataclasses.dataclass(frozen=True)
-class ReferenceConfig:
-    """Reference path and heading law (see :mod:`omni_mj.sim.references`)."""
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Reference(abc.ABC):
+    """What every kind of reference has: its tag and the heading law (see
+    :mod:`omni_mj.sim.references`). Each subclass narrows ``kind`` to its own value and adds
+    its path's fields.
 
-    kind: PathKind = "circle"
-    radius: float = 1.0
-    rate: float = 0.5
-    center: tuple[float, float] = (0.0, 0.0)
-    size: float = 1.0
-    start: tuple[float, float] = (0.0, 0.0)
-    velocity: tuple[float, float] = (0.3, 0.0)
+    Attributes:
+        kind: The tag, one of :data:`~omni_mj.sim.references.PathKind` (not an argument).
+        heading_mode: One of :data:`~omni_mj.sim.references.HEADING_MODES`.
+        heading: θ_d for ``"fixed"``, the offset for ``"spin"`` [rad].
+        spin_rate: θ̇_d for ``"spin"`` [rad/s].
+    """
+
+    kind: PathKind = dataclasses.field(init=False)
     heading_mode: HeadingMode = "fixed"
     heading: float = 0.0
     spin_rate: float = 0.0
 
+    @abc.abstractmethod
+    def path(self) -> Path:
+        """The planar path p(t)."""
+
+    @abc.abstractmethod
+    def reach(self, duration: float) -> float:
+        """Largest |X| or |Y| [m] of the path during ``[0, duration]`` [s] (or a bound on it)."""
+
     def build(self) -> Trajectory:
-        """The callable reference q_d(t)."""
-        if self.kind == "circle":
-            path = circle(self.radius, self.rate, self.center)
-        elif self.kind == "figure8":
-            path = figure8(self.size, self.rate, self.center)
-        else:
-            path = line(self.start, self.velocity)
-        return Trajectory(self.kind, path, self.heading_mode, self.heading, self.spin_rate)
+        """The callable reference q_d(t): the path with this heading law."""
+        return Trajectory(self.kind, self.path(), self.heading_mode, self.heading, self.spin_rate)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class CircleReference(_Reference):
+    """``kind = "circle"``: p = center + radius·[cos ωt, sin ωt] with ω = ``rate``.
+
+    Attributes:
+        kind: ``"circle"``, the tag (not an argument).
+        radius: The circle's radius [m] (> 0).
+        rate: ω [rad/s] (non-zero; negative: clockwise).
+        center: The circle's centre [m].
+    """
+
+    kind: Literal["circle"] = dataclasses.field(default="circle", init=False)
+    radius: float = 1.0
+    rate: float = 0.5
+    center: tuple[float, float] = (0.0, 0.0)
+
+    def path(self) -> Path:
+        """The planar path p(t)."""
+        return circle(self.radius, self.rate, self.center)
 
     def reach(self, duration: float) -> float:
-        """Largest |X| or |Y| [m] of the path during ``[0, duration]`` (a bound for figure8)."""
-        if self.kind == "circle":
-            return max(map(abs, self.center)) + self.radius
-        if self.kind == "figure8":
-            return max(abs(self.center[0]) + self.size, abs(self.center[1]) + self.size / 2)
+        """Largest |X| or |Y| [m] of the path during ``[0, duration]`` [s]."""
+        del duration  # a closed path: the same for any duration
+        return max(map(abs, self.center)) + self.radius
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Figure8Reference(_Reference):
+    """``kind = "figure8"``, the lemniscate of Gerono: p = center + size·[sin ωt, sin ωt cos ωt].
+
+    Attributes:
+        kind: ``"figure8"``, the tag (not an argument).
+        size: Its half-width [m] (> 0).
+        rate: ω [rad/s] (non-zero).
+        center: Its centre [m].
+    """
+
+    kind: Literal["figure8"] = dataclasses.field(default="figure8", init=False)
+    size: float = 1.0
+    rate: float = 0.5
+    center: tuple[float, float] = (0.0, 0.0)
+
+    def path(self) -> Path:
+        """The planar path p(t)."""
+        return figure8(self.size, self.rate, self.center)
+
+    def reach(self, duration: float) -> float:
+        """A bound on the largest |X| or |Y| [m] of the path during ``[0, duration]`` [s]."""
+        del duration  # a closed path: the same for any duration
+        return max(abs(self.center[0]) + self.size, abs(self.center[1]) + self.size / 2)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class LineReference(_Reference):
+    """``kind = "line"``: p = start + velocity·t.
+
+    Attributes:
+        kind: ``"line"``, the tag (not an argument).
+        start: p(0) [m].
+        velocity: ṗ [m/s].
+    """
+
+    kind: Literal["line"] = dataclasses.field(default="line", init=False)
+    start: tuple[float, float] = (0.0, 0.0)
+    velocity: tuple[float, float] = (0.3, 0.0)
+
+    def path(self) -> Path:
+        """The planar path p(t)."""
+        return line(self.start, self.velocity)
+
+    def reach(self, duration: float) -> float:
+        """Largest |X| or |Y| [m] of the path during ``[0, duration]`` [s]."""
         end = [p + v * duration for p, v in zip(self.start, self.velocity, strict=True)]
         return max(map(abs, (*self.start, *end)))
+
+
+ReferenceConfig = CircleReference | Figure8Reference | LineReference
+"""``[reference]``: the path q_d(t) and its heading law, one class per ``kind``."""
+
+REFERENCE_TYPES: dict[PathKind, type[ReferenceConfig]] = {
+    "circle": CircleReference,
+    "figure8": Figure8Reference,
+    "line": LineReference,
+}
+"""The reference class of each ``kind``."""
 
 
 @dataclasses.dataclass(frozen=True)

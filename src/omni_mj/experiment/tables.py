@@ -106,24 +106,33 @@ class Table:
             keys = sorted(allowed or self.used)
             raise ConfigError(f"{self.path}: unknown key {unknown[0]!r}; allowed keys: {keys}")
 
-    def unused_by(self, kind_key: str, kind: str, users: Mapping[str, tuple[str, ...]]) -> None:
+    def unused_by(
+        self,
+        kind_key: str,
+        kind: str,
+        users: Mapping[str, tuple[str, ...]],
+        keys: list[str] | None = None,
+    ) -> None:
         """Refuse a key given although the table's ``kind_key`` = ``kind`` does not use it.
 
         Args:
             kind_key: The key that selects the kind (``"kind"``, ``"heading_mode"``).
             kind: Its value in this table.
             users: For each kind-specific key, the kinds that use it.
+            keys: The keys this kind has, listed in the message (None: not listed).
 
         Raises:
             ConfigError: ``"<path>.<key> is only used with <kind_key> = 'a' or 'b', got
-                <kind_key> '<kind>'"``.
+                <kind_key> '<kind>'"``, then ``" (the keys of <kind_key> '<kind>': [...])"``
+                when ``keys`` is given.
         """
         for key, kinds in users.items():
             if self.has(key) and kind not in kinds:
                 allowed = " or ".join(repr(k) for k in kinds)
+                listed = "" if keys is None else f" (the keys of {kind_key} {kind!r}: {keys})"
                 raise ConfigError(
                     f"{self.path}.{key} is only used with {kind_key} = {allowed}, "
-                    f"got {kind_key} {kind!r}"
+                    f"got {kind_key} {kind!r}{listed}"
                 )
 
     def positive(self, key: str, default: float | None, *, allow_zero: bool = False) -> float:
