@@ -38,7 +38,7 @@ from omni_mj import cli
 from omni_mj.controllers import BatchLaw
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
-from omni_mj.experiment.runner import prepare, run_controller, run_experiment, start_plant
+from omni_mj.experiment.runner import make_plant, prepare, run_controller, run_experiment
 from omni_mj.viz import live, recording  # imports rerun: before anything is timed
 from omni_mj.viz.artifacts import write_recording
 
@@ -109,7 +109,7 @@ def _time_runner_alone(prepared, ctrl, voltages: np.ndarray) -> float:
 
 def _time_replay(prepared, voltages: np.ndarray, out: np.ndarray) -> float:
     """µs per physics step of ``mujoco.rollout`` replaying ``voltages`` from the run's start."""
-    model, data, _ = start_plant(prepared)
+    model, data, _ = make_plant(prepared)
     state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
     mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     control = np.repeat(voltages, prepared.config.timing.substeps, axis=0)[None]
@@ -120,7 +120,7 @@ def _time_replay(prepared, voltages: np.ndarray, out: np.ndarray) -> float:
 
 def _time_constant_drive(prepared, n_steps: int) -> float:
     """µs per bare ``mj_step`` driving at constant voltages (bench_step's drive)."""
-    model, data, _ = start_plant(prepared)
+    model, data, _ = make_plant(prepared)
     data.ctrl[:] = np.array([-8.0, 6.0, 9.0, -7.0])
     mujoco.mj_step(model, data, nstep=500)  # warm up, get moving
     t0 = time.perf_counter()

@@ -12,6 +12,7 @@ from omni_mj import resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config, runner
 from omni_mj.experiment.tables import read_toml
+from omni_mj.sim import plant as plant_mod
 
 
 def _doc(plant: dict, duration: float = 0.4) -> dict:
@@ -42,6 +43,26 @@ def _doc(plant: dict, duration: float = 0.4) -> dict:
 def test_bad_plant_tables_are_refused_naming_the_field(plant, message):
     with pytest.raises(ConfigError, match=message):
         config.parse(_doc(plant))
+
+
+def test_a_key_of_the_other_backend_is_refused_with_the_keys_of_this_one():
+    with pytest.raises(ConfigError) as exc:
+        config.parse(_doc({"backend": "ode", "inductance": 1e-3}))
+    assert str(exc.value) == (
+        "plant.inductance is only used with plant.backend = 'mujoco', not 'ode'; remove it (the "
+        "keys of backend 'ode': ['armature_scale', 'axle_friction_scale', 'backend', "
+        "'base_mass_scale', 'ode_model', 'ode_params', 'payload_mass', 'payload_offset', "
+        "'supply_voltage', 'variant', 'wheel_mass_scale'])"
+    )
+
+
+@pytest.mark.parametrize(
+    ("plant", "cls"),
+    [({}, plant_mod.MujocoVariant), ({"backend": "ode"}, plant_mod.OdeVariant)],
+)
+def test_the_plant_table_parses_to_its_backends_variant(plant, cls):
+    variant = config.parse(_doc(plant)).plant
+    assert type(variant) is cls and variant.backend == (plant.get("backend") or "mujoco")
 
 
 @pytest.mark.parametrize("value", ["unlimited", math.inf])

@@ -23,7 +23,7 @@ from omni_mj.experiment.batch_loop import BatchLoop, Row
 from omni_mj.experiment.budget import frame_stride
 from omni_mj.experiment.config import ControllerConfig
 from omni_mj.experiment.loop import LoopLimits
-from omni_mj.experiment.runner import ExperimentResult, Prepared, start_plant
+from omni_mj.experiment.runner import ExperimentResult, Prepared, make_plant
 from omni_mj.experiment.trace import BatchTrace, PlantFacts
 from omni_mj.robot.motor import max_wheel_speed
 
@@ -34,18 +34,19 @@ LAYOUT_SIZES = ("nq", "nv", "nu", "na", "nbody", "ngeom", "nsensordata", "njnt",
 def batchable(prepared: Prepared) -> bool:
     """Whether the experiment can run in a batch: every plant can (a MuJoCo plant in a
     ``mujoco.batch.Batch``, an ``ode`` plant in an :class:`~omni_mj.sim.ode_batch.OdeBatch`)."""
-    return prepared.config.plant.backend in ("mujoco", "ode")
+    return prepared.backend.batchable
 
 
 def batch_key(prepared: Prepared) -> tuple:
     """What runs of one batch must share: the plant's backend (for ``ode``: its model, so
-    that the batch evaluates its rows in one pass), mjData's layout, the physics step, the
-    control steps and the frame stride."""
+    that the batch evaluates its rows in one pass: :attr:`~omni_mj.experiment.plants.
+    PlantBackend.batch_group`), mjData's layout, the physics step, the control steps and the
+    frame stride."""
     cfg, model = prepared.config, prepared.model
     n = len(prepared.samples.time)
     stride = frame_stride(cfg.outputs.frame_rate, cfg.timing.control_period, n)
     layout = tuple(int(getattr(model, s)) for s in LAYOUT_SIZES)
-    backend = (cfg.plant.backend, cfg.plant.ode_model if cfg.plant.backend == "ode" else "")
+    backend = prepared.backend.batch_group
     timing = (cfg.timing.physics_step, cfg.timing.substeps, cfg.timing.control_period)
     return (backend, layout, n, *timing, stride)
 
@@ -53,7 +54,7 @@ def batch_key(prepared: Prepared) -> tuple:
 def _row(prepared: Prepared, ctrl: ControllerConfig) -> Row:
     cfg = prepared.config
     dist = cfg.disturbances
-    model, data, plant = start_plant(prepared)
+    model, data, plant = make_plant(prepared)
     return Row(
         model=model,
         data=data,

@@ -11,9 +11,10 @@ steps the plant — the same :class:`PlantStep` the dm_control Environment uses.
 what cannot be recomputed (:mod:`omni_mj.experiment.trace`); slip, torques, currents and the
 voltage the battery let through are derived after the run.
 
-With ``[plant] backend = "ode"`` the plant step is an :class:`~omni_mj.sim.ode_plant.OdePlant`
-instead: the paper's own world (the nominal model integrated by RK4 with the motors of eq. 5),
-which writes its state into the same ``mjData``, so that nothing downstream changes.
+What differs per ``[plant] backend`` is :mod:`omni_mj.experiment.plants`'s: with ``"ode"`` the
+plant step is an :class:`~omni_mj.sim.ode_plant.OdePlant` (the paper's own world: the nominal
+model integrated by RK4 with the motors of eq. 5), which writes its state into the same
+``mjData``, so that nothing downstream changes. :func:`make_plant` builds either.
 
 A run stops early, with the reason, within one control period of:
 a non-finite state, a MuJoCo warning, the robot tipping (> 30°), leaving the floor (axle
@@ -44,17 +45,16 @@ from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import perturb
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
-from omni_mj.experiment.feasibility import Feasibility, check_reference
+from omni_mj.experiment.feasibility import Feasibility
 from omni_mj.experiment.loop import ClosedLoop, LoopLimits
+from omni_mj.experiment.plants import PlantBackend, backend_of
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.trace import OnChunk, PlantFacts, ReferenceSamples, RunInProgress, Trace
-from omni_mj.robot import ode
 from omni_mj.robot.dynamics import NominalModel, make_nominal
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant as plant_mod
 from omni_mj.sim.model_params import params_from_model
-from omni_mj.sim.ode_plant import OdePlant
 from omni_mj.sim.plant_step import PlantStep, forward_unactuated, place
 from omni_mj.sim.references import Trajectory
 
@@ -86,6 +86,11 @@ class Prepared:
     feasibility: Feasibility
     gains: Mapping[str, Any]
     broken: Mapping[str, str] = dataclasses.field(default_factory=dict)
+
+    @property
+    def backend(self) -> PlantBackend:
+        """What the plant's backend does differently (:mod:`omni_mj.experiment.plants`)."""
+        return backend_of(self.config.plant)
 
 
 @dataclasses.dataclass
@@ -186,10 +191,11 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
     model = plant_mod.load_model(cfg.plant)
     model.opt.timestep = cfg.timing.physics_step
     check_run_storage(cfg, model.nq)  # before anything the size of the run is allocated
-    plant_params = plant_parameters(cfg, model)
+    backend = backend_of(cfg.plant)
+    plant_params = with_battery(backend.parameters(model), cfg)
     reference = cfg.reference.build()
-    feas = check_reference(reference, plant_params, cfg.timing.duration, cfg.plant.floor_friction)
-    feas = ode_limits(cfg, plant_params, feas)
+    timing = cfg.timing
+    feas = backend.feasibility(reference, plant_params, timing.duration, timing.physics_step)
     if not feas.feasible and not cfg.feasibility.run_anyway:
         raise InfeasibleReferenceError(
             f"reference is infeasible for this robot: {feas.describe()}; change [reference] "
@@ -219,16 +225,6 @@ def prepare(cfg: ExperimentConfig) -> Prepared:
     )
 
 
-def plant_parameters(cfg: ExperimentConfig, model: mujoco.MjModel) -> Params:
-    """The plant's parameters: read from the compiled variant, or Table I for an ode plant
-    with ``ode_params = "table1"``; ``Vs`` is the battery as built (:func:`with_battery`)."""
-    if cfg.plant.backend == "ode" and cfg.plant.ode_params == "table1":
-        params = Params.table1()
-    else:
-        params = params_from_model(model)
-    return with_battery(params, cfg)
-
-
 def with_battery(params: Params, cfg: ExperimentConfig) -> Params:
     """``params`` with ``Vs`` = the plant's battery as built (``plant.supply_voltage``; ``inf``
     for an unlimited supply): the plant's and the controllers' parameters alike."""
@@ -236,50 +232,17 @@ def with_battery(params: Params, cfg: ExperimentConfig) -> Params:
     return params if params.Vs == supply else params.replace(Vs=supply, source=params.source)
 
 
-def ode_dynamics(cfg: ExperimentConfig, plant_params: Params) -> NominalModel:
-    """The ode plant's model (its input the axle torque: no folded back-EMF).
-
-    Raises:
-        ConfigError: RK4 at ``timing.physics_step`` would be unstable for this model.
-    """
-    dynamics = make_nominal(cfg.plant.ode_model, plant_params)
-    fastest = ode.fastest_time_constant(dynamics)
-    if cfg.timing.physics_step > ode.RK4_STABILITY * fastest:
-        raise ConfigError(
-            f"timing.physics_step = {cfg.timing.physics_step:g} s is too long for the ode plant "
-            f"({cfg.plant.ode_model} model, {cfg.plant.ode_params} parameters): its fastest time "
-            f"constant is {fastest:.3g} s and RK4 needs a step "
-            f"≤ {ode.RK4_STABILITY * fastest:.3g} s"
-        )
-    return dynamics
-
-
-def ode_limits(cfg: ExperimentConfig, params: Params, feas: Feasibility) -> Feasibility:
-    """The feasibility of an ode plant has no traction limit (no floor, no slip; an unlimited
-    supply already made ``Vs`` and the no-load speed infinite); checks the RK4 step too."""
-    if cfg.plant.backend != "ode":
-        return feas
-    ode_dynamics(cfg, params)
-    return dataclasses.replace(feas, traction_limit=math.inf)
-
-
-def start_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, PlantStep]:
+def make_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, PlantStep]:
     """A private copy of the plant placed at q0 (derived fields computed, warnings marked),
-    with its plant step (:class:`PlantStep`, or :class:`OdePlant` for ``backend = "ode"``):
-    the runner's side of the plant before the first period."""
+    with its plant step (:meth:`~omni_mj.experiment.plants.PlantBackend.step`: a
+    :class:`PlantStep`, or an ``OdePlant`` for ``backend = "ode"``): the runner's side of the
+    plant before the first period."""
     cfg = prepared.config
     model = copy.deepcopy(prepared.model)
     data = mujoco.MjData(model)
-    dist = cfg.disturbances
     place(model, data, cfg.initial.q)
     forward_unactuated(model, data)
-    plant: PlantStep
-    if cfg.plant.backend == "ode":
-        dynamics = ode_dynamics(cfg, prepared.plant_params)
-        supply = cfg.plant.supply_voltage
-        plant = OdePlant(model, data, dynamics, dist.forces, dist.supply_voltage_changes, supply)
-    else:
-        plant = PlantStep(model, data, dist.forces, dist.supply_voltage_changes)
+    plant = prepared.backend.step(model, data, prepared.plant_params, cfg.disturbances)
     plant.mark_warnings()
     return model, data, plant
 
@@ -319,7 +282,7 @@ def run_controller(
     """
     cfg = prepared.config
     timing, dist = cfg.timing, cfg.disturbances
-    model, data, plant = start_plant(prepared)
+    model, data, plant = make_plant(prepared)
     n_steps = len(prepared.samples.time)
     stride = frame_stride(cfg.outputs.frame_rate, timing.control_period, n_steps)
     trace = Trace(n_steps, model.nq, stride)

@@ -2,7 +2,7 @@
 the controller.
 
 The env runs the loop of :mod:`omni_mj.experiment.loop` one control period per :meth:`step`,
-from the same pieces: the plant copy of :func:`~omni_mj.experiment.runner.start_plant` stepped by
+from the same pieces: the plant copy of :func:`~omni_mj.experiment.runner.make_plant` stepped by
 :class:`~omni_mj.sim.plant_step.PlantStep` (battery clipping, disturbance wrench, substeps), the
 loop's :class:`~omni_mj.experiment.loop.MeasurementNoise` (the same stream, block by block) and
 delay line (whole control periods, zeros before the first command arrives), the loop's
@@ -43,7 +43,7 @@ from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.loop import NOISE_BLOCK, LoopLimits, MeasurementNoise, runaway
-from omni_mj.experiment.runner import Prepared, prepare, start_plant
+from omni_mj.experiment.runner import Prepared, make_plant, prepare
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.sim.heading import TWO_PI, ContinuousHeading, yaw
 from omni_mj.sim.physics import wheel_ids
@@ -142,7 +142,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.prepared = loaded if isinstance(loaded, Prepared) else prepare(loaded)
         cfg = self.config = self.prepared.config
         self.heading_weight, self.render_mode = float(heading_weight), render_mode
-        self.model, self.data, self.plant = start_plant(self.prepared)
+        self.model, self.data, self.plant = make_plant(self.prepared)
         self.control_period, self.substeps = cfg.timing.control_period, cfg.timing.substeps
         self.n_steps = len(self.prepared.samples.time)
         """Steps of an episode (the runner's): truncated after this many."""

@@ -4,6 +4,12 @@ The MJCF under ``models/omni4`` is the nominal robot. Variants (heavier robot, p
 floor friction, weaker battery, the paper's ``1.5F`` uncertainty) are never written as XML
 strings: :func:`build_spec` loads the scene into an :class:`mujoco.MjSpec`, edits it, and
 :func:`load_model` compiles it.
+
+A variant is tagged by its backend (:data:`PlantVariant`): a :class:`MujocoVariant` (the
+contact plant) has the floor's friction and the motors' inductance, an :class:`OdeVariant` (the
+paper's own world, :mod:`omni_mj.sim.ode_plant`) its model and parameter source; both share the
+robot's scales, payload and battery. Either compiles the same MJCF: the ode plant writes its
+state into that model's ``mjData``.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any, ClassVar, Literal, get_args
 
 import mujoco
 import numpy as np
@@ -26,7 +32,10 @@ __all__ = [
     "BACKENDS",
     "PRESETS",
     "WORKSPACE",
+    "Backend",
     "ConfigError",
+    "MujocoVariant",
+    "OdeVariant",
     "PlantVariant",
     "build_spec",
     "load_model",
@@ -64,25 +73,22 @@ OdeParams = Literal["plant", "table1"]
 ODE_PARAMS: tuple[OdeParams, ...] = get_args(OdeParams)
 """Where the ode plant's parameters come from: this variant's compiled MJCF
 (``params_from_model``, so ×1.5 mass and the like carry over) or Table I verbatim."""
-BACKEND_KEYS = {
-    "floor_friction": ("mujoco",),
-    "inductance": ("mujoco",),
-    "ode_model": ("ode",),
-    "ode_params": ("ode",),
-}
-"""The ``[plant]`` keys that only one backend uses (given for the other, they are refused)."""
 UNLIMITED = "unlimited"
 """``supply_voltage = "unlimited"`` (or ``inf``): no voltage limit, ode backend only."""
 
 WHEEL_NAMES = ("wheel1", "wheel2", "wheel3", "wheel4")
 """Wheel bodies and actuators; the hinge of wheel ``k`` is ``wheel{k}_joint``."""
 
+_SCALES = ("base_mass_scale", "wheel_mass_scale", "armature_scale", "axle_friction_scale")
 
-@dataclasses.dataclass(frozen=True)
-class PlantVariant:
-    """A perturbation of the nominal plant. The default instance is the nominal robot.
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class _Robot:
+    """What every backend's variant has: the tag, the robot's scales, its payload and its
+    battery. Each subclass narrows ``backend`` to its own value and adds its own fields.
 
     Attributes:
+        backend: The tag, one of :data:`BACKENDS` (not an argument).
         base_mass_scale: Scales the base body's mass and inertia (> 0).
         wheel_mass_scale: Scales mass and inertia of every wheel hub and roller (> 0).
         armature_scale: Scales every joint armature: the gear-reflected rotor inertia of the wheel
@@ -91,66 +97,40 @@ class PlantVariant:
             and the rollers' (> 0).
         payload_mass: Extra point-like mass rigidly fixed to the base [kg] (≥ 0).
         payload_offset: Position of the payload in the base frame [m], 3 numbers.
-        floor_friction: Sliding friction coefficient μ of floor and rollers (> 0).
         supply_voltage: Battery voltage Vs [V]; the actuators' control range is ±Vs (> 0).
             ``math.inf`` (``"unlimited"`` in a file) is no limit: ode backend only (the MJCF then
             keeps its own ±24 V control range, which nothing clips to).
-        inductance: Armature inductance La [H] of eq. (4); 0 uses eq. (5) (≥ 0; mujoco only).
-        backend: One of :data:`BACKENDS`.
-        ode_model: The ode plant's model, one of :data:`ODE_MODELS` (ode only).
-        ode_params: The ode plant's parameters, one of :data:`ODE_PARAMS` (ode only).
     """
 
+    backend: Backend = dataclasses.field(init=False)
     base_mass_scale: float = 1.0
     wheel_mass_scale: float = 1.0
     armature_scale: float = 1.0
     axle_friction_scale: float = 1.0
     payload_mass: float = 0.0
     payload_offset: tuple[float, float, float] = (0.0, 0.0, 0.08)
-    floor_friction: float = 1.0
     supply_voltage: float = 24.0
-    inductance: float = 0.0
-    backend: Backend = "mujoco"
-    ode_model: ModelName = "derived"
-    ode_params: OdeParams = "plant"
+
+    UNLIMITED_ALLOWED: ClassVar[bool] = False
+    """Whether this backend runs without a voltage limit."""
 
     def __post_init__(self) -> None:
-        for name, allowed in (
-            ("backend", BACKENDS),
-            ("ode_model", ODE_MODELS),
-            ("ode_params", ODE_PARAMS),
-        ):
-            checks.choice(f"plant.{name}", getattr(self, name), allowed)
-        self._check_backend_keys()
         self._check_supply()
-        for name in (
-            "base_mass_scale",
-            "wheel_mass_scale",
-            "armature_scale",
-            "axle_friction_scale",
-            "floor_friction",
-        ):
-            object.__setattr__(self, name, checks.positive(f"plant.{name}", getattr(self, name)))
+        for name in _SCALES:
+            value = checks.positive(f"plant.{name}", getattr(self, name))
+            object.__setattr__(self, name, value)
             low, high = SCALE_RANGE
-            if name.endswith("_scale") and not low <= getattr(self, name) <= high:
+            if not low <= value <= high:
                 raise ConfigError(
                     f"plant.{name} must be within [{low:g}, {high:g}] (a factor on the nominal "
-                    f"robot's value), got {getattr(self, name)}"
+                    f"robot's value), got {value}"
                 )
-        for name in ("payload_mass", "inductance"):
-            value = checks.nonnegative(f"plant.{name}", getattr(self, name))
-            object.__setattr__(self, name, value)
-        if self.payload_mass > MAX_PAYLOAD:
-            raise ConfigError(
-                f"plant.payload_mass must be ≤ {MAX_PAYLOAD:g} kg, got {self.payload_mass}"
-            )
+        payload = checks.nonnegative("plant.payload_mass", self.payload_mass)
+        object.__setattr__(self, "payload_mass", payload)
+        if payload > MAX_PAYLOAD:
+            raise ConfigError(f"plant.payload_mass must be ≤ {MAX_PAYLOAD:g} kg, got {payload}")
         offset = checks.vector("plant.payload_offset", self.payload_offset, 3)
         object.__setattr__(self, "payload_offset", offset)
-        if self.floor_friction > MAX_FRICTION:
-            raise ConfigError(
-                f"plant.floor_friction must be ≤ {MAX_FRICTION:g} (rubber on concrete is ~1), "
-                f"got {self.floor_friction}"
-            )
         if max(map(abs, offset)) > MAX_PAYLOAD_OFFSET:
             raise ConfigError(
                 f"plant.payload_offset must be within ±{MAX_PAYLOAD_OFFSET:g} m of the base centre "
@@ -162,19 +142,10 @@ class PlantVariant:
         """True when the supply has no voltage limit (ode backend only)."""
         return math.isinf(self.supply_voltage)
 
-    def _check_backend_keys(self) -> None:
-        """Fields that only the other backend uses must keep their defaults."""
-        for key, backends in BACKEND_KEYS.items():
-            if self.backend not in backends and getattr(self, key) != _DEFAULTS[key]:
-                raise ConfigError(
-                    f"plant.{key} is only used with plant.backend = {backends[0]!r}, not "
-                    f"{self.backend!r}; remove it"
-                )
-
     def _check_supply(self) -> None:
-        value = self.supply_voltage
+        value: object = self.supply_voltage
         if value == UNLIMITED or (isinstance(value, float) and value == math.inf):
-            if self.backend != "ode":
+            if not self.UNLIMITED_ALLOWED:
                 raise ConfigError(
                     f"plant.supply_voltage = {UNLIMITED!r} (no voltage limit) is only allowed "
                     "with plant.backend = 'ode': a MuJoCo actuator needs a finite battery"
@@ -189,53 +160,124 @@ class PlantVariant:
         object.__setattr__(self, "supply_voltage", checks.positive("plant.supply_voltage", value))
 
 
-_DEFAULTS = {f.name: f.default for f in dataclasses.fields(PlantVariant)}
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class MujocoVariant(_Robot):
+    """The MuJoCo contact plant (rollers, slip): ``[plant] backend = "mujoco"``, the default.
+    The default instance is the nominal robot.
 
-PRESETS: dict[str, PlantVariant] = {
-    "nominal": PlantVariant(),
+    Attributes:
+        backend: ``"mujoco"``, the tag (not an argument).
+        floor_friction: Sliding friction coefficient μ of floor and rollers (> 0, ≤ 10).
+        inductance: Armature inductance La [H] of eq. (4); 0 uses eq. (5) (≥ 0).
+    """
+
+    backend: Literal["mujoco"] = dataclasses.field(default="mujoco", init=False)
+    floor_friction: float = 1.0
+    inductance: float = 0.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        friction = checks.positive("plant.floor_friction", self.floor_friction)
+        object.__setattr__(self, "floor_friction", friction)
+        inductance = checks.nonnegative("plant.inductance", self.inductance)
+        object.__setattr__(self, "inductance", inductance)
+        if friction > MAX_FRICTION:
+            raise ConfigError(
+                f"plant.floor_friction must be ≤ {MAX_FRICTION:g} (rubber on concrete is ~1), "
+                f"got {friction}"
+            )
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class OdeVariant(_Robot):
+    """The paper's own world: ``[plant] backend = "ode"``, the model ``ode_model`` with the
+    parameters ``ode_params`` integrated by RK4 (:class:`~omni_mj.sim.ode_plant.OdePlant`); no
+    floor, no slip.
+
+    Attributes:
+        backend: ``"ode"``, the tag (not an argument).
+        ode_model: The ode plant's model, one of :data:`ODE_MODELS`.
+        ode_params: The ode plant's parameters, one of :data:`ODE_PARAMS`.
+    """
+
+    backend: Literal["ode"] = dataclasses.field(default="ode", init=False)
+    ode_model: ModelName = "derived"
+    ode_params: OdeParams = "plant"
+
+    UNLIMITED_ALLOWED: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        checks.choice("plant.ode_model", self.ode_model, ODE_MODELS)
+        checks.choice("plant.ode_params", self.ode_params, ODE_PARAMS)
+        super().__post_init__()
+
+
+PlantVariant = MujocoVariant | OdeVariant
+"""A plant variant, tagged by ``backend``: match on the class (or the tag) for what only one
+backend has."""
+
+VARIANT_TYPES: dict[Backend, type[MujocoVariant] | type[OdeVariant]] = {
+    "mujoco": MujocoVariant,
+    "ode": OdeVariant,
+}
+"""The variant class of each backend."""
+
+
+def _keys(cls: type[MujocoVariant] | type[OdeVariant]) -> set[str]:
+    """The ``[plant]`` keys of a backend: its variant's fields, the preset and the tag."""
+    return {f.name for f in dataclasses.fields(cls)} | {"variant"}
+
+
+PRESETS: dict[str, MujocoVariant] = {
+    "nominal": MujocoVariant(),
     # Paper §IV.B, "F -> 1.5F": F = D(...) + C(...) is linear in m, J, Jw and Fv (DESIGN §6).
-    "1.5F": PlantVariant(
+    "1.5F": MujocoVariant(
         base_mass_scale=1.5, wheel_mass_scale=1.5, armature_scale=1.5, axle_friction_scale=1.5
     ),
 }
-"""Named variants; ``variant()`` accepts these names."""
+"""Named variants; ``variant()`` accepts these names. A preset sets only the robot's scales,
+which every backend shares."""
 
 
-def variant(name: str = "nominal", **overrides: Any) -> PlantVariant:
-    """Return the preset ``name`` with some fields replaced.
+def variant(name: str = "nominal", **overrides: object) -> PlantVariant:
+    """Return the preset ``name`` on the backend ``overrides["backend"]`` (default
+    ``"mujoco"``) with some fields replaced.
 
     Args:
         name: One of :data:`PRESETS`.
-        **overrides: Fields of :class:`PlantVariant` to replace.
+        **overrides: ``backend`` and fields of that backend's variant to replace.
 
     Raises:
-        ConfigError: Unknown preset or field name, or an out-of-range value.
+        ConfigError: Unknown preset or backend; a field of another backend (``"plant.inductance
+            is only used with plant.backend = 'mujoco', not 'ode'; remove it (the keys of
+            backend 'ode': [...])"``); an unknown field; an out-of-range value.
     """
     if name not in PRESETS:
         raise ConfigError(f"plant.variant must be one of {sorted(PRESETS)}, got {name!r}")
-    fields = {f.name for f in dataclasses.fields(PlantVariant)}
-    unknown = sorted(set(overrides) - fields)
-    if unknown:
-        raise ConfigError(
-            f"unknown plant field {unknown[0]!r}; allowed: {sorted(fields | {'variant'})}"
-        )
-    return dataclasses.replace(PRESETS[name], **overrides)
+    backend = checks.choice("plant.backend", overrides.pop("backend", "mujoco"), BACKENDS)
+    cls = VARIANT_TYPES[backend]
+    keys = _keys(cls)
+    for key in sorted(set(overrides) - keys):
+        users = [b for b, other in VARIANT_TYPES.items() if key in _keys(other)]
+        if users:
+            raise ConfigError(
+                f"plant.{key} is only used with plant.backend = {users[0]!r}, not {backend!r}; "
+                f"remove it (the keys of backend {backend!r}: {sorted(keys)})"
+            )
+        raise ConfigError(f"unknown plant field {key!r}; allowed: {sorted(keys)}")
+    preset = PRESETS[name]
+    # Values as the file gives them: __post_init__ checks each one and says what is allowed.
+    fields: dict[str, Any] = {f: getattr(preset, f) for f in _SCALES} | overrides
+    return cls(**fields)
 
 
-def variant_from_mapping(table: Mapping[str, Any]) -> PlantVariant:
-    """Build a variant from an experiment file's ``[plant]`` table (``variant`` = preset name).
+def variant_from_mapping(table: Mapping[str, object]) -> PlantVariant:
+    """Build a variant from an experiment file's ``[plant]`` table (``variant`` = preset name,
+    ``backend`` the tag).
 
-    A key that only the other backend uses (:data:`BACKEND_KEYS`) is refused even when it
-    repeats the default.
+    A key that only the other backend uses is refused even when it repeats the default.
     """
     table = dict(table)
-    backend = table.get("backend", "mujoco")
-    for key, backends in BACKEND_KEYS.items():
-        if key in table and backend in BACKENDS and backend not in backends:
-            raise ConfigError(
-                f"plant.{key} is only used with plant.backend = {backends[0]!r}, not "
-                f"{backend!r}; remove it"
-            )
     name = table.pop("variant", "nominal")
     if not isinstance(name, str):
         raise ConfigError(f"plant.variant must be one of {sorted(PRESETS)}, got {name!r}")
@@ -280,7 +322,7 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
     Returns:
         The edited, uncompiled spec.
     """
-    plant = plant or PlantVariant()
+    plant = plant or MujocoVariant()
     scene = Path(scene)
     if not scene.is_file():
         raise ConfigError(f"model file not found: {scene}")
@@ -312,11 +354,12 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
             rgba=[0.9, 0.7, 0.1, 1],
         )
 
-    for geom in spec.geoms:
-        if geom.name == "floor" or geom.classname.name == "roller":
-            friction = np.asarray(geom.friction, dtype=float)
-            friction[0] = plant.floor_friction
-            geom.friction = friction
+    if isinstance(plant, MujocoVariant):  # the ode plant has no floor and no inductance
+        for geom in spec.geoms:
+            if geom.name == "floor" or geom.classname.name == "roller":
+                friction = np.asarray(geom.friction, dtype=float)
+                friction[0] = plant.floor_friction
+                geom.friction = friction
 
     _edit_actuators(spec, plant)
     return spec
@@ -324,14 +367,15 @@ def build_spec(plant: PlantVariant | None = None, scene: Path | str = SCENE_PATH
 
 def _edit_actuators(spec: mujoco.MjSpec, plant: PlantVariant) -> None:
     """The battery (``ctrlrange`` = ±Vs; an unlimited supply, ode only, keeps the MJCF's range,
-    which nothing clips to) and the inductance of eq. (4)."""
+    which nothing clips to) and, for the MuJoCo plant, the inductance of eq. (4)."""
+    inductance = plant.inductance if isinstance(plant, MujocoVariant) else 0.0
     for act in spec.actuators:
         if not plant.unlimited_supply:
             act.ctrlrange = [-plant.supply_voltage, plant.supply_voltage]
-        if plant.inductance > 0:
+        if inductance > 0:
             resistance = float(act.gainprm[0])
             act.dyntype = mujoco.mjtDyn.mjDYN_DCMOTOR
-            act.dynprm = np.r_[plant.inductance / resistance, np.zeros(9)]
+            act.dynprm = np.r_[inductance / resistance, np.zeros(9)]
             act.actdim = 1
 
 
