@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar, Generic, TypeGuard, TypeVar
+from typing import ClassVar, Generic, Protocol, TypeGuard, TypeVar
 
 import numpy as np
 
@@ -32,7 +32,25 @@ from omni_mj.errors import ConfigError
 from omni_mj.robot.batch_dynamics import BatchTerms
 from omni_mj.robot.dynamics import NominalModel
 
-__all__ = ["BatchLaw", "BatchedController", "RowwiseBatch", "gain_rows", "make_law"]
+__all__ = [
+    "BatchLaw",
+    "BatchedController",
+    "RowController",
+    "RowwiseBatch",
+    "gain_rows",
+    "make_law",
+]
+
+
+class RowController(Protocol):
+    """What :class:`RowwiseBatch` steps per row: anything with the controllers' ``compute``
+    (a :class:`~omni_mj.controllers.base.Controller`, or a tool's stand-in); an optional
+    ``reset()`` and ``dt`` are used when present. What ``compute`` returns is checked
+    (:func:`~omni_mj.controllers.contract.checked_output`), so it is typed ``object``."""
+
+    def compute(self, t: float, meas: Measurement, ref: Reference) -> object:
+        """The row's output for one control period (a ControlOutput, by the contract)."""
+        ...
 
 
 def gain_rows(gains: Sequence[object], field: str, width: int = 3) -> np.ndarray:
@@ -215,7 +233,7 @@ class RowwiseBatch(BatchLaw[object]):
 
     def __init__(
         self,
-        controllers: Sequence[Any],
+        controllers: Sequence[RowController | None],
         broken: Mapping[int, tuple[str, BaseException]] | None = None,
     ) -> None:
         self.controllers, self.n = tuple(controllers), len(controllers)
@@ -259,7 +277,7 @@ class RowwiseBatch(BatchLaw[object]):
         self.raised = []
         live = self.live
         for i, c in enumerate(self.controllers):
-            if not live[i] or i in self.broken:
+            if not live[i] or i in self.broken or c is None:  # a None row is in broken
                 continue
             meas = Measurement(q[i], qdot[i], wheel[i])
             try:
@@ -274,7 +292,7 @@ class RowwiseBatch(BatchLaw[object]):
             self._voltage[i] = voltage
         return self._voltage
 
-    def _record(self, i: int, diagnostics: Mapping[str, Any]) -> None:
+    def _record(self, i: int, diagnostics: Mapping[str, np.ndarray | float]) -> None:
         """Row i's diagnostics into the arrays made at the first step (same keys and shapes)."""
         for key, arr in self.diagnostics.items():
             if key not in diagnostics:
@@ -289,7 +307,7 @@ class RowwiseBatch(BatchLaw[object]):
                     f"({type(exc).__name__}: {exc})"
                 ) from None
 
-    def _make_diagnostics(self, first: Mapping[str, Any]) -> None:
+    def _make_diagnostics(self, first: Mapping[str, np.ndarray | float]) -> None:
         made = {}
         for key, value in first.items():
             if not isinstance(key, str):
@@ -307,6 +325,13 @@ class RowwiseBatch(BatchLaw[object]):
         self.scalar_diagnostics = tuple(k for k, v in first.items() if np.ndim(v) == 0)
 
 
+def _defines(cls: type, owner: type, name: str) -> bool:
+    """Whether ``cls`` or a class between it and its base ``owner`` defines ``name`` (so that
+    ``cls.<name>`` is not ``owner.<name>``)."""
+    below = cls.__mro__[: cls.__mro__.index(owner)]
+    return any(name in vars(k) for k in below)
+
+
 def _runs_its_law(cls: type[Controller]) -> TypeGuard[type[BatchedController]]:
     """Whether ``cls`` is its batch law and nothing else: a subclass that overrides
     ``compute`` or its constructor, or changes the gains (a plugin built on a built-in), runs
@@ -316,7 +341,7 @@ def _runs_its_law(cls: type[Controller]) -> TypeGuard[type[BatchedController]]:
     owner = next(k for k in cls.__mro__ if "law_type" in vars(k))  # who chose the law
     return (
         cls.compute is BatchedController.compute
-        and cls.__init__ is owner.__init__  # type: ignore[misc]
+        and not _defines(cls, owner, "__init__")
         and cls.gains_type is cls.law_type.gains_type
     )
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import traceback
 from collections.abc import Mapping, Sequence
-from typing import Any, Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -31,6 +31,7 @@ __all__ = [
     "ContractError",
     "Fault",
     "LawGuard",
+    "RowMasked",
     "SteppedLaw",
     "cause_of",
     "checked_output",
@@ -70,6 +71,14 @@ class SteppedLaw(Protocol):
     ) -> np.ndarray:
         """One control period of every row."""
         ...
+
+
+@runtime_checkable
+class RowMasked(Protocol):
+    """A law that skips the rows its ``live`` mask clears (a loop over per-row controllers,
+    :class:`~omni_mj.controllers.batch.RowwiseBatch`): the guard hands it the engine's mask."""
+
+    live: np.ndarray
 
 
 class ContractError(Exception):
@@ -138,7 +147,7 @@ def fault_of(exc: BaseException, row: int, time: float, name: str, during: str) 
     return Fault(row, time, f"controller {name} {cause_of(exc, during)} at t = {time:.3f} s", text)
 
 
-def checked_output(out: object) -> tuple[np.ndarray, Mapping[str, Any]]:
+def checked_output(out: object) -> tuple[np.ndarray, Mapping[str, np.ndarray | float]]:
     """The voltages (4,) and diagnostics of one row's ``compute`` result, checked.
 
     Raises:
@@ -183,9 +192,8 @@ class LawGuard:
             raise ValueError(f"LawGuard: {law.n} rows and {len(names)} names")
         self.law, self.names = law, list(names)
         self.live = np.ones(law.n, dtype=bool) if live is None else live
-        rowwise = getattr(law, "live", None)
-        if rowwise is not None:  # a loop over per-row controllers skips the stopped rows
-            law.live = self.live  # type: ignore[attr-defined]
+        if isinstance(law, RowMasked):  # a loop over per-row controllers skips the stopped rows
+            law.live = self.live
         broken = getattr(law, "broken", {})  # rows whose constructor or reset raised
         self.pending = [fault_of(e, i, 0.0, self.names[i], d) for i, (d, e) in broken.items()]
         self._checked = False

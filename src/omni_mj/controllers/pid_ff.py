@@ -20,7 +20,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -38,8 +37,9 @@ nominal MJCF robot (24.7, 25.9, 0.722), rounded."""
 
 
 def _default(power: int, factor: float) -> tuple[float, float, float]:
-    w = DEFAULT_OMEGA
-    return tuple(factor * w**power * m for m in DEFAULT_INERTIA)  # type: ignore[return-value]
+    """``factor``·ω^``power``·m per axis, m = :data:`DEFAULT_INERTIA`."""
+    k, (mx, my, mt) = factor * DEFAULT_OMEGA**power, DEFAULT_INERTIA
+    return (k * mx, k * my, k * mt)
 
 
 @dataclass(frozen=True)
@@ -96,7 +96,9 @@ class PIDFFLaw(BatchLaw[PIDFFGains]):
     name = "pid_ff"
     gains_type = PIDFFGains
 
-    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[PIDFFGains]) -> None:
+    def __init__(
+        self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[PIDFFGains]
+    ) -> None:
         super().__init__(nominals, dt, gains)
         gs, n = self.gains, self.n
         self._Kp, self._Kd, self._Ki = (gain_rows(gs, f) for f in ("Kp", "Kd", "Ki"))

@@ -23,6 +23,7 @@ from omni_mj.experiment.batch_loop import BatchLoop, Row
 from omni_mj.experiment.budget import frame_stride
 from omni_mj.experiment.config import ControllerConfig
 from omni_mj.experiment.loop import LoopLimits
+from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, Prepared, make_plant
 from omni_mj.experiment.trace import BatchTrace, PlantFacts
 from omni_mj.robot.motor import max_wheel_speed
@@ -108,7 +109,7 @@ def run_batched(
         start += len(mine)
     n_steps, stride = len(prepareds[0].samples.time), batch_key(prepareds[0])[-1]
     trace = BatchTrace(n_steps, len(rows), rows[0].model.nq, stride)
-    results: list[ExperimentResult | None] = [None] * len(prepareds)
+    results: dict[int, ExperimentResult] = {}  # by index in prepareds, as each finishes
     waiting = [sum(e == f for f, _ in pairs) for e in range(len(prepareds))]
 
     def finished(stopped: list[int]) -> None:
@@ -118,14 +119,15 @@ def run_batched(
             waiting[e] -= 1
             if waiting[e] == 0:
                 wall = (time.perf_counter() - wall0) / len(rows)  # a run's share of the batch
-                results[e] = _result(prepareds[e], [j for j, p in enumerate(pairs) if p[0] == e])
-                for run in results[e].runs:  # type: ignore[union-attr]
+                result = _result(prepareds[e], [j for j, p in enumerate(pairs) if p[0] == e])
+                for run in result.runs:
                     run.wall_time = wall
+                results[e] = result
                 if on_result is not None:
-                    on_result(e, results[e])  # type: ignore[arg-type]
+                    on_result(e, result)
 
     def _result(prepared: Prepared, mine: list[int]) -> ExperimentResult:
-        runs: list = [None] * len(prepared.config.controllers)
+        runs: dict[int, RunResult] = {}  # by index in the experiment's controllers
         for i in mine:
             c, r = pairs[i][1], rows[i]
             sl, law = next((sl, law) for sl, law in laws if sl.start <= i < sl.stop)
@@ -135,7 +137,9 @@ def run_batched(
             result.status, result.reason = r.status, r.reason
             result.traceback = r.traceback
             runs[prepared.config.controllers.index(c)] = result
-        return ExperimentResult(prepared, runs)
+        return ExperimentResult(
+            prepared, [runs[k] for k in range(len(prepared.config.controllers))]
+        )
 
     BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread, finished).run()
-    return results  # type: ignore[return-value]
+    return [results[e] for e in range(len(prepareds))]  # the loop stops every row
