@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
@@ -43,6 +43,9 @@ from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw
 from omni_mj.errors import ConfigError
 from omni_mj.robot.dynamics import NominalModel
+
+if TYPE_CHECKING:  # mpc imports this module
+    from omni_mj.controllers.mpc import MPCGains
 
 _OWNER = "LQRGains"
 
@@ -79,9 +82,9 @@ def riccati_residual(
     return A.T @ P @ A - P - BtPA.T @ np.linalg.solve(R + B.T @ P @ B, BtPA) + Q
 
 
-def weights(gains: Any) -> tuple[np.ndarray, np.ndarray]:
+def weights(gains: LQRGains | MPCGains) -> tuple[np.ndarray, np.ndarray]:
     """``(Q, R)`` of gains with ``Q_e``, ``Q_edot``, ``R`` (diagonals): (6, 6) and (3, 3)."""
-    return np.diag([*gains.Q_e, *gains.Q_edot]), np.diag(gains.R)
+    return np.diag(np.r_[gains.Q_e, gains.Q_edot]), np.diag(gains.R)
 
 
 @dataclass(frozen=True)
@@ -114,7 +117,7 @@ RICCATI_TOLERANCE = 1e-8
 """Largest Riccati residual accepted, relative to max |P| (the defaults leave ~1e-15)."""
 
 
-def lqr_gain(gains: Any, h: float) -> tuple[np.ndarray, np.ndarray]:
+def lqr_gain(gains: LQRGains | MPCGains, h: float) -> tuple[np.ndarray, np.ndarray]:
     """``(K, P)`` of the error model held over ``h`` [s] with the weights of ``gains``:
     K (3, 6), P (6, 6).
 
@@ -160,7 +163,9 @@ class LQRLaw(BatchLaw[LQRGains]):
     name = "lqr"
     gains_type = LQRGains
 
-    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[LQRGains]) -> None:
+    def __init__(
+        self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[LQRGains]
+    ) -> None:
         super().__init__(nominals, dt, gains)
         solved = [lqr_gain(g, self.dt) for g in self.gains]
         self.K = np.array([k for k, _ in solved])

@@ -57,9 +57,9 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from omni_mj import checks
 from omni_mj.controllers.allocation import min_norm_pinv
@@ -177,7 +177,9 @@ class MPCLaw(BatchLaw[MPCGains]):
     gains_type = MPCGains
     scalar_diagnostics = ("qp_status", "qp_iter")
 
-    def __init__(self, nominals: Sequence[Any], dt: float, gains: Sequence[MPCGains]) -> None:
+    def __init__(
+        self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[MPCGains]
+    ) -> None:
         super().__init__(nominals, dt, gains)
         n = self.n
         self._terms = BatchTerms(self.nominals)
@@ -235,9 +237,9 @@ class MPCLaw(BatchLaw[MPCGains]):
         self.iterations[:] = 0
         self._k = 0
 
-    def _voltage_terms(self, i: int, D: Any, C0: Any, Bm: Any) -> None:
+    def _voltage_terms(self, i: int, D: ArrayLike, C0: ArrayLike, B: ArrayLike) -> None:
         """Row ``i``'s ``G = k_v B̂⁺ D̂`` and ``H = k_v B̂⁺ Ĉ|_{θ̇=0} + k_b B̂ᵀ`` into G, H."""
-        Bm = np.asarray(Bm, dtype=float)
+        Bm = np.asarray(B, dtype=float)
         Bp = min_norm_pinv(Bm)
         np.multiply(self._kv[i], Bp @ np.asarray(D, dtype=float), out=self.G[i])
         np.multiply(self._kv[i], Bp @ np.asarray(C0, dtype=float), out=self.H[i])

@@ -16,13 +16,18 @@ solve updates their values without touching the sparsity.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
+from numpy.typing import ArrayLike
 
-from omni_mj.controllers.lqr import error_model, lqr_gain
+from omni_mj.controllers.lqr import error_model, lqr_gain, weights
+from omni_mj.robot.dynamics import NominalModel
+
+if TYPE_CHECKING:  # mpc imports this module
+    from omni_mj.controllers.mpc import MPCGains
 
 ACCEPTED = (
     osqp.SolverStatus.OSQP_SOLVED,
@@ -40,12 +45,12 @@ class QP:
             prediction step, OSQP tolerance and iteration limit).
     """
 
-    def __init__(self, gains: Any) -> None:
+    def __init__(self, gains: MPCGains) -> None:
         N, h = gains.horizon, gains.prediction_step
         self.N = N
         self.A, self.B = error_model(h)
         self.K, self.P = lqr_gain(gains, h)
-        self.Q, self.R = np.diag([*gains.Q_e, *gains.Q_edot]), np.diag(gains.R)
+        self.Q, self.R = weights(gains)
         nx, nu = 6, 3
         self.n_var = nx * (N + 1) + nu * N
         self.u0 = slice(nx * (N + 1), nx * (N + 1) + nu)
@@ -136,16 +141,16 @@ def rotation(theta: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def rotation_invariant(nominal: Any) -> bool:
+def rotation_invariant(nominal: NominalModel) -> bool:
     """Whether ``D̂(q) = R D̂(0) Rᵀ``, ``Ĉ(q, q̇)|_{θ̇=0} = R Ĉ(0, 0) Rᵀ`` and ``B̂(q) = R B̂(0)``
     (R = R(θ)), checked at 8 headings, 2 positions and 2 planar velocities to 1e-12 relative:
     true of the derived model (M = diag(m, m, J) commutes with R, ``g(θ) = g(0) Rᵀ``)."""
     D0, B0 = np.asarray(nominal.D(np.zeros(3))), np.asarray(nominal.B(np.zeros(3)))
     C0 = np.asarray(nominal.C(np.zeros(3), np.zeros(3)))
 
-    def close(a: Any, b: np.ndarray) -> bool:
-        a = np.asarray(a, dtype=float)
-        return bool(np.allclose(a, b, rtol=1e-12, atol=1e-12 * float(np.abs(b).max())))
+    def close(a: ArrayLike, b: np.ndarray) -> bool:
+        x = np.asarray(a, dtype=float)
+        return bool(np.allclose(x, b, rtol=1e-12, atol=1e-12 * float(np.abs(b).max())))
 
     for th in np.linspace(-3.0, 9.0, 8):
         R = rotation(float(th))

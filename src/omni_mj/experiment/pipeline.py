@@ -22,12 +22,12 @@ from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import RunMetrics, compute_metrics, timing_metrics
 from omni_mj.experiment.results import RunResult
-from omni_mj.experiment.runner import ExperimentResult, prepare, run_experiment
+from omni_mj.experiment.runner import ExperimentResult, Prepared, prepare, run_experiment
 from omni_mj.experiment.trace import OnChunk
 
 
 def experiment_metrics(
-    cfg: ExperimentConfig, runs: list[RunResult], gains: Mapping[str, Any] | None = None
+    cfg: ExperimentConfig, runs: list[RunResult], gains: Mapping[str, object] | None = None
 ) -> dict[str, RunMetrics]:
     """Per controller label, the deterministic metrics of its run.
 
@@ -130,7 +130,7 @@ def _write_run(
     only: str | None,
     artifacts: Sequence[Artifact],
     progress: Callable[[str, float, bool], None] | None,
-    prepared: Any,
+    prepared: Prepared,
     on_chunk: OnChunk | None = None,
 ) -> SavedRun:
     """Everything :func:`run_and_save` writes into the locked ``folder``, in order."""

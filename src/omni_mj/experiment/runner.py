@@ -33,13 +33,12 @@ import functools
 import math
 import time
 from collections.abc import Callable, Mapping
-from typing import Any
 
 import mujoco
 import numpy as np
 
-from omni_mj.controllers import Controller, controller_class, make_controller, make_gains
-from omni_mj.controllers.batch import BatchLaw, RowwiseBatch, make_law
+from omni_mj.controllers import controller_class, make_controller, make_gains
+from omni_mj.controllers.batch import BatchLaw, RowController, RowwiseBatch, make_law
 from omni_mj.controllers.contract import LawGuard, cause_of, controller_name
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import perturb
@@ -84,7 +83,7 @@ class Prepared:
     reference: Trajectory
     samples: ReferenceSamples
     feasibility: Feasibility
-    gains: Mapping[str, Any]
+    gains: Mapping[str, object]
     broken: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
     @property
@@ -247,7 +246,9 @@ def make_plant(prepared: Prepared) -> tuple[mujoco.MjModel, mujoco.MjData, Plant
     return model, data, plant
 
 
-def _law(prepared: Prepared, ctrl_cfg: ControllerConfig, controller: Any) -> BatchLaw:
+def _law(
+    prepared: Prepared, ctrl_cfg: ControllerConfig, controller: RowController | BatchLaw | None
+) -> BatchLaw:
     """The run's batch law with one row: ``controller`` (a batch law, or a per-row controller
     wrapped in a loop over its one row), else the one ``ctrl_cfg`` describes."""
     if isinstance(controller, BatchLaw):
@@ -264,7 +265,7 @@ def run_controller(
     ctrl_cfg: ControllerConfig,
     *,
     progress: Callable[[float, bool], None] | None = None,
-    controller: Controller | BatchLaw | None = None,
+    controller: RowController | BatchLaw | None = None,
     on_chunk: OnChunk | None = None,
 ) -> RunResult:
     """Run one controller of the experiment on a private copy of the plant.

@@ -190,7 +190,7 @@ class ControllerConfig:
 
     type: str
     label: str
-    gains: Mapping[str, Any]
+    gains: Mapping[str, object]
 
 
 @dataclasses.dataclass(frozen=True)

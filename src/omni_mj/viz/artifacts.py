@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import urllib.parse
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import sliding_bound
@@ -35,10 +34,13 @@ GRPC_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 """URL schemes of a Rerun viewer's gRPC endpoint (its path is always ``/proxy``)."""
 
 
-def sliding_bounds(gains: Mapping[str, Any]) -> dict[str, float]:
-    """Per controller label, eq. (31)'s bound √(n / 2K_min) for the controllers that have a K."""
+def sliding_bounds(gains: Mapping[str, object]) -> dict[str, float]:
+    """Per controller label, eq. (31)'s bound √(n / 2K_min) for the controllers that have a K
+    (the gains are each controller's own dataclass)."""
     return {
-        label: sliding_bound(g.K) for label, g in gains.items() if getattr(g, "K", None) is not None
+        label: sliding_bound(K)
+        for label, g in gains.items()
+        if (K := getattr(g, "K", None)) is not None
     }
 
 
