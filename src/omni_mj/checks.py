@@ -17,7 +17,7 @@ import math
 import numbers
 import re
 from collections.abc import Mapping
-from typing import Any, Literal, TypeGuard, TypeVar, overload
+from typing import Literal, TypeGuard, TypeVar, overload
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -123,7 +123,7 @@ def text(field: str, value: object) -> str:
     return value
 
 
-def table(field: str, value: object) -> Mapping[str, Any]:
+def table(field: str, value: object) -> Mapping[str, object]:
     """``value`` if it is a mapping (a TOML table).
 
     Raises:

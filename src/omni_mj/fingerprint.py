@@ -15,13 +15,38 @@ import importlib
 import os
 import platform
 import sys
+from collections.abc import Mapping
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 
-__all__ = ["differences", "fingerprint", "summary"]
+__all__ = ["Fingerprint", "NumpySimd", "differences", "fingerprint", "summary"]
+
+
+class NumpySimd(TypedDict):
+    """numpy's SIMD build and dispatch on this CPU, and its BLAS (``"openblas 0.3.27"``)."""
+
+    baseline: list[str]
+    dispatch: list[str]
+    dispatched: list[str]
+    features: list[str]
+    blas: str
+
+
+class Fingerprint(TypedDict):
+    """One environment, as :func:`fingerprint` gives it (and ``meta.json`` keeps it)."""
+
+    python: str
+    os: str
+    machine: str
+    cpu: str
+    cores: int
+    numpy_simd: NumpySimd
+    packages: dict[str, str]
+    """Every installed distribution's version, by normalised name."""
+    executable: str
 
 
 def _cpu_model() -> str:
@@ -34,7 +59,7 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def _numpy_simd() -> dict[str, Any]:
+def _numpy_simd() -> NumpySimd:
     """The SIMD extensions numpy was built for and dispatches to on this CPU, and its BLAS."""
     try:
         umath = importlib.import_module("numpy._core._multiarray_umath")
@@ -54,7 +79,7 @@ def _numpy_simd() -> dict[str, Any]:
 
 
 @functools.cache
-def fingerprint() -> dict[str, Any]:
+def fingerprint() -> Fingerprint:
     """This process's environment (computed once): ``python``, ``packages`` (every installed
     distribution's version, by name), ``os``, ``machine``, ``cpu``, ``cores`` and ``numpy_simd``."""
     packages = {}
@@ -74,10 +99,11 @@ def fingerprint() -> dict[str, Any]:
     }
 
 
-def differences(committed: dict[str, Any] | None, now: dict[str, Any]) -> list[str]:
+def differences(committed: Mapping[str, Any] | None, now: Fingerprint) -> list[str]:
     """One line per field of two fingerprints that differ (packages by name), for ``--check``.
 
-    ``committed`` may be None (results made before fingerprints were kept): one line says so.
+    ``committed`` is read back from a file (it may predate a field), or None (results made
+    before fingerprints were kept): one line says so.
     The interpreter's path is not compared (a venv's location says nothing about its bits).
     """
     if committed is None:
@@ -102,7 +128,7 @@ def differences(committed: dict[str, Any] | None, now: dict[str, Any]) -> list[s
     return lines
 
 
-def summary(env: dict[str, Any] | None) -> str:
+def summary(env: Mapping[str, Any] | None) -> str:
     """One line: Python, MuJoCo, NumPy, CPU, numpy's SIMD dispatch and BLAS, OS."""
     if not env:
         return "no fingerprint"

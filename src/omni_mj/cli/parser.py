@@ -85,7 +85,7 @@ def _port(value: str) -> int:
     return _whole(value, 1, 65535, "a port number from 1 to 65535")
 
 
-def _quiet(default: Any) -> argparse.ArgumentParser:
+def _quiet(default: bool | str) -> argparse.ArgumentParser:
     """``-q/--quiet``, accepted before and after the command: the main parser's default is
     False, a command's is SUPPRESS, so that it does not undo ``omni-mj -q run`` (two parents:
     argparse shares a parent's action objects, defaults included)."""

@@ -17,7 +17,7 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, TypedDict, get_args
+from typing import TypedDict, get_args
 
 from omni_mj import checks
 from omni_mj.controllers import available, controller_class, default_label, make_gains
@@ -194,7 +194,7 @@ def _center(t: Table) -> tuple[float, float]:
     return t.vector("center", CircleReference.center, 2)
 
 
-def _controllers(value: Any) -> tuple[ControllerConfig, ...]:
+def _controllers(value: object) -> tuple[ControllerConfig, ...]:
     if not isinstance(value, list) or not value:
         raise ConfigError(
             "controllers must be a non-empty list of [[controllers]] tables, "
@@ -269,7 +269,7 @@ def _noise(
     return nq, nqd, nw
 
 
-def _supply_voltage(events: Any) -> tuple[tuple[float, float], ...]:
+def _supply_voltage(events: object) -> tuple[tuple[float, float], ...]:
     """``[[disturbances.supply_voltage]]``: (time [s], value [V]) changes, sorted by time."""
     if not isinstance(events, list):
         raise ConfigError(
@@ -399,7 +399,7 @@ def _root_scalars(root: Table, source: str) -> tuple[str, str, int]:
     return name, description, checks.whole("seed", root.get("seed", 0))
 
 
-def parse(data: Mapping[str, Any], source: str = "") -> ExperimentConfig:
+def parse(data: Mapping[str, object], source: str = "") -> ExperimentConfig:
     """Validate a parsed TOML document. Raises ConfigError naming the bad field."""
     if isinstance(data, Mapping) and "base" in data and "axes" in data:
         raise ConfigError(

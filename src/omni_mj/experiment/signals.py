@@ -21,7 +21,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TypedDict
 
 import numpy as np
 from scipy import signal
@@ -172,7 +172,15 @@ def settle_times(
     return tuple(convergence_time(t, pos_error, band) for band in bands)
 
 
-def chattering_amplitudes(run: RunResult, settle_time: float) -> dict[str, Any]:
+class ChatteringAmplitudes(TypedDict):
+    """The chattering fields of :class:`~omni_mj.experiment.metrics.RunMetrics`."""
+
+    chattering_T_hp_rms: tuple[float, float, float]
+    chattering_v_hp_rms: float
+    chattering_cutoff_hz: float
+
+
+def chattering_amplitudes(run: RunResult, settle_time: float) -> ChatteringAmplitudes:
     """The run's chattering amplitudes after ``settle_time`` [s]: ``chattering_T_hp_rms`` (the
     applied T's axes [N, N, N m]), ``chattering_v_hp_rms`` (the wheel voltages [V]) and the
     cutoff; NaN where the run is too short or the cutoff above its Nyquist frequency."""
@@ -183,8 +191,9 @@ def chattering_amplitudes(run: RunResult, settle_time: float) -> dict[str, Any]:
     def rms(x: np.ndarray | None) -> float:
         return highpass_rms(run.t, x, dt, settle_time) if x is not None else math.nan
 
+    tx, ty, tt = (rms(T[:, i] if T is not None else None) for i in range(3))
     return {
-        "chattering_T_hp_rms": tuple(rms(T[:, i] if T is not None else None) for i in range(3)),
+        "chattering_T_hp_rms": (tx, ty, tt),
         "chattering_v_hp_rms": rms(run.voltage if ok else None),
         "chattering_cutoff_hz": CHATTER_CUTOFF_HZ,
     }

@@ -37,14 +37,14 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NotRequired, TypedDict
 
 import numpy as np
 
 from omni_mj import resources
 from omni_mj.errors import ArgumentError, ConfigError, WriteError
 from omni_mj.experiment.results import SAMPLED_FIELDS, RunResult
-from omni_mj.fingerprint import fingerprint
+from omni_mj.fingerprint import Fingerprint, fingerprint
 
 LOCK_NAME = ".lock"
 """The lock file of an output folder (kept: removing it would race with the next writer)."""
@@ -137,7 +137,7 @@ class FolderLock:
             self._fh.close()
 
 
-def jsonable(value: Any) -> Any:
+def jsonable(value: object) -> Any:
     """``value`` with numpy types made plain and NaN/Inf made ``None`` (JSON-safe)."""
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
@@ -155,7 +155,7 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def write_json(path: Path, data: Any) -> None:
+def write_json(path: Path, data: object) -> None:
     """Write ``data`` as indented JSON, atomically (NaN/Inf become null)."""
     with atomic_path(path) as tmp:
         tmp.write_text(
@@ -228,15 +228,29 @@ def _git_commit() -> str | None:
     return commit + ("-dirty" if dirty else "") if commit else None
 
 
-def provenance() -> dict[str, Any]:
+class Provenance(TypedDict):
+    """Where a run folder's numbers come from (``meta.json``, with the run's own keys)."""
+
+    omni_mj_version: str
+    git_commit: NotRequired[str]
+    """The checkout's commit, ``-dirty`` if it has changes (absent outside a checkout)."""
+    argv: list[str]
+    fingerprint: Fingerprint
+
+
+def provenance() -> Provenance:
     """omni_mj's version, the git commit (only in a checkout), the command line and the
     environment's :func:`~omni_mj.fingerprint.fingerprint` (Python, every package's version,
     OS, CPU, numpy's SIMD dispatch)."""
-    meta: dict[str, Any] = {"omni_mj_version": resources.version()}
+    meta: Provenance = {
+        "omni_mj_version": resources.version(),
+        "argv": sys.argv,
+        "fingerprint": fingerprint(),
+    }
     commit = _git_commit()
     if commit is not None:
         meta["git_commit"] = commit
-    return {**meta, "argv": sys.argv, "fingerprint": fingerprint()}
+    return meta
 
 
 OUTPUTS = (

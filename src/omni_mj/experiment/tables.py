@@ -89,11 +89,13 @@ def read_toml(path: str | Path, what: str) -> dict[str, Any]:
 class Table:
     """A TOML table being read: tracks the keys used so that leftovers are reported."""
 
-    def __init__(self, data: Any, path: str) -> None:
+    def __init__(self, data: object, path: str) -> None:
         self.data, self.path = dict(checks.table(path, data)), path
         self.used: set[str] = set()
 
-    def get(self, key: str, default: Any = None) -> Any:
+    def get(self, key: str, default: object = None) -> Any:
+        """The value of ``key`` (``default`` if absent) as the file gives it, marked as used:
+        any TOML value, which the caller checks (:mod:`omni_mj.checks`)."""
         self.used.add(key)
         return self.data.get(key, default)
 

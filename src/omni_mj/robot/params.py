@@ -164,8 +164,10 @@ class Params:
             Fv=self.Fv * k["friction"],
         )
 
-    def to_dict(self) -> dict[str, Any]:
+    def to_dict(self) -> dict[str, float | str | list[float]]:
         """Plain-Python dict (``alpha`` as a list) for logging and JSON."""
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        d: dict[str, float | str | list[float]] = {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init
+        }
         d["alpha"] = [float(a) for a in self.alpha]
         return d

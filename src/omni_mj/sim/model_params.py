@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any
+from collections.abc import Iterable
+from typing import Any, Literal, TypedDict
 
 import mujoco
 import numpy as np
@@ -22,6 +23,20 @@ from omni_mj.robot.params import Params
 __all__ = ["params_from_model", "read_dcmotor"]
 
 _OWNER = "params_from_model"
+
+
+class _Wheel(TypedDict):
+    """What :func:`_read_wheel` measures of one wheel (SI units, :class:`Params`' names)."""
+
+    Jw: float
+    Fv: float
+    l: float  # noqa: E741 (paper symbol)
+    alpha: float
+    motor: dict[str, float] | None
+
+
+_PER_WHEEL: tuple[Literal["Jw", "Fv", "l"], ...] = ("Jw", "Fv", "l")
+"""The parameters averaged over the wheels (the nominal models assume identical wheels)."""
 
 
 def params_from_model(model: mujoco.MjModel, r: float | None = None) -> Params:
@@ -59,7 +74,7 @@ def params_from_model(model: mujoco.MjModel, r: float | None = None) -> Params:
         "r": _wheel_radius(model) if r is None else r,
         "alpha": np.array([w["alpha"] for w in wheels]),
     }
-    for name in ("Jw", "Fv", "l"):
+    for name in _PER_WHEEL:
         values[name] = _mean_of_wheels(name, [w[name] for w in wheels])
     values.update(_motor_constants([w["motor"] for w in wheels]))
     return Params(**values, source="mjcf")
@@ -106,7 +121,7 @@ def read_dcmotor(model: mujoco.MjModel, name: str, joint_id: int) -> dict[str, f
     }
 
 
-def _find(model: mujoco.MjModel, objtype: Any, name: str, what: str) -> int:
+def _find(model: mujoco.MjModel, objtype: mujoco.mjtObj, name: str, what: str) -> int:
     i = mujoco.mj_name2id(model, objtype, name)
     if i < 0:
         raise ConfigError(f"{_OWNER}: the model has no {what} named {name!r}")
@@ -136,7 +151,11 @@ def _subtree(model: mujoco.MjModel, root: int) -> list[int]:
 
 
 def _axis_inertia(
-    model: mujoco.MjModel, data: mujoco.MjData, bodies: Any, point: np.ndarray, axis: np.ndarray
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    bodies: Iterable[int],
+    point: np.ndarray,
+    axis: np.ndarray,
 ) -> float:
     """Moment of inertia [kg m²] of ``bodies`` about the line through ``point`` along unit
     ``axis`` (world frame): Σ aᵀ I_i a + m_i (|d_i|² − (a·d_i)²), d_i = xipos_i − point."""
@@ -152,7 +171,7 @@ def _axis_inertia(
 
 def _read_wheel(
     model: mujoco.MjModel, data: mujoco.MjData, k: int, R_base: np.ndarray, origin: np.ndarray
-) -> dict[str, Any]:
+) -> _Wheel:
     """Wheel ``k``'s inertia about its axle, friction, position and motor; its axle checked."""
     wheel = _find(model, mujoco.mjtObj.mjOBJ_BODY, f"wheel{k}", "body")
     jid = _find(model, mujoco.mjtObj.mjOBJ_JOINT, f"wheel{k}_joint", "joint")

@@ -89,7 +89,7 @@ class Scatter:
             plant[field] = float(getattr(base, field) * (1.0 + self.params * u))
 
 
-def scatter_from_table(value: Any) -> Scatter | None:
+def scatter_from_table(value: object) -> Scatter | None:
     """The sweep file's ``[scatter]`` table (None when absent)."""
     if value is None:
         return None

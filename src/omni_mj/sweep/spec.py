@@ -45,7 +45,7 @@ import json
 import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 from omni_mj import checks
 from omni_mj.errors import ConfigError
@@ -60,8 +60,11 @@ SWEEP_KEYS = (
 )
 """The keys of a sweep file."""
 
+
 Task = dict[str, Any]
-"""A cell as plain data, for :func:`omni_mj.sweep.cells.run_cell`."""
+"""A cell as plain data, for :func:`omni_mj.sweep.cells.run_cell`: ``cell_id``,
+``fingerprint``, ``seed``, ``axes``, ``document`` (the parsed experiment file) and ``source``
+(a dict, not a TypedDict: the claim map's tools build partial ones to key an experiment)."""
 
 TABLE_METRICS = metric_names(
     (
@@ -91,6 +94,9 @@ TABLE_UNITS = {
 """The unit of each :data:`TABLE_METRICS` column, for the figures' axis labels."""
 MAX_CELLS = 100_000
 """Most cells (grid points × seeds) a sweep may have; each is validated before anything runs."""
+AxisMode = Literal["set", "scale"]
+"""How an axis writes its values: as they are, or as factors on the base experiment's value."""
+AXIS_MODES: tuple[AxisMode, ...] = get_args(AxisMode)
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?")
 
 
@@ -100,7 +106,7 @@ class Axis:
 
     name: str
     field: str
-    mode: str
+    mode: AxisMode
     values: tuple[Any, ...]
 
     def paths(self) -> list[list[str | int]]:
@@ -163,7 +169,7 @@ class Sweep:
         ]  # fmt: skip
 
 
-def _hash(data: Any) -> str:
+def _hash(data: object) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -205,14 +211,14 @@ def _merge(doc: dict[str, Any], extra: dict[str, Any]) -> None:
             doc[key] = copy.deepcopy(value)
 
 
-def _axes(value: Any) -> tuple[Axis, ...]:
+def _axes(value: object) -> tuple[Axis, ...]:
     if not isinstance(value, list) or not value:
         raise ConfigError("axes must be a non-empty list of [[axes]] tables with field and values")
     out: list[Axis] = []
     for i, item in enumerate(value):
         t = Table(item, f"axes[{i}]")
         field, values = t.get("field"), t.get("values")
-        mode = t.choice("mode", "set", ("set", "scale"))
+        mode = t.choice("mode", "set", AXIS_MODES)
         name = t.get("name", field)
         t.finish(["field", "mode", "name", "values"])
         if not isinstance(field, str) or not field:
@@ -249,7 +255,7 @@ def _axes(value: Any) -> tuple[Axis, ...]:
     return tuple(out)
 
 
-def _seeds(value: Any) -> tuple[int, ...]:
+def _seeds(value: object) -> tuple[int, ...]:
     if isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= MAX_CELLS:
         return tuple(range(value))
     if (
@@ -286,7 +292,7 @@ def _base_document(root: Table, base_dir: Path) -> tuple[Path, dict[str, Any]]:
     return base_path, doc
 
 
-def _keep_controllers(keep: Any, doc: dict[str, Any], base_path: Path) -> tuple[str, ...]:
+def _keep_controllers(keep: object, doc: dict[str, Any], base_path: Path) -> tuple[str, ...]:
     """Validate the base with the sweep's settings; keep only the ``controllers`` labels."""
     try:
         base_cfg = config.parse(doc, str(base_path))
@@ -309,7 +315,7 @@ def _keep_controllers(keep: Any, doc: dict[str, Any], base_path: Path) -> tuple[
     return tuple(keep)
 
 
-def _figure_metrics(value: Any) -> tuple[str, ...]:
+def _figure_metrics(value: object) -> tuple[str, ...]:
     if not isinstance(value, list) or any(m not in TABLE_METRICS for m in value):
         raise ConfigError(
             f"figure_metrics must be a list from {list(TABLE_METRICS)}, got {value!r}"
