@@ -23,7 +23,8 @@ from omni_mj.experiment.batch_loop import BatchLoop, Row
 from omni_mj.experiment.budget import frame_stride
 from omni_mj.experiment.config import ControllerConfig
 from omni_mj.experiment.loop import LoopLimits
-from omni_mj.experiment.runner import ExperimentResult, Prepared, start_plant
+from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.runner import ExperimentResult, Prepared, make_plant
 from omni_mj.experiment.trace import BatchTrace, PlantFacts
 from omni_mj.robot.motor import max_wheel_speed
 
@@ -34,18 +35,19 @@ LAYOUT_SIZES = ("nq", "nv", "nu", "na", "nbody", "ngeom", "nsensordata", "njnt",
 def batchable(prepared: Prepared) -> bool:
     """Whether the experiment can run in a batch: every plant can (a MuJoCo plant in a
     ``mujoco.batch.Batch``, an ``ode`` plant in an :class:`~omni_mj.sim.ode_batch.OdeBatch`)."""
-    return prepared.config.plant.backend in ("mujoco", "ode")
+    return prepared.backend.batchable
 
 
 def batch_key(prepared: Prepared) -> tuple:
     """What runs of one batch must share: the plant's backend (for ``ode``: its model, so
-    that the batch evaluates its rows in one pass), mjData's layout, the physics step, the
-    control steps and the frame stride."""
+    that the batch evaluates its rows in one pass: :attr:`~omni_mj.experiment.plants.
+    PlantBackend.batch_group`), mjData's layout, the physics step, the control steps and the
+    frame stride."""
     cfg, model = prepared.config, prepared.model
     n = len(prepared.samples.time)
     stride = frame_stride(cfg.outputs.frame_rate, cfg.timing.control_period, n)
     layout = tuple(int(getattr(model, s)) for s in LAYOUT_SIZES)
-    backend = (cfg.plant.backend, cfg.plant.ode_model if cfg.plant.backend == "ode" else "")
+    backend = prepared.backend.batch_group
     timing = (cfg.timing.physics_step, cfg.timing.substeps, cfg.timing.control_period)
     return (backend, layout, n, *timing, stride)
 
@@ -53,7 +55,7 @@ def batch_key(prepared: Prepared) -> tuple:
 def _row(prepared: Prepared, ctrl: ControllerConfig) -> Row:
     cfg = prepared.config
     dist = cfg.disturbances
-    model, data, plant = start_plant(prepared)
+    model, data, plant = make_plant(prepared)
     return Row(
         model=model,
         data=data,
@@ -107,7 +109,7 @@ def run_batched(
         start += len(mine)
     n_steps, stride = len(prepareds[0].samples.time), batch_key(prepareds[0])[-1]
     trace = BatchTrace(n_steps, len(rows), rows[0].model.nq, stride)
-    results: list[ExperimentResult | None] = [None] * len(prepareds)
+    results: dict[int, ExperimentResult] = {}  # by index in prepareds, as each finishes
     waiting = [sum(e == f for f, _ in pairs) for e in range(len(prepareds))]
 
     def finished(stopped: list[int]) -> None:
@@ -117,14 +119,15 @@ def run_batched(
             waiting[e] -= 1
             if waiting[e] == 0:
                 wall = (time.perf_counter() - wall0) / len(rows)  # a run's share of the batch
-                results[e] = _result(prepareds[e], [j for j, p in enumerate(pairs) if p[0] == e])
-                for run in results[e].runs:  # type: ignore[union-attr]
+                result = _result(prepareds[e], [j for j, p in enumerate(pairs) if p[0] == e])
+                for run in result.runs:
                     run.wall_time = wall
+                results[e] = result
                 if on_result is not None:
-                    on_result(e, results[e])  # type: ignore[arg-type]
+                    on_result(e, result)
 
     def _result(prepared: Prepared, mine: list[int]) -> ExperimentResult:
-        runs: list = [None] * len(prepared.config.controllers)
+        runs: dict[int, RunResult] = {}  # by index in the experiment's controllers
         for i in mine:
             c, r = pairs[i][1], rows[i]
             sl, law = next((sl, law) for sl, law in laws if sl.start <= i < sl.stop)
@@ -134,7 +137,9 @@ def run_batched(
             result.status, result.reason = r.status, r.reason
             result.traceback = r.traceback
             runs[prepared.config.controllers.index(c)] = result
-        return ExperimentResult(prepared, runs)
+        return ExperimentResult(
+            prepared, [runs[k] for k in range(len(prepared.config.controllers))]
+        )
 
     BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread, finished).run()
-    return results  # type: ignore[return-value]
+    return [results[e] for e in range(len(prepareds))]  # the loop stops every row
