@@ -198,6 +198,19 @@ def test_estimate_counts_one_experiment_once() -> None:
     assert map_run.estimate_seconds(other, 2, 1) == 2 * map_run.estimate_seconds(one, 2, 1)
 
 
+def _listed(text: str, ids: list[str]) -> list[str]:
+    """The condition ids named in ``text`` (each as ``"<id> ("``), in the order they appear; a
+    longer id that contains a shorter one is taken whole."""
+    taken = [False] * len(text)
+    found = []
+    for cid in sorted(ids, key=len, reverse=True):
+        for m in re.finditer(re.escape(f"{cid} ("), text):
+            if not any(taken[m.start() : m.start() + len(cid)]):
+                taken[m.start() : m.start() + len(cid)] = [True] * len(cid)
+                found.append((m.start(), cid))
+    return [cid for _, cid in sorted(found)]
+
+
 def test_map_md_lists_conditions_in_map_order_whatever_the_json_key_order() -> None:
     """MAP.md is rendered from map.json, whose keys are written sorted: the mechanisms, the
     windows' disagreements and the verdict changes still follow the map's condition order."""
@@ -215,8 +228,8 @@ def test_map_md_lists_conditions_in_map_order_whatever_the_json_key_order() -> N
     counted = 0
     for line in section.split("\n- ")[1:]:
         for part in re.split(r"changes significantly at |no significant change at ", line)[1:]:
-            listed = part.split("; a different verdict")[0].rstrip(".\n").split("), ")
-            positions = [ids.index(item.rsplit(" (", 1)[0]) for item in listed]
+            listed = _listed(part.split("; a different verdict")[0], ids)
+            positions = [ids.index(cid) for cid in listed]
             assert positions == sorted(positions)
             counted += len(positions)
     assert counted > 5
