@@ -221,13 +221,29 @@ def run_map(
     }
 
 
+PER_SEED = ("values", "scatter_limited")
+"""What ``--check`` leaves out of a cell: its per-seed values (a chaotic seed's outcome moves
+between runs whose every verdict, interval and mean holds) and what depends on one seed's
+value (the ‡ flag). The contrasts are left out too: they are tests of those per-seed values,
+and which pairs are tested follows the verdicts, which are compared."""
+
+
 def _numbers(result: dict[str, Any]) -> dict[str, Any]:
-    """What ``--check`` compares: the judged rows, the contrasts, the mechanisms and the
-    unavailable ones."""
+    """What ``--check`` compares: the judged rows (their cells without :data:`PER_SEED`), the
+    mechanisms and the unavailable ones."""
+    rows = [
+        {
+            **r,
+            "cells": {
+                cid: {k: v for k, v in c.items() if k not in PER_SEED}
+                for cid, c in r["cells"].items()
+            },
+        }
+        for r in result["rows"]
+    ]
     return storage.jsonable(
         {
-            "rows": result["rows"],
-            "contrasts": result.get("contrasts", []),
+            "rows": rows,
             "mechanisms": result["mechanisms"],
             "unavailable": sorted(result["unavailable"]),
         }
