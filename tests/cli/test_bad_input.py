@@ -93,7 +93,7 @@ CASES = [
     (
         "unknown-reference",
         edit('kind = "circle"', 'kind = "spiral"'),
-        "reference.kind must be one of ['circle', 'figure8', 'line']",
+        "reference.kind must be one of ['circle', 'figure8', 'line', 'square']",
     ),
     (
         "unknown-heading-mode",
@@ -275,7 +275,17 @@ CASES = [
     (
         "size-on-circle",
         edit('kind = "circle"', 'kind = "circle"\nsize = 2.0'),
-        "reference.size is only used with kind = 'figure8', got kind 'circle'",
+        "reference.size is only used with kind = 'figure8' or 'square', got kind 'circle'",
+    ),
+    (
+        "speed-on-circle",
+        edit('kind = "circle"', 'kind = "circle"\nspeed = 0.5'),
+        "reference.speed is only used with kind = 'square', got kind 'circle'",
+    ),
+    (
+        "square-speed-zero",
+        edit('kind = "circle"\nradius = 1.0\nrate = 0.5\n', 'kind = "square"\nspeed = 0\n'),
+        "reference.speed must be a finite number > 0, got 0",
     ),
     (
         "velocity-on-circle",

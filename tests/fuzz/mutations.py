@@ -151,7 +151,7 @@ def _gain_fields() -> dict[str, list[str]]:
 
 GAINS = _gain_fields()
 CHOICES: dict[Path_, list[Any]] = {
-    ("reference", "kind"): ["circle", "figure8", "line"],
+    ("reference", "kind"): ["circle", "figure8", "line", "square"],
     ("reference", "heading_mode"): ["fixed", "tangent", "spin"],
     ("plant", "variant"): sorted(PRESETS),
     ("nominal", "model"): ["derived", "paper"],

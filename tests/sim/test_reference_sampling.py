@@ -13,6 +13,7 @@ PATHS = {
     "circle-offset": refs.circle(2.5, -1.3, (0.3, -0.1), 0.4),
     "figure8": refs.figure8(1.5, 0.7, (0.2, 0.1)),
     "line": refs.line((0.1, 0.2), (0.3, -0.2)),
+    "square": refs.square(2.0, 0.5, (0.3, -0.1)),
 }
 HEADINGS = {
     "fixed": {"heading_mode": "fixed", "heading": 0.7},

@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from omni_mj.experiment import config
+from omni_mj.errors import InfeasibleReferenceError
+from omni_mj.experiment import config, runner
 from omni_mj.experiment.feasibility import check_reference, static_wheel_loads
 from omni_mj.robot.params import Params
 from omni_mj.sim import plant
@@ -23,6 +24,15 @@ REFS = [
     ),
     config.ReferenceConfig(
         kind="line", start=(0.1, 0.2), velocity=(0.3, -0.1), heading_mode="tangent"
+    ),
+    # corners at t = 1.25, 3.75, 6.25, 8.75 s: the times sampled below stay ≥ 0.3 s from them
+    config.ReferenceConfig(
+        kind="square",
+        size=1.0,
+        speed=0.4,
+        center=(0.3, -0.2),
+        heading_mode="spin",
+        spin_rate=0.4,
     ),
 ]
 
@@ -148,3 +158,40 @@ def test_static_wheel_loads_by_hand_and_in_mujoco():
         loads[k] += force[0]
     measured = params_from_model(model)
     np.testing.assert_allclose(loads, static_wheel_loads(measured), rtol=0.01)
+
+
+def test_square_by_hand():
+    """Side 2 m at 0.5 m/s from the middle of the right side, counter-clockwise: the corners at
+    t = 2, 6, 10, 14 s, the lap 16 s; along a side ṗ is the side's direction × 0.5 and p̈ = 0;
+    at a corner's instant ṗ is already the next side's (right-continuous)."""
+    ref = config.ReferenceConfig(kind="square", size=2.0, speed=0.5, center=(0.5, -1.0))
+    traj = ref.build()
+    c = np.array([0.5, -1.0])
+    cases = {  # t: (p - c, ṗ)
+        0.0: ([1.0, 0.0], [0.0, 0.5]),
+        1.0: ([1.0, 0.5], [0.0, 0.5]),
+        2.0: ([1.0, 1.0], [-0.5, 0.0]),
+        5.0: ([-0.5, 1.0], [-0.5, 0.0]),
+        6.0: ([-1.0, 1.0], [0.0, -0.5]),
+        10.0: ([-1.0, -1.0], [0.5, 0.0]),
+        15.0: ([1.0, -0.5], [0.0, 0.5]),
+        16.0: ([1.0, 0.0], [0.0, 0.5]),
+        -1.0: ([1.0, -0.5], [0.0, 0.5]),
+    }
+    for t, (p, v) in cases.items():
+        q, qd, qdd = traj(t)
+        np.testing.assert_allclose(q, [*(c + p), 0.0], rtol=0, atol=1e-12, err_msg=f"t = {t}")
+        np.testing.assert_allclose(qd, [*v, 0.0], rtol=0, atol=1e-12, err_msg=f"t = {t}")
+        np.testing.assert_array_equal(qdd, np.zeros(3))
+    assert traj.demand_period == pytest.approx(16.0)
+    assert ref.reach(100.0) == pytest.approx(2.0)  # |Y| up to 1 + 1 m
+
+
+def test_square_velocity_steps_are_refused_as_infeasible():
+    """A velocity step is a Dirac acceleration: the feasibility check's finite differences of
+    the wheel speeds see a traction force far beyond μN at each corner."""
+    cfg = config.parse(
+        {"controllers": [{"type": "ctc"}], "reference": {"kind": "square", "size": 2.0}}
+    )
+    with pytest.raises(InfeasibleReferenceError, match="traction force"):
+        runner.prepare(cfg)

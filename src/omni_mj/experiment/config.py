@@ -66,11 +66,12 @@ NOMINAL_MODELS: tuple[ModelName, ...] = MODEL_NAMES
 FORCE_KINDS: tuple[ForceKind, ...] = get_args(ForceKind)
 REFERENCE_KEYS = {
     "radius": ("circle",),
-    "size": ("figure8",),
+    "size": ("figure8", "square"),
     "rate": ("circle", "figure8"),
-    "center": ("circle", "figure8"),
+    "center": ("circle", "figure8", "square"),
     "start": ("line",),
     "velocity": ("line",),
+    "speed": ("square",),
 }
 """The ``[reference]`` keys that only some kinds use, and those kinds (others are refused)."""
 HEADING_KEYS = {"heading": ("fixed", "spin"), "spin_rate": ("spin",)}
@@ -128,6 +129,7 @@ def _reference(t: Table) -> ReferenceConfig:
         size=t.positive("size", d.size),
         start=t.vector("start", d.start, 2),
         velocity=t.vector("velocity", d.velocity, 2),
+        speed=t.positive("speed", d.speed),
         heading_mode=t.choice("heading_mode", "fixed", HEADING_MODES),
         heading=t.number("heading", 0.0),
         spin_rate=t.number("spin_rate", 0.0),

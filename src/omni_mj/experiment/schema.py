@@ -15,7 +15,15 @@ from omni_mj.errors import ArgumentError
 from omni_mj.robot.dynamics import ModelName
 from omni_mj.sim.disturbances import DisturbanceConfig, ForceConfig
 from omni_mj.sim.plant import PlantVariant
-from omni_mj.sim.references import HeadingMode, PathKind, Trajectory, circle, figure8, line
+from omni_mj.sim.references import (
+    HeadingMode,
+    PathKind,
+    Trajectory,
+    circle,
+    figure8,
+    line,
+    square,
+)
 
 __all__ = [
     "PARAM_SOURCES",
@@ -59,6 +67,7 @@ class ReferenceConfig:
     size: float = 1.0
     start: tuple[float, float] = (0.0, 0.0)
     velocity: tuple[float, float] = (0.3, 0.0)
+    speed: float = 0.5
     heading_mode: HeadingMode = "fixed"
     heading: float = 0.0
     spin_rate: float = 0.0
@@ -69,6 +78,8 @@ class ReferenceConfig:
             path = circle(self.radius, self.rate, self.center)
         elif self.kind == "figure8":
             path = figure8(self.size, self.rate, self.center)
+        elif self.kind == "square":
+            path = square(self.size, self.speed, self.center)
         else:
             path = line(self.start, self.velocity)
         return Trajectory(self.kind, path, self.heading_mode, self.heading, self.spin_rate)
@@ -79,6 +90,8 @@ class ReferenceConfig:
             return max(map(abs, self.center)) + self.radius
         if self.kind == "figure8":
             return max(abs(self.center[0]) + self.size, abs(self.center[1]) + self.size / 2)
+        if self.kind == "square":
+            return max(map(abs, self.center)) + self.size / 2
         end = [p + v * duration for p, v in zip(self.start, self.velocity, strict=True)]
         return max(map(abs, (*self.start, *end)))
 

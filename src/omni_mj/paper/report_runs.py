@@ -120,11 +120,16 @@ def drift_config(duration: float = 120.0) -> config.ExperimentConfig:
 
 def _setup(cfg: config.ExperimentConfig) -> dict[str, Any]:
     """What of the experiment config is kept with each scenario's numbers (``_setup``), so the
-    report's prose can quote it: plant, reference, timing, start pose ``q0``, ``settle_time``."""
+    report's prose can quote it: plant, reference (the keys its kind and heading mode use),
+    timing, start pose ``q0``, ``settle_time``."""
     d = cfg.as_dict()
+    ref = cfg.reference
+    unused = {k for k, kinds in config.REFERENCE_KEYS.items() if ref.kind not in kinds} | {
+        k for k, modes in config.HEADING_KEYS.items() if ref.heading_mode not in modes
+    }
     return {
         "plant": d["plant"],
-        "reference": d["reference"],
+        "reference": {k: v for k, v in d["reference"].items() if k not in unused},
         "timing": d["timing"],
         "q0": d["initial"]["q"],
         "settle_time": d["metrics"]["settle_time"],

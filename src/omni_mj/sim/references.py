@@ -6,6 +6,9 @@ Each reference returns ``(q_d, q̇_d, q̈_d)`` (each shape (3,)) at time ``t``. 
 * ``"tangent"``: θ_d follows the path direction (the robot faces where it goes);
 * ``"spin"``: θ_d = ``heading`` + ``spin_rate``·t.
 
+The paths are smooth except :func:`square`, whose velocity steps at its corners (a test of
+what a controller does with a reference it cannot follow exactly).
+
 A reference knows after how long the robot's demands along it repeat
 (:attr:`Trajectory.demand_period`), so that a feasibility check needs one period, not the whole
 duration.
@@ -24,8 +27,8 @@ from omni_mj.errors import ConfigError
 
 HeadingMode = Literal["fixed", "tangent", "spin"]
 HEADING_MODES: tuple[HeadingMode, ...] = get_args(HeadingMode)
-PathKind = Literal["circle", "figure8", "line"]
-"""The reference paths (:func:`circle`, :func:`figure8`, :func:`line`)."""
+PathKind = Literal["circle", "figure8", "line", "square"]
+"""The reference paths (:func:`circle`, :func:`figure8`, :func:`line`, :func:`square`)."""
 State = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
@@ -63,7 +66,7 @@ class Trajectory:
     """A planar path p(t) with a heading law.
 
     Attributes:
-        kind: ``"circle"``, ``"figure8"`` or ``"line"``.
+        kind: One of :data:`PathKind`.
         path: ``t -> (p, ṗ, p̈)`` with each of shape (2,) [m, m/s, m/s²].
         heading_mode: One of :data:`HEADING_MODES`.
         heading: θ_d for ``"fixed"``, offset for ``"spin"`` [rad].
@@ -213,3 +216,45 @@ def line(start: tuple[float, float], velocity: tuple[float, float]) -> Path:
         return p0 + vel * t[:, None], np.tile(vel, (n, 1)), np.zeros((n, 2))
 
     return Path(path, 0.0, 0.0, many)
+
+
+_SQUARE_CORNERS = np.array([[0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5]])
+"""The corners of the unit square, counter-clockwise from the bottom right."""
+_SQUARE_SIDES = np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]])
+"""The direction of travel along the side that leaves each corner."""
+
+
+def square(size: float, speed: float, center: tuple[float, float] = (0.0, 0.0)) -> Path:
+    """The square of side ``size`` [m] centred on ``center``, at constant ``speed`` [m/s].
+
+    It starts in the middle of its right side (like the circle of radius size/2, at
+    c + [size/2, 0]) and runs counter-clockwise. Along a side, p is linear, ṗ = speed × the
+    side's direction and p̈ = 0; at each corner ṗ turns by 90° in one instant (a velocity
+    step of speed·√2, whose Dirac acceleration no sampled q̈_d carries). ṗ is right-continuous:
+    at a corner's instant it is the next side's. The demands repeat after the lap, 4·size/speed.
+    """
+    cx, cy = center
+    perimeter = 4.0 * size
+
+    def _at(t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Side index k (0: the right side, from the bottom-right corner) and the distance
+        travelled along it [m]; the same operations on a float and on an array."""
+        arc = np.mod(speed * np.asarray(t, dtype=float) + 0.5 * size, perimeter)
+        k = np.minimum(np.floor(arc / size), 3.0).astype(int)  # arc < 4·size, up to rounding
+        return k, arc - k * size
+
+    def path(t: float) -> State:
+        k, f = _at(t)
+        corner, side = _SQUARE_CORNERS[k], _SQUARE_SIDES[k]
+        p = np.array([cx + size * corner[0] + f * side[0], cy + size * corner[1] + f * side[1]])
+        return p, speed * side, np.zeros(2)
+
+    def many(t: np.ndarray) -> State:
+        k, f = _at(t)
+        corner, side = _SQUARE_CORNERS[k], _SQUARE_SIDES[k]
+        p = np.column_stack(
+            [cx + size * corner[:, 0] + f * side[:, 0], cy + size * corner[:, 1] + f * side[:, 1]]
+        )
+        return p, speed * side, np.zeros((len(t), 2))
+
+    return Path(path, perimeter / speed, None, many)
