@@ -63,11 +63,12 @@ def _kill(proc: subprocess.Popen) -> None:
 
 
 def _cells(out: Path) -> dict[str, dict]:
-    """Every cell file, but for its wall time (which no two runs share)."""
+    """Every cell file, but for its wall and CPU times (which no two runs share)."""
     cells = {}
     for path in sorted((out / "cells").glob("*.json")):
         record = json.loads(path.read_text(encoding="utf-8"))
         record.pop("wall_time_s")
+        record.pop("cpu_time_s")
         cells[path.name] = record
     return cells
 

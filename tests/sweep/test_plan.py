@@ -149,7 +149,7 @@ def test_a_shared_record_names_the_cell_that_ran() -> None:
            "status": "completed", "reason": "", "wall_time_s": 2.0}  # fmt: skip
     task = {"cell_id": "b", "fingerprint": "fb", "seed": 0, "axes": {"x": 2}}
     copy_b = shared_record(ran, task)
-    assert copy_b == {**ran, **task, "same_as": "a", "wall_time_s": 0.0}
+    assert copy_b == {**ran, **task, "same_as": "a", "wall_time_s": 0.0, "cpu_time_s": 0.0}
     task_c = {**task, "cell_id": "c"}
     assert shared_record(copy_b, task_c)["same_as"] == "a"  # a copy of a copy: still a
 

@@ -40,8 +40,8 @@ def run_cell(task: Task) -> Record:
         (``completed``, ``diverged``, ``failed``, ``infeasible``, ``rejected`` or
         ``interrupted``), ``reason`` (the first failed run's, else ""), ``runs`` (per
         controller label, :func:`omni_mj.experiment.pipeline.metrics_document`),
-        ``tracebacks`` (per failed run's label, what its controller raised; only if any) and
-        ``wall_time_s``.
+        ``tracebacks`` (per failed run's label, what its controller raised; only if any),
+        ``wall_time_s`` and ``cpu_time_s``.
     """
     return run_cells([task])[0]
 
@@ -65,15 +65,18 @@ def run_cells(
 
     Returns:
         One record per task, in the order of ``tasks``; ``wall_time_s`` is the cell's share of
-        the wall time of the group it ran in.
+        the wall time of the group it ran in, ``cpu_time_s`` the CPU time of its preparation
+        and its share of the group's (this process's, every thread: what a busy machine does
+        not inflate).
     """
     records: list[Record] = [
         {**{k: t[k] for k in ("cell_id", "fingerprint", "seed", "axes")}, CODE_KEY: code_version()}
         for t in tasks
     ]
     groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
+    cpu = [0.0] * len(tasks)  # CPU time of each cell's preparation [s]
     for i, task in enumerate(tasks):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         cfg = config.parse(task["document"], task["source"])
         try:
             prepared = runner.prepare(cfg)
@@ -84,19 +87,25 @@ def run_cells(
                 for c in cfg.controllers
             }
             records[i].update(status=status, reason=str(exc), runs=runs)
-            _done(records[i], time.perf_counter() - t0, on_record)
+            _done(records[i], time.perf_counter() - t0, time.process_time() - c0, on_record)
         else:
+            cpu[i] = time.process_time() - c0
             key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
             groups.setdefault(key, []).append((i, prepared))
     for key, members in groups.items():
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
 
         def keep(
-            j: int, result: runner.ExperimentResult, members: list = members, t0: float = t0
+            j: int,
+            result: runner.ExperimentResult,
+            members: list = members,
+            t0: float = t0,
+            c0: float = c0,
         ) -> None:
             i, prepared = members[j]
             records[i].update(_outcome(prepared, result))
-            _done(records[i], (time.perf_counter() - t0) / len(members), on_record)
+            share = (time.process_time() - c0) / len(members)
+            _done(records[i], (time.perf_counter() - t0) / len(members), cpu[i] + share, on_record)
 
         if key[0] == "alone" or len(members) == 1:  # the single loop: the same bits, cheaper
             prepared = members[0][1]
@@ -118,8 +127,10 @@ def _outcome(prepared: runner.Prepared, result: runner.ExperimentResult) -> Reco
     return outcome | ({"tracebacks": tracebacks} if tracebacks else {})
 
 
-def _done(record: Record, wall: float, on_record: Callable[[Record], None] | None) -> None:
-    record["wall_time_s"] = wall
+def _done(
+    record: Record, wall: float, cpu: float, on_record: Callable[[Record], None] | None
+) -> None:
+    record["wall_time_s"], record["cpu_time_s"] = wall, cpu
     if on_record is not None:
         on_record(record)
 

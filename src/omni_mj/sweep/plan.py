@@ -7,7 +7,7 @@ point, written out), a grid's row at an axis' value (``control period 2 ms, supp
 ``control period 2 ms``). A configuration and its seed determine a run bit for bit
 (``tests/sweep/test_plan.py``), so such a cell is run once and each of the others gets a copy of
 its record: the same ``status``, ``reason`` and ``runs``, its own ids, ``same_as`` naming a
-cell whose record holds the run and ``wall_time_s`` 0 (it cost nothing).
+cell whose record holds the run and ``wall_time_s`` and ``cpu_time_s`` 0 (it cost nothing).
 
 The plan also gives each cell that runs its physics steps (all its runs), by which the
 backends hand out the batches, the longest first (:func:`omni_mj.sweep.backends.batches`).
@@ -99,4 +99,5 @@ def plan(todo: Iterable[Task], finished: Iterable[tuple[Task, Record]] = ()) -> 
 def shared_record(record: Record, task: Task) -> Record:
     """``record`` (of a cell whose record holds the run) as the record of ``task``."""
     source = record.get("same_as", record["cell_id"])
-    return {**record, **{k: task[k] for k in IDS}, "same_as": source, "wall_time_s": 0.0}
+    return {**record, **{k: task[k] for k in IDS}, "same_as": source, "wall_time_s": 0.0,
+            "cpu_time_s": 0.0}  # fmt: skip

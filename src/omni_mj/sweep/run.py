@@ -210,7 +210,9 @@ def _cell_text(value: Any) -> Any:
 
 
 def write_table(sweep: Sweep, records: list[Record], path: Path) -> Path:
-    """``table.csv``: one row per cell × controller (axes, seed, controller, metrics, status)."""
+    """``table.csv``: one row per cell × controller (axes, seed, controller, metrics, status);
+    a cell that runs some of the sweep's controllers only (a benchmark's cells run one each)
+    has rows for those."""
     header = [a.name for a in sweep.axes] + [
         "seed",
         "controller",
@@ -222,7 +224,7 @@ def write_table(sweep: Sweep, records: list[Record], path: Path) -> Path:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(header)
         for cell, record in zip(sweep.cells, records, strict=True):
-            for label in sweep.controllers:
+            for label in (c for c in sweep.controllers if c in record["runs"]):
                 m = record["runs"][label]
                 row = [*cell.axes.values(), cell.seed, label, *(m.get(k) for k in TABLE_METRICS)]
                 writer.writerow([_cell_text(v) for v in (*row, m["status"], cell.cell_id)])
@@ -248,7 +250,9 @@ def plot_sweep(sweep: Sweep, records: list[Record], folder: Path) -> list[Path]:
             for label in sweep.controllers:
                 band = np.full((len(x), 3), np.nan)
                 for j in range(len(x)):
-                    got = [r["runs"][label].get(metric) for c, r in pairs if c.index[i] == j]
+                    got = [
+                        r["runs"].get(label, {}).get(metric) for c, r in pairs if c.index[i] == j
+                    ]
                     got = [v for v in got if isinstance(v, (int, float)) and np.isfinite(v)]
                     if got:
                         band[j] = np.percentile(got, [5, 50, 95])

@@ -26,7 +26,7 @@ CODE_KEY = "code_version"
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]
 """The ``omni_mj`` package folder whose ``.py`` files are hashed."""
-NOT_IN_A_CELL = ("paper", "viz", "gym", "cli")
+NOT_IN_A_CELL = ("bench", "paper", "viz", "gym", "cli")
 """Subpackages no cell's computation imports, by the layer contract that ``make lint`` enforces
 (pyproject.toml: they sit above ``sweep`` or beside it): editing how the map is judged or
 drawn keeps its computed cells."""
