@@ -23,6 +23,11 @@ FLAGS = {
     "address": "--address",
     "port": "--port",
     "batch": "--batch",
+    "controller": "CONTROLLER",
+    "against": "--against",
+    "seeds": "--seeds",
+    "all": "--all",
+    "check": "--check",
 }
 """The option of each library argument that the CLI passes on (see ArgumentError)."""
 

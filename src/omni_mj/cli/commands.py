@@ -18,6 +18,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from omni_mj import resources
+from omni_mj.cli.evaluate import cmd_evaluate
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config, pipeline, runner, storage
 from omni_mj.experiment.config import MAX_PHYSICS_STEP, MIN_PHYSICS_STEP
@@ -298,6 +299,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "reproduce": _cmd_reproduce,
     "replay": _cmd_replay,
     "sweep": _cmd_sweep,
+    "evaluate": cmd_evaluate,
     "experiments": lambda a: _cmd_experiments(),
     "init": _cmd_init,
 }

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from omni_mj import resources
+from omni_mj.bench.suite import MAX_SEEDS, MIN_SEEDS
 from omni_mj.errors import ConfigError
 from omni_mj.sweep.backends import BACKENDS
 from omni_mj.viz.artifacts import grpc_url
@@ -83,6 +84,14 @@ def _seed(value: str) -> int:
 
 def _port(value: str) -> int:
     return _whole(value, 1, 65535, "a port number from 1 to 65535")
+
+
+def _bench_seeds(value: str) -> int:
+    return _whole(value, MIN_SEEDS, MAX_SEEDS, f"a whole number from {MIN_SEEDS} to {MAX_SEEDS}")
+
+
+def _workers(value: str) -> int:
+    return _whole(value, 1, None, "a whole number ≥ 1")
 
 
 def _quiet(default: Any) -> argparse.ArgumentParser:
@@ -188,6 +197,65 @@ def _add_sweep(command: Callable[..., argparse.ArgumentParser]) -> None:
     )
 
 
+def _add_evaluate(command: Callable[..., argparse.ArgumentParser]) -> None:
+    ev = command(
+        "evaluate",
+        "score a controller against the bundled ones on the benchmark suite (docs/benchmark.md)",
+    )
+    ev.add_argument(
+        "controller",
+        nargs="?",
+        metavar="CONTROLLER",
+        help="a bundled controller, an installed plugin's entry-point name, "
+        "'package.module:Class' or a named variant (spac_bl_leak, tsmc_aw)",
+    )
+    ev.add_argument(
+        "--against",
+        metavar="A,B,...",
+        help="the controllers to compare with, comma-separated (default: every bundled "
+        "controller as printed: spac, tsmc, rbf_smc, ctc, pid_ff, lqr, mpc)",
+    )
+    ev.add_argument(
+        "--fast",
+        action="store_true",
+        help="the fast subset: the circle and the square at the operating point and under "
+        f"1.5F, {MIN_SEEDS} seeds, 3 s runs (about 2 minutes on 2 cores)",
+    )
+    ev.add_argument(
+        "--seeds",
+        type=_bench_seeds,
+        metavar="N",
+        help=f"seeds per cell, paired across controllers ({MIN_SEEDS}-{MAX_SEEDS}; default 16, "
+        f"{MIN_SEEDS} with --fast)",
+    )
+    ev.add_argument(
+        "--out",
+        type=Path,
+        help="scorecard folder (default: runs/evaluate/<label>); with --all: the leaderboard's "
+        "(default: docs/benchmark in a checkout, else ./benchmark)",
+    )
+    ev.add_argument(
+        "--all",
+        action="store_true",
+        help="the leaderboard: every bundled controller and named variant, ranked per "
+        "condition family (LEADERBOARD.md, leaderboard.json)",
+    )
+    ev.add_argument(
+        "--check",
+        action="store_true",
+        help="with --all --fast: recompute the fast leaderboard and compare it with the "
+        "committed one, within its noise floors",
+    )
+    ev.add_argument("--workers", type=_workers, help="parallel workers (default: all local cores)")
+    ev.add_argument(
+        "--cells",
+        type=Path,
+        default=Path("runs/bench"),
+        help="the cell cache, shared by every scorecard and the leaderboard (default: "
+        "runs/bench; a finished cell is never recomputed by the same code)",
+    )
+
+
 def _add_files(command: Callable[..., argparse.ArgumentParser]) -> None:
     rep = command("replay", "open a run's recording in the Rerun viewer")
     rep.add_argument("run_dir", type=_existing_dir, help="a run folder written by 'omni-mj run'")
@@ -236,6 +304,6 @@ def build_parser() -> argparse.ArgumentParser:
     def command(name: str, text: str) -> argparse.ArgumentParser:
         return sub.add_parser(name, help=text, description=text, parents=[quiet])
 
-    for add in (_add_run, _add_paper, _add_sweep, _add_files):
+    for add in (_add_run, _add_paper, _add_sweep, _add_evaluate, _add_files):
         add(command)
     return parser
