@@ -123,3 +123,14 @@ def test_a_self_comparison_is_equivalent_and_a_rerun_resumes(tmp_path):
     assert (again.run["computed"], again.run["resumed"]) == (0, 2 * MICRO.seeds)
     same = ("summaries", "comparisons")  # NaN (a p-value with no test) is None in JSON
     assert {k: again.as_dict()[k] for k in same} == {k: card.as_dict()[k] for k in same}
+
+
+@pytest.mark.parametrize("flag", ["--out", "--cells"])
+def test_a_foreign_folder_is_refused_before_anything_runs(flag, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("not omni_mj's")
+    code, _, err = evaluate_cli(["ctc", "--fast", flag, "mine"], capsys)
+    assert code == 2
+    assert err.startswith(f"omni-mj: error: {flag}: mine is a non-empty folder that is not a ")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["mine", "notes.txt"]

@@ -13,8 +13,10 @@ and figures afterwards.
 
 from __future__ import annotations
 
+from omni_mj.bench.card import Scorecard
 from omni_mj.bench.contenders import AS_PRINTED, Contender, allowed_names
-from omni_mj.bench.scorecard import CELLS_DIR, Scorecard, evaluate, write_scorecard
+from omni_mj.bench.run import CELLS_DIR
+from omni_mj.bench.scorecard import evaluate, write_scorecard
 from omni_mj.bench.suite import FAST, FULL, Suite
 
 __all__ = [

@@ -31,6 +31,18 @@ def _ahead(row: dict[str, Any]) -> str:
     return f"{word(vs['verdict'])} ×{vs['ratio']:.3g} [{lo:.3g}, {hi:.3g}]"
 
 
+def _floors(result: dict[str, Any]) -> str:
+    """What ``--check --fast`` judges the fast subset against."""
+    n = result.get("noise_runs")
+    if not n:
+        return ""
+    return (
+        f" Its noise floors (what `omni-mj evaluate --all --check --fast` allows, × 4): half "
+        f"the range of {n} runs of it, unperturbed and {n - 1} with every start pose moved by "
+        "1e-12."
+    )
+
+
 def _table(family: dict[str, Any], timing: dict[str, dict[str, Any]]) -> list[str]:
     lines = [
         f"### {family['family']} ({', '.join(family['conditions'])})",
@@ -79,7 +91,7 @@ def render_leaderboard(result: dict[str, Any], figures: Sequence[Path], full: bo
         "",
         f"Made with {summary(result['fingerprint'])}; {run['cells']} cells, "
         f"{run['wall_time_s']:.0f} s wall on {run['workers']} worker(s) "
-        f"({run['computed']} computed, {run['resumed']} resumed).",
+        f"({run['computed']} computed, {run['resumed']} resumed).{_floors(result)}",
         "",
     ]
     for family in result["families"]:

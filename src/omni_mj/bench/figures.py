@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from omni_mj.bench.card import Scorecard
 from omni_mj.bench.compare import COMPARISONS
 from omni_mj.experiment import storage
 from omni_mj.viz.heatmap import DPI, FONT_PT, WIDTH_IN, effect_matrix
@@ -20,7 +21,6 @@ from omni_mj.viz.heatmap import DPI, FONT_PT, WIDTH_IN, effect_matrix
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from omni_mj.bench.scorecard import Scorecard
 
 __all__ = ["effect_of", "ranking_figure", "scorecard_figures"]
 

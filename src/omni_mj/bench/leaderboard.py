@@ -23,8 +23,11 @@ from typing import Any
 
 from omni_mj import resources
 from omni_mj.bench import timing
+from omni_mj.bench.board_report import render_leaderboard
 from omni_mj.bench.contenders import leaderboard_contenders
+from omni_mj.bench.figures import ranking_figure
 from omni_mj.bench.ranking import PRIMARY, rank_families
+from omni_mj.bench.run import run_suite
 from omni_mj.bench.suite import FAST, FULL, Suite
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import perturb, storage
@@ -69,8 +72,6 @@ def run_leaderboard(
         :func:`omni_mj.bench.ranking.rank_families`), ``timing`` (per contender: P50/P99/max
         compute time per step), ``run`` (counts, times, faults) and ``fingerprint``.
     """
-    from omni_mj.bench.scorecard import run_suite  # the scorecard's runner, one way to run
-
     contenders = leaderboard_contenders()
     _, runs, info = run_suite(suite, contenders, cells_dir, workers=workers,
                               progress=progress, notice=notice)  # fmt: skip
@@ -118,9 +119,6 @@ def fast_floors(fast: dict[str, Any], runs: int = noise.RUNS) -> dict[str, Any]:
 def write_leaderboard(out: Path, full: dict[str, Any] | None, fast: dict[str, Any]) -> Path:
     """Write ``leaderboard.json`` (both results), the ranking figures and ``LEADERBOARD.md``
     (from the full leaderboard if there is one, else the fast subset's)."""
-    from omni_mj.bench.board_report import render_leaderboard
-    from omni_mj.bench.figures import ranking_figure
-
     out.mkdir(parents=True, exist_ok=True)
     storage.write_json(storage.inside(out, BOARD_FILE), {"full": full, "fast": fast})
     shown = full if full is not None else fast

@@ -10,17 +10,15 @@ import math
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from omni_mj.bench.card import Scorecard
 from omni_mj.bench.compare import COMPARISONS, word
 from omni_mj.bench.summary import LOST_PATH, METRICS
 from omni_mj.bench.timing import PERIOD_S
 from omni_mj.fingerprint import summary
 from omni_mj.paper.multiplicity import FDR
 from omni_mj.paper.prose import fmt, num
-
-if TYPE_CHECKING:
-    from omni_mj.bench.scorecard import Scorecard
 
 __all__ = ["cell_text", "render_scorecard", "timing_rows"]
 

@@ -28,6 +28,7 @@ FLAGS = {
     "seeds": "--seeds",
     "all": "--all",
     "check": "--check",
+    "cells": "--cells",
 }
 """The option of each library argument that the CLI passes on (see ArgumentError)."""
 

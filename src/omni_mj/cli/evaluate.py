@@ -20,6 +20,7 @@ from pathlib import Path
 from omni_mj.bench import compare, contenders, leaderboard
 from omni_mj.bench.scorecard import evaluate, write_scorecard
 from omni_mj.errors import ArgumentError
+from omni_mj.experiment import storage
 from omni_mj.paper.reproduce import print_check
 from omni_mj.sweep.backends import Record
 
@@ -63,9 +64,23 @@ def _check_flags(args: argparse.Namespace) -> None:
         raise ArgumentError("check", "checks the committed leaderboard: use --all --check --fast")
 
 
+def _folders(out: Path, marker: str, kind: str, cells: Path | None) -> None:
+    """Refuse a bad ``--out`` or ``--cells`` before anything runs or is written (a file, a
+    foreign folder), then make ``out``."""
+    storage.output_folder(out, marker, kind, create=False)
+    if cells is not None:
+        try:
+            storage.output_folder(cells, "sweep.json", "benchmark cell cache", create=False)
+        except ArgumentError as exc:
+            raise ArgumentError("cells", str(exc)) from None
+    storage.output_folder(out, marker, kind)
+
+
 def _leaderboard(args: argparse.Namespace) -> int:
     out = args.out or leaderboard.board_dir()
     progress = _progress(args.quiet)
+    if not args.check:
+        _folders(out, leaderboard.BOARD_FILE, "leaderboard", args.cells)
     if args.check:
         t0 = time.perf_counter()
         diffs = leaderboard.check_leaderboard(out, workers=args.workers)
@@ -84,6 +99,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     if args.all:
         return _leaderboard(args)
     against = None if args.against is None else contenders.parse_against(args.against)
+    me, _ = contenders.resolve_all(args.controller, against)  # every name, before any folder
+    out = args.out or Path("runs") / "evaluate" / me.label
+    _folders(out, "scorecard.json", "scorecard", args.cells)
     card = evaluate(
         args.controller,
         against,
@@ -94,7 +112,6 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         progress=_progress(args.quiet),
         notice=None if args.quiet else lambda text: print(f"omni-mj: {text}", file=sys.stderr),
     )
-    out = args.out or Path("runs") / "evaluate" / card.controller.label
     written = write_scorecard(card, out)
     print(f"scorecard of {card.controller.label} ({card.suite.describe()}):")
     for other in card.against:

@@ -255,13 +255,14 @@ OUTPUTS = (
 """Everything a run writes into its folder (an earlier run's are removed first)."""
 
 
-def output_folder(path: Path, marker: str, kind: str) -> bool:
+def output_folder(path: Path, marker: str, kind: str, *, create: bool = True) -> bool:
     """Create the output folder ``path`` of a run, sweep or validation, or accept an earlier one.
 
     Args:
         path: The folder (``--out``).
         marker: The file that every folder of this ``kind`` holds (e.g. ``status.json``).
         kind: What the folder is for, for the message (``"run"``, ``"sweep"``, …).
+        create: False: only check (several folders are checked before any is made).
 
     Returns:
         True if ``path`` is an earlier folder of this kind (holding ``marker``).
@@ -283,6 +284,8 @@ def output_folder(path: Path, marker: str, kind: str) -> bool:
             f"{path} is a non-empty folder that is not a {kind} folder (it has no "
             f"{marker}); choose a new or empty folder",
         )
+    if not create:
+        return earlier
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
