@@ -28,7 +28,13 @@ assert ROOT is not None, "the tests run from a checkout"
 DOCS = ("usage", "experiment-files", "controllers", "interfaces", "outputs", "findings")
 PAGES = ("README.md", *(f"docs/{name}.md" for name in DOCS))
 """The pages whose snippets are run (DESIGN.md and the generated reports have none to run)."""
-LINKED = (*PAGES, "docs/DESIGN.md", "examples/omni_mj_sta/README.md")
+LINKED = (
+    *PAGES,
+    "docs/DESIGN.md",
+    "docs/benchmark.md",  # its commands take minutes: tests/bench/test_benchmark_doc.py runs them
+    "docs/benchmark/LEADERBOARD.md",
+    "examples/omni_mj_sta/README.md",
+)
 """The pages whose relative links must resolve."""
 FENCE = re.compile(r"^```(\w*)\n(.*?)^```$", re.M | re.S)
 LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)\)")
