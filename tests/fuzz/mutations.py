@@ -173,6 +173,7 @@ FIELDS: dict[Path_, list[Any]] = {
     ("reference", "size"): [1.0, 0.5],
     ("reference", "start"): [[0.0, 0.0], [0.5, 0.5]],
     ("reference", "velocity"): [[0.3, 0.0], [0.0, -0.2]],
+    ("reference", "speed"): [0.5, 0.2],
     ("reference", "heading"): [0.0, 1.0],
     ("reference", "spin_rate"): [0.3, -0.2],
     ("initial", "q"): [[0.0, 0.0, 0.0], [0.5, 0.5, 0.5], [1.0, -1.0, 3.0]],
