@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 from omni_mj import resources
+from omni_mj.bench.run import CELLS_DIR
 from omni_mj.bench.suite import MAX_SEEDS, MIN_SEEDS
 from omni_mj.errors import ConfigError
 from omni_mj.sweep.backends import BACKENDS
@@ -250,9 +251,9 @@ def _add_evaluate(command: Callable[..., argparse.ArgumentParser]) -> None:
     ev.add_argument(
         "--cells",
         type=Path,
-        default=Path("runs/bench"),
+        default=CELLS_DIR,
         help="the cell cache, shared by every scorecard and the leaderboard (default: "
-        "runs/bench; a finished cell is never recomputed by the same code)",
+        f"{CELLS_DIR}; a finished cell is never recomputed by the same code)",
     )
 
 
