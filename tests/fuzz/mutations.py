@@ -154,7 +154,7 @@ def _gain_fields() -> dict[str, list[str]]:
 
 GAINS = _gain_fields()
 CHOICES: dict[Path_, list[Any]] = {
-    ("reference", "kind"): ["circle", "figure8", "line"],
+    ("reference", "kind"): ["circle", "figure8", "line", "square"],
     ("reference", "heading_mode"): ["fixed", "tangent", "spin"],
     ("plant", "variant"): sorted(PRESETS),
     ("nominal", "model"): ["derived", "paper"],
@@ -176,6 +176,7 @@ FIELDS: dict[Path_, list[Any]] = {
     ("reference", "size"): [1.0, 0.5],
     ("reference", "start"): [[0.0, 0.0], [0.5, 0.5]],
     ("reference", "velocity"): [[0.3, 0.0], [0.0, -0.2]],
+    ("reference", "speed"): [0.5, 0.2],
     ("reference", "heading"): [0.0, 1.0],
     ("reference", "spin_rate"): [0.3, -0.2],
     ("initial", "q"): [[0.0, 0.0, 0.0], [0.5, 0.5, 0.5], [1.0, -1.0, 3.0]],

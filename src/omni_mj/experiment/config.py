@@ -38,6 +38,7 @@ from omni_mj.experiment.schema import (
     NominalConfig,
     OutputsConfig,
     ReferenceConfig,
+    SquareReference,
     TimingConfig,
 )
 from omni_mj.experiment.tables import Table, read_toml
@@ -64,6 +65,7 @@ __all__ = [
     "NominalConfig",
     "OutputsConfig",
     "ReferenceConfig",
+    "SquareReference",
     "TimingConfig",
     "load",
     "parse",
@@ -181,6 +183,10 @@ def _reference(t: Table) -> ReferenceConfig:
     elif kind == "figure8":
         size = t.positive("size", Figure8Reference.size)
         ref = Figure8Reference(size=size, rate=_rate(t, kind), center=_center(t), **law)
+    elif kind == "square":
+        size = t.positive("size", SquareReference.size)
+        speed = t.positive("speed", SquareReference.speed)
+        ref = SquareReference(size=size, speed=speed, center=_center(t), **law)
     else:
         start = t.vector("start", LineReference.start, 2)
         velocity = t.vector("velocity", LineReference.velocity, 2)

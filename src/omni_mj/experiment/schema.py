@@ -29,6 +29,7 @@ from omni_mj.sim.references import (
     circle,
     figure8,
     line,
+    square,
 )
 
 __all__ = [
@@ -48,6 +49,7 @@ __all__ = [
     "OutputsConfig",
     "ParamSource",
     "ReferenceConfig",
+    "SquareReference",
     "TimingConfig",
 ]
 
@@ -173,13 +175,42 @@ class LineReference(_Reference):
         return max(map(abs, (*self.start, *end)))
 
 
-ReferenceConfig = CircleReference | Figure8Reference | LineReference
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SquareReference(_Reference):
+    """``kind = "square"``: the square of side ``size`` around ``center`` at constant
+    ``speed``, its velocity stepping by 90° at each corner (:func:`~omni_mj.sim.references.
+    square`).
+
+    Attributes:
+        kind: ``"square"``, the tag (not an argument).
+        size: Its side [m] (> 0).
+        speed: Its constant speed [m/s] (> 0).
+        center: Its centre [m].
+    """
+
+    kind: Literal["square"] = dataclasses.field(default="square", init=False)
+    size: float = 1.0
+    speed: float = 0.5
+    center: tuple[float, float] = (0.0, 0.0)
+
+    def path(self) -> Path:
+        """The planar path p(t)."""
+        return square(self.size, self.speed, self.center)
+
+    def reach(self, duration: float) -> float:
+        """Largest |X| or |Y| [m] of the path during ``[0, duration]`` [s]."""
+        del duration  # a closed path: the same for any duration
+        return max(map(abs, self.center)) + self.size / 2
+
+
+ReferenceConfig = CircleReference | Figure8Reference | LineReference | SquareReference
 """``[reference]``: the path q_d(t) and its heading law, one class per ``kind``."""
 
 REFERENCE_TYPES: dict[PathKind, type[ReferenceConfig]] = {
     "circle": CircleReference,
     "figure8": Figure8Reference,
     "line": LineReference,
+    "square": SquareReference,
 }
 """The reference class of each ``kind``."""
 

@@ -1,10 +1,10 @@
 """The paper's claims, checked against the testbed, by concept:
 
-- :mod:`omni_mj.paper.stats`: statistics of paired seeds (intervals, exact tests, censored
+- :mod:`omni_mj.paper.stats.intervals`: statistics of paired seeds (intervals, exact tests, censored
   settling, multiplicity);
-- :mod:`omni_mj.paper.validation`: the nominal models measured against MuJoCo;
+- :mod:`omni_mj.paper.validation.models`: the nominal models measured against MuJoCo;
 - :mod:`omni_mj.paper.cost`: the control laws timed apart from the simulation;
-- :mod:`omni_mj.paper.report`: REPORT.md, the claims judged on single runs with noise floors
+- :mod:`omni_mj.paper.report.render`: REPORT.md, the claims judged on single runs with noise floors
   (``omni-mj reproduce``);
 - :mod:`omni_mj.paper.map`: MAP.md, the claims judged across conditions on paired seeds
   (``omni-mj reproduce --map``).

@@ -1,5 +1,5 @@
 """The intervals of paired seeds: the bootstrap and Student-t intervals of a mean, and the
-confidence level every interval of :mod:`omni_mj.paper.stats` uses.
+confidence level every interval of :mod:`omni_mj.paper.stats.intervals` uses.
 
 Pure numpy (no MuJoCo, no scipy). :func:`bootstrap_mean_interval` is a 95 % percentile interval
 of the mean of per-seed values (:data:`N_RESAMPLES` resamples drawn from an injected
