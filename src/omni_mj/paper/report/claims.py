@@ -93,8 +93,9 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
     spac_l = num(A["spac"]["position_rmse_last_half"])
     tsmc_l = num(A["tsmc"]["position_rmse_last_half"])
     late = last_half(A)
-    if not any_nan(spac_l, tsmc_l):
-        smaller = spac_l < tsmc_l  # the steady state decides; the first window is reported
+    windowed: bool | None = smaller  # None: the two windows disagree (window-dependent)
+    if not any_nan(spac_l, tsmc_l) and (spac_l < tsmc_l) != smaller:
+        windowed = None
     if any_nan(spac_e, tsmc_e):
         error = "the RMSE is not measured"
     else:
@@ -107,27 +108,31 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
         )
         if any_nan(spac_l, tsmc_l):
             error = first
-        elif (spac_e < tsmc_e) == smaller:
+        elif windowed is not None:
             who = "SPAC's" if smaller else "TSMC's"
             error = f"{first}, and {late} {who} is smaller too ({fmt(spac_l, 'm')} against TSMC's {fmt(tsmc_l, 'm')})"
         elif spac_e < tsmc_e:
             error = (
                 f"{first}, but only through TSMC's transient: {late} TSMC's RMSE is "
-                f"{times(tsmc_l, spac_l, 'larger', 'smaller')} ({fmt(tsmc_l, 'm')} against SPAC's {fmt(spac_l, 'm')})"
+                f"{times(tsmc_l, spac_l, 'larger', 'smaller')} ({fmt(tsmc_l, 'm')} against SPAC's {fmt(spac_l, 'm')}): "
+                "the error claim depends on the window"
             )
         else:
-            error = f"{first}, but {late} SPAC's is smaller ({fmt(spac_l, 'm')} against TSMC's {fmt(tsmc_l, 'm')})"
+            error = (
+                f"{first}, but {late} SPAC's is smaller ({fmt(spac_l, 'm')} against TSMC's {fmt(tsmc_l, 'm')}): "
+                "the error claim depends on the window"
+            )
     measured_l = (
         "" if any_nan(spac_l, tsmc_l) else f" ({fmt(spac_l, 'm')} {late})",
         "" if any_nan(spac_l, tsmc_l) else f" ({fmt(tsmc_l, 'm')} {late})",
     )
     return {
         "claim": "§IV.A: with the model known exactly, SPAC tracks faster and with smaller error than TSMC",
-        "metric": f"A: time to stay within {band}; position RMSE {after} and {late} (the steady state, which decides)",
+        "metric": f"A: time to stay within {band}; position RMSE {after} and {late} (both must agree: where they do not, the error claim is window-dependent and does not hold)",
         "measured": f"SPAC {fmt(spac_t, 's')}, {fmt(spac_e, 'm')}{measured_l[0]}; TSMC {fmt(tsmc_t, 's')}, {fmt(tsmc_e, 'm')}{measured_l[1]}",
         "verdict": "confirmed"
-        if faster and smaller
-        else ("refuted" if not (faster or smaller) else "partly"),
+        if faster and windowed
+        else ("refuted" if not (faster or windowed) else "partly"),
         "why": f"{timing}; {error}." + _steady_state_hop(A, spac_l, tsmc_l),
     }
 
