@@ -263,6 +263,18 @@ def _mechanism_table(result: dict[str, Any]) -> list[str]:
     return lines
 
 
+def _judged_by(row: dict[str, Any]) -> str:
+    """How a row is judged: ``"paired, margin 0.5 s"``, ``"paired, margin 10 %"``,
+    ``"fraction, threshold 0.9"`` (a map.json without them: its kind)."""
+    if row["kind"] == "fraction" and row.get("threshold") is not None:
+        return f"fraction of seeds, threshold {row['threshold']:g}"
+    margin = row.get("margin")
+    if margin is None:
+        return row["kind"]
+    what = f"{100 * margin:g} %" if row.get("compare") == "log_ratio" else f"{margin:g} s"
+    return f"paired, margin {what}"
+
+
 def _contrast_numbers(c: dict[str, Any]) -> str:
     if c["test"] == "McNemar exact":
         return (f"{c['k_base']}/{c['n']} against {c['k_other']}/{c['n']} seeds, {c['b']} only "
@@ -333,7 +345,7 @@ def render_map(
     out += ["## Operating point", "", s["operating_point"], "", "## Seeds and statistics", ""]
     out += _statistics(result)
     out += ["", "## Claims and their windows", ""]
-    out += [f"- **{_label(r)}**: {r['claim']} — {r['window']} ({r['kind']})" for r in rows]
+    out += [f"- **{_label(r)}**: {r['claim']} — {r['window']} ({_judged_by(r)})" for r in rows]
     for group, ids in _groups(result).items():
         out += ["", f"## {group}", "", *_table(result, ids, " × " in group), ""]
         if group in figures:
