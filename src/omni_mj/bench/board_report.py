@@ -20,7 +20,10 @@ FULL_COMMAND = "omni-mj evaluate --all"
 
 
 def _mm(x: float | None) -> str:
-    return "—" if x is None else f"{1e3 * x:.3g}"
+    """Metres as millimetres, three significant digits (whole ones from 100 mm)."""
+    if x is None:
+        return "—"
+    return f"{1e3 * x:.0f}" if 1e3 * x >= 100 else f"{1e3 * x:.3g}"
 
 
 def _ahead(row: dict[str, Any]) -> str:
@@ -87,7 +90,8 @@ def render_leaderboard(result: dict[str, Any], figures: Sequence[Path], full: bo
         f"and its 95 % sign-flip interval, a {100 * MARGIN:g} % margin, Benjamini–Hochberg "
         "within the table): **better** means ahead by more than the margin, **equivalent** "
         "within it. Failures: runs that did not complete or lost the path, of all the table's "
-        "runs. Compute time per step: timed apart from the simulation (`omni_mj.paper.cost`).",
+        "runs. Compute time per step: each call's CPU time, apart from the simulation "
+        "(`omni_mj.paper.cost`).",
         "",
         f"Made with {summary(result['fingerprint'])}; {run['cells']} cells, "
         f"{run['wall_time_s']:.0f} s wall on {run['workers']} worker(s) "

@@ -202,8 +202,8 @@ def render_scorecard(card: Scorecard, figures: Sequence[Path]) -> str:
         "",
         "## Compute time per step",
         "",
-        "Each `compute` call timed on its own, apart from the simulation, on a converging noisy "
-        "circle (`omni_mj.paper.cost`); a shared machine only makes calls slower.",
+        "Each `compute` call's CPU time, apart from the simulation, on a converging noisy "
+        "circle (`omni_mj.paper.cost`), after 500 warm-up calls.",
         "",
         *timing_rows(card.timing),
         "",

@@ -1,16 +1,20 @@
 """Per-step compute time of each contender, measured apart from the simulation.
 
-The cells' numbers are deterministic (same document and seed, same bits), so wall-clock times
-stay out of them. The compute time is measured here instead, in the calling process after the
-cells ran, the way ``make bench`` and the report's real-time claim measure it
+The cells' numbers are deterministic (same document and seed, same bits), so clock times stay
+out of them. The compute time is measured here instead, in the calling process after the cells
+ran, the way ``make bench`` and the report's real-time claim measure it
 (:func:`omni_mj.paper.cost.time_controller`): each ``compute`` call timed on its own, on the
 converging, noisy circle of :func:`omni_mj.paper.cost.make_inputs`, with the nominal robot's
-derived model, at the operating point's control period. A shared machine only makes calls
-slower, so P99 and max are upper bounds of what the controller needs.
+derived model, at the operating point's control period. Each call's time is the thread's CPU
+time (``time.thread_time_ns``), not the wall clock: on a shared machine the wall clock of a
+call includes whatever the OS gave other processes meanwhile (tens of ms for a low-priority
+process beside a busy one), which says nothing of the controller; on a core of its own the
+two agree.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -35,7 +39,7 @@ def _one(contender: Contender, inputs: Sequence[Any], steps: int) -> dict[str, A
     nominal = make_nominal("derived", Params.table1())
     try:
         ctl = make_controller(contender.type, nominal, PERIOD_S, dict(contender.gains))
-        us = time_controller(ctl, inputs[:steps], PERIOD_S)  # after 500 warm-up calls
+        us = time_controller(ctl, inputs[:steps], PERIOD_S, clock=time.thread_time_ns)
     except (Exception, SystemExit) as exc:  # a plugin's fault is its own row
         return {"error": f"{type(exc).__name__}: {exc}"}
     p50, p99 = (float(v) for v in np.percentile(us, [50, 99]))

@@ -15,7 +15,7 @@ keeps each one's smallest median.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -56,13 +56,15 @@ def make_inputs(steps: int, dt: float, seed: int = 0) -> list[tuple[Measurement,
 
 
 def time_controller(ctl: Controller, inputs: Sequence[tuple[Measurement, Reference]], dt: float,
-                    warmup: int = 500) -> np.ndarray:  # fmt: skip
-    """Per-call wall time [µs] of ``ctl.compute`` over ``inputs``, shape (len(inputs),)."""
+                    warmup: int = 500,
+                    clock: Callable[[], int] = time.perf_counter_ns) -> np.ndarray:  # fmt: skip
+    """Per-call time [µs] of ``ctl.compute`` over ``inputs``, shape (len(inputs),): wall time,
+    or with ``clock = time.thread_time_ns`` this thread's CPU time (which a busy machine does
+    not inflate: the time the OS gives other processes is not counted)."""
     for k, (m, r) in enumerate(inputs[:warmup]):
         ctl.compute(k * dt, m, r)
     ctl.reset()
     times = np.empty(len(inputs))
-    clock = time.perf_counter_ns
     compute = ctl.compute
     for k, (m, r) in enumerate(inputs):
         t0 = clock()
