@@ -100,7 +100,8 @@ def render_leaderboard(result: dict[str, Any], figures: Sequence[Path], full: bo
     ]
     for family in result["families"]:
         out += _table(family, result["timing"])
-    out += ["## Compute time per step", "", *timing_rows(result["timing"]), ""]
+    timing = dict(sorted(result["timing"].items()))  # by label: the JSON's order (sort_keys)
+    out += ["## Compute time per step", "", *timing_rows(timing), ""]
     if figures:
         out += ["## Figures", ""] + [f"![{f.stem}]({f.as_posix()})" for f in figures] + [""]
     return "\n".join(out) + "\n"
