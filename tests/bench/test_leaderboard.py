@@ -12,7 +12,7 @@ from omni_mj.bench import leaderboard
 from omni_mj.bench.board_report import render_leaderboard
 from omni_mj.bench.contenders import AS_PRINTED
 from omni_mj.experiment import storage
-from omni_mj.paper.settings import VARIANTS
+from omni_mj.paper.report.settings import VARIANTS
 
 BOARD = leaderboard.board_dir()
 
