@@ -300,9 +300,9 @@ CASES = [
     (
         "center-on-line",
         edit('kind = "circle"\nradius = 1.0\nrate = 0.5', 'kind = "line"\ncenter = [1.0, 0.0]'),
-        "reference.center is only used with kind = 'circle' or 'figure8', got kind 'line' (the "
-        "keys of kind 'line': ['heading', 'heading_mode', 'kind', 'spin_rate', 'start', "
-        "'velocity'])",
+        "reference.center is only used with kind = 'circle' or 'figure8' or 'square', got kind "
+        "'line' (the keys of kind 'line': ['heading', 'heading_mode', 'kind', 'spin_rate', "
+        "'start', 'velocity'])",
     ),
     (
         "heading-with-tangent",

@@ -13,6 +13,7 @@ import pytest
 
 from omni_mj import cli, resources
 from omni_mj.experiment import storage
+from omni_mj.experiment.provenance import provenance
 from omni_mj.paper.report import reproduce
 from omni_mj.sweep import run as sweep
 from omni_mj.viz import recording
@@ -137,9 +138,9 @@ def test_replay_names_a_taken_port_before_any_viewer_starts(tmp_path: Path, caps
 def test_outside_a_checkout_outputs_go_under_the_current_folder(tmp_path, monkeypatch) -> None:
     root = resources.checkout_root()
     assert root is not None and reproduce.report_dir() == root / "docs" / "reproduction"
-    assert ("git_commit" in storage.provenance()) == (root / ".git").exists()
+    assert ("git_commit" in provenance()) == (root / ".git").exists()
     monkeypatch.setattr(resources, "checkout_root", lambda: None)  # as an installed wheel
     monkeypatch.chdir(tmp_path)
     assert reproduce.report_dir() == tmp_path / "reproduction"  # evaluated at call time
-    meta = storage.provenance()
+    meta = provenance()
     assert "git_commit" not in meta and meta["omni_mj_version"] == resources.version()

@@ -12,9 +12,10 @@ from omni_mj import cli
 from omni_mj.experiment import storage
 from omni_mj.paper.map import rules as map_rules
 from omni_mj.paper.map import run as map_run
+from omni_mj.paper.map.cells import map_cells
 from omni_mj.paper.map.judge import measure_values
 from omni_mj.paper.map.render import cell_text, render_map
-from omni_mj.paper.map.spec import OPERATING_POINT, Measure, Predicate, load_map, map_cells
+from omni_mj.paper.map.spec import OPERATING_POINT, Measure, Predicate, load_map
 from omni_mj.paper.report import reproduce
 from omni_mj.paper.stats.exact import exact_fraction
 
@@ -145,8 +146,9 @@ def test_committed_map_names_every_condition_and_claim():
 
 
 def test_mechanisms_are_medians_over_seeds():
+    from omni_mj.paper.map.cells import MapCells
     from omni_mj.paper.map.judge import mechanisms
-    from omni_mj.paper.map.spec import Condition, MapCells
+    from omni_mj.paper.map.spec import Condition
 
     runs = [
         {"spac": {"status": "completed", "saturation_fraction_after_settle": s,
@@ -168,7 +170,7 @@ def test_mechanisms_are_medians_over_seeds():
 def test_estimate_counts_physics_and_control_steps():
     """One MuJoCo cell of 20 s at 5 ms control / 1 ms physics, two controllers, one worker:
     2 · (20000 · c_phys + 4000 · c_ctrl); an ode cell at 1 ms: 2 · 20000 · c_ode."""
-    from omni_mj.paper.map.spec import MapCells
+    from omni_mj.paper.map.cells import MapCells
     from omni_mj.sweep.spec import Cell
 
     timing = {"duration": 20.0, "physics_step": 0.001, "control_period": 0.005}
@@ -185,7 +187,7 @@ def test_estimate_counts_physics_and_control_steps():
 def test_estimate_counts_one_experiment_once() -> None:
     """The operating point and "supply = 24 V" (its value, written out) are one experiment
     (``omni_mj.sweep.plan``): the map runs it once, and the estimate counts it once."""
-    from omni_mj.paper.map.spec import MapCells
+    from omni_mj.paper.map.cells import MapCells
 
     cells = map_cells(SPEC)
     pick = [next(c for c in cells.cells if c.axes == {"condition": cond, "scenario": "A"}

@@ -205,8 +205,8 @@ def test_a_borderline_cell_and_its_twins_get_more_seeds_run_once():
     """The operating point's B cells, given 64 seeds, add 48 experiments (the sweep runs each
     once): every condition that is the same experiment (supply 24 V, k = 1.5, …) is judged on
     the same 64 seeds."""
+    from omni_mj.paper.map.cells import experiment_keys, map_cells, with_more_seeds
     from omni_mj.paper.map.run import borderline
-    from omni_mj.paper.map.spec import experiment_keys, map_cells, with_more_seeds
 
     cells = map_cells(SPEC)
     row = {"kind": "fraction", "scenario": "B", "cells": {

@@ -22,7 +22,8 @@ from typing import Any
 from omni_mj.bench.contenders import Contender
 from omni_mj.bench.suite import TRAJECTORIES, Suite
 from omni_mj.experiment import config
-from omni_mj.paper.map.spec import MapSpec, condition_document, load_map
+from omni_mj.paper.map.cells import condition_document
+from omni_mj.paper.map.spec import MapSpec, load_map
 from omni_mj.sweep.backends import Record
 from omni_mj.sweep.run import SweepResult, run_sweep
 from omni_mj.sweep.spec import Axis, Cell, Sweep

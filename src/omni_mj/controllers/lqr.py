@@ -34,7 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import scipy.linalg
@@ -44,8 +44,22 @@ from omni_mj.controllers.batch import BatchedController, BatchLaw
 from omni_mj.errors import ConfigError
 from omni_mj.robot.dynamics import NominalModel
 
-if TYPE_CHECKING:  # mpc imports this module
-    from omni_mj.controllers.mpc import MPCGains
+
+class Weighted(Protocol):
+    """Gains that carry the LQR cost's diagonal weights (:class:`LQRGains`, MPC's gains)."""
+
+    @property
+    def Q_e(self) -> float | Sequence[float]:  # noqa: N802 - the control texts' symbol
+        """Diagonal weight of e."""
+
+    @property
+    def Q_edot(self) -> float | Sequence[float]:  # noqa: N802 - the control texts' symbol
+        """Diagonal weight of ė."""
+
+    @property
+    def R(self) -> float | Sequence[float]:  # noqa: N802 - the control texts' symbol
+        """Diagonal weight of u."""
+
 
 _OWNER = "LQRGains"
 
@@ -82,7 +96,7 @@ def riccati_residual(
     return A.T @ P @ A - P - BtPA.T @ np.linalg.solve(R + B.T @ P @ B, BtPA) + Q
 
 
-def weights(gains: LQRGains | MPCGains) -> tuple[np.ndarray, np.ndarray]:
+def weights(gains: Weighted) -> tuple[np.ndarray, np.ndarray]:
     """``(Q, R)`` of gains with ``Q_e``, ``Q_edot``, ``R`` (diagonals): (6, 6) and (3, 3)."""
     return np.diag(np.r_[gains.Q_e, gains.Q_edot]), np.diag(gains.R)
 
@@ -117,7 +131,7 @@ RICCATI_TOLERANCE = 1e-8
 """Largest Riccati residual accepted, relative to max |P| (the defaults leave ~1e-15)."""
 
 
-def lqr_gain(gains: LQRGains | MPCGains, h: float) -> tuple[np.ndarray, np.ndarray]:
+def lqr_gain(gains: Weighted, h: float) -> tuple[np.ndarray, np.ndarray]:
     """``(K, P)`` of the error model held over ``h`` [s] with the weights of ``gains``:
     K (3, 6), P (6, 6).
 

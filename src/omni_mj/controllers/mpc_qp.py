@@ -16,18 +16,37 @@ solve updates their values without touching the sparsity.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 from numpy.typing import ArrayLike
 
-from omni_mj.controllers.lqr import error_model, lqr_gain, weights
+from omni_mj.controllers.lqr import Weighted, error_model, lqr_gain, weights
 from omni_mj.robot.dynamics import NominalModel
 
-if TYPE_CHECKING:  # mpc imports this module
-    from omni_mj.controllers.mpc import MPCGains
+
+class Horizon(Weighted, Protocol):
+    """Gains that carry the QP's horizon, prediction step and solver settings beside the weights
+    (MPC's)."""
+
+    @property
+    def horizon(self) -> int:
+        """Prediction steps."""
+
+    @property
+    def prediction_step(self) -> float:
+        """Prediction step [s]."""
+
+    @property
+    def eps(self) -> float:
+        """OSQP's absolute and relative tolerance."""
+
+    @property
+    def max_iter(self) -> int:
+        """OSQP's iteration limit."""
+
 
 ACCEPTED = (
     osqp.SolverStatus.OSQP_SOLVED,
@@ -45,7 +64,7 @@ class QP:
             prediction step, OSQP tolerance and iteration limit).
     """
 
-    def __init__(self, gains: MPCGains) -> None:
+    def __init__(self, gains: Horizon) -> None:
         N, h = gains.horizon, gains.prediction_step
         self.N = N
         self.A, self.B = error_model(h)

@@ -13,18 +13,20 @@ checks that involve several tables (``_check_across``) run on the assembled conf
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TypedDict, get_args
+from typing import get_args
 
 from omni_mj import checks
 from omni_mj.controllers import available, controller_class, default_label, make_gains
 from omni_mj.errors import ConfigError
+from omni_mj.experiment.reference_config import (
+    MAX_HEADING,
+    reference_from_table,
+)
 from omni_mj.experiment.schema import (
     PARAM_SOURCES,
-    REFERENCE_TYPES,
     CircleReference,
     ControllerConfig,
     DisturbanceConfig,
@@ -45,7 +47,7 @@ from omni_mj.experiment.tables import Table, read_toml
 from omni_mj.robot.dynamics import MODEL_NAMES, ModelName
 from omni_mj.sim.disturbances import ForceKind
 from omni_mj.sim.plant import WORKSPACE, variant_from_mapping
-from omni_mj.sim.references import HEADING_MODES, HeadingMode, PathKind
+from omni_mj.sim.references import PathKind
 
 __all__ = [
     "FORCE_KINDS",
@@ -76,20 +78,6 @@ NOMINAL_MODELS: tuple[ModelName, ...] = MODEL_NAMES
 FORCE_KINDS: tuple[ForceKind, ...] = get_args(ForceKind)
 
 
-REFERENCE_KIND_KEYS: dict[PathKind, list[str]] = {
-    kind: sorted(f.name for f in dataclasses.fields(cls)) for kind, cls in REFERENCE_TYPES.items()
-}
-"""The keys of ``[reference]`` for each kind: the fields of its class, ``kind`` included."""
-_REFERENCE_USERS = {
-    key: tuple(kind for kind, keys in REFERENCE_KIND_KEYS.items() if key in keys)
-    for key in sorted({key for keys in REFERENCE_KIND_KEYS.values() for key in keys})
-}
-REFERENCE_KEYS: dict[str, tuple[PathKind, ...]] = {
-    key: kinds for key, kinds in _REFERENCE_USERS.items() if len(kinds) < len(REFERENCE_KINDS)
-}
-"""The ``[reference]`` keys that only some kinds use, and those kinds (others are refused)."""
-HEADING_KEYS = {"heading": ("fixed", "spin"), "spin_rate": ("spin",)}
-"""The ``[reference]`` keys that only some heading modes use."""
 FORCE_KEYS = {
     "start": ("step", "impulse", "sinusoid"),
     "width": ("impulse",),
@@ -102,19 +90,12 @@ accurate and become unstable beyond ~0.005."""
 MIN_PHYSICS_STEP = 1e-5
 """Smallest MuJoCo timestep [s] accepted (100 kHz): the contacts are accurate from 0.002 s
 down, so a smaller step only multiplies the run time (1e-308 would never finish)."""
-MAX_RATE = 1e3
-"""Largest |rate| and |spin_rate| of a reference [rad/s]: about a thousand times what the
-wheels' no-load speed allows on the paper's 1 m circle (~0.9 rad/s); values near 1e308 made the
-feasibility check overflow."""
 MAX_FORCE = 1e12
 """Largest |entry| of a disturbance wrench [N, N, N m]: far beyond any physical shove (a test
 makes MuJoCo's state invalid with 1e12); 1e300 overflowed the ode plant's RK4 in one period."""
 MAX_NOISE = WORKSPACE
 """Largest standard deviation of a measurement's noise (in its units: m, rad, m/s, rad/s);
 near 1e300 the controllers' arithmetic overflowed."""
-MAX_HEADING = 1e4
-"""Largest |θ| [rad] accepted for the start pose and the reference heading: every heading is
-equivalent to one in (−π, π], so more than ~1600 turns can only be a mistake."""
 
 
 def _nominal(t: Table) -> NominalConfig:
@@ -130,74 +111,6 @@ def _nominal(t: Table) -> NominalConfig:
             f"back-EMF term), got model {cfg.model!r}"
         )
     return cfg
-
-
-class _HeadingLaw(TypedDict):
-    """The heading keys of ``[reference]``, as its classes take them."""
-
-    heading_mode: HeadingMode
-    heading: float
-    spin_rate: float
-
-
-def _heading_law(t: Table) -> _HeadingLaw:
-    """``heading_mode``, ``heading`` and ``spin_rate`` of ``[reference]``, read and checked."""
-    mode = t.choice("heading_mode", "fixed", HEADING_MODES)
-    t.unused_by("heading_mode", mode, HEADING_KEYS)
-    heading, spin_rate = t.number("heading", 0.0), t.number("spin_rate", 0.0)
-    if mode == "spin" and spin_rate == 0.0:
-        raise ConfigError(
-            "reference.spin_rate must be non-zero with heading_mode = 'spin' (0 is 'fixed'), got 0"
-        )
-    if abs(spin_rate) > MAX_RATE:
-        raise ConfigError(
-            f"reference.spin_rate must be within ±{MAX_RATE:g} rad/s, got {spin_rate}"
-        )
-    if abs(heading) > MAX_HEADING:
-        raise ConfigError(f"reference.heading must be within ±{MAX_HEADING:g} rad, got {heading}")
-    return {"heading_mode": mode, "heading": heading, "spin_rate": spin_rate}
-
-
-def _rate(t: Table, kind: PathKind) -> float:
-    """``rate`` of a closed path [rad/s]: non-zero, within ±:data:`MAX_RATE`."""
-    rate = t.number("rate", CircleReference.rate)
-    if rate == 0.0:
-        raise ConfigError(f"reference.rate must be non-zero for a {kind}, got 0")
-    if abs(rate) > MAX_RATE:
-        raise ConfigError(f"reference.rate must be within ±{MAX_RATE:g} rad/s, got {rate}")
-    return rate
-
-
-def _reference(t: Table) -> ReferenceConfig:
-    """``[reference]``: the class of its ``kind`` (:data:`~omni_mj.experiment.schema.
-    REFERENCE_TYPES`), from the keys that kind has; a key of another kind is refused, naming
-    the kind's keys."""
-    kind = t.choice("kind", "circle", REFERENCE_KINDS)
-    keys = REFERENCE_KIND_KEYS[kind]
-    t.unused_by("kind", kind, REFERENCE_KEYS, keys)
-    law = _heading_law(t)
-    ref: ReferenceConfig
-    if kind == "circle":
-        radius = t.positive("radius", CircleReference.radius)
-        ref = CircleReference(radius=radius, rate=_rate(t, kind), center=_center(t), **law)
-    elif kind == "figure8":
-        size = t.positive("size", Figure8Reference.size)
-        ref = Figure8Reference(size=size, rate=_rate(t, kind), center=_center(t), **law)
-    elif kind == "square":
-        size = t.positive("size", SquareReference.size)
-        speed = t.positive("speed", SquareReference.speed)
-        ref = SquareReference(size=size, speed=speed, center=_center(t), **law)
-    else:
-        start = t.vector("start", LineReference.start, 2)
-        velocity = t.vector("velocity", LineReference.velocity, 2)
-        ref = LineReference(start=start, velocity=velocity, **law)
-    t.finish(keys)
-    return ref
-
-
-def _center(t: Table) -> tuple[float, float]:
-    """``center`` of a closed path [m]."""
-    return t.vector("center", CircleReference.center, 2)
 
 
 def _controllers(value: object) -> tuple[ControllerConfig, ...]:
@@ -425,7 +338,7 @@ def parse(data: Mapping[str, object], source: str = "") -> ExperimentConfig:
         seed=seed,
         plant=variant_from_mapping(checks.table("plant", root.get("plant", {}))),
         nominal=_nominal(table("nominal")),
-        reference=_reference(table("reference")),
+        reference=reference_from_table(table("reference")),
         controllers=_controllers(root.get("controllers")),
         disturbances=_disturbances(table("disturbances")),
         timing=_timing(table("timing")),

@@ -21,6 +21,7 @@ from omni_mj.errors import WriteError
 from omni_mj.experiment import storage
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.metrics import RunMetrics, compute_metrics, timing_metrics
+from omni_mj.experiment.provenance import provenance
 from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.runner import ExperimentResult, Prepared, prepare, run_experiment
 from omni_mj.experiment.trace import OnChunk
@@ -139,7 +140,7 @@ def _write_run(
     storage.write_json(
         folder.file("meta.json"),
         {
-            **storage.provenance(),
+            **provenance(),
             "controllers": {c.label: controller_source(c.type) for c in cfg.select(only)},
             "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         },

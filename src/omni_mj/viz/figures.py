@@ -25,6 +25,7 @@ from omni_mj.experiment.results import RunResult
 from omni_mj.experiment.storage import atomic_path, inside
 from omni_mj.robot import kinematics
 from omni_mj.robot.params import Params
+from omni_mj.viz.sliding import sliding_definition
 
 DPI = 120
 _AXES = ("x", "y", "θ")
@@ -305,20 +306,6 @@ def plot_voltages(
     return _save(fig, out, "voltages.png")
 
 
-SLIDING_DEFINITIONS = {
-    "spac": "SPAC s = ė + Λe (eq. 10)",
-    "rbf_smc": "RBF-SMC s = ė + Λe",
-    "tsmc": "TSMC σ = ė + Λe + Λ_I∫e (its integral included)",
-}
-"""What the bundled controllers log as ``s``, by label (a variant's label starts with its
-controller's, e.g. ``tsmc_aw``)."""
-
-
-def _sliding_definition(label: str) -> str | None:
-    match = [k for k in SLIDING_DEFINITIONS if label == k or label.startswith(f"{k}_")]
-    return SLIDING_DEFINITIONS[max(match, key=len)] if match else None
-
-
 def plot_sliding(
     runs: Sequence[RunResult],
     out: str | os.PathLike[str],
@@ -368,7 +355,7 @@ def plot_sliding(
         axes[1].grid(alpha=0.3)
         _legend(axes[1], fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    defined = sorted({d for r in runs if (d := _sliding_definition(r.controller))})
+    defined = sorted({d for r in runs if (d := sliding_definition(r.controller))})
     what = "; ".join(defined) if defined else "as each controller defines it"
     title = f"Each controller's own sliding variable: {what}"
     _title(fig, title + ("; below: the adaptive estimate φ̂" if with_phi else ""), runs)

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from omni_mj.paper.map import rules as map_rules
-from omni_mj.paper.map.spec import MapCells, MapSpec, Measure, Predicate, experiment_keys
+from omni_mj.paper.map.cells import MapCells, experiment_keys
+from omni_mj.paper.map.spec import MapSpec, Measure, Predicate
 from omni_mj.paper.prose import num
 
 __all__ = [
@@ -114,7 +115,7 @@ def judge(spec: MapSpec, cells: MapCells, records: dict[str, Record]) -> list[di
     Args:
         spec: The map.
         cells: The map's cells and their index (a condition may run more seeds than
-            ``cells.seeds``: :meth:`~omni_mj.paper.map.spec.MapCells.seeds_of`).
+            ``cells.seeds``: :meth:`~omni_mj.paper.map.cells.MapCells.seeds_of`).
         records: Cell records by cell id (every cell of ``cells``).
     """
     settle = {

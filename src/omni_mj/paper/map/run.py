@@ -2,7 +2,7 @@
 
 The map's cells run through the sweep machinery (:func:`omni_mj.sweep.run.run_sweep`): one
 sweep whose two axes are the condition and the scenario, its cells the map's
-(:func:`omni_mj.paper.map.spec.map_cells`), so a run is resumable (``runs/map/<name>/cells``:
+(:func:`omni_mj.paper.map.cells.map_cells`), so a run is resumable (``runs/map/<name>/cells``:
 a finished cell is never recomputed; an interrupted run loses only the cells in flight) and
 reports its progress per cell. ``map.json`` keeps two results: ``full`` (the whole map) and
 ``fast`` (the stated subset of ``--check --fast``); ``--fast`` alone recomputes and writes the
@@ -25,11 +25,12 @@ from omni_mj.fingerprint import fingerprint
 from omni_mj.paper import noise
 from omni_mj.paper.blocks import update_block
 from omni_mj.paper.committed import Check, print_check, report_dir
+from omni_mj.paper.map.cells import MapCells, map_cells, with_more_seeds
 from omni_mj.paper.map.contrasts import judge_contrasts
 from omni_mj.paper.map.figures import write_figures
 from omni_mj.paper.map.judge import experiment_keys, judge, mechanisms
 from omni_mj.paper.map.render import render_map
-from omni_mj.paper.map.spec import MapCells, MapSpec, load_map, map_cells, with_more_seeds
+from omni_mj.paper.map.spec import MapSpec, load_map
 from omni_mj.paper.map.summary import BEGIN, END, map_summary
 from omni_mj.paper.stats.exact import FRAGILE
 from omni_mj.sweep.backends import Record, cpu_count

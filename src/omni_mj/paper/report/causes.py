@@ -179,3 +179,13 @@ def loss_evidence(B: dict[str, Any]) -> str:
     ]
     listed = said[0] if len(said) == 1 else ", ".join(said[:-1]) + ", and " + said[-1]
     return f". {listed}"
+
+
+def steady_state_hop(A: dict[str, Any], spac_l: float, tsmc_l: float) -> str:
+    """SPAC's larger steady-state error, with its chassis hopping (when the numbers show it)."""
+    if not spac_l > tsmc_l:
+        return ""
+    lead = (
+        "SPAC's larger steady-state error comes with its chattering command making the chassis hop"
+    )
+    return hop_sentence(A, "spac", "tsmc", lead)

@@ -31,8 +31,8 @@ from omni_mj.paper.prose import (
     times,
 )
 from omni_mj.paper.report import variant_notes
-from omni_mj.paper.report.causes import hop_sentence, loss_evidence
-from omni_mj.paper.report.ladder_evidence import ladder_sentence
+from omni_mj.paper.report.causes import hop_sentence, loss_evidence, steady_state_hop
+from omni_mj.paper.report.ladder_evidence import bound_on_rung0, ladder_sentence
 from omni_mj.paper.report.thresholds import (
     LOST,
     MODEL_FITS,
@@ -70,16 +70,6 @@ def _convergence_sentence(A: dict[str, Any], spac_t: float, tsmc_t: float, band:
     if spac_t == tsmc_t:
         return f"Both stay within {band} from {fmt(spac_t, 's')}"
     return f"TSMC stays within {band} first ({fmt(tsmc_t, 's')} against SPAC's {fmt(spac_t, 's')})"
-
-
-def _steady_state_hop(A: dict[str, Any], spac_l: float, tsmc_l: float) -> str:
-    """SPAC's larger steady-state error, with its chassis hopping (when the numbers show it)."""
-    if not spac_l > tsmc_l:
-        return ""
-    lead = (
-        "SPAC's larger steady-state error comes with its chattering command making the chassis hop"
-    )
-    return hop_sentence(A, "spac", "tsmc", lead)
 
 
 def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
@@ -133,7 +123,7 @@ def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
         "verdict": "confirmed"
         if faster and windowed
         else ("refuted" if not (faster or windowed) else "partly"),
-        "why": f"{timing}; {error}." + _steady_state_hop(A, spac_l, tsmc_l),
+        "why": f"{timing}; {error}." + steady_state_hop(A, spac_l, tsmc_l),
     }
 
 
@@ -210,17 +200,6 @@ def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[st
     }
 
 
-def _rung0_bound(ladder: list[dict[str, Any]]) -> str:
-    """The bound's seeds on the map's rung 0 (``"0/16 seeds in A, 0/64 in B"``; "" if the
-    committed map does not tell)."""
-    rung = ladder[0] if ladder else {}
-    parts = [(key, rung.get(f"bound_{key}") or {}) for key in ("A", "B")]
-    if not all(p.get("n") for _, p in parts) or any(p.get("k") for _, p in parts):
-        return ""
-    (a, pa), (b, pb) = parts
-    return f"within it in {pa['k']}/{pa['n']} seeds in {a}, {pb['k']}/{pb['n']} in {b}"
-
-
 def _claim_bound(
     A: dict[str, Any],
     B: dict[str, Any],
@@ -244,7 +223,7 @@ def _claim_bound(
             f"‖s‖ is within the bound only {share}; it stays bounded, but its max "
             f"({fmt(ma)} in A, {fmt(mb)} in B) is {over:.2g}× the bound."
         )
-        rung0 = _rung0_bound(ladder or [])
+        rung0 = bound_on_rung0(ladder or [])
         if rung0:
             why += (
                 f" It fails in the paper's own world too (the claim map's rung 0: the analytic "

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ladder_evidence", "ladder_sentence", "slip_needed"]
+__all__ = ["bound_on_rung0", "ladder_evidence", "ladder_sentence", "slip_needed"]
 
 HALVES = {"tsmc_loses": "TSMC loses", "spac_keeps": "SPAC keeps"}
 """The §IV.B measures' short names in ``claim_map.toml``."""
@@ -89,3 +89,14 @@ def ladder_sentence(evidence: list[dict[str, Any]]) -> str:
             f"{head}: only the contact plant loses it, so slip (or contact) is part of the cause."
         )
     return f"{head}: no rung confirms the loss."
+
+
+def bound_on_rung0(ladder: list[dict[str, Any]]) -> str:
+    """The bound's seeds on the map's rung 0 (``"0/16 seeds in A, 0/64 in B"``; "" if the
+    committed map does not tell)."""
+    rung = ladder[0] if ladder else {}
+    parts = [(key, rung.get(f"bound_{key}") or {}) for key in ("A", "B")]
+    if not all(p.get("n") for _, p in parts) or any(p.get("k") for _, p in parts):
+        return ""
+    (a, pa), (b, pb) = parts
+    return f"within it in {pa['k']}/{pa['n']} seeds in {a}, {pb['k']}/{pb['n']} in {b}"

@@ -32,6 +32,7 @@ from omni_mj.paper.report.bands import (
 )
 from omni_mj.paper.report.causes import before_settling, hop_sentence, slip_clause, slips
 from omni_mj.paper.report.claims import LOST, SATURATES, TRACKS, verdicts
+from omni_mj.paper.report.paper_world import paper_world_section
 from omni_mj.paper.report.settings import VARIANTS
 from omni_mj.paper.validation import models as validation
 from omni_mj.robot.motor import max_wheel_speed, stall_torque
@@ -262,58 +263,6 @@ def _drift_table(drift: dict[str, Any], A: dict[str, Any], floors: dict[str, Any
     return lines
 
 
-def _paper_world(numbers: dict[str, Any]) -> list[str]:
-    """Rung 0 (the paper's own world) beside the MuJoCo plant: SPAC's and TSMC's numbers, and
-    the paper's figures in both worlds side by side."""
-    world, mj = numbers["paper_world"], numbers["scenarios"]
-    floors = numbers.get("noise_floor", {})
-    world_fl, mj_fl = floors.get("paper_world", {}), floors.get("scenarios", {})
-    A = world["A"]
-    period = 1000 * num(A["_setup"]["timing"]["control_period"])
-    mj_setup = mj["A"]["_setup"]
-    out = [
-        "The paper's Figs. 2–7 regenerated in its own simulation world, the claim map's ladder",
-        f"rung 0 (MAP.md): the {A['_setup']['plant']['ode_model']} model integrated by RK4 as "
-        "the plant",
-        f'(`[plant] backend = "ode"`), no voltage limit, a {period:g} ms control period, no noise;',
-        "SPAC and TSMC with the paper's gains from the scenario's start pose; beside the MuJoCo",
-        "plant of the scenarios above (rollers and contact, "
-        f"{1000 * num(mj_setup['timing']['control_period']):g} ms, "
-        f"{fmt(mj_setup['plant']['supply_voltage'], 'V')}).",
-        "",
-        f"| scenario | controller | RMSE {after_settling(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
-        f"| RMSE {last_half(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
-        "| settle time: rung 0 / MuJoCo [s] | chattering T x + y: rung 0 / MuJoCo [N/s] |",
-        "|---|---|---|---|---|---|",
-    ]
-    for key in ("A", "B"):
-        for label in ("spac", "tsmc"):
-            w, m = world[key][label], mj[key][label]
-            wf = world_fl.get(key, {}).get(label, {})
-            mf = mj_fl.get(key, {}).get(label, {})
-
-            def both(k: str, unit: str = "", w=w, m=m, wf=wf, mf=mf) -> str:
-                return (
-                    f"{fmt_pm(w[k], wf.get(k, 0.0), unit)} / {fmt_pm(m[k], mf.get(k, 0.0), unit)}"
-                )
-
-            pair = [both(k) for k in ("position_rmse_after_settle", "position_rmse_last_half")]
-            conv = both("convergence_time", "s")
-            t_xy = [sum(num(v) for v in d["chattering_T_per_s"][:2]) for d in (w, m)]
-            out.append(
-                f"| {key} | {label} | {pair[0]} | {pair[1]} | {conv} | "
-                f"{fmt(t_xy[0])} / {fmt(t_xy[1])} |"
-            )
-    out += ["", "| | rung 0: the paper's world | MuJoCo: the contact plant |", "|---|---|---|"]
-    for key in ("A", "B"):
-        for name, title in (("paths", "paths"), ("generalized_forces", "generalized forces")):
-            out.append(
-                f"| {key}: {title} | ![{key} {title}, rung 0](figures_{key}_rung0/{name}.png) "
-                f"| ![{key} {title}, MuJoCo](figures_{key}/{name}.png) |"
-            )
-    return out
-
-
 def _noise_paragraph(numbers: dict[str, Any]) -> list[str]:
     """How the numbers were made: medians over perturbed runs, with their noise floors, and
     what ``--check`` accepts; the environment they were made in."""
@@ -403,7 +352,12 @@ def render(numbers: dict[str, Any]) -> str:
         "`generalized_forces.png` (Figs. 3, 5).",
         "",
         *(
-            ["## The paper's own world beside the MuJoCo plant", "", *_paper_world(numbers), ""]
+            [
+                "## The paper's own world beside the MuJoCo plant",
+                "",
+                *paper_world_section(numbers),
+                "",
+            ]
             if "paper_world" in numbers
             else []
         ),

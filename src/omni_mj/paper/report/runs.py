@@ -22,9 +22,11 @@ import numpy as np
 from omni_mj import resources
 from omni_mj.experiment import config, perturb, pipeline, storage
 from omni_mj.experiment.metrics import RunMetrics, position_rmse
+from omni_mj.experiment.reference_config import HEADING_KEYS, REFERENCE_KEYS
 from omni_mj.experiment.runner import ExperimentResult, run_experiment
 from omni_mj.paper import noise
-from omni_mj.paper.map.spec import condition_document, load_map
+from omni_mj.paper.map.cells import condition_document
+from omni_mj.paper.map.spec import load_map
 from omni_mj.paper.report.settings import FAST, KEYS, SCENARIOS, VARIANTS
 from omni_mj.paper.report.switching_bound import uncertainty_bound
 from omni_mj.paper.validation import models as validation
@@ -127,8 +129,8 @@ def _setup(cfg: config.ExperimentConfig) -> dict[str, Any]:
     timing, start pose ``q0``, ``settle_time``."""
     d = cfg.as_dict()
     ref = cfg.reference
-    unused = {k for k, kinds in config.REFERENCE_KEYS.items() if ref.kind not in kinds} | {
-        k for k, modes in config.HEADING_KEYS.items() if ref.heading_mode not in modes
+    unused = {k for k, kinds in REFERENCE_KEYS.items() if ref.kind not in kinds} | {
+        k for k, modes in HEADING_KEYS.items() if ref.heading_mode not in modes
     }
     return {
         "plant": d["plant"],
