@@ -49,6 +49,19 @@ def test_compare_allows_k_noise_floors_and_no_more():
     assert noise.compare(old, {"rmse": outside}, floor, k=2 * noise.K) == []
 
 
+def test_wall_clock_numbers_may_move_by_the_machine_factor_whatever_their_floor():
+    """A cost measures the machine: the CI machine's 2.2× (57.7 → 129.7 µs) passes, a
+    tenfold slowdown (a lost compilation) does not, both ways."""
+    old, floor = {"_cost_us": {"spac": 57.677}}, {"_cost_us": {"spac": 10.8}}
+    f = noise.TOLERANCES["timing_factor"]
+    assert noise.compare(old, {"_cost_us": {"spac": 129.659}}, floor) == []
+    assert noise.compare(old, {"_cost_us": {"spac": 57.677 / f * 1.01}}, floor) == []
+    slow = noise.compare(old, {"_cost_us": {"spac": 576.77}}, floor)
+    assert slow == ["/_cost_us/spac: committed 57.677, now 576.77 (wall-clock; allowed ×/÷ 4)"]
+    assert noise.compare(old, {"_cost_us": {"spac": 57.677 / f * 0.99}}, floor) != []
+    assert noise.compare({"cost": {"x": 5.0}}, {"cost": {"x": 0.0}}) != []
+
+
 def test_compare_accepts_what_the_committed_runs_gave():
     floor = {"t": None, "status": ["completed", "diverged"], "never": 0.0}
     old = {"t": 17.1, "status": "completed", "never": None}

@@ -39,9 +39,13 @@ RUNS = 9
 median is one run's value)."""
 K = 2.0
 """A recomputed number may differ from the committed median by ``K`` noise floors."""
-TOLERANCES = {"rel": 0.02, "abs": 1e-4, "timing_rel": 1.0}
+TOLERANCES = {"rel": 0.02, "abs": 1e-4, "timing_factor": 4.0}
 """The fixed tolerances below any noise floor: deterministic numbers agree within 2 % (or 1e-4
-absolute); wall-clock numbers (compute cost) within 100 %, since they depend on the machine."""
+absolute); wall-clock numbers (compute cost) within a factor of 4 either way, whatever their
+noise floor, since they measure the machine as much as the code: the CI machine's controller
+costs were 2.2× this project's reference machine's (57.7 → 129.7 µs for SPAC, measured), and a
+shared core doubles them again. A factor of 4 still catches a lost compilation or an
+accidental O(n²). Verdicts built on costs compare ratios measured in one run."""
 
 
 def _is_num(x: Any) -> bool:
@@ -104,7 +108,12 @@ def _number(old: float, new: Any, floor: Any, path: str, timing: bool, k: float)
         return []
     if not _defined(new):
         return [f"{path}: committed {old:.6g}, now {new!r}"]
-    rel = TOLERANCES["timing_rel"] if timing else TOLERANCES["rel"]
+    if timing:
+        factor = TOLERANCES["timing_factor"]
+        if new == old or (old > 0 and new > 0 and 1 / factor <= new / old <= factor):
+            return []
+        return [f"{path}: committed {old:.6g}, now {new:.6g} (wall-clock; allowed ×/÷ {factor:g})"]
+    rel = TOLERANCES["rel"]
     floor = float(floor) if _is_num(floor) else 0.0
     allowed = max(TOLERANCES["abs"], rel * abs(old), k * floor)
     if abs(new - old) <= allowed:
