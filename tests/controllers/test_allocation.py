@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from omni_mj.controllers.allocation import Allocator, allocate, min_norm_pinv, wheel_torque
+from omni_mj.controllers.allocation import Allocator, allocate, wheel_torque
+from omni_mj.controllers.kernels.pack import min_norm_pinv
 from omni_mj.robot.dynamics import make_nominal
 from omni_mj.robot.params import Params
 

@@ -124,8 +124,11 @@ def test_a_per_row_plugin_is_batched_by_a_loop_over_its_rows() -> None:
     rng = np.random.default_rng(4)
     for k in range(5):
         inputs = _inputs(rng, 2)
-        np.testing.assert_array_equal(rows.step(k * DT, *inputs), law.step(k * DT, *inputs))
-        np.testing.assert_array_equal(rows.diagnostics["T"], law.diagnostics["T"])
+        # the compiled law sums the same products in another order: a few ulps of the largest
+        v_rows, v_law = rows.step(k * DT, *inputs).copy(), law.step(k * DT, *inputs)
+        np.testing.assert_allclose(v_rows, v_law, rtol=0, atol=1e-13 * np.abs(v_law).max())
+        T = law.diagnostics["T"]
+        np.testing.assert_allclose(rows.diagnostics["T"], T, rtol=0, atol=1e-13 * np.abs(T).max())
     np.testing.assert_array_equal(rows.diagnostics["c"], [1.5, 1.5])
     assert rows.scalar_diagnostics == ("c",)
 

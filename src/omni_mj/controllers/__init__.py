@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 
-from omni_mj.controllers.allocation import Allocation, allocate, min_norm_pinv, wheel_torque
+from omni_mj.controllers.allocation import Allocation, allocate, wheel_torque
 from omni_mj.controllers.base import (
     COMMON_DIAGNOSTICS,
     Controller,
@@ -28,6 +28,7 @@ from omni_mj.controllers.base import (
 )
 from omni_mj.controllers.batch import BatchedController, BatchLaw, RowwiseBatch, make_law
 from omni_mj.controllers.ctc import CTC, CTCGains, CTCLaw
+from omni_mj.controllers.kernels.pack import min_norm_pinv
 from omni_mj.controllers.lqr import LQR, LQRGains, LQRLaw
 from omni_mj.controllers.mpc import MPC, MPCGains, MPCLaw
 from omni_mj.controllers.pid_ff import PIDFF, PIDFFGains, PIDFFLaw

@@ -26,12 +26,14 @@ when ``B(q) = R(θ) B(0)`` (true of both nominal models, since
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from omni_mj.controllers.kernels import layout as lay
+from omni_mj.controllers.kernels.common import allocate_rows
+from omni_mj.controllers.kernels.pack import fill_pinv, pack_model
 from omni_mj.robot.dynamics import NominalModel
 from omni_mj.robot.motor import motor_voltage
 from omni_mj.robot.params import Params
@@ -52,11 +54,6 @@ class Allocation:
     tau: np.ndarray
     voltage_request: np.ndarray
     saturated: np.ndarray
-
-
-def min_norm_pinv(B: np.ndarray) -> np.ndarray:
-    """Right pseudo-inverse ``B⁺ = Bᵀ(BBᵀ)⁻¹`` of a full-row-rank 3×4 ``B``; shape (4, 3)."""
-    return np.linalg.solve(B @ B.T, B).T
 
 
 def wheel_torque(B: np.ndarray, T: np.ndarray) -> np.ndarray:
@@ -102,99 +99,50 @@ def allocate(
     return Allocation(voltage=voltage, tau=tau, voltage_request=request, saturated=saturated)
 
 
-def _rotation(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 class BatchAllocator:
-    """Allocation for N rows at once, each with its own nominal model; same result per row as
-    :func:`allocate`, and the same bits whatever N (every operation is row by row).
+    """Allocation for N rows at once, each with its own nominal model; the same result per row
+    as :func:`allocate` (to rounding), computed by the compiled
+    :func:`~omni_mj.controllers.kernels.common.allocate`, row by row.
 
-    At construction it checks, per row (at 8 headings and 2 positions), whether
-    ``nominal.B(q)`` equals ``R(θ) B(0)`` to 1e-12 relative; if every row's does it uses
-    ``τ = B⁺(0) (Rᵀ(θ) T)`` with ``B⁺(0)`` precomputed, else it evaluates ``nominal.B(q)`` and
-    solves, row by row. The voltage coefficients are read from
-    :func:`omni_mj.robot.motor.motor_voltage` (eq. 5 is affine in τ, φ̇). The results are
-    written into the preallocated ``tau``, ``voltage_request``, ``voltage`` (N, 4) and
-    ``saturated`` (N, 4) bool, which :meth:`__call__` overwrites.
+    Where ``nominal.B(q) = R(θ) B(0)`` (both bundled models;
+    :func:`~omni_mj.controllers.kernels.pack.is_rotational`) it uses ``τ = B⁺(0) (Rᵀ(θ) T)``
+    with ``B⁺(0)`` precomputed; for another model Python solves ``B⁺(q)`` per step. The
+    results are views of the packed ``out`` (N, ≥ 24) (:mod:`~omni_mj.controllers.kernels.
+    layout`): ``tau``, ``voltage_request``, ``voltage`` (N, 4), and ``saturated`` (N, 4) bool,
+    which :meth:`__call__` overwrites.
 
     Args:
         nominals: One nominal model per row (``.params``, ``.B(q)``; optional ``.back_emf``).
+        out: The packed outputs to write into (a law's own); default its own.
+        saturated: The (N, 4) bool array to write into; default its own.
     """
 
-    def __init__(self, nominals: Sequence[NominalModel]) -> None:
+    def __init__(
+        self,
+        nominals: Sequence[NominalModel],
+        out: np.ndarray | None = None,
+        saturated: np.ndarray | None = None,
+    ) -> None:
         self.nominals = tuple(nominals)
-        n = len(self.nominals)
-        self.n = n
-        self.back_emf = np.array([not bool(getattr(m, "back_emf", False)) for m in nominals])
-        ps = [m.params for m in nominals]
-        # per-row coefficients at the full (N, 4) shape: same-shape operands take numpy's fast
-        # path (a broadcast costs ~3× a call on these tiny arrays)
-        self._kv = np.array([[float(motor_voltage(1.0, 0.0, p))] * 4 for p in ps])  # Ra/(Kt n)
-        self._kb = np.array([[float(motor_voltage(0.0, 1.0, p))] * 4 for p in ps])  # Kb n
-        self._vs = np.array([[float(p.Vs)] * 4 for p in ps])
-        self._neg_vs = -self._vs
-        self._bemf_mode = (
-            "all" if self.back_emf.all() else "none" if not self.back_emf.any() else "some"
-        )
-        self.rotational = all(_is_rotational(m) for m in nominals)
-        B0 = [np.asarray(m.B(np.zeros(3)), dtype=float) for m in nominals]
-        # (N, 4, 3), each row's B⁺(0) in the column-major layout min_norm_pinv returns it in:
-        # BLAS takes another (transposed) path for it, whose last bits a single row has had
-        self._B0_pinv = np.array([min_norm_pinv(b).T for b in B0]).transpose(0, 2, 1)
-        self.tau = np.zeros((n, 4))
-        self.voltage_request = np.zeros((n, 4))
-        self.voltage = np.zeros((n, 4))
-        self.saturated = np.zeros((n, 4), dtype=bool)
-        self._cs = np.zeros((n, 2))
-        self._prod = np.zeros((n, 2, 2))
-        self._rot = np.zeros((n, 3, 1))
-        self._tau3 = self.tau.reshape(n, 4, 1)
-        self._bemf = np.zeros((n, 4))
+        n = self.n = len(self.nominals)
+        self.model = pack_model(self.nominals)
+        self.given = np.zeros((n, lay.N_GIVEN))
+        self._solve = np.flatnonzero(self.model[:, lay.ROT] == 0.0)
+        self.out = np.zeros((n, lay.N_OUT)) if out is None else out
+        self.saturated = np.zeros((n, 4), dtype=bool) if saturated is None else saturated
+        self.back_emf = self.model[:, lay.BEMF] != 0.0
+        self.rotational = not len(self._solve)
+        self.tau = lay.cols(self.out, lay.TAU, 4)
+        self.voltage_request = lay.cols(self.out, lay.VREQ, 4)
+        self.voltage = lay.cols(self.out, lay.V, 4)
 
     def __call__(self, T: np.ndarray, q: np.ndarray, wheel_speed: np.ndarray) -> np.ndarray:
         """Allocate ``T`` (N, 3) at poses ``q`` (N, 3) with measured ``wheel_speed`` (N, 4);
         returns ``voltage`` (N, 4) (the arrays of this object, overwritten on every call)."""
-        if self.rotational:
-            cs, prod, rot = self._cs, self._prod, self._rot
-            np.cos(q[:, 2], out=cs[:, 0])
-            np.sin(q[:, 2], out=cs[:, 1])
-            np.multiply(cs[:, :, None], T[:, None, 0:2], out=prod)  # [[c t0, c t1], [s t0, s t1]]
-            np.add(prod[:, 0, 0], prod[:, 1, 1], out=rot[:, 0, 0])  # c t0 + s t1
-            np.subtract(prod[:, 0, 1], prod[:, 1, 0], out=rot[:, 1, 0])  # c t1 − s t0
-            rot[:, 2, 0] = T[:, 2]
-            np.matmul(self._B0_pinv, rot, out=self._tau3)
-        else:
-            for i, nominal in enumerate(self.nominals):
-                self.tau[i] = wheel_torque(np.asarray(nominal.B(q[i]), dtype=float), T[i])
-        request, voltage = self.voltage_request, self.voltage
-        np.multiply(self._kv, self.tau, out=request)
-        if (
-            self._bemf_mode != "none"
-        ):  # V = (Ra/(Kt n)) τ + Kb n φ̇ where the back-EMF is not modelled
-            np.multiply(self._kb, wheel_speed, out=self._bemf)
-            where = True if self._bemf_mode == "all" else self.back_emf[:, None]
-            np.add(request, self._bemf, out=request, where=where)
-        np.maximum(request, self._neg_vs, out=voltage)
-        np.minimum(voltage, self._vs, out=voltage)
-        np.not_equal(voltage, request, out=self.saturated)
-        return voltage
-
-
-def _is_rotational(nominal: NominalModel) -> bool:
-    """Whether ``nominal.B(q) = R(θ) B(0)`` (checked at 8 headings and 2 positions)."""
-    B0 = np.asarray(nominal.B(np.zeros(3)), dtype=float)
-    return all(
-        np.allclose(
-            np.asarray(nominal.B(np.array([x, -x, th])), dtype=float),
-            _rotation(th) @ B0,
-            rtol=1e-12,
-            atol=1e-12 * float(np.abs(B0).max()),
-        )
-        for th in np.linspace(-3.0, 9.0, 8)
-        for x in (0.0, 1.7)
-    )
+        if len(self._solve):
+            fill_pinv(self.nominals, self._solve, self.model, q, self.given)
+        allocate_rows(T, q, wheel_speed, self.model, self.given, self.out, self.saturated)
+        return self.voltage
 
 
 class Allocator:

@@ -28,8 +28,10 @@ from omni_mj import checks
 from omni_mj.controllers.allocation import BatchAllocator
 from omni_mj.controllers.base import Controller, ControlOutput, Measurement, Reference
 from omni_mj.controllers.contract import ContractError, checked_output
+from omni_mj.controllers.kernels import common as kernels
+from omni_mj.controllers.kernels import layout as lay
+from omni_mj.controllers.kernels import pack
 from omni_mj.errors import ConfigError
-from omni_mj.robot.batch_dynamics import BatchTerms
 from omni_mj.robot.dynamics import NominalModel
 
 __all__ = [
@@ -82,6 +84,8 @@ class BatchLaw(abc.ABC, Generic[G]):
     gains_type: ClassVar[type] = object
     """The gains dataclass of one row."""
     scalar_diagnostics: tuple[str, ...] = ()
+    n_diagnostics: ClassVar[int] = 0
+    """Columns of :attr:`out` after the common ones: the law's own diagnostics."""
 
     def __init__(self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[G]) -> None:
         if len(nominals) != len(gains) or not nominals:
@@ -93,9 +97,15 @@ class BatchLaw(abc.ABC, Generic[G]):
         self.nominals, self.n = tuple(nominals), len(nominals)
         self.gains: tuple[G, ...] = tuple(gains)
         n = self.n
-        self.e, self.edot, self.s, self.T = (np.zeros((n, 3)) for _ in range(4))
-        self.allocation = BatchAllocator(nominals)
-        self._terms: BatchTerms | None = None  # the nominal models at once, made on first use
+        self.inp = np.zeros((n, lay.N_INP))
+        self.out = np.zeros((n, lay.N_OUT + self.n_diagnostics))
+        self.allocation = BatchAllocator(nominals, out=self.out)
+        self.model, self.given = self.allocation.model, self.allocation.given
+        self._given_terms = np.flatnonzero(self.model[:, lay.DERIVED] == 0.0)
+        self._given_pinv = np.flatnonzero(self.model[:, lay.ROT] == 0.0)
+        self.e, self.edot, self.s, self.T = (
+            lay.cols(self.out, c, 3) for c in (lay.E, lay.ED, lay.S, lay.T)
+        )
         a = self.allocation
         self.diagnostics: dict[str, np.ndarray] = {
             "e": self.e,
@@ -139,6 +149,26 @@ class BatchLaw(abc.ABC, Generic[G]):
             The clipped voltages (N, 4) (:attr:`voltage`; overwritten by the next step).
         """
 
+    def _load(
+        self,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> None:
+        """A step's inputs into :attr:`inp`, and what Python supplies of the rows whose nominal
+        model has no compiled form into :attr:`given` (:mod:`~omni_mj.controllers.kernels.
+        pack`), for a compiled law."""
+        if q_d.ndim == 1:
+            q_d, qdot_d, qddot_d = q_d[None], qdot_d[None], qddot_d[None]
+        kernels.load(self.inp, q, qdot, wheel, q_d, qdot_d, qddot_d)
+        if len(self._given_terms):
+            pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
+        if len(self._given_pinv):
+            pack.fill_pinv(self.nominals, self._given_pinv, self.model, q, self.given)
+
     def _errors(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray, qdot_d: np.ndarray) -> None:
         """``e = q_d − q``, ``ė = q̇_d − q̇`` (eq. 9) into :attr:`e`, :attr:`edot`."""
         np.subtract(q_d, q, out=self.e)
@@ -146,32 +176,10 @@ class BatchLaw(abc.ABC, Generic[G]):
 
     def _inverse(self, q: np.ndarray, qdot: np.ndarray, a: np.ndarray, out: np.ndarray) -> None:
         """``out[i] = D̂_i(q_i) a_i + Ĉ_i(q_i, q̇_i) q̇_i`` (each row's nominal model, all rows at
-        once: :class:`~omni_mj.robot.batch_dynamics.BatchTerms`)."""
-        if self._terms is None:
-            self._terms = BatchTerms(self.nominals)
-        self._terms.inverse(q, qdot, a, out)
-
-
-class Switching:
-    """``sgn(s)`` where a row's boundary layer Φ is 0, else ``sat(s/Φ)`` (sgn(0) = 0)."""
-
-    def __init__(self, boundary_layer: np.ndarray) -> None:
-        phi = np.asarray(boundary_layer, dtype=float).reshape(-1, 1)
-        self.mode = "sign" if not phi.any() else "sat" if np.all(phi > 0) else "mixed"
-        self._layer = np.where(phi > 0, phi, 1.0)
-        self._smooth = (phi > 0).repeat(3, axis=1)
-        n = len(phi)
-        self.out, self._sat = np.zeros((n, 3)), np.zeros((n, 3))
-
-    def __call__(self, s: np.ndarray) -> np.ndarray:
-        """The switching term of ``s`` (N, 3), into :attr:`out`."""
-        if self.mode != "sat":
-            np.sign(s, out=self.out)
-        if self.mode != "sign":
-            np.divide(s, self._layer, out=self._sat)
-            np.clip(self._sat, -1.0, 1.0, out=self._sat)
-            np.copyto(self.out, self._sat, where=self._smooth)
-        return self.out
+        once, compiled: :func:`~omni_mj.controllers.kernels.common.inverse_rows`)."""
+        if len(self._given_terms):
+            pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
+        kernels.inverse_rows(q, qdot, a, self.model, self.given, out)
 
 
 class BatchedController(Controller):

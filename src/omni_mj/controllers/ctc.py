@@ -9,6 +9,7 @@ import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.kernels import laws
 from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "CTCGains"
@@ -57,9 +58,9 @@ class CTCLaw(BatchLaw[CTCGains]):
         self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[CTCGains]
     ) -> None:
         super().__init__(nominals, dt, gains)
-        self._Kp, self._Kd = gain_rows(self.gains, "Kp"), gain_rows(self.gains, "Kd")
-        self._lam = self._Kp / self._Kd
-        self._a = np.zeros((self.n, 3))
+        k = self._k = np.zeros((self.n, laws.N_CTC))
+        k[:, laws.CTC_KP : laws.CTC_KP + 3] = gain_rows(self.gains, "Kp")
+        k[:, laws.CTC_KD : laws.CTC_KD + 3] = gain_rows(self.gains, "Kd")
 
     def reset(self) -> None:
         """Nothing to reset (stateless)."""
@@ -74,15 +75,11 @@ class CTCLaw(BatchLaw[CTCGains]):
         qdot_d: np.ndarray,
         qddot_d: np.ndarray,
     ) -> np.ndarray:
-        """One control step of the computed-torque law."""
-        s, a = self.s, self._a
-        self._errors(q, qdot, q_d, qdot_d)
-        np.multiply(self._lam, self.e, out=s)
-        np.add(self.edot, s, out=s)  # s = ė + (K_p/K_d) e
-        np.multiply(self._Kd, s, out=a)
-        np.add(qddot_d, a, out=a)  # q̈_d + K_d s
-        self._inverse(q, qdot, a, self.T)
-        return self.allocation(self.T, q, wheel)
+        """One control step of the computed-torque law
+        (:func:`~omni_mj.controllers.kernels.laws.ctc`)."""
+        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        laws.ctc(self.inp, self.model, self.given, self._k, self.out, self.allocation.saturated)
+        return self.voltage
 
 
 class CTC(BatchedController):

@@ -62,8 +62,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from omni_mj import checks
-from omni_mj.controllers.allocation import min_norm_pinv
 from omni_mj.controllers.batch import BatchedController, BatchLaw
+from omni_mj.controllers.kernels.pack import min_norm_pinv
 from omni_mj.controllers.lqr import DEFAULT_OMEGA
 from omni_mj.controllers.mpc_qp import ACCEPTED, QP, rotation, rotation_invariant
 from omni_mj.errors import ConfigError

@@ -19,6 +19,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from omni_mj.controllers.kernels.common import rbf_rows
+
 PAPER_CENTRES_1D: tuple[float, ...] = tuple(0.1 * c for c in (-1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5))
 """The 7 centre values of §IV, repeated in every one of the 5 inputs."""
 
@@ -71,12 +73,12 @@ class RBFLayer:
         self.centres = c
         self.width = b
         self.n_centres = m
-        # ‖x − c_j‖² = Σ_k x_k² − 2 Σ_k x_k c_kj + Σ_k c_kj²; fold −1/(2b²) in once.
-        self._neg_inv_2b2 = -1.0 / (2.0 * b * b)  # (m,)
-        self._c_sq = np.sum(c * c, axis=0)  # (m,)
+        self.neg_inv_2b2 = -1.0 / (2.0 * b * b)
+        """``−1/(2 b_j²)`` (m,): what the compiled layer multiplies ‖x − c_j‖² by."""
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        """Evaluate the layer.
+        """Evaluate the layer (the compiled :func:`~omni_mj.controllers.kernels.common.
+        rbf_norm2` the laws use, row by row).
 
         Args:
             x: Inputs, shape (3, 5) (see :func:`rbf_inputs`), or (N, 3, 5) for N rows.
@@ -85,22 +87,10 @@ class RBFLayer:
             h, shape (3, m) (or (N, 3, m)) with m = 7 for the paper's centres, entries in (0, 1].
         """
         x = np.asarray(x, dtype=float)
-        work = RBFWork(self, x.shape[:-1])
-        return self.into(x, work).copy()
-
-    def into(self, x: np.ndarray, work: RBFWork) -> np.ndarray:
-        """``h`` of inputs ``x`` (…, 3, 5) into ``work.h`` (…, 3, m), allocating nothing."""
-        d2 = work.d2
-        np.multiply(x, x, out=work.x2)
-        np.sum(work.x2, axis=-1, out=work.xx)
-        # ‖x − c_j‖² = Σ_k x_k² − 2 Σ_k x_k c_kj + Σ_k c_kj² (stacked matmul: same bits per row)
-        np.matmul(x, self.centres, out=d2)
-        np.multiply(d2, 2.0, out=d2)
-        np.subtract(work.xx[..., None], d2, out=d2)
-        np.add(d2, self._c_sq, out=d2)
-        np.maximum(d2, 0.0, out=d2)  # guard the expansion against round-off below 0
-        np.multiply(d2, self._neg_inv_2b2, out=d2)
-        return np.exp(d2, out=work.h)
+        flat = np.ascontiguousarray(x.reshape(-1, N_INPUTS))
+        h = np.zeros((len(flat), self.n_centres))
+        rbf_rows(flat, np.ascontiguousarray(self.centres), self.neg_inv_2b2, h)
+        return h.reshape(*x.shape[:-1], self.n_centres)
 
     def features(
         self,
@@ -112,19 +102,3 @@ class RBFLayer:
     ) -> np.ndarray:
         """``h`` (3, m) from the eq. (15) inputs, each of shape (3,)."""
         return self(rbf_inputs(e, edot, qd, qd_dot, qd_ddot))
-
-
-class RBFWork:
-    """Preallocated work arrays of :meth:`RBFLayer.into` for inputs of shape ``(*lead, 5)``.
-
-    Attributes:
-        x: The inputs (…, 3, 5), to fill before :meth:`RBFLayer.into` (``x[..., 0]`` = e, …).
-        h: The features (…, 3, m).
-    """
-
-    def __init__(self, layer: RBFLayer, lead: tuple[int, ...]) -> None:
-        self.x = np.zeros((*lead, N_INPUTS))
-        self.x2 = np.zeros((*lead, N_INPUTS))
-        self.xx = np.zeros(lead)
-        self.d2 = np.zeros((*lead, layer.n_centres))
-        self.h = np.zeros((*lead, layer.n_centres))

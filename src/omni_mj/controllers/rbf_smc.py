@@ -12,8 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
-from omni_mj.controllers.rbf import RBFLayer, RBFWork
+from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.kernels import laws
+from omni_mj.controllers.kernels import layout as lay
+from omni_mj.controllers.rbf import RBFLayer
 from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "RBFSMCGains"
@@ -71,6 +73,7 @@ class RBFSMCLaw(BatchLaw[RBFSMCGains]):
 
     name = "rbf_smc"
     gains_type = RBFSMCGains
+    n_diagnostics = laws.N_RBF_SMC_OUT - lay.N_OUT
 
     def __init__(
         self,
@@ -82,19 +85,18 @@ class RBFSMCLaw(BatchLaw[RBFSMCGains]):
         super().__init__(nominals, dt, gains)
         gs, n = self.gains, self.n
         self.rbf = RBFLayer() if rbf is None else rbf
-        m = self.rbf.n_centres
-        self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
-        self._k_sw = np.array([[g.eps_N + g.b_d] * 3 for g in gs])
-        self._gamma_dt = np.array([[[g.Gamma * self.dt]] for g in gs])
-        self._switch = Switching(np.array([g.boundary_layer for g in gs]))
-        self._work = RBFWork(self.rbf, (n, 3))
-        self.e, self.edot = self._work.x[:, :, 0], self._work.x[:, :, 1]
-        self.diagnostics.update(e=self.e, edot=self.edot)
-        self.w_hat = np.zeros((n, 3, m))
-        self._w = np.zeros((n, 3, m))
-        self._wh, self._tmp = np.zeros((n, 3, m)), np.zeros((n, 3))
-        self._w_norm, self._h_norm2 = np.zeros((n, 3)), np.zeros((n, 3))
-        self.diagnostics.update(w_norm=self._w_norm, h_norm2=self._h_norm2)
+        k = self._k = np.zeros((n, laws.N_RBF_SMC))
+        k[:, laws.RS_K : laws.RS_K + 3] = gain_rows(gs, "K")
+        k[:, laws.RS_LAM : laws.RS_LAM + 3] = gain_rows(gs, "Lambda")
+        k[:, laws.RS_KSW : laws.RS_KSW + 3] = [[g.eps_N + g.b_d] * 3 for g in gs]
+        k[:, laws.RS_GDT] = [g.Gamma * self.dt for g in gs]
+        k[:, laws.RS_LAYER] = [g.boundary_layer for g in gs]
+        self._centres = np.ascontiguousarray(self.rbf.centres)
+        self._neg_inv_2b2 = self.rbf.neg_inv_2b2
+        self.w_hat = np.zeros((n, 3, self.rbf.n_centres))
+        self.diagnostics.update(
+            w_norm=lay.cols(self.out, laws.RS_WNORM, 3), h_norm2=lay.cols(self.out, laws.RS_HN2, 3)
+        )
 
     def reset(self) -> None:
         """Restore ŵ = 0 in every row."""
@@ -110,30 +112,14 @@ class RBFSMCLaw(BatchLaw[RBFSMCGains]):
         qdot_d: np.ndarray,
         qddot_d: np.ndarray,
     ) -> np.ndarray:
-        """One control step: the law with ŵ_k, then the Euler step of the weight law."""
-        x, s, T, tmp, wh = self._work.x, self.s, self.T, self._tmp, self._wh
-        self._errors(q, qdot, q_d, qdot_d)
-        np.multiply(self._Lam, self.e, out=s)
-        np.add(self.edot, s, out=s)
-        x[:, :, 2], x[:, :, 3], x[:, :, 4] = q_d, qdot_d, qddot_d
-        h = self.rbf.into(x, self._work)
-        w = self._w
-        np.copyto(w, self.w_hat)
-        np.multiply(w, h, out=wh)
-        np.sum(wh, axis=-1, out=T)
-        np.multiply(self._K, s, out=tmp)
-        np.add(T, tmp, out=T)
-        np.multiply(self._k_sw, self._switch(s), out=tmp)
-        np.add(T, tmp, out=T)
-        np.multiply(s[:, :, None], h, out=wh)
-        np.multiply(self._gamma_dt, wh, out=wh)
-        np.add(w, wh, out=self.w_hat)  # ŵ_{k+1} = ŵ_k + Γ dt s h
-        np.multiply(w, w, out=wh)
-        np.sum(wh, axis=-1, out=self._w_norm)
-        np.sqrt(self._w_norm, out=self._w_norm)
-        np.multiply(h, h, out=wh)
-        np.sum(wh, axis=-1, out=self._h_norm2)
-        return self.allocation(T, q, wheel)
+        """One control step: the law with ŵ_k, then the Euler step of the weight law
+        (:func:`~omni_mj.controllers.kernels.laws.rbf_smc`)."""
+        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        laws.rbf_smc(
+            self.inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
+            self.w_hat, self.out, self.allocation.saturated,
+        )  # fmt: skip
+        return self.voltage
 
 
 class RBFSMC(BatchedController):

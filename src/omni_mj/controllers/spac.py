@@ -13,8 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
-from omni_mj.controllers.rbf import RBFLayer, RBFWork
+from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.kernels import laws
+from omni_mj.controllers.kernels import layout as lay
+from omni_mj.controllers.rbf import RBFLayer
 from omni_mj.errors import ConfigError
 from omni_mj.robot.dynamics import NominalModel
 
@@ -85,6 +87,7 @@ class SPACLaw(BatchLaw[SPACGains]):
     name = "spac"
     gains_type = SPACGains
     scalar_diagnostics = ("phi_hat",)
+    n_diagnostics = laws.N_SPAC_OUT - lay.N_OUT
 
     def __init__(
         self,
@@ -101,25 +104,26 @@ class SPACLaw(BatchLaw[SPACGains]):
                     f"SPACGains.leakage: sigma*gamma*dt must be <= 1 for the forward-Euler "
                     f"update, got {g.leakage}*{g.gamma}*{self.dt} = {a}"
                 )
-        n, gs = self.n, self.gains
+        gs = self.gains
         self.rbf = RBFLayer() if rbf is None else rbf
-        self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
-        self._k_sw = np.array([[g.eps_N + g.b_d] * 3 for g in gs])
-        self._half_gamma_dt = np.array([0.5 * g.gamma * self.dt for g in gs])
-        self._decay = np.array([1.0 - g.leakage * g.gamma * self.dt for g in gs])
+        k = self._k = np.zeros((self.n, laws.N_SPAC))
+        k[:, laws.SPAC_K : laws.SPAC_K + 3] = gain_rows(gs, "K")
+        k[:, laws.SPAC_LAM : laws.SPAC_LAM + 3] = gain_rows(gs, "Lambda")
+        k[:, laws.SPAC_KSW : laws.SPAC_KSW + 3] = [[g.eps_N + g.b_d] * 3 for g in gs]
+        k[:, laws.SPAC_HGDT] = [0.5 * g.gamma * self.dt for g in gs]
+        k[:, laws.SPAC_DECAY] = [1.0 - g.leakage * g.gamma * self.dt for g in gs]
+        k[:, laws.SPAC_LAYER] = [g.boundary_layer for g in gs]
+        k[:, laws.SPAC_FF] = [float(g.feedforward) for g in gs]
+        # the nominal model's D̂, Ĉ are read in the feed-forward rows only (SPAC as printed
+        # uses no model: DESIGN §4)
+        self._given_terms = np.intersect1d(self._given_terms, np.flatnonzero(k[:, laws.SPAC_FF]))
         self._phi0 = np.array([float(g.phi0) for g in gs])
-        self._ff = [i for i, g in enumerate(gs) if g.feedforward]
-        self._switch = Switching(np.array([g.boundary_layer for g in gs]))
-        self._work = RBFWork(self.rbf, (n, 3))
-        x = self._work.x
-        self.e, self.edot = x[:, :, 0], x[:, :, 1]  # the RBF inputs (eq. 15) hold e and ė
-        self.diagnostics.update(e=self.e, edot=self.edot)
         self.phi_hat = self._phi0.copy()
-        self._phi_used, self._half_phi = np.zeros(n), np.zeros((n, 1))
-        self._h2 = np.zeros_like(self._work.h)
-        self._h_norm2 = np.zeros((n, 3))
-        self._tmp, self._ss, self._dot = np.zeros((n, 3)), np.zeros((n, 1, 3)), np.zeros((n, 1, 1))
-        self.diagnostics.update(phi_hat=self._phi_used, h_norm2=self._h_norm2)
+        self._centres = np.ascontiguousarray(self.rbf.centres)
+        self._neg_inv_2b2 = self.rbf.neg_inv_2b2
+        self.diagnostics.update(
+            phi_hat=self.out[:, laws.SPAC_PHI], h_norm2=lay.cols(self.out, laws.SPAC_HN2, 3)
+        )
 
     def reset(self) -> None:
         """Restore φ̂ = φ̂(0) = ``gains.phi0`` in every row."""
@@ -135,48 +139,14 @@ class SPACLaw(BatchLaw[SPACGains]):
         qdot_d: np.ndarray,
         qddot_d: np.ndarray,
     ) -> np.ndarray:
-        """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)."""
-        x, s, T, tmp = self._work.x, self.s, self.T, self._tmp
-        self._errors(q, qdot, q_d, qdot_d)
-        np.multiply(self._Lam, self.e, out=s)
-        np.add(self.edot, s, out=s)  # s = ė + Λe (10)
-        x[:, :, 2], x[:, :, 3], x[:, :, 4] = q_d, qdot_d, qddot_d
-        h = self.rbf.into(x, self._work)  # (13), (15)
-        np.multiply(h, h, out=self._h2)
-        np.sum(self._h2, axis=-1, out=self._h_norm2)
-        phi = self._phi_used
-        np.copyto(phi, self.phi_hat)
-        np.multiply(0.5, phi, out=self._half_phi[:, 0])
-        np.multiply(self._half_phi, self._h_norm2, out=tmp)
-        np.add(tmp, self._K, out=tmp)
-        np.multiply(tmp, s, out=T)
-        np.multiply(self._k_sw, self._switch(s), out=tmp)
-        np.add(T, tmp, out=T)  # (20)
-        for i in self._ff:
-            self._feedforward(i, q, qdot, np.broadcast_to(qdot_d, s.shape)[i], qddot_d)
-        np.multiply(s, s, out=self._ss[:, 0])
-        np.matmul(self._ss, self._h_norm2[:, :, None], out=self._dot)
-        np.multiply(self._half_gamma_dt, self._dot[:, 0, 0], out=self.phi_hat)
-        np.multiply(self._decay, phi, out=self._dot[:, 0, 0])
-        np.add(self._dot[:, 0, 0], self.phi_hat, out=self.phi_hat)  # (21), forward Euler
-        return self.allocation(T, q, wheel)
-
-    def _feedforward(
-        self,
-        i: int,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        qdot_d_i: np.ndarray,
-        qddot_d: np.ndarray,
-    ) -> None:
-        """Row ``i``: T += D̂(q)(q̈_d + Λė) + Ĉ(q, q̇)(q̇_d + Λe) at the measured q, q̇."""
-        nominal, lam = self.nominals[i], self._Lam[i]
-        qddot_d_i = np.broadcast_to(qddot_d, self.s.shape)[i]
-        self.T[i] = (
-            self.T[i]
-            + nominal.D(q[i]) @ (qddot_d_i + lam * self.edot[i])
-            + nominal.C(q[i], qdot[i]) @ (qdot_d_i + lam * self.e[i])
-        )
+        """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)
+        (:func:`~omni_mj.controllers.kernels.laws.spac`)."""
+        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        laws.spac(
+            self.inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
+            self.phi_hat, self.out, self.allocation.saturated,
+        )  # fmt: skip
+        return self.voltage
 
 
 class SPAC(BatchedController):

@@ -17,7 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, Switching, gain_rows
+from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.kernels import laws
+from omni_mj.controllers.kernels import layout as lay
 from omni_mj.robot.dynamics import NominalModel
 
 _OWNER = "TSMCGains"
@@ -98,23 +100,24 @@ class TSMCLaw(BatchLaw[TSMCGains]):
 
     name = "tsmc"
     gains_type = TSMCGains
+    n_diagnostics = laws.N_TSMC_OUT - lay.N_OUT
 
     def __init__(
         self, nominals: Sequence[NominalModel], dt: float, gains: Sequence[TSMCGains]
     ) -> None:
         super().__init__(nominals, dt, gains)
         gs, n = self.gains, self.n
-        self._K, self._Lam = gain_rows(gs, "K"), gain_rows(gs, "Lambda")
-        self._LamI = gain_rows(gs, "Lambda_I")
-        self._k_sw = np.array([[g.k_sw] * 3 for g in gs])
-        self._switch = Switching(np.array([g.boundary_layer for g in gs]))
-        self._reaching_free = np.array([[g.reaching_free] for g in gs])
-        self._anti_windup = np.array([g.anti_windup for g in gs])
+        k = self._k = np.zeros((n, laws.N_TSMC))
+        k[:, laws.TS_K : laws.TS_K + 3] = gain_rows(gs, "K")
+        k[:, laws.TS_LAM : laws.TS_LAM + 3] = gain_rows(gs, "Lambda")
+        k[:, laws.TS_LAMI : laws.TS_LAMI + 3] = gain_rows(gs, "Lambda_I")
+        k[:, laws.TS_KSW : laws.TS_KSW + 3] = [[g.k_sw] * 3 for g in gs]
+        k[:, laws.TS_LAYER] = [g.boundary_layer for g in gs]
+        k[:, laws.TS_RF] = [float(g.reaching_free) for g in gs]
+        k[:, laws.TS_AW] = [float(g.anti_windup) for g in gs]
+        k[:, laws.TS_DT] = self.dt
         self.e_int = np.zeros((n, 3))
-        self._e_int_used = np.zeros((n, 3))
-        self._a, self._tmp, self._model = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
-        self._integrate = np.ones((n, 1), dtype=bool)
-        self.diagnostics["e_int"] = self._e_int_used
+        self.diagnostics["e_int"] = lay.cols(self.out, laws.TS_EINT, 3)
         self.reset()
 
     def reset(self) -> None:
@@ -132,36 +135,15 @@ class TSMCLaw(BatchLaw[TSMCGains]):
         qdot_d: np.ndarray,
         qddot_d: np.ndarray,
     ) -> np.ndarray:
-        """One control step of the integral sliding-mode law."""
-        e, edot, sigma, T, a, tmp = self.e, self.edot, self.s, self.T, self._a, self._tmp
-        self._errors(q, qdot, q_d, qdot_d)
-        np.multiply(self._Lam, e, out=tmp)
-        np.add(edot, tmp, out=tmp)  # ė + Λe
-        if self._first:
-            self._first = False
-            if self._reaching_free.any():  # I_0 = −(ė_0 + Λe_0)/Λ_I ⇒ σ_0 = 0
-                np.negative(tmp, out=a)
-                np.divide(a, self._LamI, out=a)
-                np.copyto(self.e_int, a, where=self._reaching_free)
-        np.copyto(self._e_int_used, self.e_int)
-        np.multiply(self._LamI, self.e_int, out=sigma)
-        np.add(tmp, sigma, out=sigma)  # σ = ė + Λe + Λ_I I
-        np.multiply(self._Lam, edot, out=a)
-        np.add(qddot_d, a, out=a)
-        np.multiply(self._LamI, e, out=tmp)
-        np.add(a, tmp, out=a)  # q̈_d + Λė + Λ_I e
-        self._inverse(q, qdot, a, self._model)
-        np.multiply(self._K, sigma, out=tmp)
-        np.add(self._model, tmp, out=T)
-        np.multiply(self._k_sw, self._switch(sigma), out=tmp)
-        np.add(T, tmp, out=T)
-        voltage = self.allocation(T, q, wheel)
-        np.any(self.allocation.saturated, axis=1, out=self._integrate[:, 0])
-        np.logical_and(self._integrate[:, 0], self._anti_windup, out=self._integrate[:, 0])
-        np.logical_not(self._integrate, out=self._integrate)  # clamp only under anti_windup
-        np.multiply(self.dt, e, out=tmp)
-        np.add(self.e_int, tmp, out=self.e_int, where=self._integrate)
-        return voltage
+        """One control step of the integral sliding-mode law
+        (:func:`~omni_mj.controllers.kernels.laws.tsmc`)."""
+        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        first, self._first = self._first, False
+        laws.tsmc(
+            self.inp, self.model, self.given, self._k, self.e_int, first, self.out,
+            self.allocation.saturated,
+        )  # fmt: skip
+        return self.voltage
 
 
 class TSMC(BatchedController):
