@@ -1,4 +1,4 @@
-"""The headings (the dm_control Environment's, the batched unwrapper's) and the time limit.
+"""The headings (the dm_control Environment's, the compiled unwrapper's) and the time limit.
 
 The observed θ and θ_d are continuous across ±π (as the runner reports θ), each equal to the
 wrapped angle up to whole turns; an experiment's Environment
@@ -19,7 +19,7 @@ from omni_mj.experiment.config import CircleReference
 from omni_mj.experiment.environment import tracking_environment
 from omni_mj.experiment.runner import prepare
 from omni_mj.sim import plant
-from omni_mj.sim.heading import ContinuousHeading, ContinuousHeadings
+from omni_mj.sim.heading import ContinuousHeading
 from omni_mj.sim.task import TrackingTask, make_environment
 
 
@@ -103,21 +103,26 @@ def test_make_environment_without_a_duration_has_no_time_limit():
         assert ts.mid()
 
 
-def test_batched_headings_are_the_single_unwrapper_bit_for_bit() -> None:
-    """ContinuousHeadings over N rows gives each row the bits ContinuousHeading gives it alone,
-    including rows whose yaw crosses ±π and steps of more than half a turn (the fallback)."""
+def test_the_unwrapper_follows_the_true_heading_and_the_ieee_remainder() -> None:
+    """The compiled unwrapper is the turn-counting the module doc states: for a yaw that turns
+    less than half a turn per step the unwrapped heading is the true one (up to the whole
+    turns the start chose), and every step adds the IEEE remainder of the wrapped change
+    (``math.remainder``), also when a step turns more than half a turn."""
     rng = np.random.default_rng(7)
     n, steps = 5, 400
-    rates = np.array([0.0, 0.3, -0.3, 2.9, -3.3])  # rad per step: rows 3, 4 jump > π
+    rates = np.array([0.0, 0.3, -0.3, 2.9, -3.3])  # rad per step: row 4 jumps > π
     yaw_true = rng.uniform(-3, 3, n) + np.cumsum(rates + 0.01 * rng.normal(size=(steps, n)), 0)
     wrapped = np.arctan2(np.sin(yaw_true), np.cos(yaw_true))
     near = rng.uniform(-10, 10, n)
-    batch = ContinuousHeadings(n)
-    singles = [ContinuousHeading() for _ in range(n)]
-    got = [batch.start(wrapped[0], near).copy()]
-    want = [[h.start(float(wrapped[0, i]), float(near[i])) for i, h in enumerate(singles)]]
-    for k in range(1, steps):
-        got.append(batch.update(wrapped[k]).copy())
-        want.append([h.update(float(wrapped[k, i])) for i, h in enumerate(singles)])
-    assert np.array_equal(np.array(got), np.array(want))
-    assert np.abs(np.diff(np.array(got)[:, 1])).max() < 0.5  # unwrapped: continuous across ±π
+    for i in range(n):
+        h = ContinuousHeading()
+        got = [h.start(float(wrapped[0, i]), float(near[i]))]
+        assert abs(got[0] - near[i]) <= math.pi  # the branch nearest the target
+        want = got[0]
+        for k in range(1, steps):
+            got.append(h.update(float(wrapped[k, i])))
+            want += math.remainder(wrapped[k, i] - wrapped[k - 1, i], 2 * math.pi)
+            assert got[-1] == pytest.approx(want, abs=1e-12 * (1 + abs(want)))
+        if abs(rates[i]) + 0.05 < math.pi:  # then unwrapping recovers the true heading
+            offset = got[0] - yaw_true[0, i]
+            np.testing.assert_allclose(np.array(got) - offset, yaw_true[:, i], atol=1e-9)

@@ -41,6 +41,7 @@ __all__ = [
     "RowwiseBatch",
     "gain_rows",
     "make_law",
+    "reads_packed",
 ]
 
 
@@ -149,6 +150,26 @@ class BatchLaw(abc.ABC, Generic[G]):
             The clipped voltages (N, 4) (:attr:`voltage`; overwritten by the next step).
         """
 
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """:meth:`step` from the engine's packed inputs ``inp`` (N, 19)
+        (:mod:`~omni_mj.controllers.kernels.layout`: q, q̇, φ̇, q_d, q̇_d, q̈_d); a compiled law
+        reads them as they are."""
+        c = lay.cols
+        return self.step(
+            t, c(inp, lay.Q, 3), c(inp, lay.QD, 3), c(inp, lay.W, 4), c(inp, lay.R, 3),
+            c(inp, lay.RD, 3), c(inp, lay.RDD, 3),
+        )  # fmt: skip
+
+    def _fill_given(self, inp: np.ndarray) -> None:
+        """What Python supplies of the rows whose nominal model has no compiled form, at the
+        measured state of ``inp``, into :attr:`given` (:mod:`~omni_mj.controllers.kernels.
+        pack`), for a compiled law."""
+        q, qdot = lay.cols(inp, lay.Q, 3), lay.cols(inp, lay.QD, 3)
+        if len(self._given_terms):
+            pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
+        if len(self._given_pinv):
+            pack.fill_pinv(self.nominals, self._given_pinv, self.model, q, self.given)
+
     def _load(
         self,
         q: np.ndarray,
@@ -158,16 +179,10 @@ class BatchLaw(abc.ABC, Generic[G]):
         qdot_d: np.ndarray,
         qddot_d: np.ndarray,
     ) -> None:
-        """A step's inputs into :attr:`inp`, and what Python supplies of the rows whose nominal
-        model has no compiled form into :attr:`given` (:mod:`~omni_mj.controllers.kernels.
-        pack`), for a compiled law."""
+        """A step's inputs into :attr:`inp` (a compiled law's :meth:`step`)."""
         if q_d.ndim == 1:
             q_d, qdot_d, qddot_d = q_d[None], qdot_d[None], qddot_d[None]
         kernels.load(self.inp, q, qdot, wheel, q_d, qdot_d, qddot_d)
-        if len(self._given_terms):
-            pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
-        if len(self._given_pinv):
-            pack.fill_pinv(self.nominals, self._given_pinv, self.model, q, self.given)
 
     def _errors(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray, qdot_d: np.ndarray) -> None:
         """``e = q_d − q``, ``ė = q̇_d − q̇`` (eq. 9) into :attr:`e`, :attr:`edot`."""
@@ -338,6 +353,17 @@ def _defines(cls: type, owner: type, name: str) -> bool:
     ``cls.<name>`` is not ``owner.<name>``)."""
     below = cls.__mro__[: cls.__mro__.index(owner)]
     return any(name in vars(k) for k in below)
+
+
+def reads_packed(law: object) -> bool:
+    """Whether the engine may hand ``law`` its packed inputs (:meth:`BatchLaw.step_packed`):
+    a law whose class compiles its step, unless a subclass (a plugin built on a bundled law)
+    overrides ``step``, which then must see the inputs as ``step`` takes them."""
+    cls = type(law)
+    owner = next((k for k in cls.__mro__ if "step_packed" in vars(k)), BatchLaw)
+    return (
+        owner is not BatchLaw and issubclass(owner, BatchLaw) and not _defines(cls, owner, "step")
+    )
 
 
 def _runs_its_law(cls: type[Controller]) -> TypeGuard[type[BatchedController]]:

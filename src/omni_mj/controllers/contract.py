@@ -72,6 +72,10 @@ class SteppedLaw(Protocol):
         """One control period of every row."""
         ...
 
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """One control period of every row from the engine's packed inputs (N, 19)."""
+        ...
+
 
 @runtime_checkable
 class RowMasked(Protocol):
@@ -213,12 +217,25 @@ class LawGuard:
         The law's :attr:`~omni_mj.controllers.batch.BatchLaw.voltage` holds the rows' voltages
         afterwards; those of a faulty row are meaningless and must not reach the plant.
         """
-        law = self.law
         faults, self.pending = self.pending, []
         try:
-            law.step(t, q, qdot, wheel, q_d, qdot_d, qddot_d)
+            self.law.step(t, q, qdot, wheel, q_d, qdot_d, qddot_d)
         except (Exception, SystemExit) as exc:  # the whole law failed: each of its live rows
             return self._first(faults + self._every_row(exc, t))
+        return self._checked_step(faults, t)
+
+    def step_packed(self, t: float, inp: np.ndarray) -> list[Fault]:
+        """:meth:`step` from the engine's packed inputs (N, 19) (a compiled law's path)."""
+        faults, self.pending = self.pending, []
+        try:
+            self.law.step_packed(t, inp)
+        except (Exception, SystemExit) as exc:  # the whole law failed: each of its live rows
+            return self._first(faults + self._every_row(exc, t))
+        return self._checked_step(faults, t)
+
+    def _checked_step(self, faults: list[Fault], t: float) -> list[Fault]:
+        """The faults of a step the law completed: its rows' own, and the contract's."""
+        law = self.law
         for i, raised in getattr(law, "raised", ()):  # caught by a loop over per-row controllers
             faults.append(fault_of(raised, i, t, self.names[i], "compute"))
         voltage = law.voltage

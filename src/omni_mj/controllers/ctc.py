@@ -78,7 +78,12 @@ class CTCLaw(BatchLaw[CTCGains]):
         """One control step of the computed-torque law
         (:func:`~omni_mj.controllers.kernels.laws.ctc`)."""
         self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
-        laws.ctc(self.inp, self.model, self.given, self._k, self.out, self.allocation.saturated)
+        return self.step_packed(t, self.inp)
+
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
+        self._fill_given(inp)
+        laws.ctc(inp, self.model, self.given, self._k, self.out, self.allocation.saturated)
         return self.voltage
 
 

@@ -115,8 +115,13 @@ class RBFSMCLaw(BatchLaw[RBFSMCGains]):
         """One control step: the law with ŵ_k, then the Euler step of the weight law
         (:func:`~omni_mj.controllers.kernels.laws.rbf_smc`)."""
         self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        return self.step_packed(t, self.inp)
+
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
+        self._fill_given(inp)
         laws.rbf_smc(
-            self.inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
+            inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
             self.w_hat, self.out, self.allocation.saturated,
         )  # fmt: skip
         return self.voltage

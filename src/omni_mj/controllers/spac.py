@@ -142,8 +142,13 @@ class SPACLaw(BatchLaw[SPACGains]):
         """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)
         (:func:`~omni_mj.controllers.kernels.laws.spac`)."""
         self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        return self.step_packed(t, self.inp)
+
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
+        self._fill_given(inp)
         laws.spac(
-            self.inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
+            inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
             self.phi_hat, self.out, self.allocation.saturated,
         )  # fmt: skip
         return self.voltage

@@ -138,9 +138,14 @@ class TSMCLaw(BatchLaw[TSMCGains]):
         """One control step of the integral sliding-mode law
         (:func:`~omni_mj.controllers.kernels.laws.tsmc`)."""
         self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
+        return self.step_packed(t, self.inp)
+
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
+        self._fill_given(inp)
         first, self._first = self._first, False
         laws.tsmc(
-            self.inp, self.model, self.given, self._k, self.e_int, first, self.out,
+            inp, self.model, self.given, self._k, self.e_int, first, self.out,
             self.allocation.saturated,
         )  # fmt: skip
         return self.voltage

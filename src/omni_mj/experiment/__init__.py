@@ -3,7 +3,7 @@
 An experiment file (TOML) is parsed into an :class:`ExperimentConfig` nested like its tables
 (:mod:`~omni_mj.experiment.config`); :func:`~omni_mj.experiment.runner.prepare` builds the plant,
 the nominal model, the reference and the gains once and checks feasibility and the storage a
-run needs; the runner owns the loop over ``mjData`` (:mod:`~omni_mj.experiment.loop`) and returns
+run needs; the runner owns the loop (the engine, :mod:`~omni_mj.experiment.engine`) and returns
 data (:class:`RunResult`); :func:`~omni_mj.experiment.metrics.compute_metrics` reduces a run to a
 typed :class:`RunMetrics`; :func:`~omni_mj.experiment.pipeline.run_and_save` writes the run
 folder (:mod:`~omni_mj.experiment.storage`: locked, atomic).

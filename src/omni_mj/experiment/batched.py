@@ -2,7 +2,7 @@
 
 :func:`run_batched` makes one row per (experiment, controller), orders the rows by controller
 type so that each type's law steps a contiguous slice of rows, and runs them in one
-:class:`~omni_mj.experiment.batch_loop.BatchLoop`. The experiments must share the plant's
+:class:`~omni_mj.experiment.engine.Engine`. The experiments must share the plant's
 structure and timing (:func:`batch_key`); they may differ in everything else the rows carry
 (plant masses, damping and friction, nominal model, gains, noise and seed, battery,
 disturbances, delay, reference). Each run's :class:`~omni_mj.experiment.results.RunResult` is
@@ -19,11 +19,12 @@ import numpy as np
 from omni_mj.controllers import controller_class
 from omni_mj.controllers.batch import make_law
 from omni_mj.controllers.contract import controller_name
-from omni_mj.experiment.batch_loop import BatchLoop, Row
 from omni_mj.experiment.budget import frame_stride
 from omni_mj.experiment.config import ControllerConfig
-from omni_mj.experiment.loop import LoopLimits
+from omni_mj.experiment.engine import Engine
+from omni_mj.experiment.engine_rows import Row
 from omni_mj.experiment.results import RunResult
+from omni_mj.experiment.runaway import LoopLimits
 from omni_mj.experiment.runner import ExperimentResult, Prepared, make_plant
 from omni_mj.experiment.trace import BatchTrace, PlantFacts
 from omni_mj.robot.motor import max_wheel_speed
@@ -141,5 +142,5 @@ def run_batched(
             prepared, [runs[k] for k in range(len(prepared.config.controllers))]
         )
 
-    BatchLoop(rows, laws, trace, first.substeps, first.control_period, nthread, finished).run()
+    Engine(rows, laws, trace, first.substeps, first.control_period, nthread, finished).run()
     return [results[e] for e in range(len(prepareds))]  # the loop stops every row

@@ -39,16 +39,24 @@ import numpy as np
 
 from omni_mj.controllers import controller_class, make_controller, make_gains
 from omni_mj.controllers.batch import BatchLaw, RowController, RowwiseBatch, make_law
-from omni_mj.controllers.contract import LawGuard, cause_of, controller_name
+from omni_mj.controllers.contract import cause_of, controller_name
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import perturb
 from omni_mj.experiment.budget import check_run_storage, frame_stride
 from omni_mj.experiment.config import ControllerConfig, ExperimentConfig
+from omni_mj.experiment.engine import Engine
+from omni_mj.experiment.engine_rows import Row
 from omni_mj.experiment.feasibility import Feasibility
-from omni_mj.experiment.loop import ClosedLoop, LoopLimits
 from omni_mj.experiment.plants import PlantBackend, backend_of
 from omni_mj.experiment.results import RunResult
-from omni_mj.experiment.trace import OnChunk, PlantFacts, ReferenceSamples, RunInProgress, Trace
+from omni_mj.experiment.runaway import LoopLimits
+from omni_mj.experiment.trace import (
+    BatchTrace,
+    OnChunk,
+    PlantFacts,
+    ReferenceSamples,
+    RunInProgress,
+)
 from omni_mj.robot.dynamics import NominalModel, make_nominal
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.robot.params import Params
@@ -286,45 +294,46 @@ def run_controller(
     model, data, plant = make_plant(prepared)
     n_steps = len(prepared.samples.time)
     stride = frame_stride(cfg.outputs.frame_rate, timing.control_period, n_steps)
-    trace = Trace(n_steps, model.nq, stride)
-    limits = LoopLimits.of(model, max_wheel_speed(prepared.plant_params))
-    loop = ClosedLoop(model, data, plant, trace, limits, timing.substeps, timing.control_period)
-    noise_std = dist.noise_std()
-    facts = PlantFacts(model, plant.nominal_supply, plant.supply_changes, dist.delay_steps)
-    view = RunInProgress(ctrl_cfg.label, trace, prepared.samples, facts, timing.control_period)
-    tick = progress if on_chunk is None else _with_chunks(progress, on_chunk, view)
-    wall0 = time.perf_counter()
+    trace = BatchTrace(n_steps, 1, model.nq, stride)
     name = controller_name(ctrl_cfg.label, ctrl_cfg.type if controller is None else ctrl_cfg.label)
-    status, reason = loop.run(
-        LawGuard(_law(prepared, ctrl_cfg, controller), [name]),
-        prepared.samples,
-        noise_std,
-        np.random.default_rng(cfg.seed),
-        dist.delay_steps,
-        tick,
+    row = Row(
+        model=model,
+        data=data,
+        plant=plant,
+        limits=LoopLimits.of(model, max_wheel_speed(prepared.plant_params)),
+        noise_std=dist.noise_std(),
+        rng=np.random.default_rng(cfg.seed),
+        delay=dist.delay_steps,
+        samples=prepared.samples,
+        name=name,
     )
+    law, one = _law(prepared, ctrl_cfg, controller), slice(0, 1)
+    facts = PlantFacts(model, plant.nominal_supply, plant.supply_changes, dist.delay_steps)
+
+    def view(steps: int) -> RunInProgress:
+        tr = trace.row(0, steps, one, list(law.diagnostics), copy=False)
+        return RunInProgress(ctrl_cfg.label, tr, prepared.samples, facts, timing.control_period)
+
+    def tick(steps: int) -> None:
+        if on_chunk is not None:
+            on_chunk(view(steps), False)
+        if progress is not None:
+            progress(steps / n_steps, False)
+
+    wall0 = time.perf_counter()
+    engine = Engine([row], [(one, law)], trace, timing.substeps, timing.control_period,
+                    on_tick=tick)  # fmt: skip
+    engine.run()
     if on_chunk is not None:
-        on_chunk(view, True)
-    result = trace.result(ctrl_cfg.label, timing.control_period, prepared.samples, facts)
+        on_chunk(view(row.steps), True)
+    tr = trace.row(0, row.steps, one, list(law.diagnostics))
+    result = tr.result(ctrl_cfg.label, timing.control_period, prepared.samples, facts)
     wall = time.perf_counter() - wall0  # the loop and the signals derived after it
-    result.status, result.reason, result.wall_time = status, reason, wall
-    result.traceback = loop.fault.traceback if loop.fault is not None else ""
+    result.status, result.reason, result.wall_time = row.status, row.reason, wall
+    result.traceback = row.traceback
     if progress is not None:
         progress(result.n_steps / n_steps, True)
     return result
-
-
-def _with_chunks(
-    progress: Callable[[float, bool], None] | None, on_chunk: OnChunk, view: RunInProgress
-) -> Callable[[float, bool], None]:
-    """The loop's progress tick (every 100 steps), also handing ``view`` to ``on_chunk``."""
-
-    def tick(fraction: float, final: bool) -> None:
-        on_chunk(view, False)
-        if progress is not None:
-            progress(fraction, final)
-
-    return tick
 
 
 def run_experiment(

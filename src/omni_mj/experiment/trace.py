@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -233,30 +234,96 @@ class BatchTrace:
         self.frames = committed((n // frame_stride + 1, n_rows, nq))
         self.frame_t = committed(n // frame_stride + 1)
         self.diagnostics: dict[tuple[int, str], np.ndarray] = {}
+        self.out_log: dict[int, np.ndarray] = {}
+        """Per law (its first row), its packed ``out`` at every step, (n, rows, columns)."""
+        self.columns: dict[int, dict[str, tuple[int, int]]] = {}
+        """Per law, the diagnostics that are columns of its ``out``: key → (column, width)."""
 
-    def add_diagnostics(self, rows: slice, diagnostics: Mapping[str, np.ndarray]) -> None:
-        """Allocate storage for the (len(rows), …) diagnostics of the law of ``rows``, under
-        ``(rows.start, key)`` (laws may give one key different shapes)."""
-        for key, value in diagnostics.items():
+    def add_diagnostics(self, rows: slice, law: Diagnosed) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Allocate storage for the diagnostics of the law of ``rows`` (keys under
+        ``(rows.start, key)``: laws may give one key different shapes).
+
+        A law's diagnostics that are columns of its packed ``out`` (the compiled laws':
+        :mod:`omni_mj.controllers.kernels.layout`) are recorded as one copy of ``out`` per step;
+        the others one by one.
+
+        Returns:
+            ``(destination, source)`` pairs: ``destination[k] = source`` records step k.
+        """
+        out = getattr(law, "out", None)
+        n_rows, cols = rows.stop - rows.start, {}
+        pairs = []
+        for key, value in law.diagnostics.items():
             arr = np.asarray(value)
-            shape = (self.n, rows.stop - rows.start, *arr.shape[1:])
+            col = _column_of(arr, out)
+            if col is not None:
+                cols[key] = col
+                continue
+            shape = (self.n, n_rows, *arr.shape[1:])
             self.diagnostics[(rows.start, key)] = committed(shape, dtype=arr.dtype)
+            pairs.append((self.diagnostics[(rows.start, key)], arr))
+        if cols and out is not None:
+            log = self.out_log[rows.start] = committed((self.n, n_rows, out.shape[1]))
+            pairs.append((log, out))
+        self.columns[rows.start] = cols
+        return pairs
 
-    def row(self, i: int, rows: int, law_rows: slice, keys: Sequence[str]) -> Trace:
-        """Run ``i``'s :class:`Trace` (contiguous copies) after ``rows`` completed steps; its
-        law steps ``law_rows`` and has the diagnostics ``keys``."""
+    def row(
+        self, i: int, rows: int, law_rows: slice, keys: Sequence[str], copy: bool = True
+    ) -> Trace:
+        """Run ``i``'s :class:`Trace` after ``rows`` completed steps (contiguous copies; with
+        ``copy`` False, views of every step, for a run in progress); its law steps
+        ``law_rows`` and has the diagnostics ``keys``."""
         tr = Trace.__new__(Trace)
         tr.n, tr.rows, tr.frame_stride = self.n, rows, self.frame_stride
         tr.n_frames = (rows + self.frame_stride - 1) // self.frame_stride
+        end, f_end = (rows + 1, tr.n_frames) if copy else (self.n + 1, len(self.frame_t))
+
+        def part(arr: np.ndarray, stop: int) -> np.ndarray:
+            return np.ascontiguousarray(arr[:stop]) if copy else arr[:stop]
+
         states = ("base_qpos", "base_qvel", "base_rot", "omega", "theta", "wheel_speed")
         for name in (*states, "wheel_contact"):
-            setattr(tr, name, np.ascontiguousarray(getattr(self, name)[: rows + 1, i]))
+            setattr(tr, name, part(getattr(self, name)[:, i], end))
         for name in ("command", "actuator_force", "compute_us"):
-            setattr(tr, name, np.ascontiguousarray(getattr(self, name)[:rows, i]))
-        tr.frames = np.ascontiguousarray(self.frames[: tr.n_frames, i])
-        tr.frame_t = self.frame_t[: tr.n_frames].copy()
+            setattr(tr, name, part(getattr(self, name)[:, i], end - 1))
+        tr.frames = part(self.frames[:, i], f_end)
+        tr.frame_t = part(self.frame_t, f_end)
         at, j = law_rows.start, i - law_rows.start
-        tr.diagnostics = {
-            k: np.ascontiguousarray(self.diagnostics[(at, k)][:rows, j]) for k in keys
-        }
+        cols = self.columns.get(at, {})
+        tr.diagnostics = {}
+        for k in keys:
+            if k in cols:
+                c, width = cols[k]
+                src = (
+                    self.out_log[at][:, j, c]
+                    if width == 0
+                    else self.out_log[at][:, j, c : c + width]
+                )
+            else:
+                src = self.diagnostics[(at, k)][:, j]
+            tr.diagnostics[k] = part(src, end - 1)
         return tr
+
+
+class Diagnosed(Protocol):
+    """What :meth:`BatchTrace.add_diagnostics` reads of a law: its diagnostics (N, …) arrays
+    (and, optionally, the packed ``out`` they are columns of)."""
+
+    @property
+    def diagnostics(self) -> Mapping[str, np.ndarray]: ...
+
+
+def _column_of(arr: np.ndarray, out: np.ndarray | None) -> tuple[int, int] | None:
+    """``(first column, width)`` of ``arr`` in the 2-D ``out`` if it is a view of some of its
+    columns (width 0: one column, ``arr`` of shape (N,)), else ``None``."""
+    if out is None or arr.dtype != out.dtype or not np.shares_memory(arr, out):
+        return None
+    offset, item = arr.ctypes.data - out.ctypes.data, out.itemsize
+    if arr.shape[0] != out.shape[0] or arr.strides[0] != out.strides[0] or offset % item:
+        return None
+    if arr.ndim == 1:
+        return offset // item, 0
+    if arr.ndim == 2 and arr.strides[1] == item:
+        return offset // item, arr.shape[1]
+    return None

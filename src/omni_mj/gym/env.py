@@ -1,13 +1,15 @@
 """``TrackingEnv``: the experiment's closed loop as a Gymnasium environment, the agent in place of
 the controller.
 
-The env runs the loop of :mod:`omni_mj.experiment.loop` one control period per :meth:`step`,
-from the same pieces: the plant copy of :func:`~omni_mj.experiment.runner.make_plant` stepped by
-:class:`~omni_mj.sim.plant_step.PlantStep` (battery clipping, disturbance wrench, substeps), the
-loop's :class:`~omni_mj.experiment.loop.MeasurementNoise` (the same stream, block by block) and
-delay line (whole control periods, zeros before the first command arrives), the loop's
-:func:`~omni_mj.experiment.loop.runaway` checks, and the unwrapped heading of
-:mod:`omni_mj.sim.heading`. The same voltages and seed give the runner's trajectory, bit for bit.
+The env runs the engine's pipeline (:mod:`omni_mj.experiment.engine`) one control period per
+:meth:`step`, from the same pieces: the plant copy of :func:`~omni_mj.experiment.runner.
+make_plant` stepped by :class:`~omni_mj.sim.plant_step.PlantStep` (battery clipping, disturbance
+wrench, substeps), the engine's compiled record and measurement of the state
+(:func:`~omni_mj.experiment.engine_kernels.observe`, ``measure``: the unwrapped heading, the
+:class:`~omni_mj.experiment.sensing.MeasurementNoise` stream, block by block), a delay line of
+whole control periods (zeros before the first command arrives) and
+:func:`~omni_mj.experiment.runaway.runaway`. The same voltages and seed give the runner's
+trajectory, bit for bit.
 
 Spaces (float64 throughout: the plant's own precision, so that nothing is rounded on the way in
 or out; wrap with ``gymnasium.wrappers.RescaleAction`` / ``DtypeObservation`` for [−1, 1] or
@@ -41,12 +43,14 @@ from gymnasium import spaces
 from omni_mj import checks, resources
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import config
+from omni_mj.experiment import engine_kernels as kern
 from omni_mj.experiment.config import ExperimentConfig
-from omni_mj.experiment.loop import NOISE_BLOCK, LoopLimits, MeasurementNoise, runaway
+from omni_mj.experiment.runaway import LoopLimits, runaway
 from omni_mj.experiment.runner import Prepared, make_plant, prepare
+from omni_mj.experiment.sensing import NOISE_BLOCK, MeasurementNoise
 from omni_mj.robot.motor import max_wheel_speed
-from omni_mj.sim.heading import TWO_PI, ContinuousHeading, yaw
-from omni_mj.sim.physics import wheel_ids
+from omni_mj.sim.heading import TWO_PI
+from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant_step import forward_unactuated, place
 
 __all__ = ["OBSERVATION_FIELDS", "TrackingEnv", "load_experiment"]
@@ -150,19 +154,26 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._rest = float(self.model.key("home").qpos[2])
         dist = cfg.disturbances
         self._noise_std = dist.noise_std()
-        self._wheel_sensor = wheel_ids(self.model)["sensor"]
         vs = self.plant.nominal_supply
         self.action_space = spaces.Box(-vs, vs, shape=(4,), dtype=np.float64)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(19,), dtype=np.float64)
         self._size = (height, width)
         self._renderer: mujoco.Renderer | None = None
         self._k = -1  # no episode yet
-        self._heading = ContinuousHeading()
         self._last_ref_heading = math.nan
         self._pending: collections.deque[np.ndarray] = collections.deque()
         self._noise = MeasurementNoise(np.random.default_rng(cfg.seed), self._noise_std)
         """The runner's noise; :meth:`reset` draws it anew from ``np_random``."""
-        self._block, self._block_w = self._noise.pose_rate, self._noise.wheel
+        # the engine's arrays with one row and one step: the state, its heading, the reference
+        self._qpos, self._qvel = self.data.qpos[None], self.data.qvel[None]
+        self._sens = self.data.sensordata[None]
+        ids = wheel_ids(self.model)
+        self._wheel_at = np.asarray(ids["sensor"], dtype=np.int64)
+        self._contact_at = np.asarray(wheel_contact_sensors(self.model), dtype=np.int64)
+        sizes = {"qpos": 7, "qvel": 6, "rot": 9, "omega": 3, "wheel": 4, "contact": 4}
+        self._state = {key: np.zeros((1, 1, m)) for key, m in sizes.items()}
+        self._state["theta"] = np.zeros((1, 1))
+        self._heading, self._ref, self._inp = np.zeros((1, 2)), np.zeros((1, 9)), np.zeros((1, 19))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -216,31 +227,30 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         return obs, reward, bool(reason), self._k >= self.n_steps, info
 
     def _observe(self) -> tuple[np.ndarray, np.ndarray, list[float], list[float]]:
-        """The observation of step ``self._k`` as the runner's loop measures it.
+        """The observation of step ``self._k`` as the engine measures it (the engine's own
+        compiled :func:`~omni_mj.experiment.engine_kernels.observe` and ``measure``, N = 1).
 
         Returns:
             The observation (19,), the true q (heading unwrapped) (3,), and for the runaway
             checks ``qpos[0:7] + qvel[0:6]`` of the free joint and the world yaw rate (14
             floats) and the wheel speeds (4 floats).
         """
-        k, data = self._k, self.data
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, data.qpos[3:7])
-        state = data.qpos[0:7].tolist() + data.qvel[0:6].tolist()
-        state.append(float((rot.reshape(3, 3) @ data.qvel[3:6])[2]))
-        wheel = data.sensordata[self._wheel_sensor]
-        q_d, qdot_d, qddot_d = self._reference()
-        theta = yaw(*state[3:7])
-        theta = self._heading.start(theta, q_d[2]) if k == 0 else self._heading.update(theta)
+        k, st = self._k, self._state
+        kern.observe(
+            0, self._qpos, self._qvel, self._sens, self._wheel_at, self._contact_at,
+            st["qpos"], st["qvel"], st["rot"], st["omega"], st["wheel"], st["contact"],
+        )  # fmt: skip
         if k % NOISE_BLOCK == 0:
-            self._block, self._block_w = self._noise.refill()
-        n0, n1, n2, n3, n4, n5 = self._block[k % NOISE_BLOCK].tolist()
-        obs = np.empty(19)
-        obs[0:3] = state[0] + n0, state[1] + n1, theta + n2
-        obs[3:6] = state[7] + n3, state[8] + n4, state[13] + n5
-        obs[6:10] = wheel + self._block_w[k % NOISE_BLOCK] if self._noise.active else wheel
-        obs[10:13], obs[13:16], obs[16:19] = q_d, qdot_d, qddot_d
-        return obs, np.array([state[0], state[1], theta]), state, wheel.tolist()
+            self._noise.refill()
+        self._ref[0, 0:3], self._ref[0, 3:6], self._ref[0, 6:9] = self._reference()
+        kern.measure(
+            k, 0, st["qpos"], st["qvel"], st["omega"], st["wheel"], st["theta"],
+            self._heading, self._noise.block[k % NOISE_BLOCK][None], self._ref, self._inp,
+        )  # fmt: skip
+        qpos, qvel = st["qpos"][0, 0], st["qvel"][0, 0]
+        state = [*qpos.tolist(), *qvel.tolist(), float(st["omega"][0, 0, 2])]
+        q = np.array([qpos[0], qpos[1], st["theta"][0, 0]])
+        return self._inp[0].copy(), q, state, st["wheel"][0, 0].tolist()
 
     def _reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_d, q̇_d, q̈_d of step ``self._k``: the runner's samples, then (after the last step

@@ -4,7 +4,7 @@
 ``sensordata``, ``ctrl``, ``actuator_force``, ``xfrc_applied``, ``subtree_com``, ``xipos`` and
 ``time``, initialised from each plant's ``mjData``), ``step(ids, nstep, stage)``, ``status``,
 ``warning``, ``error(i)`` and ``forward(stage)``, so that
-:class:`~omni_mj.experiment.batch_loop.BatchLoop` runs ode rows with its own row arithmetic.
+:class:`~omni_mj.experiment.engine.Engine` runs ode rows with its own row arithmetic.
 A step integrates the rows' states with :class:`~omni_mj.sim.ode_plant.OdeRows`, the arithmetic
 of :class:`~omni_mj.sim.ode_plant.OdePlant` alone, so every row gives the bits of its run alone:
 
@@ -47,7 +47,7 @@ class Batch(Protocol):
 
     Attributes:
         status: Per row, 0 or the code of the error that stopped it, shape (N,).
-        warning: Per row, MuJoCo's warning counters and their last info, (N, mjNWARNING, 2).
+        warning: Per row, MuJoCo's warnings' last info and counters, (N, mjNWARNING, 2).
     """
 
     status: np.ndarray
@@ -99,7 +99,8 @@ class OdeBatch:
         self.status = np.zeros(self.n, dtype=np.int32)
         """Per row: 0 (an ode row never fails inside a step)."""
         self.warning = np.zeros((self.n, mujoco.mjtWarning.mjNWARNING.value, 2), dtype=np.int32)
-        """Per row, MuJoCo's warning counters and their last info: never raised here."""
+        """Per row, MuJoCo's warnings' last info and counters (``mujoco.batch``'s layout): never
+        raised here."""
 
     def bind(self, name: str) -> np.ndarray:
         """The rows' array of the ``mjData`` field ``name`` (one of :data:`BOUND_FIELDS`)."""

@@ -32,6 +32,8 @@ from numpy.typing import ArrayLike
 
 from omni_mj.robot import ode
 from omni_mj.robot.dynamics import NominalModel
+from omni_mj.sim.frames import angular_velocity_world
+from omni_mj.sim.heading import yaw
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant_step import Force, PlantStep, force_at
 
@@ -179,10 +181,10 @@ class OdePlant(PlantStep):
     def _read_state(self) -> np.ndarray:
         qpos, qvel = self.data.qpos, self.data.qvel
         qw, qx, qy, qz = qpos[3:7]
-        theta = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, qpos[3:7])
-        yaw_rate = float((rot.reshape(3, 3) @ qvel[3:6])[2])
+        theta = yaw(qw, qx, qy, qz)
+        omega = np.empty(3)
+        angular_velocity_world(qpos[3:7], qvel[3:6], omega)
+        yaw_rate = float(omega[2])
         return np.r_[qpos[0:2], theta, qvel[0:2], yaw_rate, qpos[wheel_ids(self.model)["qpos"]]]
 
     def apply(self, voltage: np.ndarray | Sequence[float]) -> None:

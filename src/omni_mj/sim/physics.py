@@ -21,6 +21,7 @@ from dm_control import mujoco as dm_mujoco
 
 from omni_mj.robot.constants import WHEEL_RADIUS
 from omni_mj.sim import heading
+from omni_mj.sim.frames import angular_velocity_world
 from omni_mj.sim.plant import WHEEL_NAMES
 from omni_mj.sim.plant_step import substeps
 
@@ -88,9 +89,9 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def angular_velocity_world(self) -> np.ndarray:
         """Base angular velocity in the world frame [rad/s], shape (3,)."""
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, self.data.qpos[3:7])
-        return rot.reshape(3, 3) @ self.data.qvel[3:6]
+        out = np.empty(3)
+        angular_velocity_world(self.data.qpos[3:7], self.data.qvel[3:6], out)
+        return out
 
     def velocity(self) -> np.ndarray:
         """q̇ = [Ẋ, Ẏ, θ̇] in the world frame [m/s, m/s, rad/s], shape (3,)."""

@@ -12,14 +12,10 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
+from omni_mj.compiled import jit
 from omni_mj.controllers.kernels import layout as lay
-
-jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-"""How every kernel is compiled: cached on disk, releasing the GIL, numpy's float semantics
-(a division by zero gives inf/NaN, as the numpy laws did, which the engine then reports)."""
 
 
 @jit
