@@ -27,6 +27,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
+from omni_mj.experiment.warm import warm
 from omni_mj.sweep.backends import cpu_count
 
 T = TypeVar("T")
@@ -176,5 +177,6 @@ def run_all(fn: Callable[[T], R], items: Sequence[T], workers: int | None = None
     workers = min(workers or cpu_count(), len(items))
     if workers <= 1:
         return [fn(item) for item in items]
+    warm()  # the workers load the compiled kernels from the cache rather than each compile them
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         return list(pool.map(fn, items))

@@ -29,6 +29,7 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Literal, get_args
 
 from omni_mj.errors import ArgumentError, ConfigError
+from omni_mj.experiment.warm import warm
 from omni_mj.sweep.cells import Record, run_cell, run_cells, streamed_cells
 from omni_mj.sweep.spec import Task
 
@@ -173,6 +174,7 @@ def _run_process(
         for tasks in work:
             run_cells(tasks, nthread, lambda record: _finish([record], on_done))
         return
+    warm()  # the workers load the compiled kernels from the cache rather than each compile them
     # Fresh interpreters (forkserver or spawn), never a fork of a process holding MuJoCo state.
     method = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
     context = multiprocessing.get_context(method)
@@ -251,6 +253,7 @@ def _run_ray(
     address: str | None,
 ) -> None:
     ray = _import_ray()
+    warm()  # local workers load the compiled kernels from this machine's cache
     if ray.is_initialized():  # the caller's own Ray session: use it as it is
         _ray_loop(ray, tasks, on_done, workers)
     elif address is not None:
