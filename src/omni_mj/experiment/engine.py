@@ -87,8 +87,7 @@ class Engine:
         ids = wheel_ids(model)
         self._wheel_at = np.asarray(ids["sensor"], dtype=np.int64)
         self._contact_at = np.asarray(wheel_contact_sensors(model), dtype=np.int64)
-        a0 = int(ids["actuator"][0])
-        self._force, self._force_cols = b.bind("actuator_force"), slice(a0, a0 + 4)
+        self._force, self._force_at = b.bind("actuator_force"), int(ids["actuator"][0])
         self._ctrl = b.bind("ctrl")
         self._supply = np.array([r.plant.nominal_supply for r in rows], dtype=float)
         self._delay = np.array([r.delay for r in rows], dtype=np.int64)
@@ -100,8 +99,9 @@ class Engine:
         self._flags = np.zeros(n, dtype=bool)
         self.active = np.ones(n, dtype=bool)
         self.steps = np.zeros(n, dtype=int)
-        self._warning, self._status = b.warning, b.status  # live views of the batch's own
-        self._warn_before = self._warning[:, :, WARNING_COUNT].copy()
+        self._counts, self._status = b.warning[:, :, WARNING_COUNT], b.status  # live views
+        self._warn_before = self._counts.copy()
+        self._n_active = n
         self._noise = [MeasurementNoise(r.rng, r.noise_std) for r in rows]
         self._nz = np.zeros((NOISE_BLOCK, n, 10))
         self._ref = _references(rows)
@@ -158,13 +158,13 @@ class Engine:
                 tr.frame_t[n_frames] = k * dt
                 n_frames += 1
             self._control(k)
-            if not self.active.any():  # every row's controller failed in this step
+            if not self._n_active:  # every row's controller failed in this step
                 return
             kern.actuate(k, tr.command, self._delay, self._supply, self._ctrl)
             for i in self._own_plant:
                 self.rows[i].plant.apply(_applied(tr, k, int(self._delay[i]), i))
             self._advance(k)
-            if not self.active.any():
+            if not self._n_active:
                 return
             if self.on_stop is not None and (self._unreported & ~self.active).any():
                 self._report()
@@ -191,29 +191,24 @@ class Engine:
 
     def _advance(self, k: int) -> None:
         """Step the running rows; stop those that warned, failed or ran away."""
-        b, tr, t_end = self.batch, self.trace, k * self.dt + self.dt
-        np.copyto(self._warn_before, self._warning[:, :, WARNING_COUNT])
-        ids = None if self.active.all() else np.flatnonzero(self.active)
+        b, tr, t_end, j = self.batch, self.trace, k * self.dt + self.dt, k + 1
+        ids = None if self._n_active == len(self.rows) else np.flatnonzero(self.active)
         # a failed row is in status / error(i); the others have stepped
         with contextlib.suppress(mujoco.batch.SimulationError):
             b.step(ids=ids, nstep=self.substeps, stage=mujoco.mjtStage.mjSTAGE_VEL)
-        np.copyto(tr.actuator_force[k], self._force[:, self._force_cols])
-        self._observe(k + 1)
-        self.steps[self.active] = k + 1
-        raised = self._warning[:, :, WARNING_COUNT] > self._warn_before
-        status = self._status
-        if raised.any() or status.any():
-            bad = ((status != 0) | raised.any(axis=1)) & self.active
-            for i in np.flatnonzero(bad).tolist():
+        self._observe(j)
+        if kern.settle(
+            k, self._counts, self._warn_before, self._status, self.active, self.steps,
+            self._force, self._force_at, tr.actuator_force, self._flags,
+        ):  # fmt: skip
+            for i in np.flatnonzero(self._flags).tolist():
                 tr.actuator_force[k, i] = np.nan
-                why = b.error(i) if status[i] else ""
+                why = b.error(i) if self._status[i] else ""
+                raised = self._counts[i] > self._warn_before[i]
                 why = (
-                    f"MuJoCo error: {why}"
-                    if why
-                    else f"MuJoCo warning: {warning_message(raised[i])}"
+                    f"MuJoCo error: {why}" if why else f"MuJoCo warning: {warning_message(raised)}"
                 )
                 self._stop(i, why, t_end)
-        j = k + 1
         if kern.screen(
             j, tr.base_qpos, tr.base_qvel, tr.omega, tr.wheel_speed, self._limits, self.active,
             self._flags,
@@ -241,12 +236,17 @@ class Engine:
         voltages reach the plant, its record ending with the step before."""
         r = self.rows[i]
         r.status, r.reason, r.traceback = "failed", fault.reason, fault.traceback
-        self.active[i] = False
+        self._deactivate(i)
 
     def _stop(self, i: int, why: str, t_end: float) -> None:
         r = self.rows[i]
         r.status, r.reason = "diverged", f"{why} at t = {t_end:.3f} s"
-        self.active[i] = False
+        self._deactivate(i)
+
+    def _deactivate(self, i: int) -> None:
+        if self.active[i]:
+            self.active[i] = False
+            self._n_active -= 1
 
 
 def _applied(tr: BatchTrace, k: int, delay: int, i: int) -> np.ndarray:

@@ -139,3 +139,39 @@ def screen(
         flags[i] = flag
         any_flag |= flag
     return any_flag
+
+
+@jit
+def settle(
+    k: int,
+    counts: np.ndarray,
+    before: np.ndarray,
+    status: np.ndarray,
+    active: np.ndarray,
+    steps: np.ndarray,
+    force: np.ndarray,
+    force_at: int,
+    actuator_force: np.ndarray,
+    bad: np.ndarray,
+) -> bool:
+    """After step ``k`` of the active rows: their steps done, their wheels' actuator forces
+    (``force[i, force_at:force_at + 4]``) into ``actuator_force[k]``, and ``bad`` flags the
+    rows whose step failed (``status``) or raised a MuJoCo warning (a warning counter above
+    ``before``, which is then brought up to date for the others). Returns whether any is bad."""
+    any_bad = False
+    for i in range(active.shape[0]):
+        bad[i] = False
+        if not active[i]:
+            continue
+        steps[i] = k + 1
+        for c in range(4):
+            actuator_force[k, i, c] = force[i, force_at + c]
+        raised = status[i] != 0
+        for w in range(counts.shape[1]):
+            raised |= counts[i, w] > before[i, w]
+        if raised:  # ``before`` kept: the caller names the warnings that rose
+            bad[i] = any_bad = True
+            continue
+        for w in range(counts.shape[1]):
+            before[i, w] = counts[i, w]
+    return any_bad

@@ -23,7 +23,7 @@ from omni_mj.experiment.runaway import LoopLimits
 from omni_mj.experiment.trace import ReferenceSamples
 from omni_mj.sim.ode_batch import Batch, OdeBatch
 from omni_mj.sim.ode_plant import OdePlant
-from omni_mj.sim.plant_step import WARNING_NAMES, PlantStep
+from omni_mj.sim.plant_step import WARNING_NAMES, PlantStep, substeps
 
 STATE_FIELDS = (
     "time",
@@ -81,12 +81,54 @@ class _RowData:
         return float(self._time[self._i])
 
 
-def open_batch(rows: Sequence[Row], nthread: int) -> Batch:
+class DataStepper:
+    """One MuJoCo plant's own ``mjData`` behind the part of ``mujoco.batch.Batch`` the engine
+    uses (a single run, N = 1): stepped in place by
+    :func:`~omni_mj.sim.plant_step.substeps` (``mj_step2, mj_step × (n − 1), mj_step1``:
+    ``Batch.step(stage=mjSTAGE_VEL)``'s sequence, without a batch's load and store of the state
+    around each call, ~14 µs a period).
+
+    Args:
+        model: The plant.
+        data: Its data, placed and forwarded (:func:`~omni_mj.experiment.runner.make_plant`).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self.model, self.data = model, data
+        lastinfo = data.warning.lastinfo  # mjWarningStat is {int lastinfo; int number}
+        n = len(lastinfo)
+        self.warning = np.lib.stride_tricks.as_strided(lastinfo, (1, n, 2), (0, 8, 4))
+        """A view (1, mjNWARNING, (lastinfo, number)) of the data's warnings: the batch's."""
+        self.status = np.zeros(1, dtype=np.int32)
+        """Never an error: a failed step warns (and MuJoCo resets the data)."""
+
+    def bind(self, name: str) -> np.ndarray:
+        """The data's field ``name`` as a (1, …) view."""
+        return np.asarray(getattr(self.data, name))[None]
+
+    def step(self, ids: np.ndarray | None = None, nstep: int = 1, stage: object = None) -> None:
+        """``nstep`` physics steps (the fields of the new state computed, as mjSTAGE_VEL)."""
+        if ids is None or len(ids):
+            substeps(self.model, self.data, nstep)
+
+    def error(self, i: int) -> str:
+        """No step fails with an error here."""
+        return ""
+
+
+Stepper = Batch | DataStepper
+"""What the engine steps its rows in."""
+
+
+def open_batch(rows: Sequence[Row], nthread: int) -> Stepper:
     """A persistent batch over the rows' models, each row's state copied from its data (an
-    :class:`~omni_mj.sim.ode_batch.OdeBatch` when the rows' plants are ode plants)."""
+    :class:`~omni_mj.sim.ode_batch.OdeBatch` when the rows' plants are ode plants); one MuJoCo
+    plant alone is stepped in its own data (:class:`DataStepper`)."""
     ode_rows = [isinstance(r.plant, OdePlant) for r in rows]
     if any(ode_rows) and not all(ode_rows):
         raise ValueError("a batch holds ode plants or MuJoCo plants, not both")
+    if len(rows) == 1 and not ode_rows[0]:
+        return DataStepper(rows[0].model, rows[0].data)
     if all(ode_rows):
         batch: Batch = OdeBatch([r.plant for r in rows if isinstance(r.plant, OdePlant)])
     else:
