@@ -14,6 +14,7 @@ MODULES = [
     "bench_controllers",
     "bench_baselines",
     "bench_closed_loop",
+    "bench_engine",
     "bench_sweep",
     "bench_ode",
 ]

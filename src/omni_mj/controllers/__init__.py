@@ -26,7 +26,8 @@ from omni_mj.controllers.base import (
     Measurement,
     Reference,
 )
-from omni_mj.controllers.batch import BatchedController, BatchLaw, RowwiseBatch, make_law
+from omni_mj.controllers.batch import BatchedController, BatchLaw
+from omni_mj.controllers.batching import RowwiseBatch, make_law
 from omni_mj.controllers.ctc import CTC, CTCGains, CTCLaw
 from omni_mj.controllers.kernels.pack import min_norm_pinv
 from omni_mj.controllers.lqr import LQR, LQRGains, LQRLaw
@@ -140,7 +141,7 @@ def make_batch(
     """Build controller ``name``'s law over a batch: one row per (nominal model, gains) pair.
 
     A controller written per row (a plugin) is batched by a loop over its rows
-    (:class:`~omni_mj.controllers.batch.RowwiseBatch`). The law is reset.
+    (:class:`~omni_mj.controllers.batching.RowwiseBatch`). The law is reset.
 
     Raises:
         ConfigError: As :func:`make_controller`, for any row.

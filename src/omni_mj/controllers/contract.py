@@ -80,7 +80,7 @@ class SteppedLaw(Protocol):
 @runtime_checkable
 class RowMasked(Protocol):
     """A law that skips the rows its ``live`` mask clears (a loop over per-row controllers,
-    :class:`~omni_mj.controllers.batch.RowwiseBatch`): the guard hands it the engine's mask."""
+    :class:`~omni_mj.controllers.batching.RowwiseBatch`): the guard hands it the engine's mask."""
 
     live: np.ndarray
 

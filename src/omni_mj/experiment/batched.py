@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from omni_mj.controllers import controller_class
-from omni_mj.controllers.batch import make_law
+from omni_mj.controllers.batching import make_law
 from omni_mj.controllers.contract import controller_name
 from omni_mj.experiment.budget import frame_stride
 from omni_mj.experiment.config import ControllerConfig

@@ -34,7 +34,8 @@ import mujoco
 import mujoco.batch
 import numpy as np
 
-from omni_mj.controllers.batch import BatchLaw, reads_packed
+from omni_mj.controllers.batch import BatchLaw
+from omni_mj.controllers.batching import reads_packed
 from omni_mj.controllers.contract import Fault, LawGuard
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.experiment import engine_kernels as kern

@@ -38,7 +38,8 @@ import mujoco
 import numpy as np
 
 from omni_mj.controllers import controller_class, make_controller, make_gains
-from omni_mj.controllers.batch import BatchLaw, RowController, RowwiseBatch, make_law
+from omni_mj.controllers.batch import BatchLaw
+from omni_mj.controllers.batching import RowController, RowwiseBatch, make_law
 from omni_mj.controllers.contract import cause_of, controller_name
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
 from omni_mj.experiment import perturb
