@@ -1,12 +1,12 @@
-"""Closed-loop cost and memory (issue: runner benchmark; issue: reliability, flat memory).
+"""Closed-loop cost and memory (the runner's overhead; flat memory).
 
 Reports, from one process each:
-* the engine ratios of issue 11, measured side by side (interleaved rounds, best of each):
+* the engine ratios, measured side by side (interleaved rounds, best of each):
   SPAC's closed loop without recording (1 kHz, physics 1 ms, the paper's circle) against an
   open-loop replay of the very voltages it applied (``mujoco.rollout`` from the same initial
   state: the honest floor, since chattering voltages cost more to simulate than a steady
   drive) and against bare ``mj_step`` under a constant drive;
-* the recording ratios of issue 11, side by side (interleaved rounds, best of each, rerun
+* the recording ratios, side by side (interleaved rounds, best of each, rerun
   imported beforehand, a 20 s run): the loop plus writing the ``.rrd`` against the open-loop
   replay, and the loop streaming live (``--live``) to a local headless gRPC server
   (``rerun --serve-grpc`` on 127.0.0.1: the viewer's receiving end, without its rendering)

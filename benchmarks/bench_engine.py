@@ -1,4 +1,4 @@
-"""The engine's ratios (issue: one closed-loop engine, compiled), side by side in one process,
+"""The engine's ratios (the compiled closed-loop engine's targets), side by side in one process,
 best of interleaved rounds, each printed with what it measures:
 
 1. SPAC's closed loop without recording / an open-loop replay of the voltages it applied

@@ -1,4 +1,4 @@
-"""The robot model's physics numbers (issue: robot model, items 3–5), measured as the tests do.
+"""The robot model's physics numbers (its README's physics table), measured as the tests do.
 
 Not a test: it prints the values the tests bound, so that a change of the model shows up as
 numbers, not only as pass/fail.

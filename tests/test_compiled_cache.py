@@ -1,8 +1,8 @@
-"""Faults of numba's on-disk cache cost a compile, never a run (issue: reliability round 3,
-compiled-cache faults): a corrupt cache file, no writable cache folder anywhere, two processes
-compiling into one empty cache at once. Each runs in fresh interpreters with its own
-``NUMBA_CACHE_DIR``; the run must succeed with at most one line of note and give the numbers
-of a run with a sound cache, to the bit (the same compiled code: no tolerance is needed).
+"""Faults of numba's on-disk cache cost a compile, never a run: a corrupt cache file, no
+writable cache folder anywhere, two processes compiling into one empty cache at once. Each
+runs in fresh interpreters with its own ``NUMBA_CACHE_DIR``; the run must succeed with at most
+one line of note and give the numbers of a run with a sound cache, to the bit (the same
+compiled code: no tolerance is needed).
 """
 
 from __future__ import annotations

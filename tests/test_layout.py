@@ -2,7 +2,7 @@
 
 import-linter (``make lint``) enforces the layer order; these tests measure what it does not:
 import cycles between modules, function-local imports of omni_mj modules used to dodge a cycle,
-``_private`` names imported across modules, and the size of modules and functions (issue 10).
+``_private`` names imported across modules, and the size of modules and functions.
 Run as a script (``python tests/test_layout.py``) to print the counts.
 """
 

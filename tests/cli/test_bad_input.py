@@ -250,7 +250,7 @@ CASES = [
         edit("control_period = 0.002", "control_period = 1e308"),
         "timing.control_period must be a whole multiple (≥ 1) of timing.physics_step, got 1e+308",
     ),
-    # --- a key that the table's kind does not use (issue 14) ---
+    # --- a key that the table's kind does not use ---
     (
         "width-on-step-force",
         BASE + '[[disturbances.forces]]\nkind = "step"\nvalue = [1, 0, 0]\nwidth = 0.2\n',
@@ -310,7 +310,7 @@ CASES = [
         "reference.heading is only used with heading_mode = 'fixed' or 'spin', "
         "got heading_mode 'tangent'",
     ),
-    # --- names of what becomes a file or folder (issue 14) ---
+    # --- names of what becomes a file or folder ---
     *[
         (f"name-{tag}", edit('name = "t"', f"name = {value}"), f"name must be 1–64 letters{rest}")
         for tag, value, rest in [
@@ -336,7 +336,7 @@ CASES = [
         BASE + '[[controllers]]\ntype = "spac"\nlabel = "SPAC"\n',
         "controllers[1].label 'SPAC' is used twice; labels must be unique (ignoring case",
     ),
-    # --- the workspace (issue 14) ---
+    # --- the workspace ---
     (
         "start-far-away",
         BASE + "[initial]\nq = [1e6, 0.0, 0.0]\n",
@@ -435,7 +435,7 @@ CASES = [
         edit('variant = "nominal"', 'variant = "nominal"\npayload_mass = 1e300'),
         "plant.payload_mass must be ≤ 1000 kg, got 1e+300",
     ),
-    # --- nesting (issue 14) ---
+    # --- nesting ---
     (
         "nested-deeper-than-the-limit",
         BASE + "deep = " + "[" * 40 + "]" * 40 + "\n",

@@ -121,7 +121,7 @@ def _children_get_a_default_sigint():
     A process started with SIGINT *ignored* passes that on to its children (POSIX: a
     non-interactive shell starts background jobs so, e.g. ``make test &``), and Python then
     installs no KeyboardInterrupt handler: the SIGINT below was ignored, the run completed and
-    exited 0 (the flake of issue 14). A Python-level handler here becomes the default action in a
+    exited 0 (a flake once seen). A Python-level handler here becomes the default action in a
     child at exec, so the child gets Python's KeyboardInterrupt handler, as in a terminal.
     """
     old = signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -1,5 +1,4 @@
-"""Model validation against the MuJoCo plant (issue 3, items 3–4):
-omni_mj.paper.validation.models."""
+"""Model validation against the MuJoCo plant: omni_mj.paper.validation.models."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
-"""Physics of the MJCF robot (issue: robot model). Tolerances come from the physics:
+"""Physics of the MJCF robot. Tolerances come from the physics:
 
 * kinematics: with rollers, the effective rolling radius varies by the roller-envelope ripple
-  (< 0.05 mm of 100 mm by geometry, README) and soft contacts creep; 2 % of speed is the bound the
-  issue asks for, far above both.
+  (< 0.05 mm of 100 mm by geometry, README) and soft contacts creep; 2 % of speed is the bound
+  the model promises, far above both.
 * motor: MuJoCo's dcmotor is eq. (5) exactly, so stall torque and no-load speed are compared at
   1 %, the residual being only the time to settle.
 """
