@@ -321,3 +321,36 @@ def test_an_ode_cell_runs_alone_and_the_others_batched() -> None:
         )
         assert same and record["status"] == alone["status"]  # (as text: NaN equals NaN)
     assert {r["status"] for r in together} == {"completed"}
+
+
+def test_cells_that_differ_in_seed_and_start_share_one_setup(monkeypatch) -> None:
+    """A map's seeds: the plant, reference and gains are prepared once for the cells that
+    differ only in seed and start pose, and each cell's record is still the one it gives
+    alone (its own seed's noise, its own start)."""
+    import tomllib
+
+    from omni_mj.experiment import runner
+
+    source = ROOT / "experiments" / "paper_b_uncertain.toml"
+    base = tomllib.loads(source.read_text(encoding="utf-8"))
+    base["timing"]["duration"], base["metrics"] = 0.3, {"settle_time": 0.1}
+    base["controllers"] = [c for c in base["controllers"] if c["type"] in ("spac", "tsmc")]
+    base["disturbances"] = {"noise": {"q": [0.001, 0.001, 0.001]}}
+    documents = [
+        {**base, "seed": seed, "initial": {"q": [0.5 + 0.01 * seed, 0.5, 0.5]}}
+        for seed in (1, 2, 3)
+    ]
+    tasks = [
+        {"cell_id": f"c{i}", "fingerprint": "f", "seed": d["seed"], "axes": {}, "document": d,
+         "source": str(source)}
+        for i, d in enumerate(documents)
+    ]  # fmt: skip
+    prepared = []
+    real = runner.prepare
+    monkeypatch.setattr(runner, "prepare", lambda cfg: prepared.append(cfg) or real(cfg))
+    together = sweep_backends.run_cells(tasks)
+    assert len(prepared) == 1
+    records = [json.dumps(r["runs"], sort_keys=True) for r in together]
+    assert len(set(records)) == 3  # three seeds, three starts: three different cells
+    for task, record in zip(tasks, records, strict=True):
+        assert record == json.dumps(sweep_backends.run_cell(task)["runs"], sort_keys=True)

@@ -10,6 +10,7 @@ tracebacks, and the batch goes on.
 
 from __future__ import annotations
 
+import dataclasses
 import queue
 import threading
 import time
@@ -17,7 +18,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
-from omni_mj.experiment import batched, config, pipeline, runner
+from omni_mj.experiment import batched, config, perturb, pipeline, runner
 from omni_mj.sweep.spec import Task
 from omni_mj.sweep.version import CODE_KEY, code_version
 
@@ -75,11 +76,12 @@ def run_cells(
     ]
     groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
     cpu = [0.0] * len(tasks)  # CPU time of each cell's preparation [s]
+    setups: dict[str, runner.Prepared] = {}
     for i, task in enumerate(tasks):
         t0, c0 = time.perf_counter(), time.process_time()
         cfg = config.parse(task["document"], task["source"])
         try:
-            prepared = runner.prepare(cfg)
+            prepared = _prepare(cfg, setups)
         except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
             status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
             runs = {
@@ -113,6 +115,18 @@ def run_cells(
         else:
             batched.run_batched([p for _, p in members], nthread, keep)
     return records
+
+
+def _prepare(cfg: config.ExperimentConfig, setups: dict[str, runner.Prepared]) -> runner.Prepared:
+    """:func:`runner.prepare` of ``cfg``, made once per setup: cells that differ only in their
+    seed and start pose (a map's seeds) share the compiled plant, the nominal model, the
+    reference samples, the feasibility and the gains, none of which depends on either."""
+    # the dataclasses' repr names every class (a reference's kind) and every field exactly
+    key = repr(dataclasses.replace(cfg, seed=0, initial=config.InitialConfig()))
+    if key not in setups:
+        setups[key] = runner.prepare(cfg)
+        return setups[key]
+    return dataclasses.replace(setups[key], config=perturb.from_environment(cfg))
 
 
 def _outcome(prepared: runner.Prepared, result: runner.ExperimentResult) -> Record:
