@@ -84,6 +84,7 @@ class BatchLaw(abc.ABC, Generic[G]):
         self.model, self.given = self.allocation.model, self.allocation.given
         self._given_terms = np.flatnonzero(self.model[:, lay.DERIVED] == 0.0)
         self._given_pinv = np.flatnonzero(self.model[:, lay.ROT] == 0.0)
+        self._needs_given = bool(len(self._given_terms) or len(self._given_pinv))
         self.e, self.edot, self.s, self.T = (
             lay.cols(self.out, c, 3) for c in (lay.E, lay.ED, lay.S, lay.T)
         )

@@ -26,6 +26,7 @@ import numpy as np
 
 from omni_mj import checks
 from omni_mj.controllers.base import ControlOutput
+from omni_mj.controllers.kernels.common import all_finite
 
 __all__ = [
     "ContractError",
@@ -244,7 +245,7 @@ class LawGuard:
             if broken:
                 return self._first(faults + self._every_row(ContractError(broken), t))
             self._checked = True
-        if not np.isfinite(voltage).all():
+        if not all_finite(voltage):
             bad = ~np.isfinite(voltage).all(axis=1) & self.live
             known = {f.row for f in faults}
             for i in np.flatnonzero(bad).tolist():

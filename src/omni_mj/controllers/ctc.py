@@ -82,7 +82,8 @@ class CTCLaw(BatchLaw[CTCGains]):
 
     def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
         """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        self._fill_given(inp)
+        if self._needs_given:
+            self._fill_given(inp)
         laws.ctc(inp, self.model, self.given, self._k, self.out, self.allocation.saturated)
         return self.voltage
 

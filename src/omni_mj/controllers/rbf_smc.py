@@ -119,7 +119,8 @@ class RBFSMCLaw(BatchLaw[RBFSMCGains]):
 
     def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
         """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        self._fill_given(inp)
+        if self._needs_given:
+            self._fill_given(inp)
         laws.rbf_smc(
             inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
             self.w_hat, self.out, self.allocation.saturated,

@@ -117,6 +117,7 @@ class SPACLaw(BatchLaw[SPACGains]):
         # the nominal model's D̂, Ĉ are read in the feed-forward rows only (SPAC as printed
         # uses no model: DESIGN §4)
         self._given_terms = np.intersect1d(self._given_terms, np.flatnonzero(k[:, laws.SPAC_FF]))
+        self._needs_given = bool(len(self._given_terms) or len(self._given_pinv))
         self._phi0 = np.array([float(g.phi0) for g in gs])
         self.phi_hat = self._phi0.copy()
         self._centres = np.ascontiguousarray(self.rbf.centres)
@@ -146,7 +147,8 @@ class SPACLaw(BatchLaw[SPACGains]):
 
     def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
         """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        self._fill_given(inp)
+        if self._needs_given:
+            self._fill_given(inp)
         laws.spac(
             inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
             self.phi_hat, self.out, self.allocation.saturated,

@@ -142,7 +142,8 @@ class TSMCLaw(BatchLaw[TSMCGains]):
 
     def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
         """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        self._fill_given(inp)
+        if self._needs_given:
+            self._fill_given(inp)
         first, self._first = self._first, False
         laws.tsmc(
             inp, self.model, self.given, self._k, self.e_int, first, self.out,

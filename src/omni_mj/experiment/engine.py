@@ -136,10 +136,9 @@ class Engine:
         self._report()
 
     def _observe(self, j: int) -> None:
-        tr = self.trace
         kern.observe(
             j, self._qpos, self._qvel, self._sens, self._wheel_at, self._contact_at,
-            tr.base_qpos, tr.base_qvel, tr.base_rot, tr.omega, tr.wheel_speed, tr.wheel_contact,
+            self.trace.state,
         )  # fmt: skip
 
     def _steps(self) -> None:
@@ -151,8 +150,8 @@ class Engine:
                 for i, noise in enumerate(self._noise):
                     self._nz[:, i] = noise.refill()
             kern.measure(
-                k, k, tr.base_qpos, tr.base_qvel, tr.omega, tr.wheel_speed, tr.theta,
-                self._heading, self._nz[k % NOISE_BLOCK], self._ref[:, k], self.inp,
+                k, k, tr.state, self._heading, self._nz[k % NOISE_BLOCK], self._ref[:, k],
+                self.inp,
             )  # fmt: skip
             if k % stride == 0:
                 np.copyto(tr.frames[n_frames], self._qpos)
@@ -210,10 +209,7 @@ class Engine:
                     f"MuJoCo error: {why}" if why else f"MuJoCo warning: {warning_message(raised)}"
                 )
                 self._stop(i, why, t_end)
-        if kern.screen(
-            j, tr.base_qpos, tr.base_qvel, tr.omega, tr.wheel_speed, self._limits, self.active,
-            self._flags,
-        ):  # fmt: skip
+        if kern.screen(j, tr.state, self._limits, self.active, self._flags):
             qp, qv, om, wh = tr.base_qpos[j], tr.base_qvel[j], tr.omega[j], tr.wheel_speed[j]
             for i in np.flatnonzero(self._flags).tolist():
                 state = qp[i].tolist() + qv[i].tolist() + [om.item(i, 2)]

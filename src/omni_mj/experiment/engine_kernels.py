@@ -3,7 +3,7 @@
 for a runaway (:mod:`omni_mj.experiment.engine` calls them; the Gymnasium env calls the same
 ones with N = 1).
 
-Trace arrays are indexed ``[step, row, …]`` (:class:`~omni_mj.experiment.trace.BatchTrace`).
+The recorded state is :attr:`~omni_mj.experiment.trace.BatchTrace.state`, ``[step, row, column]``.
 Loops run in a fixed order per row, so a row's numbers do not depend on N or the other rows.
 """
 
@@ -15,6 +15,7 @@ import numpy as np
 
 from omni_mj.compiled import jit
 from omni_mj.controllers.kernels import layout as lay
+from omni_mj.experiment.trace import S_CONTACT, S_OMEGA, S_QPOS, S_QVEL, S_ROT, S_THETA, S_WHEEL
 from omni_mj.sim.frames import quat2mat, world_rate
 from omni_mj.sim.heading import unwrap, yaw
 
@@ -27,37 +28,30 @@ def observe(
     sens: np.ndarray,
     wheel_at: np.ndarray,
     contact_at: np.ndarray,
-    base_qpos: np.ndarray,
-    base_qvel: np.ndarray,
-    base_rot: np.ndarray,
-    omega: np.ndarray,
-    wheel_speed: np.ndarray,
-    wheel_contact: np.ndarray,
+    state: np.ndarray,
 ) -> None:
-    """Every row's state into trace step ``j``: the free joint's ``qpos[0:7]``, ``qvel[0:6]``,
-    the base rotation, the world angular velocity ω = R ω_body, the wheel speeds and contacts
-    (the sensors at ``wheel_at``, ``contact_at``)."""
+    """Every row's state into trace step ``j`` of ``state`` (:data:`~omni_mj.experiment.trace.
+    STATE_COLUMNS`): the free joint's ``qpos[0:7]``, ``qvel[0:6]``, the base rotation, the world
+    angular velocity ω = R ω_body, the wheel speeds and contacts (the sensors at ``wheel_at``,
+    ``contact_at``)."""
     for i in range(qpos.shape[0]):
+        row = state[j, i]
         for c in range(7):
-            base_qpos[j, i, c] = qpos[i, c]
+            row[S_QPOS + c] = qpos[i, c]
         for c in range(6):
-            base_qvel[j, i, c] = qvel[i, c]
-        quat2mat(qpos[i, 3:7], base_rot[j, i])
-        world_rate(base_rot[j, i], qvel[i, 3:6], omega[j, i])
+            row[S_QVEL + c] = qvel[i, c]
+        quat2mat(qpos[i, 3:7], row[S_ROT : S_ROT + 9])
+        world_rate(row[S_ROT : S_ROT + 9], qvel[i, 3:6], row[S_OMEGA : S_OMEGA + 3])
         for c in range(4):
-            wheel_speed[j, i, c] = sens[i, wheel_at[c]]
-            wheel_contact[j, i, c] = sens[i, contact_at[c]]
+            row[S_WHEEL + c] = sens[i, wheel_at[c]]
+            row[S_CONTACT + c] = sens[i, contact_at[c]]
 
 
 @jit
 def measure(
     k: int,
     j: int,
-    base_qpos: np.ndarray,
-    base_qvel: np.ndarray,
-    omega: np.ndarray,
-    wheel_speed: np.ndarray,
-    theta_log: np.ndarray,
+    state: np.ndarray,
     heading: np.ndarray,
     noise: np.ndarray,
     ref: np.ndarray,
@@ -70,21 +64,22 @@ def measure(
     q = [X, Y, θ unwrapped] + noise, q̇ = [Ẋ, Ẏ, ω_z] (world) + noise, φ̇ + noise; the noise
     of this step is ``noise`` (N, 10), the reference ``ref`` (N or 1, 9) that of step ``k``
     (q_d, q̇_d, q̈_d; one row shared by all). ``heading`` (N, 2) is each row's unwrapping state;
-    the unwrapped θ goes into ``theta_log[j]``.
+    the unwrapped θ is recorded in ``state[j]``.
     """
     shared = ref.shape[0] == 1
     for i in range(inp.shape[0]):
-        r = 0 if shared else i
-        qp = base_qpos[j, i]
-        theta = unwrap(k, yaw(qp[3], qp[4], qp[5], qp[6]), heading[i], ref[r, 2])
-        theta_log[j, i] = theta
-        inp[i, lay.Q], inp[i, lay.Q + 1] = qp[0] + noise[i, 0], qp[1] + noise[i, 1]
+        r, row = 0 if shared else i, state[j, i]
+        yaw_now = yaw(row[S_QPOS + 3], row[S_QPOS + 4], row[S_QPOS + 5], row[S_QPOS + 6])
+        theta = unwrap(k, yaw_now, heading[i], ref[r, 2])
+        row[S_THETA] = theta
+        inp[i, lay.Q] = row[S_QPOS] + noise[i, 0]
+        inp[i, lay.Q + 1] = row[S_QPOS + 1] + noise[i, 1]
         inp[i, lay.Q + 2] = theta + noise[i, 2]
-        inp[i, lay.QD] = base_qvel[j, i, 0] + noise[i, 3]
-        inp[i, lay.QD + 1] = base_qvel[j, i, 1] + noise[i, 4]
-        inp[i, lay.QD + 2] = omega[j, i, 2] + noise[i, 5]
+        inp[i, lay.QD] = row[S_QVEL] + noise[i, 3]
+        inp[i, lay.QD + 1] = row[S_QVEL + 1] + noise[i, 4]
+        inp[i, lay.QD + 2] = row[S_OMEGA + 2] + noise[i, 5]
         for c in range(4):
-            inp[i, lay.W + c] = wheel_speed[j, i, c] + noise[i, 6 + c]
+            inp[i, lay.W + c] = row[S_WHEEL + c] + noise[i, 6 + c]
         for a in range(9):
             inp[i, lay.R + a] = ref[r, a]
 
@@ -104,37 +99,35 @@ def actuate(
 
 @jit
 def screen(
-    j: int,
-    base_qpos: np.ndarray,
-    base_qvel: np.ndarray,
-    omega: np.ndarray,
-    wheel_speed: np.ndarray,
-    limits: np.ndarray,
-    active: np.ndarray,
-    flags: np.ndarray,
+    j: int, state: np.ndarray, limits: np.ndarray, active: np.ndarray, flags: np.ndarray
 ) -> bool:
     """Flag the active rows whose state at trace step ``j`` may have run away (non-finite,
     tipped beyond the tilt limit, lifted off, out of the workspace, a wheel too fast); the
     thresholds per row are ``limits`` = [cos tilt limit, max axle height, workspace half-width,
-    max wheel speed] (N, 4), applied a hair early (:func:`~omni_mj.experiment.engine.runaway`
+    max wheel speed] (N, 4), applied a hair early (:func:`~omni_mj.experiment.runaway.runaway`
     decides and says why). Returns whether any row is flagged."""
     any_flag = False
     for i in range(flags.shape[0]):
         flags[i] = False
         if not active[i]:
             continue
-        qp, total = base_qpos[j, i], omega[j, i, 2]
-        for c in range(7):
-            total += qp[c]
-        for c in range(6):
-            total += base_qvel[j, i, c]
-        fast = 0.0
+        row = state[j, i]
+        total, fast = row[S_OMEGA + 2], 0.0
+        for c in range(13):  # qpos[0:7] and qvel[0:6]
+            total += row[S_QPOS + c]
         for c in range(4):
-            total += wheel_speed[j, i, c]
-            fast = max(fast, abs(wheel_speed[j, i, c]))
-        cos_tilt = 1.0 - 2.0 * (qp[4] * qp[4] + qp[5] * qp[5])
+            total += row[S_WHEEL + c]
+            fast = max(fast, abs(row[S_WHEEL + c]))
+        x, y, z, qx, qy = (
+            row[S_QPOS],
+            row[S_QPOS + 1],
+            row[S_QPOS + 2],
+            row[S_QPOS + 4],
+            row[S_QPOS + 5],
+        )
+        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         flag = not math.isfinite(total) or cos_tilt < limits[i, 0] + 1e-9
-        flag |= qp[2] > limits[i, 1] - 1e-9 or max(abs(qp[0]), abs(qp[1])) > limits[i, 2] - 1e-6
+        flag |= z > limits[i, 1] - 1e-9 or max(abs(x), abs(y)) > limits[i, 2] - 1e-6
         flag |= fast > limits[i, 3] * (1.0 - 1e-9)
         flags[i] = flag
         any_flag |= flag

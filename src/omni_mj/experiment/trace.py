@@ -208,6 +208,24 @@ OnChunk = Callable[[RunInProgress, bool], None]
 the run ends (``final`` True, after its last row)."""
 
 
+STATE_COLUMNS = {
+    "base_qpos": (0, 7),
+    "base_qvel": (7, 6),
+    "base_rot": (13, 9),
+    "omega": (22, 3),
+    "theta": (25, 1),
+    "wheel_speed": (26, 4),
+    "wheel_contact": (30, 4),
+}
+"""Where each recorded state quantity sits in :attr:`BatchTrace.state`: (first column, width):
+the free joint's ``qpos[0:7]`` and ``qvel[0:6]``, the base rotation (row-major), the world
+angular velocity, the unwrapped heading, the wheel speeds and the wheel contacts."""
+N_STATE = 34
+S_QPOS, S_QVEL, S_ROT, S_OMEGA, S_THETA, S_WHEEL, S_CONTACT = (
+    a for a, _ in STATE_COLUMNS.values()
+)  # fmt: skip
+
+
 class BatchTrace:
     """Preallocated per-step storage of N runs stepped together: :class:`Trace`'s arrays with a
     second axis of N rows (``base_qpos`` (n + 1, N, 7), …); :meth:`row` gives run i's Trace.
@@ -221,13 +239,14 @@ class BatchTrace:
 
     def __init__(self, n: int, n_rows: int, nq: int, frame_stride: int) -> None:
         self.n, self.n_rows, self.frame_stride = n, n_rows, frame_stride
-        self.base_qpos = committed((n + 1, n_rows, 7))
-        self.base_qvel = committed((n + 1, n_rows, 6))
-        self.base_rot = committed((n + 1, n_rows, 9))
-        self.omega = committed((n + 1, n_rows, 3))
-        self.theta = committed((n + 1, n_rows))
-        self.wheel_speed = committed((n + 1, n_rows, 4))
-        self.wheel_contact = committed((n + 1, n_rows, 4))
+        self.state = committed((n + 1, n_rows, N_STATE))
+        """Every recorded state quantity, (n + 1, N, N_STATE): what the engine's compiled
+        kernels read and write (:data:`STATE_COLUMNS`); the fields below are its views."""
+        cols = {name: self.state[:, :, a : a + w] for name, (a, w) in STATE_COLUMNS.items()}
+        self.base_qpos, self.base_qvel = cols["base_qpos"], cols["base_qvel"]
+        self.base_rot, self.omega = cols["base_rot"], cols["omega"]
+        self.theta = self.state[:, :, STATE_COLUMNS["theta"][0]]
+        self.wheel_speed, self.wheel_contact = cols["wheel_speed"], cols["wheel_contact"]
         self.command = committed((n, n_rows, 4))
         self.actuator_force = committed((n, n_rows, 4))
         self.compute_us = committed((n, n_rows))

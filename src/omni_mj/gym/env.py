@@ -48,6 +48,7 @@ from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.runaway import LoopLimits, runaway
 from omni_mj.experiment.runner import Prepared, make_plant, prepare
 from omni_mj.experiment.sensing import NOISE_BLOCK, MeasurementNoise
+from omni_mj.experiment.trace import N_STATE, S_OMEGA, S_QPOS, S_THETA, S_WHEEL
 from omni_mj.robot.motor import max_wheel_speed
 from omni_mj.sim.heading import TWO_PI
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
@@ -170,9 +171,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         ids = wheel_ids(self.model)
         self._wheel_at = np.asarray(ids["sensor"], dtype=np.int64)
         self._contact_at = np.asarray(wheel_contact_sensors(self.model), dtype=np.int64)
-        sizes = {"qpos": 7, "qvel": 6, "rot": 9, "omega": 3, "wheel": 4, "contact": 4}
-        self._state = {key: np.zeros((1, 1, m)) for key, m in sizes.items()}
-        self._state["theta"] = np.zeros((1, 1))
+        self._state = np.zeros((1, 1, N_STATE))
         self._heading, self._ref, self._inp = np.zeros((1, 2)), np.zeros((1, 9)), np.zeros((1, 19))
 
     def reset(
@@ -236,21 +235,16 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             floats) and the wheel speeds (4 floats).
         """
         k, st = self._k, self._state
-        kern.observe(
-            0, self._qpos, self._qvel, self._sens, self._wheel_at, self._contact_at,
-            st["qpos"], st["qvel"], st["rot"], st["omega"], st["wheel"], st["contact"],
-        )  # fmt: skip
+        kern.observe(0, self._qpos, self._qvel, self._sens, self._wheel_at, self._contact_at, st)
         if k % NOISE_BLOCK == 0:
             self._noise.refill()
         self._ref[0, 0:3], self._ref[0, 3:6], self._ref[0, 6:9] = self._reference()
-        kern.measure(
-            k, 0, st["qpos"], st["qvel"], st["omega"], st["wheel"], st["theta"],
-            self._heading, self._noise.block[k % NOISE_BLOCK][None], self._ref, self._inp,
-        )  # fmt: skip
-        qpos, qvel = st["qpos"][0, 0], st["qvel"][0, 0]
-        state = [*qpos.tolist(), *qvel.tolist(), float(st["omega"][0, 0, 2])]
-        q = np.array([qpos[0], qpos[1], st["theta"][0, 0]])
-        return self._inp[0].copy(), q, state, st["wheel"][0, 0].tolist()
+        noise = self._noise.block[k % NOISE_BLOCK][None]
+        kern.measure(k, 0, st, self._heading, noise, self._ref, self._inp)
+        row = st[0, 0]
+        state = [*row[S_QPOS : S_QPOS + 13].tolist(), float(row[S_OMEGA + 2])]
+        q = np.array([row[S_QPOS], row[S_QPOS + 1], row[S_THETA]])
+        return self._inp[0].copy(), q, state, row[S_WHEEL : S_WHEEL + 4].tolist()
 
     def _reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q_d, q̇_d, q̈_d of step ``self._k``: the runner's samples, then (after the last step

@@ -219,3 +219,13 @@ def rbf_rows(x: np.ndarray, centres: np.ndarray, neg_inv_2b2: np.ndarray, h: np.
     """:func:`rbf_norm2` of each row of ``x`` (M, 5) into ``h`` (M, m)."""
     for i in range(x.shape[0]):
         rbf_norm2(x[i], centres, neg_inv_2b2, h[i])
+
+
+@jit
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every entry of the 2-D ``arr`` is finite (a law's voltages, every step)."""
+    for i in range(arr.shape[0]):
+        for j in range(arr.shape[1]):
+            if not math.isfinite(arr[i, j]):
+                return False
+    return True
