@@ -3,14 +3,18 @@
 from __future__ import annotations
 
 import dataclasses
+import json
+import math
 
 import numpy as np
 import pytest
 
 from omni_mj.controllers.spac import SPACGains
 from omni_mj.errors import ConfigError
+from omni_mj.experiment import storage
 from omni_mj.experiment.metrics import (
     METRIC_NAMES,
+    RunMetrics,
     compute_metrics,
     convergence_time,
     metric_names,
@@ -141,6 +145,37 @@ def test_metrics_serialise_every_defined_field_once():
     bare = dataclasses.replace(run, diagnostics={})  # a law with neither s nor φ̂
     kept = compute_metrics(bare, settle_time=5.0, slip_threshold=0.005).as_dict()
     assert not any(k.startswith("s_") or k == "phi_hat_final" for k in kept)
+
+
+def test_metrics_read_back_from_their_document():
+    """``from_dict`` inverts ``as_dict`` through JSON (NaN written as null, None left out), and
+    reads an entry that keeps some fields: the others undefined; a wrong value is named."""
+    run = synthetic()
+    for gains in (SPACGains(), None):
+        doc = storage.jsonable(
+            compute_metrics(run, settle_time=5.0, slip_threshold=0.005, gains=gains).as_dict()
+        )
+        assert None in doc.values()  # the contact metrics are NaN: not recorded
+        doc = json.loads(json.dumps(doc))
+        assert storage.jsonable(RunMetrics.from_dict(doc).as_dict()) == doc
+    part = RunMetrics.from_dict(
+        {"status": "diverged", "convergence_time": None, "chattering_T_per_s": [1, None, 3.0]}
+    )
+    assert part.status == "diverged" and part.reason == "" and part.phi_hat_final is None
+    assert math.isnan(part.convergence_time) and math.isnan(part.iae)
+    assert part.chattering_T_per_s[::2] == (1.0, 3.0) and math.isnan(part.chattering_T_per_s[1])
+    assert part.convergence_bands == () and all(map(math.isnan, part.chattering_T_hp_rms))
+    for entry, message in [
+        ({"status": "completed", "speed": 1.0}, r"^not fields of RunMetrics: \['speed'\]$"),
+        ({"status": "completed", "iae": "0.3"}, r"^iae must be a number or null, got '0.3'$"),
+        ({"status": "completed", "iae": True}, r"^iae must be a number or null, got True$"),
+        ({"status": "completed", "chattering_T_per_s": [1.0]}, r"must be a list of 3 numbers"),
+        ({"status": "done"}, r"^status must be one of \['completed', .*got 'done'$"),
+        ({}, r"^status must be one of \['completed', .*\], it is missing$"),
+        ({"status": "completed", "reason": 3}, r"^reason must be a string, got 3$"),
+    ]:
+        with pytest.raises(ConfigError, match=message):
+            RunMetrics.from_dict(entry)
 
 
 def test_metric_names_are_checked_against_the_fields():

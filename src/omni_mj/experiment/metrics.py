@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 
 from omni_mj.errors import ConfigError
 from omni_mj.experiment import metric_parts as parts
+from omni_mj.experiment.metric_fields import field_values
 from omni_mj.experiment.results import RunResult, Status
 from omni_mj.experiment.signals import (
     CONVERGENCE_BAND,
@@ -176,6 +177,14 @@ class RunMetrics:
             for f in dataclasses.fields(self)
             if (v := getattr(self, f.name)) is not None
         }
+
+    @classmethod
+    def from_dict(cls, entry: Mapping[str, object]) -> RunMetrics:
+        """The inverse of :meth:`as_dict`, also for an entry that keeps some fields
+        (``claims.json``): :func:`~omni_mj.experiment.metric_fields.field_values` (null or left
+        out reads as NaN, or None where optional; a key or a value that does not fit raises
+        ConfigError)."""
+        return cls(**field_values(cls, entry))
 
 
 METRIC_NAMES = tuple(f.name for f in dataclasses.fields(RunMetrics))
