@@ -90,7 +90,8 @@ def _m(**kw):
     base = dict.fromkeys(reproduce.KEYS, 0.0)
     base.update(status="completed", convergence_time=math.nan, chattering_T_per_s=[0.0] * 3,
                 s_norm_bound=math.sqrt(3 / 200), position_rmse_last_half=math.nan,
-                slip_threshold=0.02)  # fmt: skip
+                slip_threshold=0.02, convergence_time_bands=[], convergence_bands=[],
+                chattering_T_hp_rms=[None] * 3)  # fmt: skip
     base.update(kw)
     return base
 

@@ -8,10 +8,14 @@ report's tables and prose. ``None`` (a NaN written to JSON) reads as "—" (or "
 from __future__ import annotations
 
 import math
-from typing import Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from omni_mj.paper.report.scenario import Scenario
 
 
-def num(x: Any) -> float:
+def num(x: object) -> float:
     """``x`` as a float; NaN for None (a NaN in JSON) or anything that is not a number."""
     return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else math.nan
 
@@ -21,7 +25,7 @@ def any_nan(*xs: float) -> bool:
     return any(math.isnan(x) for x in xs)
 
 
-def fmt(x: Any, unit: str = "", digits: int = 3) -> str:
+def fmt(x: object, unit: str = "", digits: int = 3) -> str:
     """``"0.034 m"`` (``digits`` significant digits); NaN: ``"never"`` for seconds, else ``"—"``."""
     v = num(x)
     if math.isnan(v):
@@ -29,7 +33,7 @@ def fmt(x: Any, unit: str = "", digits: int = 3) -> str:
     return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
 
 
-def fmt_pm(x: Any, floor: Any, unit: str = "", digits: int = 3) -> str:
+def fmt_pm(x: object, floor: object, unit: str = "", digits: int = 3) -> str:
     """``x`` with its noise floor where the floor exceeds the printed precision: ``"0.033 ±
     0.002 m"`` (the floor to one significant digit, ``x`` to the same decimal place), else
     :func:`fmt`; ``floor`` None (a number some perturbed runs leave undefined):
@@ -49,7 +53,7 @@ def fmt_pm(x: Any, floor: Any, unit: str = "", digits: int = 3) -> str:
     return f"{v:.{decimals}f} ± {f:.{decimals}f}{(' ' + unit) if unit else ''}"
 
 
-def pct(x: Any) -> str:
+def pct(x: object) -> str:
     """``"84 %"``; below 1 % with two significant digits (``"0.14 %"``), so that it is not "0 %"."""
     v = num(x)
     if math.isnan(v):
@@ -59,7 +63,7 @@ def pct(x: Any) -> str:
     return f"{100 * v:.0f} %"
 
 
-def pct_pm(x: Any, floor: Any) -> str:
+def pct_pm(x: object, floor: object) -> str:
     """:func:`pct` with the noise floor in percentage points where it shows: ``"84 ± 3 %"``."""
     text = pct(x)
     if floor is None:
@@ -87,31 +91,30 @@ def ratio(r: float) -> str:
     return f"{r:.0f}×" if r >= 100 else f"{r:.3g}×"
 
 
-def rel_growth(d: dict[str, Any]) -> float:
+def rel_growth(d: Mapping[str, object]) -> float:
     """Growth of φ̂ over the second half of the drift run relative to φ̂ at its middle (≥ 1)."""
     return num(d["growth_last_half"]) / max(num(d["phi_hat_at_60s"]), 1.0)
 
 
-def drift_times(d: dict[str, Any]) -> tuple[float, float]:
+def drift_times(d: Mapping[str, object]) -> tuple[float, float]:
     """Middle and end of the drift run [s]."""
     return num(d["t_half"]), num(d["t_end"])
 
 
-def after_settling(scenario: dict[str, Any]) -> str:
+def after_settling(scenario: Scenario) -> str:
     """``"for t ≥ 5 s"``: the window of the metrics "after settling"."""
-    return f"for t ≥ {num(scenario['_setup']['settle_time']):g} s"
+    return f"for t ≥ {scenario.settle_time:g} s"
 
 
-def last_half(scenario: dict[str, Any]) -> str:
+def last_half(scenario: Scenario) -> str:
     """``"for t ≥ 10 s"``: the window of ``position_rmse_last_half``."""
-    return f"for t ≥ {num(scenario['_setup']['timing']['duration']) / 2:g} s"
+    return f"for t ≥ {scenario.duration / 2:g} s"
 
 
-def clipped(scenario: dict[str, Any], label: str) -> str:
+def clipped(scenario: Scenario, label: str) -> str:
     """``"its voltage request is clipped at ±24 V in 84 % of the wheel-steps for t ≥ 5 s"``."""
-    vs = num(scenario["_params"]["plant"]["Vs"])
-    sat = scenario[label]["saturation_fraction_after_settle"]
+    sat = scenario.runs[label].saturation_fraction_after_settle
     return (
-        f"its voltage request is clipped at ±{vs:g} V in {pct(sat)} of the wheel-steps "
-        f"{after_settling(scenario)}"
+        f"its voltage request is clipped at ±{scenario.supply_voltage:g} V in {pct(sat)} of the "
+        f"wheel-steps {after_settling(scenario)}"
     )

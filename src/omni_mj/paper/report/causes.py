@@ -11,11 +11,11 @@ whose numbers are missing (NaN, or a ``claims.json`` written before they existed
 
 from __future__ import annotations
 
-from typing import Any
+import math
 
-from omni_mj.paper.prose import after_settling, any_nan, clipped, fmt, num, pct
+from omni_mj.paper.prose import after_settling, any_nan, clipped, fmt, pct
+from omni_mj.paper.report.scenario import Scenario
 from omni_mj.robot.motor import stall_torque
-from omni_mj.robot.params import Params
 
 SLIPS = 0.05
 """Fraction of wheel-steps with |slip| above the threshold beyond which slip is named [-]."""
@@ -24,48 +24,43 @@ HOPS = 0.25
 chassis is said to hop [-] (TSMC's smooth command in §IV.A: 8 %; SPAC's ±24 V: 92 %)."""
 
 
-def before_settling(scenario: dict[str, Any]) -> str:
+def before_settling(scenario: Scenario) -> str:
     """``"for t < 5 s"``: the window of the metrics "before settling" (the first seconds)."""
-    return f"for t < {num(scenario['_setup']['settle_time']):g} s"
+    return f"for t < {scenario.settle_time:g} s"
 
 
-def slips(scenario: dict[str, Any], label: str) -> bool:
+def slips(scenario: Scenario, label: str) -> bool:
     """Do ``label``'s wheels slip on more than :data:`SLIPS` of the wheel-steps in a window?"""
-    m = scenario[label]
-    early, late = (
-        num(m.get("slip_fraction_before_settle")),
-        num(m.get("slip_fraction_after_settle")),
-    )
+    m = scenario.runs[label]
+    early, late = m.slip_fraction_before_settle, m.slip_fraction_after_settle
     return (early > SLIPS or late > SLIPS) and not any_nan(early, late)
 
 
-def slip_clause(scenario: dict[str, Any], label: str, subject: str = "its wheels") -> str:
+def slip_clause(scenario: Scenario, label: str, subject: str = "its wheels") -> str:
     """``"its wheels slip on 41 % of the wheel-steps for t < 5 s and 12 % for t ≥ 5 s (|slip| >
     5 mm/s"`` (the parenthesis left open for more; "" if not measured)."""
-    m = scenario[label]
-    early, late = (
-        num(m.get("slip_fraction_before_settle")),
-        num(m.get("slip_fraction_after_settle")),
-    )
+    m = scenario.runs[label]
+    early, late = m.slip_fraction_before_settle, m.slip_fraction_after_settle
     if any_nan(early, late):
         return ""
-    threshold = num(m.get("slip_threshold")) * 1000
+    threshold = m.slip_threshold * 1000
     return (
         f"{subject} slip on {pct(early)} of the wheel-steps {before_settling(scenario)} and "
         f"{pct(late)} {after_settling(scenario)} (|slip| > {fmt(threshold, 'mm/s')}"
     )
 
 
-def stall_force(scenario: dict[str, Any]) -> float:
-    """Rim force of a stalled wheel at the supply voltage [N]: stall torque / wheel radius."""
-    plant = Params(**scenario["_params"]["plant"])
-    return stall_torque(plant) / plant.r
+def stall_force(scenario: Scenario) -> float:
+    """Rim force of a stalled wheel at the supply voltage [N]: stall torque / wheel radius
+    (NaN: no voltage limit)."""
+    plant = scenario.plant
+    return math.nan if plant is None else stall_torque(plant) / plant.r
 
 
-def traction_clause(scenario: dict[str, Any]) -> str:
+def traction_clause(scenario: Scenario) -> str:
     """``"the traction limit of the wheel closest to slipping is 93.2 N (μ N_k) against a stall
     force of 224 N per wheel, so the motors can break traction"`` ("" if not measured)."""
-    limit = num(scenario["_feasibility"].get("traction_limit"))
+    limit = scenario.traction_limit
     stall = stall_force(scenario)
     if any_nan(limit, stall):
         return ""
@@ -76,17 +71,17 @@ def traction_clause(scenario: dict[str, Any]) -> str:
     )
 
 
-def off_floor(scenario: dict[str, Any], label: str) -> float:
+def off_floor(scenario: Scenario, label: str) -> float:
     """``label``'s fraction of control steps after settling with a wheel off the floor (NaN)."""
-    return num(scenario[label].get("wheel_off_floor_fraction_after_settle"))
+    return scenario.runs[label].wheel_off_floor_fraction_after_settle
 
 
-def hops(scenario: dict[str, Any], label: str) -> bool:
+def hops(scenario: Scenario, label: str) -> bool:
     """Is a wheel of ``label`` off the floor in more than :data:`HOPS` of the steps?"""
     return off_floor(scenario, label) > HOPS
 
 
-def contact_clause(scenario: dict[str, Any], label: str, other: str | None = None) -> str:
+def contact_clause(scenario: Scenario, label: str, other: str | None = None) -> str:
     """``"a wheel is off the floor in 92 % of the control steps for t ≥ 5 s (TSMC's: 7.8 %),
     tilt at most 0.48°"`` ("" if not measured); ``other`` is quoted beside it."""
     frac = off_floor(scenario, label)
@@ -97,11 +92,11 @@ def contact_clause(scenario: dict[str, Any], label: str, other: str | None = Non
     )
     if other is not None and not any_nan(off_floor(scenario, other)):
         text += f" ({other.upper()}'s: {pct(off_floor(scenario, other))})"
-    tilt = num(scenario[label].get("max_tilt_after_settle_deg"))
+    tilt = scenario.runs[label].max_tilt_after_settle_deg
     return text + ("" if any_nan(tilt) else f", tilt at most {fmt(tilt, digits=2)}°")
 
 
-def hop_sentence(scenario: dict[str, Any], label: str, other: str, lead: str) -> str:
+def hop_sentence(scenario: Scenario, label: str, other: str, lead: str) -> str:
     """``" {lead}: a wheel is off the floor in 92 % of …."`` if ``label``'s chassis hops, else
     ""; ``other``'s fraction is quoted beside it."""
     if not hops(scenario, label):
@@ -109,16 +104,16 @@ def hop_sentence(scenario: dict[str, Any], label: str, other: str, lead: str) ->
     return f" {lead}: {contact_clause(scenario, label, other)}."
 
 
-def _tsmc_slip(B: dict[str, Any]) -> bool | None:
+def _tsmc_slip(B: Scenario) -> bool | None:
     """Do the printed TSMC's wheels slip under 1.5F (None: not measured)?"""
     return slips(B, "tsmc") if slip_clause(B, "tsmc") else None
 
 
-def _saturated(B: dict[str, Any]) -> bool:
-    return num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+def _saturated(B: Scenario) -> bool:
+    return B.runs["tsmc"].saturation_fraction_after_settle > 0
 
 
-def loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None = None) -> str:
+def loss_conclusion(B: Scenario, aw_tracks: bool, slip_needed: bool | None = None) -> str:
     """What the mechanisms add up to once the anti-windup variant is known: ``" — so the loss is
     wind-up under saturation and slip together (…)"`` ("" where the numbers choose no branch).
 
@@ -144,8 +139,12 @@ def loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None
         return ""
     if hops(B, "tsmc"):
         what += ", with the chassis hopping on its contacts"
-    aw = B.get("tsmc_aw", {})
-    early, late = (num(aw.get(f"slip_fraction_{w}_settle")) for w in ("before", "after"))
+    aw = B.runs.get("tsmc_aw")
+    early, late = (
+        (aw.slip_fraction_before_settle, aw.slip_fraction_after_settle)
+        if aw is not None
+        else (math.nan, math.nan)
+    )
     if aw_tracks and slip and not any_nan(early, late):
         what += (
             f" (with anti-windup the wheels slip on {pct(early)} of the wheel-steps "
@@ -154,7 +153,7 @@ def loss_conclusion(B: dict[str, Any], aw_tracks: bool, slip_needed: bool | None
     return f" — so the loss is {what}"
 
 
-def loss_evidence(B: dict[str, Any]) -> str:
+def loss_evidence(B: Scenario) -> str:
     """What the printed TSMC's own numbers show while it loses the path under 1.5F (§IV.B): slip
     against the traction limit, its voltage request clipped, wheel contact; ``". TSMC's wheels
     slip on … (…), its voltage request is clipped at ±24 V in 88 % …, and a wheel is off the
@@ -181,7 +180,7 @@ def loss_evidence(B: dict[str, Any]) -> str:
     return f". {listed}"
 
 
-def steady_state_hop(A: dict[str, Any], spac_l: float, tsmc_l: float) -> str:
+def steady_state_hop(A: Scenario, spac_l: float, tsmc_l: float) -> str:
     """SPAC's larger steady-state error, with its chassis hopping (when the numbers show it)."""
     if not spac_l > tsmc_l:
         return ""

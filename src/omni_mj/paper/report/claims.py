@@ -3,7 +3,8 @@
 Every verdict is a rule on the measured numbers (``claims.json``), written next to the claim,
 and every sentence of the report is generated from those numbers or chosen by the branch of
 the rule that fired, so the report cannot say more than the numbers do. A claim whose numbers
-are undefined (NaN, e.g. a controller that logs no T) gets the verdict ``not measured``.
+are undefined (NaN, e.g. a controller that logs no T) gets the verdict ``not measured``. The
+rules read each controller's numbers typed (:class:`~omni_mj.paper.report.scenario.Scenario`).
 
 The rules judge the controllers as printed: :func:`verdicts` hands them the scenarios without
 the named variants (:data:`~omni_mj.paper.report.settings.VARIANTS`), so no variant can decide a
@@ -15,6 +16,7 @@ of its printed controller, and the mechanisms a variant's one change isolates.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 from omni_mj.experiment.metrics import CONVERGENCE_BAND
@@ -33,6 +35,7 @@ from omni_mj.paper.prose import (
 from omni_mj.paper.report import variant_notes
 from omni_mj.paper.report.causes import hop_sentence, loss_evidence, steady_state_hop
 from omni_mj.paper.report.ladder_evidence import bound_on_rung0, ladder_sentence
+from omni_mj.paper.report.scenario import Numbers, Scenario
 from omni_mj.paper.report.thresholds import (
     LOST,
     MODEL_FITS,
@@ -54,7 +57,7 @@ def _lt(a: float, b: float) -> bool:
     return a < b
 
 
-def _convergence_sentence(A: dict[str, Any], spac_t: float, tsmc_t: float, band: str) -> str:
+def _convergence_sentence(A: Scenario, spac_t: float, tsmc_t: float, band: str) -> str:
     """Who stays within the band first (NaN: never)."""
     if _lt(spac_t, tsmc_t):
         return f"SPAC stays within {band} from {fmt(spac_t, 's')}, " + (
@@ -64,7 +67,7 @@ def _convergence_sentence(A: dict[str, Any], spac_t: float, tsmc_t: float, band:
         return f"Neither stays within {band} to the end of the run"
     if math.isnan(spac_t):
         timing = f"SPAC never stays within {band}, TSMC does from {fmt(tsmc_t, 's')}"
-        if num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES:
+        if A.runs["spac"].saturation_fraction_after_settle > SATURATES:
             timing += f" (SPAC runs against the voltage limits: {clipped(A, 'spac')})"
         return timing
     if spac_t == tsmc_t:
@@ -72,16 +75,15 @@ def _convergence_sentence(A: dict[str, Any], spac_t: float, tsmc_t: float, band:
     return f"TSMC stays within {band} first ({fmt(tsmc_t, 's')} against SPAC's {fmt(spac_t, 's')})"
 
 
-def _claim_speed(A: dict[str, Any]) -> dict[str, str]:
-    spac_t, tsmc_t = num(A["spac"]["convergence_time"]), num(A["tsmc"]["convergence_time"])
-    spac_e = num(A["spac"]["position_rmse_after_settle"])
-    tsmc_e = num(A["tsmc"]["position_rmse_after_settle"])
+def _claim_speed(A: Scenario) -> dict[str, str]:
+    spac, tsmc = A.runs["spac"], A.runs["tsmc"]
+    spac_t, tsmc_t = spac.convergence_time, tsmc.convergence_time
+    spac_e, tsmc_e = spac.position_rmse_after_settle, tsmc.position_rmse_after_settle
     faster, smaller = _lt(spac_t, tsmc_t), spac_e < tsmc_e
     band = f"{CONVERGENCE_BAND * 100:.0f} cm"
     after = after_settling(A)
     timing = _convergence_sentence(A, spac_t, tsmc_t, band)
-    spac_l = num(A["spac"]["position_rmse_last_half"])
-    tsmc_l = num(A["tsmc"]["position_rmse_last_half"])
+    spac_l, tsmc_l = spac.position_rmse_last_half, tsmc.position_rmse_last_half
     late = last_half(A)
     windowed: bool | None = smaller  # None: the two windows disagree (window-dependent)
     if not any_nan(spac_l, tsmc_l) and (spac_l < tsmc_l) != smaller:
@@ -137,10 +139,11 @@ def smoother(spac_xy: tuple[float, float], tsmc_xy: tuple[float, float]) -> str:
     return "confirmed" if all(less) else ("refuted" if not any(less) else "partly")
 
 
-def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
-    spac_c, tsmc_c = num(A["spac"]["chattering_v_per_s"]), num(A["tsmc"]["chattering_v_per_s"])
-    sx, sy = (num(A["spac"]["chattering_T_per_s"][i]) for i in (0, 1))
-    tx, ty = (num(A["tsmc"]["chattering_T_per_s"][i]) for i in (0, 1))
+def _claim_chattering(A: Scenario) -> dict[str, str]:
+    spac, tsmc = A.runs["spac"], A.runs["tsmc"]
+    spac_c, tsmc_c = spac.chattering_v_per_s, tsmc.chattering_v_per_s
+    sx, sy = spac.chattering_T_per_s[:2]
+    tx, ty = tsmc.chattering_T_per_s[:2]
     after = after_settling(A)
     volts = (
         f"wheel voltages vary {times(spac_c, tsmc_c)} than TSMC's "
@@ -156,11 +159,8 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
         else:
             why = f"SPAC's T varies {x} in x and {y} in y than TSMC's"
         why += f" {after}; its {volts}."
-        phi = num(A["spac"]["phi_hat_final"])
-        if (
-            verdict != "confirmed"
-            and num(A["spac"]["saturation_fraction_after_settle"]) > SATURATES
-        ):
+        phi = num(spac.phi_hat_final)
+        if verdict != "confirmed" and spac.saturation_fraction_after_settle > SATURATES:
             why += f" SPAC's gain ½φ̂‖h‖² has grown with φ̂ (final {fmt(phi)}), and {clipped(A, 'spac')}."
             why += hop_sentence(A, "spac", "tsmc", "Its ±24 V bang-bang makes the chassis hop")
     return {
@@ -175,9 +175,9 @@ def _claim_chattering(A: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[str, str]:
-    spac_b = num(B["spac"]["position_max_error_after_settle"])
-    tsmc_b = num(B["tsmc"]["position_max_error_after_settle"])
+def _claim_uncertain(B: Scenario, ladder: list[dict[str, Any]]) -> dict[str, str]:
+    spac_b = B.runs["spac"].position_max_error_after_settle
+    tsmc_b = B.runs["tsmc"].position_max_error_after_settle
     literal = tsmc_b > LOST and spac_b < TRACKS
     if literal:
         why = (
@@ -201,15 +201,15 @@ def _claim_uncertain(B: dict[str, Any], ladder: list[dict[str, Any]]) -> dict[st
 
 
 def _claim_bound(
-    A: dict[str, Any],
-    B: dict[str, Any],
-    validation: dict[str, Any],
+    A: Scenario,
+    B: Scenario,
+    validation: Mapping[str, Any],
     ladder: list[dict[str, Any]] | None = None,
 ) -> dict[str, str]:
-    bound = num(A["spac"]["s_norm_bound"])
-    fa = num(A["spac"]["s_bound_fraction_after_settle"])
-    fb = num(B["spac"]["s_bound_fraction_after_settle"])
-    ma, mb = num(A["spac"]["s_norm_max_after_settle"]), num(B["spac"]["s_norm_max_after_settle"])
+    a, b = A.runs["spac"], B.runs["spac"]
+    bound = num(a.s_norm_bound)
+    fa, fb = num(a.s_bound_fraction_after_settle), num(b.s_bound_fraction_after_settle)
+    ma, mb = num(a.s_norm_max_after_settle), num(b.s_norm_max_after_settle)
     worst = min(fa, fb)
     verdict = "confirmed" if worst >= 0.99 else ("refuted" if worst <= 0.05 else "partly")
     if any_nan(fa, fb):
@@ -230,8 +230,7 @@ def _claim_bound(
                 f"plant, no voltage limit, {rung0}), so the voltage limit is not why."
             )
         reasons = []
-        sat = num(A["spac"]["saturation_fraction_after_settle"])
-        if sat > 0:
+        if a.saturation_fraction_after_settle > 0:
             reasons.append(
                 f"the commanded T is applied, but with the plant's motors {clipped(A, 'spac')} in A"
             )
@@ -263,12 +262,12 @@ def _claim_bound(
     }
 
 
-def _claim_cost(A: dict[str, Any], timed: dict[str, Any]) -> dict[str, str]:
+def _claim_cost(A: Scenario, timed: Mapping[str, Mapping[str, object]]) -> dict[str, str]:
     # timed apart from the simulation (omni_mj.paper.cost): what the claim is about
     spac, rbf = num(timed["spac"]["median_us"]), num(timed["rbf_smc"]["median_us"])
     how = "timed apart from the simulation, best of interleaved rounds"
     ratio = rbf / spac
-    period = num(A["_setup"]["timing"]["control_period"]) * 1e6
+    period = A.control_period * 1e6
     # Real time is the claim: confirmed only if SPAC fits in the control period and the
     # full-weight law does not; refuted if the full-weight law fits too (or costs no more):
     # then real time does not separate them, whatever the ratio; partly if neither fits but
@@ -310,7 +309,7 @@ def _claim_cost(A: dict[str, Any], timed: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def _claim_model(val: dict[str, Any]) -> dict[str, str]:
+def _claim_model(val: Mapping[str, Any]) -> dict[str, str]:
     dm, pm = val["derived/mjcf"], val["paper/mjcf"]
     skew, dskew = num(pm["skew"]["max_positive"]), num(dm["skew"]["max_positive"])
     nrmse, dnrmse = num(pm["nrmse"]["overall"]), num(dm["nrmse"]["overall"])
@@ -346,7 +345,7 @@ def _claim_model(val: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
+def _claim_drift(drift: Mapping[str, Mapping[str, object]]) -> dict[str, str]:
     s0 = drift["spac"]
     g0, r0 = num(s0["growth_last_half"]), rel_growth(s0)
     mid, end = drift_times(s0)
@@ -368,28 +367,33 @@ def _claim_drift(drift: dict[str, Any]) -> dict[str, str]:
     }
 
 
-def _judged(numbers: dict[str, Any]) -> list[dict[str, str]]:
+def _judged(numbers: Numbers) -> list[dict[str, str]]:
     """The rules on the printed controllers' numbers (the variants left out), one row per claim."""
-    A, B = (variant_notes.printed(numbers["scenarios"][k]) for k in ("A", "B"))
-    validation = numbers["validation"]
+    A, B = (variant_notes.printed(numbers.scenarios[k]) for k in ("A", "B"))
+    validation = numbers.validation
     return [
         _claim_speed(A),
         _claim_chattering(A),
-        _claim_uncertain(B, numbers.get("map_ladder") or []),
-        _claim_bound(A, B, validation, numbers.get("map_ladder") or []),
-        _claim_cost(A, numbers["cost"]),
+        _claim_uncertain(B, numbers.ladder),
+        _claim_bound(A, B, validation, numbers.ladder),
+        _claim_cost(A, numbers.cost),
         _claim_model(validation["models"]),
-        _claim_drift({"spac": numbers["drift"]["spac"]}),
+        _claim_drift({"spac": numbers.drift["spac"]}),
     ]
 
 
 def verdicts(numbers: dict[str, Any]) -> list[dict[str, str]]:
     """One row per claim: claim, metric, measured values, verdict, why (the printed
-    controllers), and ``variants`` (what the named variants show; never part of the verdict)."""
-    rows = _judged(numbers)
+    controllers), and ``variants`` (what the named variants show; never part of the verdict).
+
+    Raises:
+        ConfigError: A controller's entry that is not a ``RunMetrics`` document.
+    """
+    typed = Numbers.from_json(numbers)
+    rows = _judged(typed)
     swapped = {
         label: [row["verdict"] for row in _judged(numbers_with)]
-        for label, numbers_with in variant_notes.in_place(numbers).items()
+        for label, numbers_with in variant_notes.in_place(typed).items()
     }
-    notes = variant_notes.notes(numbers, [row["verdict"] for row in rows], swapped)
+    notes = variant_notes.notes(typed, [row["verdict"] for row in rows], swapped)
     return [{**row, "variants": note} for row, note in zip(rows, notes, strict=True)]

@@ -12,6 +12,7 @@ from omni_mj.paper.prose import (
     last_half,
     num,
 )
+from omni_mj.paper.report.scenario import Scenario
 
 __all__ = ["paper_world_section"]
 
@@ -23,6 +24,7 @@ def paper_world_section(numbers: dict[str, Any]) -> list[str]:
     floors = numbers.get("noise_floor", {})
     world_fl, mj_fl = floors.get("paper_world", {}), floors.get("scenarios", {})
     A = world["A"]
+    typed = Scenario.from_json(A)
     period = 1000 * num(A["_setup"]["timing"]["control_period"])
     mj_setup = mj["A"]["_setup"]
     out = [
@@ -35,8 +37,8 @@ def paper_world_section(numbers: dict[str, Any]) -> list[str]:
         f"{1000 * num(mj_setup['timing']['control_period']):g} ms, "
         f"{fmt(mj_setup['plant']['supply_voltage'], 'V')}).",
         "",
-        f"| scenario | controller | RMSE {after_settling(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
-        f"| RMSE {last_half(A).replace('for ', '')}: rung 0 / MuJoCo [m] "
+        f"| scenario | controller | RMSE {after_settling(typed).replace('for ', '')}: rung 0 / MuJoCo [m] "
+        f"| RMSE {last_half(typed).replace('for ', '')}: rung 0 / MuJoCo [m] "
         "| settle time: rung 0 / MuJoCo [s] | chattering T x + y: rung 0 / MuJoCo [N/s] |",
         "|---|---|---|---|---|---|",
     ]

@@ -33,6 +33,7 @@ from omni_mj.paper.report.bands import (
 from omni_mj.paper.report.causes import before_settling, hop_sentence, slip_clause, slips
 from omni_mj.paper.report.claims import LOST, SATURATES, TRACKS, verdicts
 from omni_mj.paper.report.paper_world import paper_world_section
+from omni_mj.paper.report.scenario import Scenario
 from omni_mj.paper.report.settings import VARIANTS
 from omni_mj.paper.validation import models as validation
 from omni_mj.robot.motor import max_wheel_speed, stall_torque
@@ -41,15 +42,16 @@ from omni_mj.robot.params import Params
 __all__ = ["render", "verdicts"]
 
 
-def _metrics_table(scenario: dict[str, Any], floors: dict[str, Any]) -> list[str]:
-    """One scenario's metrics per controller: medians over the perturbed runs, each with its
-    noise floor where the floor exceeds the printed precision (:func:`fmt_pm`)."""
-    after = after_settling(scenario).replace("for ", "")
+def _metrics_table(scenario: dict[str, Any], typed: Scenario, floors: dict[str, Any]) -> list[str]:
+    """One scenario's metrics per controller (``scenario``, read as ``typed``): medians over the
+    perturbed runs, each with its noise floor where the floor exceeds the printed precision
+    (:func:`fmt_pm`)."""
+    after = after_settling(typed).replace("for ", "")
     head = (
-        f"| controller | status | RMSE {after} [m] | RMSE {last_half(scenario).replace('for ', '')} [m] "
+        f"| controller | status | RMSE {after} [m] | RMSE {last_half(typed).replace('for ', '')} [m] "
         f"| max ‖e‖ {after} [m] | settle time [s] "
         "| chattering V [V/s] | chattering T x / y / θ [N/s, N/s, N·m/s] "
-        f"| saturated wheel-steps {after} | slipping wheel-steps {before_settling(scenario).replace('for ', '')} / {after} "
+        f"| saturated wheel-steps {after} | slipping wheel-steps {before_settling(typed).replace('for ', '')} / {after} "
         f"| steps with a wheel off the floor {after} | max tilt {after} [°] "
         f"| max ‖s‖ {after} | final φ̂ | compute in the loop [µs] |"
     )
@@ -82,13 +84,13 @@ def _metrics_table(scenario: dict[str, Any], floors: dict[str, Any]) -> list[str
             f"{pm('max_tilt_after_settle_deg', digits=2)} | "
             f"{pm('s_norm_max_after_settle')} | {pm('phi_hat_final')} | {fmt(cost[label])} |"
         )
-    return [*lines, "", _definitions(scenario)]
+    return [*lines, "", _definitions(typed)]
 
 
-def _definitions(scenario: dict[str, Any]) -> str:
+def _definitions(scenario: Scenario) -> str:
     """What the table's fractions count (one definition, also the figures' and the claims')."""
-    vs = num(scenario["_params"]["plant"]["Vs"])
-    thresholds = [num(m.get("slip_threshold")) for k, m in scenario.items() if k[0] != "_"]
+    vs = scenario.supply_voltage
+    thresholds = [m.slip_threshold for m in scenario.runs.values()]
     threshold = next((t for t in thresholds if not math.isnan(t)), math.nan)
     return (
         "Saturated and slipping are fractions of wheel-steps (one wheel in one control step; "
@@ -144,10 +146,9 @@ def _verdict_of(numbers: dict[str, Any], prefix: str) -> str:
     return next(row["verdict"] for row in numbers["claims"] if row["claim"].startswith(prefix))
 
 
-def _motor_limits_item(numbers: dict[str, Any], plant: Params) -> str:
+def _motor_limits_item(numbers: dict[str, Any], A: Scenario, B: Scenario, plant: Params) -> str:
     """What the voltage limits do to SPAC, and the verdicts they touch."""
-    A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
-    sat = num(A["spac"]["saturation_fraction_after_settle"])
+    sat = A.runs["spac"].saturation_fraction_after_settle
     limits = (
         f" (the plant's: ±{plant.Vs:g} V, stall {stall_torque(plant):.3g} N·m, "
         f"no-load {max_wheel_speed(plant):.3g} rad/s)"
@@ -156,8 +157,8 @@ def _motor_limits_item(numbers: dict[str, Any], plant: Params) -> str:
     smooth_v = _verdict_of(numbers, "§IV.A: TSMC's control inputs chatter")
     if sat > SATURATES:
         effect = (
-            f"Here SPAC's growing gain ½φ̂‖h‖² (final φ̂ {fmt(A['spac']['phi_hat_final'])} in A) "
-            f"runs into them: {clipped(A, 'spac')} in A ({pct(B['spac']['saturation_fraction_after_settle'])} in B)"
+            f"Here SPAC's growing gain ½φ̂‖h‖² (final φ̂ {fmt(A.runs['spac'].phi_hat_final)} in A) "
+            f"runs into them: {clipped(A, 'spac')} in A ({pct(B.runs['spac'].saturation_fraction_after_settle)} in B)"
         )
     else:
         effect = f"Here SPAC stays mostly within them: {clipped(A, 'spac')} in A"
@@ -167,9 +168,9 @@ def _motor_limits_item(numbers: dict[str, Any], plant: Params) -> str:
     )
 
 
-def _sampled_loop_item(A: dict[str, Any], plant: Params) -> str:
+def _sampled_loop_item(A: Scenario, plant: Params) -> str:
     """The control rate, and why a high-gain loop on the θ axis has a stability limit."""
-    period = num(A["_setup"]["timing"]["control_period"])
+    period = A.control_period
     return (
         f"- **A sampled loop** ({fmt(1 / period / 1000)} kHz) instead of continuous time: a "
         f"high-gain loop on the light θ axis (J = {plant.J:.3g} kg·m²) is stable only while "
@@ -177,7 +178,7 @@ def _sampled_loop_item(A: dict[str, Any], plant: Params) -> str:
     )
 
 
-def _contact_item(numbers: dict[str, Any]) -> str:
+def _contact_item(numbers: dict[str, Any], A: Scenario) -> str:
     """The grip the reference needs against what the contact gives, and the no-slip model's fit."""
     feasibility = numbers["scenarios"]["A"]["_feasibility"]
     friction, demand = num(feasibility["traction_limit"]), num(feasibility["peak_traction"])
@@ -187,25 +188,20 @@ def _contact_item(numbers: dict[str, Any]) -> str:
         f"slipping can pass {friction:.3g} N (μ N_k) to the floor, scenario A's reference asks "
         f"at most {demand:.3g} N of it; the no-slip derived model predicts q̈ with NRMSE "
         f"{fmt(dm)} (validation table)."
-    ) + hop_sentence(
-        numbers["scenarios"]["A"],
-        "spac",
-        "tsmc",
-        "In A, SPAC's chattering ±24 V makes the chassis hop",
-    )
+    ) + hop_sentence(A, "spac", "tsmc", "In A, SPAC's chattering ±24 V makes the chassis hop")
 
 
-def _windup_item(B: dict[str, Any]) -> str:
+def _windup_item(B: Scenario) -> str:
     """The paper's TSMC under 1.5F with and without anti-windup."""
-    tsmc_b = num(B["tsmc"]["position_max_error_after_settle"])
-    aw_b = num(B["tsmc_aw"]["position_max_error_after_settle"])
+    tsmc_b = B.runs["tsmc"].position_max_error_after_settle
+    aw_b = B.runs["tsmc_aw"].position_max_error_after_settle
     item = (
         "- **Integrator wind-up.** The paper's TSMC (ref. [10]) is not printed; with the standard "
         f"integral surface and no anti-windup its max error under 1.5F is {fmt(tsmc_b, 'm')}"
     )
     if not (tsmc_b > LOST and aw_b < TRACKS):
         return item + f"; with conditional integration {fmt(aw_b, 'm')}."
-    saturated = num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+    saturated = B.runs["tsmc"].saturation_fraction_after_settle > 0
     return (
         item
         + ", it loses the path because the integral winds up"
@@ -232,20 +228,21 @@ def _inertia_item(plant: Params, table1: Params) -> str:
     )
 
 
-def _testbed(numbers: dict[str, Any]) -> list[str]:
-    """The items of "What the testbed adds": numbers from ``numbers``, judgements by branch."""
-    A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
-    plant, table1 = Params(**A["_params"]["plant"]), Params(**A["_params"]["table1"])
+def _testbed(numbers: dict[str, Any], A: Scenario, B: Scenario) -> list[str]:
+    """The items of "What the testbed adds": numbers from ``numbers`` (its scenarios ``A`` and
+    ``B`` read typed), judgements by branch."""
+    params = numbers["scenarios"]["A"]["_params"]
+    plant, table1 = Params(**params["plant"]), Params(**params["table1"])
     return [
-        _motor_limits_item(numbers, plant),
+        _motor_limits_item(numbers, A, B, plant),
         _sampled_loop_item(A, plant),
-        _contact_item(numbers),
+        _contact_item(numbers, A),
         _windup_item(B),
         _inertia_item(plant, table1),
     ]
 
 
-def _drift_table(drift: dict[str, Any], A: dict[str, Any], floors: dict[str, Any]) -> list[str]:
+def _drift_table(drift: dict[str, Any], A: Scenario, floors: dict[str, Any]) -> list[str]:
     mid, end = drift_times(next(iter(drift.values())))
     lines = [
         f"| controller | φ̂ at {mid:.0f} s | φ̂ at {end:.0f} s | growth over the last {end - mid:.0f} s "
@@ -287,9 +284,11 @@ def _noise_paragraph(numbers: dict[str, Any]) -> list[str]:
     ]
 
 
-def _extra_tables(numbers: dict[str, Any], key: str, floors: dict[str, Any]) -> list[str]:
-    """Scenario ``key``'s settle bands and chattering amplitudes (nothing for numbers written
-    before these metrics existed)."""
+def _extra_tables(
+    numbers: dict[str, Any], key: str, typed: Scenario, floors: dict[str, Any]
+) -> list[str]:
+    """Scenario ``key``'s (read as ``typed``) settle bands and chattering amplitudes (nothing for
+    numbers written before these metrics existed)."""
     scenario = numbers["scenarios"][key]
     out = []
     bands = settle_band_table(scenario, floors)
@@ -298,7 +297,7 @@ def _extra_tables(numbers: dict[str, Any], key: str, floors: dict[str, Any]) -> 
         out += [f"Settling per band ({key}):", "", *bands, "", said, ""]
     chatter = chattering_table(scenario, floors)
     if chatter:
-        window = after_settling(scenario).removeprefix("for ")
+        window = after_settling(typed).removeprefix("for ")
         out += [f"Chattering ({key}, {window}): total variation and amplitude", "", *chatter, ""]
         if key == "A":
             out += [measure_sentence(numbers), ""]
@@ -308,6 +307,7 @@ def _extra_tables(numbers: dict[str, Any], key: str, floors: dict[str, Any]) -> 
 def render(numbers: dict[str, Any]) -> str:
     """The Markdown report."""
     A = numbers["scenarios"]["A"]
+    typed = {key: Scenario.from_json(s) for key, s in numbers["scenarios"].items()}
     floors = numbers.get("noise_floor", {})
     out = [
         "# Reproduction report: SPAC on a four-omniwheel robot, in MuJoCo",
@@ -335,9 +335,9 @@ def render(numbers: dict[str, Any]) -> str:
     for key, title in (("A", "Scenario A — model known exactly"), ("B", "Scenario B — F → 1.5F")):
         scenario = numbers["scenarios"][key]
         scenario_floors = floors.get("scenarios", {}).get(key, {})
-        table = _metrics_table(scenario, scenario_floors)
+        table = _metrics_table(scenario, typed[key], scenario_floors)
         out += ["", f"## {title}", "", *table, ""]
-        out += _extra_tables(numbers, key, scenario_floors)
+        out += _extra_tables(numbers, key, typed[key], scenario_floors)
         out += [
             f"![paths](figures_{key}/paths.png)",
             "",
@@ -369,13 +369,13 @@ def render(numbers: dict[str, Any]) -> str:
         "",
         "## Parameter drift",
         "",
-        *_drift_table(numbers["drift"], A, floors.get("drift", {})),
+        *_drift_table(numbers["drift"], typed["A"], floors.get("drift", {})),
         "",
         "![drift](drift.png)",
         "",
         "## What the testbed adds, and how it changes the verdicts",
         "",
-        *_testbed(numbers),
+        *_testbed(numbers, typed["A"], typed["B"]),
         "",
     ]
     return "\n".join(out) + "\n"

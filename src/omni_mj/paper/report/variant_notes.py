@@ -16,6 +16,8 @@ controllers
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Mapping
 from typing import Any
 
 from omni_mj.paper.prose import (
@@ -31,6 +33,7 @@ from omni_mj.paper.prose import (
 )
 from omni_mj.paper.report.causes import loss_conclusion
 from omni_mj.paper.report.ladder_evidence import slip_needed
+from omni_mj.paper.report.scenario import Numbers, Scenario
 from omni_mj.paper.report.settings import VARIANTS
 from omni_mj.paper.report.thresholds import LOST, SETTLED, TRACKS
 
@@ -49,37 +52,38 @@ _READS: tuple[tuple[tuple[str, ...], tuple[str, ...]], ...] = (
 controllers (scenario keys, or the drift run) and which printed controllers it reads."""
 
 
-def printed(scenario: dict[str, Any]) -> dict[str, Any]:
+def printed(scenario: Scenario) -> Scenario:
     """``scenario`` without the named variants: what the verdict rules judge."""
-    return {k: v for k, v in scenario.items() if k not in VARIANTS}
+    runs = {k: v for k, v in scenario.runs.items() if k not in VARIANTS}
+    return dataclasses.replace(scenario, runs=runs)
 
 
-def _sources(numbers: dict[str, Any], where: tuple[str, ...]) -> list[dict[str, Any]]:
-    return [numbers["drift"] if w == "drift" else numbers["scenarios"][w] for w in where]
+def _sources(numbers: Numbers, where: tuple[str, ...]) -> list[Mapping[str, object]]:
+    return [numbers.drift if w == "drift" else numbers.scenarios[w].runs for w in where]
 
 
-def in_place(numbers: dict[str, Any]) -> dict[str, dict[str, Any]]:
+def in_place(numbers: Numbers) -> dict[str, Numbers]:
     """Per variant present in the numbers: the numbers with the variant's entry in place of its
     printed controller's (in every scenario and in the drift run that holds the variant)."""
     out = {}
     for label, variant in VARIANTS.items():
-        swapped = dict(numbers)
-        scenarios = dict(numbers["scenarios"])
+        scenarios = dict(numbers.scenarios)
         found = False
         for key, scenario in scenarios.items():
-            if label in scenario:
-                scenarios[key] = {**scenario, variant.kind: scenario[label]}
+            if label in scenario.runs:
+                runs = {**scenario.runs, variant.kind: scenario.runs[label]}
+                scenarios[key] = dataclasses.replace(scenario, runs=runs)
                 found = True
-        swapped["scenarios"] = scenarios
-        if label in numbers.get("drift", {}):
-            swapped["drift"] = {**numbers["drift"], variant.kind: numbers["drift"][label]}
+        drift = numbers.drift
+        if label in drift:
+            drift = {**drift, variant.kind: drift[label]}
             found = True
         if found:
-            out[label] = swapped
+            out[label] = dataclasses.replace(numbers, scenarios=scenarios, drift=drift)
     return out
 
 
-def _swaps(numbers: dict[str, Any], index: int, verdict: str, swapped: dict[str, list[str]]) -> str:
+def _swaps(numbers: Numbers, index: int, verdict: str, swapped: dict[str, list[str]]) -> str:
     """``"In place of its printed controller, tsmc_aw would make it refuted; spac_bl, … keep
     it"`` for the variants this claim's rule reads ("" if none)."""
     where, kinds = _READS[index]
@@ -102,13 +106,13 @@ def _swaps(numbers: dict[str, Any], index: int, verdict: str, swapped: dict[str,
     return "In place of its printed controller, " + "; ".join(parts) + "."
 
 
-def _speed(A: dict[str, Any]) -> str:
+def _speed(A: Scenario) -> str:
     """TSMC's early error with and without its integrator's wind-up (§IV.A)."""
-    if "tsmc_aw" not in A:
+    if "tsmc_aw" not in A.runs:
         return ""
-    spac_e = num(A["spac"]["position_rmse_after_settle"])
-    tsmc_e = num(A["tsmc"]["position_rmse_after_settle"])
-    aw_e = num(A["tsmc_aw"]["position_rmse_after_settle"])
+    spac_e, tsmc_e, aw_e = (
+        A.runs[label].position_rmse_after_settle for label in ("spac", "tsmc", "tsmc_aw")
+    )
     if not (spac_e < tsmc_e and aw_e < spac_e):
         return ""
     return (
@@ -117,8 +121,8 @@ def _speed(A: dict[str, Any]) -> str:
     )
 
 
-def _max_error(B: dict[str, Any], label: str) -> str:
-    worst = num(B[label]["position_max_error_after_settle"])
+def _max_error(B: Scenario, label: str) -> str:
+    worst = B.runs[label].position_max_error_after_settle
     if worst > LOST:
         return f"loses the path (max {fmt(worst, 'm')})"
     if worst < TRACKS:
@@ -126,28 +130,28 @@ def _max_error(B: dict[str, Any], label: str) -> str:
     return f"neither loses the path nor tracks within {TRACKS:g} m (max {fmt(worst, 'm')})"
 
 
-def _windup(B: dict[str, Any], ladder: list[dict[str, Any]]) -> str:
+def _windup(B: Scenario, ladder: list[dict[str, Any]]) -> str:
     """What TSMC with anti-windup (its integrator the one change) says about the §IV.B loss."""
-    if "tsmc_aw" not in B or not num(B["tsmc"]["position_max_error_after_settle"]) > LOST:
+    if "tsmc_aw" not in B.runs or not B.runs["tsmc"].position_max_error_after_settle > LOST:
         return ""
-    aw_b = num(B["tsmc_aw"]["position_max_error_after_settle"])
+    aw_b = B.runs["tsmc_aw"].position_max_error_after_settle
     if any_nan(aw_b):
         return ""
     aw_tracks = aw_b < TRACKS
     text = f" TSMC with conditional integration (anti-windup) {_max_error(B, 'tsmc_aw')}"
     if aw_tracks:
-        saturated = num(B["tsmc"]["saturation_fraction_after_settle"]) > 0
+        saturated = B.runs["tsmc"].saturation_fraction_after_settle > 0
         clip = f" while {clipped(B, 'tsmc')}" if saturated else ""
         text += f": the printed TSMC's integrator winds up{clip}"
     return text + loss_conclusion(B, aw_tracks, slip_needed(ladder)) + "."
 
 
-def _bound(B: dict[str, Any]) -> str:
+def _bound(B: Scenario) -> str:
     """TSMC with its switching gain sized to the uncertainty bound of 1.5F (§IV.B)."""
-    if "tsmc_ksw" not in B:
+    if "tsmc_ksw" not in B.runs:
         return ""
     k_sw = num(VARIANTS["tsmc_ksw"].value)
-    delta = [num(v) for v in B.get("_uncertainty", [])]
+    delta = B.uncertainty
     sized = (
         " (the uncertainty bound, the largest magnitude of ΔD q̈_d + ΔC q̇_d along the "
         "reference, is "
@@ -157,12 +161,12 @@ def _bound(B: dict[str, Any]) -> str:
         else ""
     )
     text = f" TSMC with k_sw = {k_sw:g} N{sized} {_max_error(B, 'tsmc_ksw')}"
-    if num(B["tsmc_ksw"]["saturation_fraction_after_settle"]) > 0:
+    if B.runs["tsmc_ksw"].saturation_fraction_after_settle > 0:
         text += f"; {clipped(B, 'tsmc_ksw')}, and a saturated motor gives no switching term"
     return text + "."
 
 
-def _leakage(drift: dict[str, Any]) -> str:
+def _leakage(drift: Mapping[str, Mapping[str, object]]) -> str:
     """φ̂ with σ-leakage over the drift run (the same noise, a convex Euler update)."""
     if "spac_leak" not in drift:
         return ""
@@ -180,7 +184,7 @@ def _leakage(drift: dict[str, Any]) -> str:
     return text + f"φ̂ is still growing ({pct(r1)} over {last}, {lf}), but ends {smaller}."
 
 
-def notes(numbers: dict[str, Any], verdicts: list[str], swapped: dict[str, list[str]]) -> list[str]:
+def notes(numbers: Numbers, verdicts: list[str], swapped: dict[str, list[str]]) -> list[str]:
     """One note per claim (the rules' order): the verdicts the variants would give in place of
     their printed controllers, then what a variant's one change isolates ("" if nothing).
 
@@ -189,16 +193,15 @@ def notes(numbers: dict[str, Any], verdicts: list[str], swapped: dict[str, list[
         verdicts: The printed controllers' verdicts, one per claim.
         swapped: Per variant, the verdicts with it in place (:func:`in_place`, judged).
     """
-    A, B = numbers["scenarios"]["A"], numbers["scenarios"]["B"]
-    ladder = numbers.get("map_ladder") or []
+    A, B = numbers.scenarios["A"], numbers.scenarios["B"]
     specific = [
         _speed(A),
         "",
-        _windup(B, ladder) + _bound(B),
+        _windup(B, numbers.ladder) + _bound(B),
         "",
         "",
         "",
-        _leakage(numbers.get("drift", {})),
+        _leakage(numbers.drift),
     ]
     return [
         (_swaps(numbers, i, verdict, swapped) + specific[i]).strip()
