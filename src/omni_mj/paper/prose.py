@@ -115,6 +115,6 @@ def clipped(scenario: Scenario, label: str) -> str:
     """``"its voltage request is clipped at ±24 V in 84 % of the wheel-steps for t ≥ 5 s"``."""
     sat = scenario.runs[label].saturation_fraction_after_settle
     return (
-        f"its voltage request is clipped at ±{scenario.supply_voltage:g} V in {pct(sat)} of the "
+        f"its voltage request is clipped at ±{scenario.plant.Vs:g} V in {pct(sat)} of the "
         f"wheel-steps {after_settling(scenario)}"
     )

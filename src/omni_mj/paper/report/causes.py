@@ -51,10 +51,8 @@ def slip_clause(scenario: Scenario, label: str, subject: str = "its wheels") -> 
 
 
 def stall_force(scenario: Scenario) -> float:
-    """Rim force of a stalled wheel at the supply voltage [N]: stall torque / wheel radius
-    (NaN: no voltage limit)."""
-    plant = scenario.plant
-    return math.nan if plant is None else stall_torque(plant) / plant.r
+    """Rim force of a stalled wheel at the supply voltage [N]: stall torque / wheel radius."""
+    return stall_torque(scenario.plant) / scenario.plant.r
 
 
 def traction_clause(scenario: Scenario) -> str:

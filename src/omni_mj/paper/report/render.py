@@ -89,7 +89,7 @@ def _metrics_table(scenario: dict[str, Any], typed: Scenario, floors: dict[str, 
 
 def _definitions(scenario: Scenario) -> str:
     """What the table's fractions count (one definition, also the figures' and the claims')."""
-    vs = scenario.supply_voltage
+    vs = scenario.plant.Vs
     thresholds = [m.slip_threshold for m in scenario.runs.values()]
     threshold = next((t for t in thresholds if not math.isnan(t)), math.nan)
     return (
@@ -146,8 +146,9 @@ def _verdict_of(numbers: dict[str, Any], prefix: str) -> str:
     return next(row["verdict"] for row in numbers["claims"] if row["claim"].startswith(prefix))
 
 
-def _motor_limits_item(numbers: dict[str, Any], A: Scenario, B: Scenario, plant: Params) -> str:
+def _motor_limits_item(numbers: dict[str, Any], A: Scenario, B: Scenario) -> str:
     """What the voltage limits do to SPAC, and the verdicts they touch."""
+    plant = A.plant
     sat = A.runs["spac"].saturation_fraction_after_settle
     limits = (
         f" (the plant's: ±{plant.Vs:g} V, stall {stall_torque(plant):.3g} N·m, "
@@ -168,9 +169,9 @@ def _motor_limits_item(numbers: dict[str, Any], A: Scenario, B: Scenario, plant:
     )
 
 
-def _sampled_loop_item(A: Scenario, plant: Params) -> str:
+def _sampled_loop_item(A: Scenario) -> str:
     """The control rate, and why a high-gain loop on the θ axis has a stability limit."""
-    period = A.control_period
+    period, plant = A.control_period, A.plant
     return (
         f"- **A sampled loop** ({fmt(1 / period / 1000)} kHz) instead of continuous time: a "
         f"high-gain loop on the light θ axis (J = {plant.J:.3g} kg·m²) is stable only while "
@@ -231,14 +232,13 @@ def _inertia_item(plant: Params, table1: Params) -> str:
 def _testbed(numbers: dict[str, Any], A: Scenario, B: Scenario) -> list[str]:
     """The items of "What the testbed adds": numbers from ``numbers`` (its scenarios ``A`` and
     ``B`` read typed), judgements by branch."""
-    params = numbers["scenarios"]["A"]["_params"]
-    plant, table1 = Params(**params["plant"]), Params(**params["table1"])
+    table1 = Params(**numbers["scenarios"]["A"]["_params"]["table1"])
     return [
-        _motor_limits_item(numbers, A, B, plant),
-        _sampled_loop_item(A, plant),
+        _motor_limits_item(numbers, A, B),
+        _sampled_loop_item(A),
         _contact_item(numbers, A),
         _windup_item(B),
-        _inertia_item(plant, table1),
+        _inertia_item(A.plant, table1),
     ]
 
 

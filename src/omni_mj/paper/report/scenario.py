@@ -10,6 +10,7 @@ rules read as they are (the drift run, the validation, the timing, the claim map
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -33,10 +34,9 @@ class Scenario:
     """Length of a run [s]."""
     control_period: float
     """The control period [s]."""
-    supply_voltage: float
-    """The plant's supply voltage ``Vs`` [V] (NaN: no voltage limit, the paper's own world)."""
-    plant: Params | None
-    """The plant's parameters (None: no voltage limit, which :class:`Params` cannot hold)."""
+    plant: Params
+    """The plant's parameters (``Vs`` = ∞: no voltage limit, the paper's own world; JSON writes
+    it as null)."""
     traction_limit: float
     """Traction limit of the wheel closest to slipping, μ N_k [N] (NaN: not in the numbers)."""
     uncertainty: tuple[float, ...]
@@ -62,8 +62,7 @@ class Scenario:
             settle_time=float_value("_setup.settle_time", setup["settle_time"]),
             duration=float_value("_setup.timing.duration", timing["duration"]),
             control_period=float_value("_setup.timing.control_period", timing["control_period"]),
-            supply_voltage=float_value("_params.plant.Vs", plant["Vs"]),
-            plant=None if plant["Vs"] is None else Params(**plant),
+            plant=Params(**{**plant, "Vs": math.inf if plant["Vs"] is None else plant["Vs"]}),
             traction_limit=float_value("traction_limit", feasibility.get("traction_limit")),
             uncertainty=tuple(
                 float_value("_uncertainty", v) for v in scenario.get("_uncertainty", [])
