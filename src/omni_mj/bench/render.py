@@ -39,7 +39,7 @@ READING = (
 )
 
 
-def _num(x: Any, scale: float = 1.0, digits: int = 3) -> str:
+def _num(x: object, scale: float = 1.0, digits: int = 3) -> str:
     v = num(x)
     return "—" if math.isnan(v) else f"{scale * v:.{digits}g}"
 

@@ -25,7 +25,7 @@ import multiprocessing
 from collections import Counter
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any, TypeVar
+from typing import Any, TypeGuard, TypeVar
 
 from omni_mj.experiment.warm import warm
 from omni_mj.sweep.backends import cpu_count
@@ -49,11 +49,11 @@ shared core doubles them again. A factor of 4 still catches a lost compilation o
 accidental O(n²). Verdicts built on costs compare ratios measured in one run."""
 
 
-def _is_num(x: Any) -> bool:
+def _is_num(x: object) -> TypeGuard[int | float]:
     return isinstance(x, (int, float)) and not isinstance(x, bool)
 
 
-def _defined(x: Any) -> bool:
+def _defined(x: object) -> bool:
     return _is_num(x) and math.isfinite(x)
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Literal, get_args
+from typing import Literal, TypedDict, Unpack, get_args
 
 import numpy as np
 
@@ -20,12 +20,31 @@ from omni_mj import checks
 from omni_mj.errors import ConfigError
 from omni_mj.robot import constants as c
 
-__all__ = ["SOURCES", "Params", "Source"]
+__all__ = ["SOURCES", "ParamChanges", "Params", "Source"]
 
 Source = Literal["table1", "mjcf", "custom"]
 """Where a parameter set's numbers come from."""
 SOURCES: tuple[Source, ...] = get_args(Source)
 """Allowed values of :attr:`Params.source`."""
+
+
+class ParamChanges(TypedDict, total=False):
+    """The fields :meth:`Params.replace` may change, with their types (any subset)."""
+
+    m: float
+    J: float
+    Jw: float
+    Fv: float
+    r: float
+    l: float  # noqa: E741 (paper symbol)
+    alpha: np.ndarray
+    Kt: float
+    Kb: float
+    n: float
+    Ra: float
+    Vs: float
+    source: Source
+
 
 _POSITIVE = ("m", "J", "r", "l", "Kt", "Kb", "n", "Ra", "Vs")
 _NON_NEGATIVE = ("Jw", "Fv")
@@ -119,7 +138,7 @@ class Params:
         """``diag(m, m, J)`` of eq. (3) [kg, kg, kg m²], shape (3, 3)."""
         return np.diag([self.m, self.m, self.J])
 
-    def replace(self, **changes: Any) -> Params:
+    def replace(self, **changes: Unpack[ParamChanges]) -> Params:
         """Copy with some fields changed (validated again); ``source`` becomes ``"custom"``
         unless given."""
         changes.setdefault("source", "custom")

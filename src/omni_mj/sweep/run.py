@@ -205,7 +205,7 @@ def _grid(sweep: Sweep) -> dict[str, Any]:
     }
 
 
-def _cell_text(value: Any) -> Any:
+def _cell_text(value: object) -> object:
     return "" if value is None else json.dumps(value) if isinstance(value, (list, dict)) else value
 
 

@@ -42,7 +42,7 @@ def _cm(band: float) -> str:
     return f"{100 * band:g} cm"
 
 
-def _list_pm(values: Any, floors: Any, n: int, unit: str = "", digits: int = 3) -> list[str]:
+def _list_pm(values: object, floors: object, n: int, unit: str = "", digits: int = 3) -> list[str]:
     """Each of ``n`` values with its noise floor (a floor list shorter or absent reads 0); "—"
     for each where the metric is missing (a None inside the list is a NaN: "never" for a
     time)."""

@@ -39,7 +39,7 @@ left out). The variants shown are the fair baselines of each scenario: TSMC's in
 in A the model SPAC lacks; in B TSMC's reaching phase and a switching gain sized to 1.5F."""
 
 
-def _length(value: Any, floor: Any) -> str:
+def _length(value: object, floor: object) -> str:
     """A length in mm below 1 m, else in m, with its noise floor where it shows."""
     v = num(value)
     if v >= 1.0:

@@ -251,7 +251,7 @@ def _validation(seed: int | None, figures: Path | None) -> dict[str, Any]:
     return report
 
 
-def run_job(job: Job, seed: int | None) -> Any:
+def run_job(job: Job, seed: int | None) -> dict[str, Any]:
     """The numbers of one run of ``job`` (perturbation ``seed``; None: unperturbed, with the
     figures the job asks for)."""
     figures = job.figures if seed is None else None
@@ -266,7 +266,7 @@ def run_job(job: Job, seed: int | None) -> Any:
     return _validation(seed, figures)
 
 
-def _run_one(item: tuple[Job, int | None]) -> Any:
+def _run_one(item: tuple[Job, int | None]) -> dict[str, Any]:
     return run_job(*item)
 
 
