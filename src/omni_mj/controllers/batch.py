@@ -33,7 +33,7 @@ from omni_mj.controllers.kernels import layout as lay
 from omni_mj.controllers.kernels import pack
 from omni_mj.robot.dynamics import NominalModel
 
-__all__ = ["BatchLaw", "BatchedController", "gain_rows"]
+__all__ = ["BatchLaw", "BatchedController", "CompiledLaw", "gain_rows"]
 
 
 def gain_rows(gains: Sequence[object], field: str, width: int = 3) -> np.ndarray:
@@ -134,36 +134,8 @@ class BatchLaw(abc.ABC, Generic[G]):
     def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
         """:meth:`step` from the engine's packed inputs ``inp`` (N, 19)
         (:mod:`~omni_mj.controllers.kernels.layout`: q, q̇, φ̇, q_d, q̇_d, q̈_d); a compiled law
-        reads them as they are."""
-        c = lay.cols
-        return self.step(
-            t, c(inp, lay.Q, 3), c(inp, lay.QD, 3), c(inp, lay.W, 4), c(inp, lay.R, 3),
-            c(inp, lay.RD, 3), c(inp, lay.RDD, 3),
-        )  # fmt: skip
-
-    def _fill_given(self, inp: np.ndarray) -> None:
-        """What Python supplies of the rows whose nominal model has no compiled form, at the
-        measured state of ``inp``, into :attr:`given` (:mod:`~omni_mj.controllers.kernels.
-        pack`), for a compiled law."""
-        q, qdot = lay.cols(inp, lay.Q, 3), lay.cols(inp, lay.QD, 3)
-        if len(self._given_terms):
-            pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
-        if len(self._given_pinv):
-            pack.fill_pinv(self.nominals, self._given_pinv, self.model, q, self.given)
-
-    def _load(
-        self,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        wheel: np.ndarray,
-        q_d: np.ndarray,
-        qdot_d: np.ndarray,
-        qddot_d: np.ndarray,
-    ) -> None:
-        """A step's inputs into :attr:`inp` (a compiled law's :meth:`step`)."""
-        if q_d.ndim == 1:
-            q_d, qdot_d, qddot_d = q_d[None], qdot_d[None], qddot_d[None]
-        kernels.load(self.inp, q, qdot, wheel, q_d, qdot_d, qddot_d)
+        (:class:`CompiledLaw`) reads them as they are."""
+        return self.step(t, *lay.split(inp))
 
     def _errors(self, q: np.ndarray, qdot: np.ndarray, q_d: np.ndarray, qdot_d: np.ndarray) -> None:
         """``e = q_d − q``, ``ė = q̇_d − q̇`` (eq. 9) into :attr:`e`, :attr:`edot`."""
@@ -176,6 +148,45 @@ class BatchLaw(abc.ABC, Generic[G]):
         if len(self._given_terms):
             pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
         kernels.inverse_rows(q, qdot, a, self.model, self.given, out)
+
+
+class CompiledLaw(BatchLaw[G]):
+    """A law whose step is a compiled kernel over the packed arrays: the engine hands it its
+    packed inputs (:meth:`step_packed`), :meth:`step` packs them first. Subclasses implement
+    :meth:`run_kernel`, the kernel's call."""
+
+    def step(
+        self,
+        t: float,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        wheel: np.ndarray,
+        q_d: np.ndarray,
+        qdot_d: np.ndarray,
+        qddot_d: np.ndarray,
+    ) -> np.ndarray:
+        """One control period: the inputs packed into :attr:`inp`, then :meth:`step_packed`."""
+        if q_d.ndim == 1:
+            q_d, qdot_d, qddot_d = q_d[None], qdot_d[None], qddot_d[None]
+        kernels.load(self.inp, q, qdot, wheel, q_d, qdot_d, qddot_d)
+        return self.step_packed(t, self.inp)
+
+    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
+        """One control period on the packed inputs ``inp`` (N, 19) as they are: what Python
+        supplies of the rows whose nominal model has no compiled form (their D̂, Ĉ, B̂⁺ at the
+        measured state, :mod:`~omni_mj.controllers.kernels.pack`), then :meth:`run_kernel`."""
+        if self._needs_given:
+            q, qdot = lay.cols(inp, lay.Q, 3), lay.cols(inp, lay.QD, 3)
+            if len(self._given_terms):
+                pack.fill_terms(self.nominals, self._given_terms, self.model, q, qdot, self.given)
+            if len(self._given_pinv):
+                pack.fill_pinv(self.nominals, self._given_pinv, self.model, q, self.given)
+        self.run_kernel(inp)
+        return self.voltage
+
+    @abc.abstractmethod
+    def run_kernel(self, inp: np.ndarray) -> None:
+        """The law's kernel on ``inp``: writes :attr:`out` and the saturation flags."""
 
 
 class BatchedController(Controller):

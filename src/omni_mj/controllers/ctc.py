@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.batch import BatchedController, CompiledLaw, gain_rows
 from omni_mj.controllers.kernels import laws
 from omni_mj.robot.dynamics import NominalModel
 
@@ -42,7 +42,7 @@ class CTCGains:
         object.__setattr__(self, "Kd", checks.positive_diag(f"{_OWNER}.Kd", self.Kd))
 
 
-class CTCLaw(BatchLaw[CTCGains]):
+class CTCLaw(CompiledLaw[CTCGains]):
     """The computed-torque law of :class:`CTC` over N rows, each with its own gains.
 
     Args:
@@ -65,27 +65,10 @@ class CTCLaw(BatchLaw[CTCGains]):
     def reset(self) -> None:
         """Nothing to reset (stateless)."""
 
-    def step(
-        self,
-        t: float,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        wheel: np.ndarray,
-        q_d: np.ndarray,
-        qdot_d: np.ndarray,
-        qddot_d: np.ndarray,
-    ) -> np.ndarray:
+    def run_kernel(self, inp: np.ndarray) -> None:
         """One control step of the computed-torque law
         (:func:`~omni_mj.controllers.kernels.laws.ctc`)."""
-        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
-        return self.step_packed(t, self.inp)
-
-    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
-        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        if self._needs_given:
-            self._fill_given(inp)
         laws.ctc(inp, self.model, self.given, self._k, self.out, self.allocation.saturated)
-        return self.voltage
 
 
 class CTC(BatchedController):

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.batch import BatchedController, CompiledLaw, gain_rows
 from omni_mj.controllers.kernels import laws
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.controllers.rbf import RBFLayer
@@ -57,7 +57,7 @@ class RBFSMCGains:
         )
 
 
-class RBFSMCLaw(BatchLaw[RBFSMCGains]):
+class RBFSMCLaw(CompiledLaw[RBFSMCGains]):
     """The full-weight RBF-SMC law of :class:`RBFSMC` over N rows, each with its own gains and
     weights.
 
@@ -102,30 +102,13 @@ class RBFSMCLaw(BatchLaw[RBFSMCGains]):
         """Restore ŵ = 0 in every row."""
         self.w_hat[:] = 0.0
 
-    def step(
-        self,
-        t: float,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        wheel: np.ndarray,
-        q_d: np.ndarray,
-        qdot_d: np.ndarray,
-        qddot_d: np.ndarray,
-    ) -> np.ndarray:
+    def run_kernel(self, inp: np.ndarray) -> None:
         """One control step: the law with ŵ_k, then the Euler step of the weight law
         (:func:`~omni_mj.controllers.kernels.laws.rbf_smc`)."""
-        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
-        return self.step_packed(t, self.inp)
-
-    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
-        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        if self._needs_given:
-            self._fill_given(inp)
         laws.rbf_smc(
             inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
             self.w_hat, self.out, self.allocation.saturated,
         )  # fmt: skip
-        return self.voltage
 
 
 class RBFSMC(BatchedController):

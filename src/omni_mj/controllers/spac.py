@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.batch import BatchedController, CompiledLaw, gain_rows
 from omni_mj.controllers.kernels import laws
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.controllers.rbf import RBFLayer
@@ -71,7 +71,7 @@ class SPACGains:
         set_(self, "leakage", checks.nonnegative(f"{_OWNER}.leakage", self.leakage))
 
 
-class SPACLaw(BatchLaw[SPACGains]):
+class SPACLaw(CompiledLaw[SPACGains]):
     """The SPAC law of :class:`SPAC` over N rows, each with its own gains and φ̂.
 
     Args:
@@ -130,30 +130,13 @@ class SPACLaw(BatchLaw[SPACGains]):
         """Restore φ̂ = φ̂(0) = ``gains.phi0`` in every row."""
         np.copyto(self.phi_hat, self._phi0)
 
-    def step(
-        self,
-        t: float,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        wheel: np.ndarray,
-        q_d: np.ndarray,
-        qdot_d: np.ndarray,
-        qddot_d: np.ndarray,
-    ) -> np.ndarray:
+    def run_kernel(self, inp: np.ndarray) -> None:
         """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)
         (:func:`~omni_mj.controllers.kernels.laws.spac`)."""
-        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
-        return self.step_packed(t, self.inp)
-
-    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
-        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        if self._needs_given:
-            self._fill_given(inp)
         laws.spac(
             inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
             self.phi_hat, self.out, self.allocation.saturated,
         )  # fmt: skip
-        return self.voltage
 
 
 class SPAC(BatchedController):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omni_mj import checks
-from omni_mj.controllers.batch import BatchedController, BatchLaw, gain_rows
+from omni_mj.controllers.batch import BatchedController, CompiledLaw, gain_rows
 from omni_mj.controllers.kernels import laws
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.robot.dynamics import NominalModel
@@ -85,7 +85,7 @@ class TSMCGains:
         )
 
 
-class TSMCLaw(BatchLaw[TSMCGains]):
+class TSMCLaw(CompiledLaw[TSMCGains]):
     """The integral sliding-mode law of :class:`TSMC` over N rows, each with its own gains and
     integral.
 
@@ -125,31 +125,14 @@ class TSMCLaw(BatchLaw[TSMCGains]):
         self.e_int[:] = 0.0
         self._first = True
 
-    def step(
-        self,
-        t: float,
-        q: np.ndarray,
-        qdot: np.ndarray,
-        wheel: np.ndarray,
-        q_d: np.ndarray,
-        qdot_d: np.ndarray,
-        qddot_d: np.ndarray,
-    ) -> np.ndarray:
+    def run_kernel(self, inp: np.ndarray) -> None:
         """One control step of the integral sliding-mode law
         (:func:`~omni_mj.controllers.kernels.laws.tsmc`)."""
-        self._load(q, qdot, wheel, q_d, qdot_d, qddot_d)
-        return self.step_packed(t, self.inp)
-
-    def step_packed(self, t: float, inp: np.ndarray) -> np.ndarray:
-        """The compiled law on the packed inputs ``inp`` (N, 19) as they are."""
-        if self._needs_given:
-            self._fill_given(inp)
         first, self._first = self._first, False
         laws.tsmc(
             inp, self.model, self.given, self._k, self.e_int, first, self.out,
             self.allocation.saturated,
         )  # fmt: skip
-        return self.voltage
 
 
 class TSMC(BatchedController):

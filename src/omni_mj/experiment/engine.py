@@ -269,16 +269,7 @@ def _same(a: object, b: object) -> bool:
 def _read_only_inputs(inp: np.ndarray) -> tuple[np.ndarray, ...]:
     """Read-only views of a law's packed inputs as ``LawGuard.step`` takes them: q, q̇, φ̇,
     q_d, q̇_d, q̈_d."""
-    views = []
-    for start, width in (
-        (lay.Q, 3),
-        (lay.QD, 3),
-        (lay.W, 4),
-        (lay.R, 3),
-        (lay.RD, 3),
-        (lay.RDD, 3),
-    ):
-        view = inp[:, start : start + width]
+    views = lay.split(inp)
+    for view in views:
         view.flags.writeable = False
-        views.append(view)
-    return tuple(views)
+    return views

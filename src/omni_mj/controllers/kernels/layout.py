@@ -37,3 +37,9 @@ E, ED, S, T, TAU, VREQ, V, N_OUT = 0, 3, 6, 9, 12, 16, 20, 24
 def cols(arr: np.ndarray, start: int, width: int) -> np.ndarray:
     """The view ``arr[:, start:start + width]`` (a field of a packed array)."""
     return arr[:, start : start + width]
+
+
+def split(inp: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The packed inputs ``inp`` (N, 19) as the views q, q̇, φ̇, q_d, q̇_d, q̈_d that
+    ``BatchLaw.step`` takes."""
+    return tuple(cols(inp, a, w) for a, w in ((Q, 3), (QD, 3), (W, 4), (R, 3), (RD, 3), (RDD, 3)))
