@@ -29,6 +29,7 @@ from omni_mj import checks
 from omni_mj.controllers.allocation import BatchAllocator
 from omni_mj.controllers.base import Controller, ControlOutput, Measurement, Reference
 from omni_mj.controllers.kernels import common as kernels
+from omni_mj.controllers.kernels import laws as kernels_laws
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.controllers.kernels import pack
 from omni_mj.robot.dynamics import NominalModel
@@ -152,8 +153,20 @@ class BatchLaw(abc.ABC, Generic[G]):
 
 class CompiledLaw(BatchLaw[G]):
     """A law whose step is a compiled kernel over the packed arrays: the engine hands it its
-    packed inputs (:meth:`step_packed`), :meth:`step` packs them first. Subclasses implement
-    :meth:`run_kernel`, the kernel's call."""
+    packed inputs (:meth:`step_packed`), :meth:`step` packs them first.
+
+    A bundled law names its kernel by :attr:`code` (:func:`~omni_mj.controllers.kernels.laws.
+    dispatch`) and gives its arguments in one form (:meth:`kernel_args`), so that the engine's
+    compiled loop can step it too; a plugin's law implements :meth:`run_kernel` instead (it is
+    then stepped from Python, one call per period).
+    """
+
+    code: ClassVar[int | None] = None
+    """The law's code in :func:`~omni_mj.controllers.kernels.laws.dispatch` (None: a law whose
+    :meth:`run_kernel` is its own)."""
+    _k: np.ndarray
+    """The law's per-row constants (its gains), (N, m)."""
+    _args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def step(
         self,
@@ -184,9 +197,44 @@ class CompiledLaw(BatchLaw[G]):
         self.run_kernel(inp)
         return self.voltage
 
-    @abc.abstractmethod
     def run_kernel(self, inp: np.ndarray) -> None:
         """The law's kernel on ``inp``: writes :attr:`out` and the saturation flags."""
+        if self.code is None:
+            raise NotImplementedError(f"{type(self).__name__}: no code and no run_kernel")
+        kernels_laws.dispatch(
+            self.code, inp, self.model, self.given, *self.kernel_args(), self.out,
+            self.allocation.saturated,
+        )  # fmt: skip
+
+    def kernel_args(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The law's own arguments of :func:`~omni_mj.controllers.kernels.laws.dispatch`: its
+        constants (N, m), the RBF centres (5, m) and −1/(2b²), its adaptive state as (N, a, b)
+        (a view: the kernel updates it in place) and its first-step flags (N,)."""
+        if self._args is None:
+            centres = getattr(self, "_centres", None)
+            state = self.adaptive_state()
+            self._args = (
+                self._k,
+                np.zeros((5, 1)) if centres is None else centres,
+                getattr(self, "_neg_inv_2b2", np.ones(1)),
+                np.zeros((self.n, 1, 1)) if state is None else state,
+                getattr(self, "_first", np.zeros(self.n, dtype=bool)),
+            )
+        return self._args
+
+    def adaptive_state(self) -> np.ndarray | None:
+        """The law's adaptive state as an (N, a, b) view, or None (stateless)."""
+        return None
+
+    @property
+    def compiled_loop(self) -> bool:
+        """Whether the engine's compiled loop can step this law: a bundled kernel whose steps
+        no subclass overrides (a plugin built on a bundled law is stepped from Python), and
+        every row's nominal model compiled (none that Python fills per step)."""
+        cls = type(self)
+        own = (cls.step, cls.step_packed, cls.run_kernel)
+        bundled = (CompiledLaw.step, CompiledLaw.step_packed, CompiledLaw.run_kernel)
+        return self.code is not None and own == bundled and not self._needs_given
 
 
 class BatchedController(Controller):

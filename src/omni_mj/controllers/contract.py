@@ -250,10 +250,13 @@ class LawGuard:
             known = {f.row for f in faults}
             for i in np.flatnonzero(bad).tolist():
                 if i not in known:
-                    values = np.array2string(voltage[i], precision=3)
-                    rule = f"returned non-finite voltages {values}"
-                    faults.append(Fault(i, t, self._reason(i, rule, t), ""))
+                    faults.append(self.nonfinite(i, t))
         return self._first(faults) if faults else faults
+
+    def nonfinite(self, i: int, t: float) -> Fault:
+        """The fault of row ``i``, whose voltages of the step at ``t`` are not finite."""
+        values = np.array2string(self.law.voltage[i], precision=3)
+        return Fault(i, t, self._reason(i, f"returned non-finite voltages {values}", t), "")
 
     def _first(self, faults: list[Fault]) -> list[Fault]:
         """The first fault of each live row."""

@@ -52,6 +52,7 @@ class CTCLaw(CompiledLaw[CTCGains]):
     """
 
     name = "ctc"
+    code = laws.LAW_CTC
     gains_type = CTCGains
 
     def __init__(
@@ -64,11 +65,6 @@ class CTCLaw(CompiledLaw[CTCGains]):
 
     def reset(self) -> None:
         """Nothing to reset (stateless)."""
-
-    def run_kernel(self, inp: np.ndarray) -> None:
-        """One control step of the computed-torque law
-        (:func:`~omni_mj.controllers.kernels.laws.ctc`)."""
-        laws.ctc(inp, self.model, self.given, self._k, self.out, self.allocation.saturated)
 
 
 class CTC(BatchedController):

@@ -72,6 +72,7 @@ class RBFSMCLaw(CompiledLaw[RBFSMCGains]):
     """
 
     name = "rbf_smc"
+    code = laws.LAW_RBF_SMC
     gains_type = RBFSMCGains
     n_diagnostics = laws.N_RBF_SMC_OUT - lay.N_OUT
 
@@ -102,13 +103,9 @@ class RBFSMCLaw(CompiledLaw[RBFSMCGains]):
         """Restore ŵ = 0 in every row."""
         self.w_hat[:] = 0.0
 
-    def run_kernel(self, inp: np.ndarray) -> None:
-        """One control step: the law with ŵ_k, then the Euler step of the weight law
-        (:func:`~omni_mj.controllers.kernels.laws.rbf_smc`)."""
-        laws.rbf_smc(
-            inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
-            self.w_hat, self.out, self.allocation.saturated,
-        )  # fmt: skip
+    def adaptive_state(self) -> np.ndarray:
+        """ŵ, (N, 3, m)."""
+        return self.w_hat
 
 
 class RBFSMC(BatchedController):

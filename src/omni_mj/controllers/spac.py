@@ -85,6 +85,7 @@ class SPACLaw(CompiledLaw[SPACGains]):
     """
 
     name = "spac"
+    code = laws.LAW_SPAC
     gains_type = SPACGains
     scalar_diagnostics = ("phi_hat",)
     n_diagnostics = laws.N_SPAC_OUT - lay.N_OUT
@@ -130,13 +131,9 @@ class SPACLaw(CompiledLaw[SPACGains]):
         """Restore φ̂ = φ̂(0) = ``gains.phi0`` in every row."""
         np.copyto(self.phi_hat, self._phi0)
 
-    def run_kernel(self, inp: np.ndarray) -> None:
-        """One control step: eq. (20) with φ̂_k, then the Euler step of eq. (21)
-        (:func:`~omni_mj.controllers.kernels.laws.spac`)."""
-        laws.spac(
-            inp, self.model, self.given, self._k, self._centres, self._neg_inv_2b2,
-            self.phi_hat, self.out, self.allocation.saturated,
-        )  # fmt: skip
+    def adaptive_state(self) -> np.ndarray:
+        """φ̂ as (N, 1, 1)."""
+        return self.phi_hat.reshape(self.n, 1, 1)
 
 
 class SPAC(BatchedController):
@@ -177,6 +174,7 @@ class SPAC(BatchedController):
     """
 
     name = "spac"
+    code = laws.LAW_SPAC
     gains_type = SPACGains
     law_type = SPACLaw
     law: SPACLaw

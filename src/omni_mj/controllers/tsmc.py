@@ -99,6 +99,7 @@ class TSMCLaw(CompiledLaw[TSMCGains]):
     """
 
     name = "tsmc"
+    code = laws.LAW_TSMC
     gains_type = TSMCGains
     n_diagnostics = laws.N_TSMC_OUT - lay.N_OUT
 
@@ -117,22 +118,18 @@ class TSMCLaw(CompiledLaw[TSMCGains]):
         k[:, laws.TS_AW] = [float(g.anti_windup) for g in gs]
         k[:, laws.TS_DT] = self.dt
         self.e_int = np.zeros((n, 3))
+        self._first = np.ones(n, dtype=bool)
         self.diagnostics["e_int"] = lay.cols(self.out, laws.TS_EINT, 3)
         self.reset()
 
     def reset(self) -> None:
         """Restore ∫e dt = 0 (and, with ``reaching_free``, re-arm the step-0 initialisation)."""
         self.e_int[:] = 0.0
-        self._first = True
+        self._first[:] = True
 
-    def run_kernel(self, inp: np.ndarray) -> None:
-        """One control step of the integral sliding-mode law
-        (:func:`~omni_mj.controllers.kernels.laws.tsmc`)."""
-        first, self._first = self._first, False
-        laws.tsmc(
-            inp, self.model, self.given, self._k, self.e_int, first, self.out,
-            self.allocation.saturated,
-        )  # fmt: skip
+    def adaptive_state(self) -> np.ndarray:
+        """I as (N, 3, 1)."""
+        return self.e_int.reshape(self.n, 3, 1)
 
 
 class TSMC(BatchedController):

@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
 import mujoco.batch
@@ -39,7 +40,8 @@ from omni_mj.controllers.batching import reads_packed
 from omni_mj.controllers.contract import Fault, LawGuard
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.experiment import engine_kernels as kern
-from omni_mj.experiment.engine_rows import Row, open_batch
+from omni_mj.experiment import engine_loop
+from omni_mj.experiment.engine_rows import DataStepper, Row, Stepper, open_batch
 from omni_mj.experiment.runaway import limits_row, runaway
 from omni_mj.experiment.sensing import NOISE_BLOCK, MeasurementNoise
 from omni_mj.experiment.trace import BatchTrace
@@ -81,15 +83,28 @@ class Engine:
     ) -> None:
         self.rows, self.laws, self.trace = list(rows), list(laws), trace
         self.on_stop, self.on_tick = on_stop, on_tick
-        self.substeps, self.dt, n = substeps, control_period, len(rows)
-        self.batch = b = open_batch(rows, nthread)
-        self._qpos, self._qvel, self._sens = b.bind("qpos"), b.bind("qvel"), b.bind("sensordata")
+        self.substeps, self.dt, self.nthread, n = substeps, control_period, nthread, len(rows)
+        self.compiled_loop = engine_loop.eligible(rows, [law for _, law in laws])
+        """Whether each row runs in the compiled loop (:mod:`~omni_mj.experiment.engine_loop`),
+        else the loop below steps them from Python."""
         model = rows[0].model
         ids = wheel_ids(model)
         self._wheel_at = np.asarray(ids["sensor"], dtype=np.int64)
         self._contact_at = np.asarray(wheel_contact_sensors(model), dtype=np.int64)
-        self._force, self._force_at = b.bind("actuator_force"), int(ids["actuator"][0])
-        self._ctrl = b.bind("ctrl")
+        self._force_at = int(ids["actuator"][0])
+        if self.compiled_loop:  # each row steps its own data
+            self._own = [DataStepper(r.model, r.data) for r in rows]
+            self.batch: Stepper | None = self._own[0] if n == 1 else None
+            """What the rows step in: a batch, or a single run's own data (None: each row in
+            the compiled loop, in its own data)."""
+        else:
+            self.batch = self._stepper = b = open_batch(rows, nthread)
+            self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
+            self._sens, self._force, self._ctrl = (
+                b.bind("sensordata"), b.bind("actuator_force"), b.bind("ctrl"),
+            )  # fmt: skip
+            self._counts, self._status = b.warning[:, :, WARNING_COUNT], b.status  # live views
+            self._warn_before = self._counts.copy()
         self._supply = np.array([r.plant.nominal_supply for r in rows], dtype=float)
         self._delay = np.array([r.delay for r in rows], dtype=np.int64)
         self._own_plant = [
@@ -100,8 +115,6 @@ class Engine:
         self._flags = np.zeros(n, dtype=bool)
         self.active = np.ones(n, dtype=bool)
         self.steps = np.zeros(n, dtype=int)
-        self._counts, self._status = b.warning[:, :, WARNING_COUNT], b.status  # live views
-        self._warn_before = self._counts.copy()
         self._n_active = n
         self._noise = [MeasurementNoise(r.rng, r.noise_std) for r in rows]
         self._nz = np.zeros((NOISE_BLOCK, n, 10))
@@ -123,7 +136,10 @@ class Engine:
         """Run every row to its end or its stop; each row's status, reason and steps are set."""
         with np.errstate(all="ignore"):  # a stopped row's state may be NaN: it is ignored
             try:
-                self._steps()
+                if self.compiled_loop:
+                    self._steps_compiled()
+                else:
+                    self._steps()
             except KeyboardInterrupt:
                 for i in np.flatnonzero(self.active):
                     t = self.steps[i] * self.dt
@@ -133,7 +149,7 @@ class Engine:
         for r, steps in zip(self.rows, self.steps.tolist(), strict=True):
             r.steps = steps
         self.active[:] = False
-        self._report()
+        self.report()
 
     def _observe(self, j: int) -> None:
         kern.observe(
@@ -167,9 +183,102 @@ class Engine:
             if not self._n_active:
                 return
             if self.on_stop is not None and (self._unreported & ~self.active).any():
-                self._report()
+                self.report()
             if self.on_tick is not None and k % 100 == 0:
                 self.on_tick(k + 1)
+
+    def _steps_compiled(self) -> None:
+        """Every row in the compiled loop, a segment at a time (the rows of a segment on the
+        engine's threads); the rows that stop are handled here, between segments."""
+        tr, n, stride = self.trace, self.trace.n, self.trace.frame_stride
+        tr.frame_t[:] = np.arange(len(tr.frame_t)) * stride * self.dt  # k · dt, as above
+        args = self._row_args()
+        for _, mj, _, _, record, _ in args:  # the state before the first period
+            kern.observe(0, mj[0], mj[1], mj[2], self._wheel_at, self._contact_at, record[0])
+        threads = min(self.nthread, len(self.rows))
+        pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        try:
+            for k0, k1 in engine_loop.segments(n, 100 if self.on_tick is not None else None):
+                if k0 % NOISE_BLOCK == 0:
+                    for i, noise in enumerate(self._noise):
+                        self._nz[:, i] = noise.refill()
+                live = np.flatnonzero(self.active).tolist()
+                if not live:
+                    return
+
+                def segment(i: int, k0: int = k0, k1: int = k1) -> tuple[int, int, int, str]:
+                    return self._segment(i, k0, k1, args[i])
+
+                ends = pool.map(segment, live) if pool is not None else map(segment, live)
+                for i, why, k, reason in ends:
+                    self._stopped(i, why, k, reason)
+                if self.on_stop is not None and (self._unreported & ~self.active).any():
+                    self.report()
+                if self.on_tick is not None:
+                    self.on_tick(k1)
+        finally:
+            if pool is not None:
+                pool.shutdown(wait=True)
+
+    def _segment(self, i: int, k0: int, k1: int, args: tuple) -> tuple[int, int, int, str]:
+        """Row ``i``'s periods ``k0`` … ``k1 − 1`` (on a thread): ``(i, why, k, reason)``, the
+        screen's false alarms passed over."""
+        k = k0
+        while True:
+            why, k = engine_loop.run_row(k, k1, self.trace.frame_stride, *args)
+            if why != engine_loop.STOP_SCREEN:
+                return i, why, k, ""
+            reason = self.runaway(i, k + 1)
+            if reason or k + 1 == k1:
+                return i, why, k, reason
+            k += 1
+
+    def _stopped(self, i: int, why: int, k: int, reason: str) -> None:
+        """What ends row ``i``'s segment at period ``k``, applied (see ``run_row``)."""
+        t_end = k * self.dt + self.dt
+        if why == engine_loop.STOP_LAW:
+            j, local = self._law_of(i)
+            self.fail(i, self._guards[j].nonfinite(local, k * self.dt))
+        elif why == engine_loop.STOP_PLANT:
+            self.trace.actuator_force[k, i] = np.nan
+            own = self._own[i]
+            raised = own.warning[0, :, WARNING_COUNT] > self._before[i][0]
+            self.stop(i, f"MuJoCo warning: {warning_message(raised)}", t_end)
+        elif why == engine_loop.STOP_SCREEN and reason:
+            self.stop(i, reason, t_end)
+
+    def _law_of(self, i: int) -> tuple[int, int]:
+        """The index of row ``i``'s law and its row in it."""
+        j = next(j for j, (sl, _) in enumerate(self.laws) if sl.start <= i < sl.stop)
+        return j, i - self.laws[j][0].start
+
+    def _row_args(self) -> list[tuple]:
+        """Every row's arguments of ``run_row`` after its stride (views of the row)."""
+        tr, ids = self.trace, (self._wheel_at, self._contact_at, self._force_at)
+        logs = {}
+        for sl, law in self.laws:
+            pairs = tr.add_diagnostics(sl, law)
+            saturated = next(dst for dst, src in pairs if src is law.allocation.saturated)
+            logs[sl.start] = (tr.out_log[sl.start], saturated)
+        self._before = [own.warning[:, :, WARNING_COUNT].copy() for own in self._own]
+        args = []
+        for i, row in enumerate(self.rows):
+            j, local = self._law_of(i)
+            sl, law = self.laws[j]
+            out_log, sat_log = logs[sl.start]
+            one, mine = slice(i, i + 1), slice(local, local + 1)
+            ref = self._ref[0:1] if self._ref.shape[0] == 1 else self._ref[one]
+            args.append((
+                engine_loop.row_plant(row, self.substeps),
+                engine_loop.row_data(self._own[i], ids),
+                (self._heading[one], self._nz[:, one], ref, self.inp[one]),
+                engine_loop.law_row(law, local),  # type: ignore[arg-type]
+                (tr.state[:, one], tr.command[:, one], tr.actuator_force[:, one],
+                 tr.compute_us[:, one], tr.frames[:, one], out_log[:, mine], sat_log[:, mine]),
+                (self._delay[one], self._supply[one], self._limits[one], self.active[one],
+                 self.steps[one], self._before[i], np.zeros(1, dtype=bool)),
+            ))  # fmt: skip
+        return args
 
     def _control(self, k: int) -> None:
         """Each law on its rows; voltages and diagnostics into the trace."""
@@ -182,7 +291,7 @@ class Engine:
                 faults = guard.step(t, *self._views[j])
             tr.compute_us[k, rows] = (clock() - c0) * 1e6 / (rows.stop - rows.start)
             for fault in faults:
-                self._fail(rows.start + fault.row, fault)
+                self.fail(rows.start + fault.row, fault)
             if k == 0:
                 self._records[j] = tr.add_diagnostics(rows, law)
             for dst, src in self._records[j]:
@@ -191,7 +300,7 @@ class Engine:
 
     def _advance(self, k: int) -> None:
         """Step the running rows; stop those that warned, failed or ran away."""
-        b, tr, t_end, j = self.batch, self.trace, k * self.dt + self.dt, k + 1
+        b, tr, t_end, j = self._stepper, self.trace, k * self.dt + self.dt, k + 1
         ids = None if self._n_active == len(self.rows) else np.flatnonzero(self.active)
         # a failed row is in status / error(i); the others have stepped
         with contextlib.suppress(mujoco.batch.SimulationError):
@@ -208,16 +317,20 @@ class Engine:
                 why = (
                     f"MuJoCo error: {why}" if why else f"MuJoCo warning: {warning_message(raised)}"
                 )
-                self._stop(i, why, t_end)
+                self.stop(i, why, t_end)
         if kern.screen(j, tr.state, self._limits, self.active, self._flags):
-            qp, qv, om, wh = tr.base_qpos[j], tr.base_qvel[j], tr.omega[j], tr.wheel_speed[j]
             for i in np.flatnonzero(self._flags).tolist():
-                state = qp[i].tolist() + qv[i].tolist() + [om.item(i, 2)]
-                why = runaway(state, wh[i].tolist(), self.rows[i].limits, self._rest[i])
+                why = self.runaway(i, j)
                 if why:
-                    self._stop(i, why, t_end)
+                    self.stop(i, why, t_end)
 
-    def _report(self) -> None:
+    def runaway(self, i: int, j: int) -> str:
+        """Why row ``i``'s state at trace step ``j`` is beyond recovery, or ""."""
+        tr = self.trace
+        state = tr.base_qpos[j, i].tolist() + tr.base_qvel[j, i].tolist() + [tr.omega[j, i, 2]]
+        return runaway(state, tr.wheel_speed[j, i].tolist(), self.rows[i].limits, self._rest[i])
+
+    def report(self) -> None:
         """Tell ``on_stop`` about the rows stopped since it was last told."""
         stopped = self._unreported & ~self.active
         if self.on_stop is None or not stopped.any():
@@ -228,14 +341,15 @@ class Engine:
             self.rows[i].steps = int(self.steps[i])
         self.on_stop(rows)
 
-    def _fail(self, i: int, fault: Fault) -> None:
+    def fail(self, i: int, fault: Fault) -> None:
         """Row i's controller broke its contract at this step: the row stops before its
         voltages reach the plant, its record ending with the step before."""
         r = self.rows[i]
         r.status, r.reason, r.traceback = "failed", fault.reason, fault.traceback
         self._deactivate(i)
 
-    def _stop(self, i: int, why: str, t_end: float) -> None:
+    def stop(self, i: int, why: str, t_end: float) -> None:
+        """Row ``i`` diverged (``why``) in the period that ends at ``t_end``."""
         r = self.rows[i]
         r.status, r.reason = "diverged", f"{why} at t = {t_end:.3f} s"
         self._deactivate(i)

@@ -333,6 +333,16 @@ class Diagnosed(Protocol):
     def diagnostics(self) -> Mapping[str, np.ndarray]: ...
 
 
+def packed_diagnostics(law: Diagnosed) -> bool:
+    """Whether every diagnostic of ``law`` is a column of its packed ``out`` but its wheels'
+    saturation flags (``saturated``, (N, 4) bool): what the engine's compiled loop records."""
+    out = getattr(law, "out", None)
+    return all(
+        key == "saturated" or _column_of(np.asarray(v), out) is not None
+        for key, v in law.diagnostics.items()
+    )
+
+
 def _column_of(arr: np.ndarray, out: np.ndarray | None) -> tuple[int, int] | None:
     """``(first column, width)`` of ``arr`` in the 2-D ``out`` if it is a view of some of its
     columns (width 0: one column, ``arr`` of shape (N,)), else ``None``."""

@@ -84,19 +84,20 @@ def tsmc(
     given: np.ndarray,
     k: np.ndarray,
     e_int: np.ndarray,
-    first: bool,
+    first: np.ndarray,
     out: np.ndarray,
     saturated: np.ndarray,
 ) -> None:
     """TSMC over the rows: σ = ė + Λe + Λ_I I, T = D̂(q̈_d + Λė + Λ_I e) + Ĉq̇ + Kσ +
-    k_sw sgn(σ), then I += e dt (not while a wheel saturates, under anti-windup)."""
+    k_sw sgn(σ), then I += e dt (not while a wheel saturates, under anti-windup). ``first``
+    (N,) marks the rows whose next step is their first (cleared by it)."""
     acc, model_t, T = np.empty(3), np.empty(3), np.empty(3)
     for i in range(inp.shape[0]):
         errors(i, inp, out)
         for a in range(3):
             e, ed = out[i, lay.E + a], out[i, lay.ED + a]
             base = ed + k[i, TS_LAM + a] * e
-            if first and k[i, TS_RF] != 0.0:  # I_0 = −(ė_0 + Λe_0)/Λ_I ⇒ σ_0 = 0
+            if first[i] and k[i, TS_RF] != 0.0:  # I_0 = −(ė_0 + Λe_0)/Λ_I ⇒ σ_0 = 0
                 e_int[i, a] = -base / k[i, TS_LAMI + a]
             out[i, TS_EINT + a] = e_int[i, a]
             out[i, lay.S + a] = base + k[i, TS_LAMI + a] * e_int[i, a]
@@ -111,6 +112,7 @@ def tsmc(
         if not (clipped and k[i, TS_AW] != 0.0):  # the clamp acts only under anti-windup
             for a in range(3):
                 e_int[i, a] += k[i, TS_DT] * out[i, lay.E + a]
+        first[i] = False
 
 
 # RBF-SMC's constants: K (3), Λ (3), ε_N + b_d (3), Γ dt, Φ
@@ -180,6 +182,40 @@ def ctc(
         qd = inp[i, lay.QD : lay.QD + 3]
         inverse(i, inp[i, lay.Q + 2], inp[i, lay.QD + 2], model, given, acc, qd, T)
         _finish(i, T, inp, model, given, out, saturated)
+
+
+LAW_SPAC, LAW_TSMC, LAW_RBF_SMC, LAW_CTC = 0, 1, 2, 3
+"""The codes of the compiled laws in :func:`dispatch`."""
+
+
+@jit
+def dispatch(
+    code: int,
+    inp: np.ndarray,
+    model: np.ndarray,
+    given: np.ndarray,
+    k: np.ndarray,
+    centres: np.ndarray,
+    neg_inv_2b2: np.ndarray,
+    state: np.ndarray,
+    first: np.ndarray,
+    out: np.ndarray,
+    saturated: np.ndarray,
+) -> None:
+    """One step of the law ``code`` over the rows, from the arguments every compiled law gives
+    in one form (:meth:`~omni_mj.controllers.batch.CompiledLaw.kernel_args`): its adaptive
+    state ``state`` is φ̂ (N, 1, 1), I (N, 3, 1), ŵ (N, 3, m) or unused; ``first`` (N,) the
+    first-step flags; ``centres`` and ``neg_inv_2b2`` the RBF layer's (unused without one)."""
+    n = inp.shape[0]
+    if code == LAW_SPAC:
+        phi_hat = state.reshape(n)
+        spac(inp, model, given, k, centres, neg_inv_2b2, phi_hat, out, saturated)
+    elif code == LAW_TSMC:
+        tsmc(inp, model, given, k, state.reshape(n, 3), first, out, saturated)
+    elif code == LAW_RBF_SMC:
+        rbf_smc(inp, model, given, k, centres, neg_inv_2b2, state, out, saturated)
+    else:
+        ctc(inp, model, given, k, out, saturated)
 
 
 @jit
