@@ -165,10 +165,7 @@ class Engine:
             if k % NOISE_BLOCK == 0:
                 for i, noise in enumerate(self._noise):
                     self._nz[:, i] = noise.refill()
-            kern.measure(
-                k, k, tr.state, self._heading, self._nz[k % NOISE_BLOCK], self._ref[:, k],
-                self.inp,
-            )  # fmt: skip
+            kern.measure(k, k, k, tr.state, self._heading, self._nz, self._ref, self.inp)
             if k % stride == 0:
                 np.copyto(tr.frames[n_frames], self._qpos)
                 tr.frame_t[n_frames] = k * dt
@@ -193,8 +190,8 @@ class Engine:
         tr, n, stride = self.trace, self.trace.n, self.trace.frame_stride
         tr.frame_t[:] = np.arange(len(tr.frame_t)) * stride * self.dt  # k · dt, as above
         args = self._row_args()
-        for _, mj, _, _, record, _ in args:  # the state before the first period
-            kern.observe(0, mj[0], mj[1], mj[2], self._wheel_at, self._contact_at, record[0])
+        for i, (_, mj, *_) in enumerate(args):  # the state before the first period
+            kern.observe_row(0, i, 0, mj[0], mj[1], mj[2], mj[7], mj[8], tr.state)
         threads = min(self.nthread, len(self.rows))
         pool = ThreadPoolExecutor(threads) if threads > 1 else None
         try:
@@ -225,7 +222,7 @@ class Engine:
         screen's false alarms passed over."""
         k = k0
         while True:
-            why, k = engine_loop.run_row(k, k1, self.trace.frame_stride, *args)
+            why, k = engine_loop.run_row(k, k1, i, self.trace.frame_stride, *args)
             if why != engine_loop.STOP_SCREEN:
                 return i, why, k, ""
             reason = self.runaway(i, k + 1)
@@ -262,21 +259,19 @@ class Engine:
             logs[sl.start] = (tr.out_log[sl.start], saturated)
         self._before = [own.warning[:, :, WARNING_COUNT].copy() for own in self._own]
         args = []
+        shared = self._ref.shape[0] == 1
         for i, row in enumerate(self.rows):
             j, local = self._law_of(i)
             sl, law = self.laws[j]
             out_log, sat_log = logs[sl.start]
-            one, mine = slice(i, i + 1), slice(local, local + 1)
-            ref = self._ref[0:1] if self._ref.shape[0] == 1 else self._ref[one]
             args.append((
                 engine_loop.row_plant(row, self.substeps),
                 engine_loop.row_data(self._own[i], ids),
-                (self._heading[one], self._nz[:, one], ref, self.inp[one]),
-                engine_loop.law_row(law, local),  # type: ignore[arg-type]
-                (tr.state[:, one], tr.command[:, one], tr.actuator_force[:, one],
-                 tr.compute_us[:, one], tr.frames[:, one], out_log[:, mine], sat_log[:, mine]),
-                (self._delay[one], self._supply[one], self._limits[one], self.active[one],
-                 self.steps[one], self._before[i], np.zeros(1, dtype=bool)),
+                (self._heading, self._nz, self._ref, self.inp, 0 if shared else i),
+                engine_loop.law_row(law, local, self.inp[i : i + 1]),  # type: ignore[arg-type]
+                (tr.state, tr.command, tr.actuator_force, tr.compute_us, tr.frames, out_log,
+                 sat_log, local),
+                (self._delay, self._supply, self._limits, self.steps, self._before[i]),
             ))  # fmt: skip
         return args
 

@@ -16,6 +16,7 @@ runs them on its threads, each row a kernel call that holds no GIL.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 
 import mujoco
@@ -24,9 +25,14 @@ import numpy as np
 from omni_mj.compiled import jit
 from omni_mj.controllers.batch import BatchLaw, CompiledLaw
 from omni_mj.controllers.kernels import layout as lay
-from omni_mj.controllers.kernels.common import all_finite
 from omni_mj.controllers.kernels.laws import dispatch
-from omni_mj.experiment.engine_kernels import actuate, measure, observe, screen, settle
+from omni_mj.experiment.engine_kernels import (
+    actuate_row,
+    measure_row,
+    observe_row,
+    screen_row,
+    settle_row,
+)
 from omni_mj.experiment.engine_rows import DataStepper, Row
 from omni_mj.experiment.sensing import NOISE_BLOCK
 from omni_mj.experiment.trace import packed_diagnostics
@@ -57,6 +63,7 @@ def eligible(rows: Sequence[Row], laws: Sequence[BatchLaw[object]]) -> bool:
 def run_row(
     k0: int,
     k1: int,
+    i: int,
     stride: int,
     plant: tuple,
     mj: tuple,
@@ -65,56 +72,59 @@ def run_row(
     record: tuple,
     loop: tuple,
 ) -> tuple[int, int]:
-    """Control periods ``k0`` … ``k1 − 1`` of one row (every array a (1, …) view of its row).
+    """Control periods ``k0`` … ``k1 − 1`` of row ``i``.
 
     Args:
         k0, k1: The periods to run.
+        i: The row (of the engine's and the trace's arrays).
         stride: Every ``stride``-th period's ``qpos`` is kept in ``frames``.
         plant: (addresses [mjModel*, mjData*], physics steps per period, RK4 or not).
-        mj: The row's ``mjData`` views: qpos, qvel, sensordata, ctrl, actuator_force, the
-            warning counters, the status; then the wheel sensors', contact sensors' and first
-            wheel actuator's indices.
-        sensing: The heading's unwrapping state, the noise block, the reference (1, n, 9), the
-            packed inputs (1, 19).
-        law: :func:`~omni_mj.controllers.kernels.laws.dispatch`'s arguments after ``inp``.
-        record: The trace's state, command, actuator force, compute time [µs], frames, the
-            law's ``out`` log and its saturation flags' log.
-        loop: Delay [periods], battery [V], runaway limits, active, steps done, the warning
-            counters before, and a flag.
+        mj: The row's own ``mjData`` views (1, …): qpos, qvel, sensordata, ctrl,
+            actuator_force, the warning counters, the status; then the wheel sensors', contact
+            sensors' and first wheel actuator's indices.
+        sensing: The rows' unwrapping states (N, 2), noise block (NOISE_BLOCK, N, 10),
+            references (N or 1, n, 9) and packed inputs (N, 19), and the row's reference row.
+        law: The row's packed inputs (1, 19), then :func:`~omni_mj.controllers.kernels.laws.
+            dispatch`'s arguments after ``inp`` for the row ((1, …) views).
+        record: The trace's state, command, actuator force, compute time [µs] and frames; the
+            law's ``out`` log and its saturation flags' log, and the row's row in them.
+        loop: Delay [periods], battery [V], runaway limits, steps done (N rows), and the row's
+            warning counters before (1, …).
 
     Returns:
         ``(why, k)``: :data:`STOP_NONE` and ``k1``, or the reason and the period it stopped in.
     """
     address, substeps, rk4 = plant
     qpos, qvel, sens, ctrl, force, counts, status, wheel_at, contact_at, force_at = mj
-    heading, noise, ref, inp = sensing
-    code, model, given, gains, centres, neg_inv_2b2, state, first, out, saturated = law
-    states, command, actuator_force, compute_us, frames, out_log, saturated_log = record
-    delay, supply, limits, active, steps, before, flag = loop
+    heading, noise, ref, inp, r = sensing
+    one, code, model, given, gains, centres, neg_inv_2b2, state, first, out, saturated = law
+    states, command, actuator_force, compute_us, frames, out_log, saturated_log, m = record
+    delay, supply, limits, steps, before = loop
     for k in range(k0, k1):
-        measure(k, k, states, heading, noise[k % NOISE_BLOCK], ref[:, k], inp)
+        measure_row(k, k, i, states, heading, noise[k % NOISE_BLOCK, i], ref[r, k], inp)
         if k % stride == 0:
             f = k // stride
             for c in range(qpos.shape[1]):
-                frames[f, 0, c] = qpos[0, c]
+                frames[f, i, c] = qpos[0, c]
         t0 = native.clock_ns()
-        dispatch(code, inp, model, given, gains, centres, neg_inv_2b2, state, first, out, saturated)
-        compute_us[k, 0] = (native.clock_ns() - t0) * 1e-3
+        dispatch(code, one, model, given, gains, centres, neg_inv_2b2, state, first, out, saturated)
+        compute_us[k, i] = (native.clock_ns() - t0) * 1e-3
         for c in range(out.shape[1]):
-            out_log[k, 0, c] = out[0, c]
+            out_log[k, m, c] = out[0, c]
+        finite = True
         for c in range(4):
-            command[k, 0, c] = out[0, lay.V + c]
-            saturated_log[k, 0, c] = saturated[0, c]
-        if not all_finite(out[:, lay.V : lay.V + 4]):
+            v = out[0, lay.V + c]
+            command[k, i, c] = v
+            saturated_log[k, m, c] = saturated[0, c]
+            finite &= math.isfinite(v)
+        if not finite:
             return STOP_LAW, k
-        actuate(k, command, delay, supply, ctrl)
+        actuate_row(k, i, 0, command, delay, supply, ctrl)
         native.advance(address[0], address[1], substeps, rk4)
-        observe(k + 1, qpos, qvel, sens, wheel_at, contact_at, states)
-        if settle(
-            k, counts, before, status, active, steps, force, force_at, actuator_force, flag
-        ):  # fmt: skip
+        observe_row(k + 1, i, 0, qpos, qvel, sens, wheel_at, contact_at, states)
+        if settle_row(k, i, 0, counts, before, status, steps, force, force_at, actuator_force):
             return STOP_PLANT, k
-        if screen(k + 1, states, limits, active, flag):
+        if screen_row(k + 1, i, states, limits):
             return STOP_SCREEN, k
     return STOP_NONE, k1
 
@@ -134,12 +144,13 @@ def row_data(stepper: DataStepper, ids: tuple[np.ndarray, np.ndarray, int]) -> t
     )  # fmt: skip
 
 
-def law_row(law: CompiledLaw[object], j: int) -> tuple:
-    """``run_row``'s ``law`` of row ``j`` of ``law``: (1, …) views of its arrays."""
+def law_row(law: CompiledLaw[object], j: int, inp: np.ndarray) -> tuple:
+    """``run_row``'s ``law`` of row ``j`` of ``law``, whose packed inputs are ``inp`` (1, 19):
+    (1, …) views of its arrays."""
     gains, centres, neg_inv_2b2, state, first = law.kernel_args()
     one = slice(j, j + 1)
     return (
-        law.code, law.model[one], law.given[one], gains[one], centres, neg_inv_2b2,
+        inp, law.code, law.model[one], law.given[one], gains[one], centres, neg_inv_2b2,
         state[one], first[one], law.out[one], law.allocation.saturated[one],
     )  # fmt: skip
 

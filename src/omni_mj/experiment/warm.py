@@ -3,9 +3,9 @@
 A process pool's workers would otherwise each compile the same kernels on their first cell,
 at once (concurrent first compiles of one cache can race, and each costs seconds of CPU).
 :func:`warm` runs a two-period batch of every bundled compiled law (SPAC, TSMC, RBF-SMC, CTC:
-their variants share the kernels) in the calling process, which compiles the kernels with the
-argument types the engine and the laws use and writes them to the cache; workers started
-afterwards load them.
+their variants share the kernels) and of one law stepped from Python, in the calling process,
+which compiles the kernels with the argument types the engine and the laws use and writes them
+to the cache; workers started afterwards load them.
 """
 
 from __future__ import annotations
@@ -18,7 +18,11 @@ from omni_mj.experiment import batched, config, runner
 from omni_mj.experiment.config import ControllerConfig
 
 COMPILED_LAWS = ("spac", "tsmc", "rbf_smc", "ctc")
-"""The bundled laws that run as kernels (:mod:`omni_mj.controllers.kernels.laws`)."""
+"""The bundled laws that run as kernels (:mod:`omni_mj.controllers.kernels.laws`), in the
+engine's compiled loop (:mod:`omni_mj.experiment.engine_loop`)."""
+PYTHON_LAW = "pid_ff"
+"""A bundled law written in numpy: its rows are stepped by the engine's Python loop, whose
+glue kernels it compiles (a plugin's and the other baselines' path)."""
 
 _warm = False
 
@@ -32,10 +36,15 @@ def warm() -> float:
     t0 = time.perf_counter()
     cfg = config.load(resources.experiments_dir() / "paper_a_exact.toml")
     timing = dataclasses.replace(cfg.timing, duration=2 * cfg.timing.control_period)
-    controllers = tuple(ControllerConfig(kind, kind, {}) for kind in COMPILED_LAWS)
+    kinds = (*COMPILED_LAWS, PYTHON_LAW)
+    controllers = tuple(ControllerConfig(kind, kind, {}) for kind in kinds)
     cfg = dataclasses.replace(cfg, timing=timing, controllers=controllers)
     prepared = runner.prepare(cfg)
-    batched.run_batched([prepared, prepared])  # the engine's kernels with N > 1 …
-    runner.run_controller(prepared, controllers[0])  # … and with N = 1
+    compiled = dataclasses.replace(cfg, controllers=controllers[:-1])
+    batched.run_batched([runner.prepare(compiled)] * 2)  # the compiled loop, N > 1 …
+    runner.run_controller(prepared, controllers[0])  # … and N = 1
+    python = dataclasses.replace(cfg, controllers=controllers[-1:])
+    batched.run_batched([runner.prepare(python)] * 2)  # the Python loop, N > 1 …
+    runner.run_controller(prepared, controllers[-1])  # … and N = 1
     _warm = True
     return time.perf_counter() - t0

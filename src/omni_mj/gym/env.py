@@ -239,8 +239,8 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         if k % NOISE_BLOCK == 0:
             self._noise.refill()
         self._ref[0, 0:3], self._ref[0, 3:6], self._ref[0, 6:9] = self._reference()
-        noise = self._noise.block[k % NOISE_BLOCK][None]
-        kern.measure(k, 0, st, self._heading, noise, self._ref, self._inp)
+        noise = self._noise.block[:, None]  # (NOISE_BLOCK, 1, 10): one row's block
+        kern.measure(k, 0, 0, st, self._heading, noise, self._ref[None], self._inp)
         row = st[0, 0]
         state = [*row[S_QPOS : S_QPOS + 13].tolist(), float(row[S_OMEGA + 2])]
         q = np.array([row[S_QPOS], row[S_QPOS + 1], row[S_THETA]])
