@@ -307,17 +307,21 @@ def voltages(
             (beyond it the plant clips to the battery), got shape (3,)"`` (or the dtype, or
             the non-finite values).
     """
-    n = math.prod(shape)
-    what = f"{field} must be {n} finite voltages [V] of shape {shape}{_bounds(bound)}"
+
+    def what() -> str:  # the message, made only for one (every step of a loop checks)
+        n = math.prod(shape)
+        return f"{field} must be {n} finite voltages [V] of shape {shape}{_bounds(bound)}"
+
     try:
         x = value if isinstance(value, np.ndarray) else np.asarray(value)
     except Exception:  # a ragged list, an object whose __array__ fails: not voltages
-        raise ValueError(f"{what}, got {type(value).__name__}") from None
+        raise ValueError(f"{what()}, got {type(value).__name__}") from None
     if x.dtype.kind not in "fiu":
-        raise ValueError(f"{what}, got {type(value).__name__} of dtype {x.dtype}")
+        raise ValueError(f"{what()}, got {type(value).__name__} of dtype {x.dtype}")
     if x.shape != shape:
-        raise ValueError(f"{what}, got shape {x.shape}")
+        raise ValueError(f"{what()}, got shape {x.shape}")
     x = np.asarray(x, dtype=float)
-    if not np.isfinite(x).all():
-        raise ValueError(f"{what}, got {np.array2string(x, precision=3)}")
+    finite = all(map(math.isfinite, x.flat)) if x.size <= 16 else bool(np.isfinite(x).all())
+    if not finite:  # (a handful of values is checked faster without a ufunc)
+        raise ValueError(f"{what()}, got {np.array2string(x, precision=3)}")
     return x

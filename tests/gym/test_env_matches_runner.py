@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from omni_mj.controllers import ControlOutput
-from omni_mj.experiment.runner import run_controller
+from omni_mj.experiment.runner import prepare, run_controller
 from omni_mj.gym import OBSERVATION_FIELDS, TrackingEnv
 from omni_mj.robot.kinematics import wheel_speeds
+from omni_mj.sim import native
 
 Q, QR = OBSERVATION_FIELDS["q"], OBSERVATION_FIELDS["q_ref"]
 QDR, QDDR = OBSERVATION_FIELDS["qdot_ref"], OBSERVATION_FIELDS["qddot_ref"]
@@ -39,28 +40,49 @@ def _voltages(n: int) -> np.ndarray:
     return np.random.default_rng(5).uniform(-18.0, 42.0, (n, 4))
 
 
-def test_env_trajectory_equals_the_runners_bit_for_bit(disturbed):
-    cfg, n = disturbed.config, len(disturbed.samples.time)
+def _env_is_the_runner(prepared) -> tuple:
+    """Step the env with the runner's open-loop voltages and compare every step; returns the
+    run and what the runner measured."""
+    cfg, n = prepared.config, len(prepared.samples.time)
     voltages = _voltages(n)
     replay = Replay(voltages)
-    run = run_controller(disturbed, cfg.controllers[0], controller=replay)
+    run = run_controller(prepared, cfg.controllers[0], controller=replay)
     assert run.status == "completed" and run.n_steps == n
-    env = TrackingEnv(disturbed)
+    env = TrackingEnv(prepared)
     obs, info = env.reset(seed=cfg.seed)  # the runner's generator is default_rng(cfg.seed)
     for k in range(n):
         np.testing.assert_array_equal(obs[0:13], replay.seen[k])  # measured (noisy), and q_d
         np.testing.assert_array_equal(obs[QDR], run.qdot_ref[k])
         np.testing.assert_array_equal(obs[QDDR], run.qddot_ref[k])
         np.testing.assert_array_equal(info["q"], run.q[k])  # the true state
-        assert info["t"] == disturbed.samples.time[k]
+        assert info["t"] == prepared.samples.time[k]
         obs, _, terminated, truncated, info = env.step(voltages[k])
         np.testing.assert_array_equal(info["voltage"], run.voltage[k])  # delayed, clipped
         np.testing.assert_array_equal(info["supply"], np.full(4, run.supply_voltage[k]))
         assert not terminated and truncated == (k == n - 1)
     assert run.q[:, 2].min() < math.pi < run.q[:, 2].max()  # the heading crossed π
     np.testing.assert_array_equal(run.voltage[:3], 0.0)  # 3 periods of delay
-    assert np.abs(run.voltage[run.t >= 0.3]).max() == 8.0  # the battery dropped
     assert np.abs(np.array(replay.seen)[:, Q] - run.q).min() > 0.0  # the noise is on
+    return env, run
+
+
+def test_env_trajectory_equals_the_runners_bit_for_bit(disturbed):
+    env, run = _env_is_the_runner(disturbed)  # the wrench and the battery by PlantStep
+    assert not env._compiled
+    assert np.abs(run.voltage[run.t >= 0.3]).max() == 8.0  # the battery dropped
+
+
+@pytest.mark.skipif(not native.AVAILABLE, reason="no compiled plant step on this platform")
+def test_the_compiled_plant_step_is_the_runners_bit_for_bit(disturbed_toml, parse_experiment):
+    """Without a wrench or a battery schedule the env steps the plant in the engine's compiled
+    period (:func:`omni_mj.experiment.engine_loop.plant_period`); the runner steps a plugin
+    in its Python loop. Noise and delay stay on."""
+    text = (
+        disturbed_toml.split("[[disturbances.forces]]")[0] + disturbed_toml.split("value = 8.0")[1]
+    )
+    env, run = _env_is_the_runner(prepare(parse_experiment(text)))
+    assert env._compiled
+    assert np.abs(run.voltage).max() == 24.0  # clipped to the battery
 
 
 def test_reward_is_minus_the_squared_tracking_error_of_the_true_state(disturbed):

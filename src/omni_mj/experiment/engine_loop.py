@@ -39,7 +39,15 @@ from omni_mj.experiment.trace import packed_diagnostics
 from omni_mj.sim import native
 from omni_mj.sim.ode_plant import OdePlant
 
-__all__ = ["STOP_LAW", "STOP_NONE", "STOP_PLANT", "STOP_SCREEN", "eligible", "run_row"]
+__all__ = [
+    "STOP_LAW",
+    "STOP_NONE",
+    "STOP_PLANT",
+    "STOP_SCREEN",
+    "eligible",
+    "plant_period",
+    "run_row",
+]
 
 STOP_NONE, STOP_LAW, STOP_PLANT, STOP_SCREEN = 0, 1, 2, 3
 """Why :func:`run_row` returned: the segment's end; the law's voltages are not finite (the row
@@ -94,8 +102,7 @@ def run_row(
     Returns:
         ``(why, k)``: :data:`STOP_NONE` and ``k1``, or the reason and the period it stopped in.
     """
-    address, substeps, rk4 = plant
-    qpos, qvel, sens, ctrl, force, counts, status, wheel_at, contact_at, force_at = mj
+    qpos = mj[0]
     heading, noise, ref, inp, r = sensing
     one, code, model, given, gains, centres, neg_inv_2b2, state, first, out, saturated = law
     states, command, actuator_force, compute_us, frames, out_log, saturated_log, m = record
@@ -119,20 +126,59 @@ def run_row(
             finite &= math.isfinite(v)
         if not finite:
             return STOP_LAW, k
-        actuate_row(k, i, 0, command, delay, supply, ctrl)
-        native.advance(address[0], address[1], substeps, rk4)
-        observe_row(k + 1, i, 0, qpos, qvel, sens, wheel_at, contact_at, states)
-        if settle_row(k, i, 0, counts, before, status, steps, force, force_at, actuator_force):
-            return STOP_PLANT, k
-        if screen_row(k + 1, i, states, limits):
-            return STOP_SCREEN, k
+        why = plant_period(
+            k, k + 1, i, plant, mj, command, delay, supply, steps, before, actuator_force,
+            states, limits,
+        )  # fmt: skip
+        if why != STOP_NONE:
+            return why, k
     return STOP_NONE, k1
+
+
+@jit
+def plant_period(
+    k: int,
+    j: int,
+    i: int,
+    plant: tuple,
+    mj: tuple,
+    command: np.ndarray,
+    delay: np.ndarray,
+    supply: np.ndarray,
+    steps: np.ndarray,
+    before: np.ndarray,
+    actuator_force: np.ndarray,
+    states: np.ndarray,
+    limits: np.ndarray,
+) -> int:
+    """The plant's side of period ``k`` of row ``i`` in its own data (``plant`` and ``mj`` as
+    :func:`run_row` takes them): the voltages of ``command[k − delay[i], i]`` clipped to the
+    battery, the physics steps, the state into trace step ``j``, the plant's warnings and the
+    screen. Returns :data:`STOP_NONE`, :data:`STOP_PLANT` or :data:`STOP_SCREEN`."""
+    address, substeps, rk4 = plant
+    qpos, qvel, sens, ctrl, force, counts, status, wheel_at, contact_at, force_at = mj
+    actuate_row(k, i, 0, command, delay, supply, ctrl)
+    native.advance(address[0], address[1], substeps, rk4)
+    observe_row(j, i, 0, qpos, qvel, sens, wheel_at, contact_at, states)
+    if settle_row(k, i, 0, counts, before, status, steps, force, force_at, actuator_force):
+        return STOP_PLANT
+    if screen_row(j, i, states, limits):
+        return STOP_SCREEN
+    return STOP_NONE
+
+
+def plant_of(
+    model: mujoco.MjModel, data: mujoco.MjData, substeps: int
+) -> tuple[np.ndarray, int, bool]:
+    """``run_row``'s and ``plant_period``'s ``plant``: the addresses, the physics steps per
+    period, whether the integrator is RK4."""
+    rk4 = int(model.opt.integrator) == _RK4
+    return native.addresses(model, data), substeps, rk4
 
 
 def row_plant(row: Row, substeps: int) -> tuple[np.ndarray, int, bool]:
     """``run_row``'s ``plant`` of a row."""
-    rk4 = int(row.model.opt.integrator) == _RK4
-    return native.addresses(row.model, row.data), substeps, rk4
+    return plant_of(row.model, row.data, substeps)
 
 
 def row_data(stepper: DataStepper, ids: tuple[np.ndarray, np.ndarray, int]) -> tuple:

@@ -30,7 +30,6 @@ q`` of the *true* (noise-free) state, in m and rad, and ``w_θ = heading_weight`
 
 from __future__ import annotations
 
-import collections
 import math
 import os
 from typing import Any
@@ -42,17 +41,20 @@ from gymnasium import spaces
 
 from omni_mj import checks, resources
 from omni_mj.errors import ConfigError
-from omni_mj.experiment import config
+from omni_mj.experiment import config, engine_loop
 from omni_mj.experiment import engine_kernels as kern
 from omni_mj.experiment.config import ExperimentConfig
-from omni_mj.experiment.runaway import LoopLimits, runaway
+from omni_mj.experiment.engine_loop import STOP_PLANT, STOP_SCREEN
+from omni_mj.experiment.engine_rows import DataStepper
+from omni_mj.experiment.runaway import LoopLimits, limits_row, runaway
 from omni_mj.experiment.runner import Prepared, make_plant, prepare
 from omni_mj.experiment.sensing import NOISE_BLOCK, MeasurementNoise
 from omni_mj.experiment.trace import N_STATE, S_OMEGA, S_QPOS, S_THETA, S_WHEEL
 from omni_mj.robot.motor import max_wheel_speed
+from omni_mj.sim import native
 from omni_mj.sim.heading import TWO_PI
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
-from omni_mj.sim.plant_step import forward_unactuated, place
+from omni_mj.sim.plant_step import forward_unactuated, place, warning_message
 
 __all__ = ["OBSERVATION_FIELDS", "TrackingEnv", "load_experiment"]
 
@@ -65,6 +67,7 @@ OBSERVATION_FIELDS = {
     "qddot_ref": slice(16, 19),
 }
 """Where each quantity sits in the observation vector (``obs[OBSERVATION_FIELDS["q"]]``)."""
+_Q_REF = OBSERVATION_FIELDS["q_ref"].start
 
 Experiment = str | os.PathLike[str] | ExperimentConfig | Prepared
 
@@ -162,17 +165,35 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._renderer: mujoco.Renderer | None = None
         self._k = -1  # no episode yet
         self._last_ref_heading = math.nan
-        self._pending: collections.deque[np.ndarray] = collections.deque()
         self._noise = MeasurementNoise(np.random.default_rng(cfg.seed), self._noise_std)
         """The runner's noise; :meth:`reset` draws it anew from ``np_random``."""
         # the engine's arrays with one row and one step: the state, its heading, the reference
         self._qpos, self._qvel = self.data.qpos[None], self.data.qvel[None]
         self._sens = self.data.sensordata[None]
         ids = wheel_ids(self.model)
+        self._force_at = int(ids["actuator"][0])
         self._wheel_at = np.asarray(ids["sensor"], dtype=np.int64)
         self._contact_at = np.asarray(wheel_contact_sensors(self.model), dtype=np.int64)
         self._state = np.zeros((1, 1, N_STATE))
         self._heading, self._ref, self._inp = np.zeros((1, 2)), np.zeros((1, 9)), np.zeros((1, 19))
+        samples = self.prepared.samples
+        self._refs = np.concatenate([samples.q, samples.qdot, samples.qddot], axis=1)[None]
+        """The references [q_d, q̇_d, q̈_d] of the episode's steps, (1, n, 9)."""
+        self._compiled = native.AVAILABLE and not (self.plant.forces or self.plant.supply_changes)
+        """Whether a step's plant side is the engine's compiled one
+        (:func:`~omni_mj.experiment.engine_loop.plant_period`); a battery schedule or a wrench
+        is applied by :class:`~omni_mj.sim.plant_step.PlantStep`, as the engine does."""
+        own, d = DataStepper(self.model, self.data), dist.delay_steps
+        self._plant_args = engine_loop.plant_of(self.model, self.data, self.substeps)
+        self._mj = engine_loop.row_data(own, (self._wheel_at, self._contact_at, self._force_at))
+        self._counts = own.warning[:, :, 1]
+        self._before = self._counts.copy()
+        self._command = np.zeros((d + 1, 1, 4))
+        """The delay line: ``[d, 0]`` the action of this step, ``[0, 0]`` the one that reaches
+        the motors (``d`` steps old; zeros before the first arrives)."""
+        self._delay, self._supply = np.array([d]), np.array([vs])
+        self._limits = np.array([limits_row(self.limits)])
+        self._forces, self._steps = np.zeros((d + 1, 1, 4)), np.zeros(1, dtype=np.int64)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -188,11 +209,12 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         place(self.model, self.data, self.config.initial.q)
         forward_unactuated(self.model, self.data)
         self.plant.mark_warnings()
+        np.copyto(self._before, self._counts)
         self._noise = MeasurementNoise(self.np_random, self._noise_std)
-        delay = self.config.disturbances.delay_steps
-        self._pending = collections.deque(np.zeros(4) for _ in range(delay))
+        self._command[:] = 0.0
         self._k = 0
-        obs, q, _, _ = self._observe()
+        self._record()
+        obs, q = self._observe()
         zeros = np.zeros(4)
         return obs, self._info(q, zeros, self.plant.supply_voltage(self.data.time), "")
 
@@ -206,56 +228,64 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         """
         if self._k < 0:
             raise gymnasium.error.ResetNeeded("call reset() before step()")
-        vs = self.plant.nominal_supply
-        voltage = np.array(checks.voltages("action", action, (4,), bound=vs))  # a copy: the
-        applied = voltage  # delay line keeps it
-        if self._pending:  # delayed by whole control periods, as in the runner's loop
-            self._pending.append(voltage)
-            applied = self._pending.popleft()
-        self.plant(applied, self.substeps)
+        cmd, d = self._command, len(self._command) - 1
+        cmd[d, 0] = checks.voltages("action", action, (4,), bound=self.plant.nominal_supply)
+        if self._compiled:
+            why = engine_loop.plant_period(
+                d, 0, 0, self._plant_args, self._mj, cmd, self._delay, self._supply,
+                self._steps, self._before, self._forces, self._state, self._limits,
+            )  # fmt: skip
+            raised = self._counts[0] > self._before[0] if why == STOP_PLANT else None
+            warning = "" if raised is None else warning_message(raised)
+        else:  # delayed by whole control periods, as in the runner's loop
+            self.plant(cmd[0, 0], self.substeps)
+            warning, why = self.plant.new_warnings(), STOP_SCREEN
+            self._record()
+        if d:
+            cmd[:-1] = cmd[1:]  # the delay line moves on
         self._k += 1
-        warning = self.plant.new_warnings()
-        obs, q, state, wheel = self._observe()
-        if warning:
-            reason = f"MuJoCo warning: {warning}"
-        else:
-            reason = runaway(state, wheel, self.limits, self._rest)
-        e = obs[OBSERVATION_FIELDS["q_ref"]] - q
-        reward = -float(e[0] * e[0] + e[1] * e[1] + self.heading_weight * e[2] * e[2])
+        obs, q = self._observe()
+        reason = f"MuJoCo warning: {warning}" if warning else (self._runaway() if why else "")
+        ex, ey, eth = (obs.item(_Q_REF + a) - q.item(a) for a in range(3))  # q_d − q
+        reward = -(ex * ex + ey * ey + self.heading_weight * eth * eth)
         info = self._info(q, self.data.ctrl, self.plant.applied_supply, reason)
         return obs, reward, bool(reason), self._k >= self.n_steps, info
 
-    def _observe(self) -> tuple[np.ndarray, np.ndarray, list[float], list[float]]:
+    def _observe(self) -> tuple[np.ndarray, np.ndarray]:
         """The observation of step ``self._k`` as the engine measures it (the engine's own
-        compiled :func:`~omni_mj.experiment.engine_kernels.observe` and ``measure``, N = 1).
-
-        Returns:
-            The observation (19,), the true q (heading unwrapped) (3,), and for the runaway
-            checks ``qpos[0:7] + qvel[0:6]`` of the free joint and the world yaw rate (14
-            floats) and the wheel speeds (4 floats).
-        """
+        compiled :func:`~omni_mj.experiment.engine_kernels.measure`, N = 1, from the state it
+        recorded), and the true q (heading unwrapped) (3,)."""
         k, st = self._k, self._state
-        kern.observe(0, self._qpos, self._qvel, self._sens, self._wheel_at, self._contact_at, st)
         if k % NOISE_BLOCK == 0:
             self._noise.refill()
-        self._ref[0, 0:3], self._ref[0, 3:6], self._ref[0, 6:9] = self._reference()
         noise = self._noise.block[:, None]  # (NOISE_BLOCK, 1, 10): one row's block
-        kern.measure(k, 0, 0, st, self._heading, noise, self._ref[None], self._inp)
+        if k < self.n_steps:  # the runner's samples
+            kern.measure(k, 0, k, st, self._heading, noise, self._refs, self._inp)
+        else:
+            self._ref[0, 0:3], self._ref[0, 3:6], self._ref[0, 6:9] = self._reference()
+            kern.measure(k, 0, 0, st, self._heading, noise, self._ref[None], self._inp)
         row = st[0, 0]
+        return self._inp[0].copy(), np.array([row[S_QPOS], row[S_QPOS + 1], row[S_THETA]])
+
+    def _runaway(self) -> str:
+        """Why the recorded state is beyond recovery, or "" (the engine's runaway)."""
+        row = self._state[0, 0]
         state = [*row[S_QPOS : S_QPOS + 13].tolist(), float(row[S_OMEGA + 2])]
-        q = np.array([row[S_QPOS], row[S_QPOS + 1], row[S_THETA]])
-        return self._inp[0].copy(), q, state, row[S_WHEEL : S_WHEEL + 4].tolist()
+        return runaway(state, row[S_WHEEL : S_WHEEL + 4].tolist(), self.limits, self._rest)
+
+    def _record(self) -> None:
+        """The plant's state into the engine's record of it (:attr:`_state`)."""
+        kern.observe(
+            0, self._qpos, self._qvel, self._sens, self._wheel_at, self._contact_at, self._state
+        )
 
     def _reference(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """q_d, q̇_d, q̈_d of step ``self._k``: the runner's samples, then (after the last step
-        of the duration) the trajectory at the current time, its heading continued."""
-        samples, k = self.prepared.samples, self._k
-        if k < len(samples.time):
-            q_d = samples.q[k]
-            self._last_ref_heading = float(q_d[2])
-            return q_d, samples.qdot[k], samples.qddot[k]
+        """q_d, q̇_d, q̈_d of step ``self._k`` after the last step of the duration: the
+        trajectory at the current time, its heading continued from the samples' last."""
         q_d, qdot_d, qddot_d = self.prepared.reference(self.data.time)
         last = self._last_ref_heading
+        if self._k == self.n_steps:
+            last = float(self.prepared.samples.q[-1, 2])
         self._last_ref_heading = last + math.remainder(float(q_d[2]) - last, TWO_PI)
         return np.array([q_d[0], q_d[1], self._last_ref_heading]), qdot_d, qddot_d
 
@@ -264,8 +294,8 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     ) -> dict[str, Any]:
         return {
             "t": float(self.data.time),
-            "voltage": np.array(voltage, dtype=np.float64),
-            "supply": np.array(supply, dtype=np.float64),
+            "voltage": voltage.copy(),
+            "supply": supply.copy(),
             "q": q,
             "reason": reason,
         }
