@@ -22,6 +22,12 @@ Per control period, for every running row (the pipeline exists here once):
 A stopped row is no longer stepped and its record ends with its last complete step (a failed
 row's: the last step its controller completed); the other rows go on as if it had not been
 there. Every kernel works row by row in a fixed order, so a row's numbers do not depend on N.
+
+When every law is a bundled compiled one and no row needs Python for its plant (a wrench, a
+battery schedule, an ``ode`` plant), the same pipeline runs in the compiled loop instead
+(:mod:`~omni_mj.experiment.engine_loop`): each row in its own ``mjData``, a segment of periods
+per kernel call, the rows on the engine's threads; the numbers are the Python loop's, bit for
+bit (only the controller's compute time is its own clock's).
 """
 
 from __future__ import annotations
