@@ -12,8 +12,8 @@ when this module is imported, before any kernel is loaded.
 ``time.perf_counter`` on Linux; it times a compiled law's call as the Python engine does.
 
 :data:`AVAILABLE` is False where either is missing (Windows, which has no
-``clock_gettime``; a ``mujoco`` build without its shared library beside the package): the
-engine then steps every row from Python, with the same numbers.
+``clock_gettime``; a ``mujoco`` build without its shared library beside the package;
+``NUMBA_DISABLE_JIT``): the engine then steps every row from Python, with the same numbers.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ from typing import Any, cast
 import llvmlite.binding as llvm
 import llvmlite.ir as ir
 import mujoco
+import numba
 import numpy as np
 from numba import types
 from numba.core import cgutils
@@ -48,10 +49,13 @@ def library() -> str | None:
 
 
 def _load() -> bool:
-    platform = "darwin" if sys.platform == "darwin" else sys.platform
     path = library()
-    if path is None or platform not in _CLOCK_MONOTONIC:
-        return False
+    if (
+        path is None
+        or sys.platform not in _CLOCK_MONOTONIC
+        or getattr(numba.config, "DISABLE_JIT", False)
+    ):
+        return False  # (intrinsics have no Python form: NUMBA_DISABLE_JIT runs none)
     try:
         llvm.load_library_permanently(path)
     except RuntimeError:
