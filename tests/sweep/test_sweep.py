@@ -354,3 +354,28 @@ def test_cells_that_differ_in_seed_and_start_share_one_setup(monkeypatch) -> Non
     assert len(set(records)) == 3  # three seeds, three starts: three different cells
     for task, record in zip(tasks, records, strict=True):
         assert record == json.dumps(sweep_backends.run_cell(task)["runs"], sort_keys=True)
+
+
+def test_setups_made_on_threads_are_the_setups_made_one_by_one() -> None:
+    """Cells of distinct setups (three payloads) have them made on the batch's threads; each
+    cell's record is the one a single thread gives."""
+    import tomllib
+
+    source = ROOT / "experiments" / "paper_a_exact.toml"
+    base = tomllib.loads(source.read_text(encoding="utf-8"))
+    base["timing"]["duration"], base["metrics"] = 0.3, {"settle_time": 0.1}
+    base["controllers"] = [c for c in base["controllers"] if c["type"] in ("spac", "tsmc")]
+    documents = [
+        {**base, "plant": {**base.get("plant", {}), "payload_mass": mass}}
+        for mass in (0.0, 0.5, 1.0)
+    ]
+    tasks = [
+        {"cell_id": f"c{i}", "fingerprint": "f", "seed": 0, "axes": {}, "document": d,
+         "source": str(source)}
+        for i, d in enumerate(documents)
+    ]  # fmt: skip
+    one, two = (sweep_backends.run_cells(tasks, nthread=n) for n in (1, 2))
+    runs = [[json.dumps(r["runs"], sort_keys=True) for r in records] for records in (one, two)]
+    assert runs[0] == runs[1]
+    assert len(set(runs[0])) == 3  # three plants, three different cells
+    assert all(r["status"] == "completed" for r in two)

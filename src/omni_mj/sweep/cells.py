@@ -15,6 +15,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 from omni_mj.errors import ConfigError, InfeasibleReferenceError
@@ -76,22 +77,21 @@ def run_cells(
     ]
     groups: dict[tuple, list[tuple[int, runner.Prepared]]] = {}
     cpu = [0.0] * len(tasks)  # CPU time of each cell's preparation [s]
-    setups: dict[str, runner.Prepared] = {}
-    for i, task in enumerate(tasks):
-        t0, c0 = time.perf_counter(), time.process_time()
-        cfg = config.parse(task["document"], task["source"])
-        try:
-            prepared = _prepare(cfg, setups)
-        except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
+    t0 = time.perf_counter()
+    cfgs = [config.parse(task["document"], task["source"]) for task in tasks]
+    made = _prepare_all(cfgs, nthread)
+    wall = (time.perf_counter() - t0) / max(len(tasks), 1)  # a cell's share of the setup
+    for i, (cfg, (prepared, cpu[i])) in enumerate(zip(cfgs, made, strict=True)):
+        if isinstance(prepared, ConfigError):  # e.g. the reference is infeasible for the plant
+            exc = prepared
             status = "infeasible" if isinstance(exc, InfeasibleReferenceError) else "rejected"
             runs = {
                 c.label: {"type": c.type, "status": status, "reason": str(exc)}
                 for c in cfg.controllers
             }
             records[i].update(status=status, reason=str(exc), runs=runs)
-            _done(records[i], time.perf_counter() - t0, time.process_time() - c0, on_record)
+            _done(records[i], wall, cpu[i], on_record)
         else:
-            cpu[i] = time.process_time() - c0
             key = batched.batch_key(prepared) if batched.batchable(prepared) else ("alone", i)
             groups.setdefault(key, []).append((i, prepared))
     for key, members in groups.items():
@@ -117,16 +117,56 @@ def run_cells(
     return records
 
 
-def _prepare(cfg: config.ExperimentConfig, setups: dict[str, runner.Prepared]) -> runner.Prepared:
-    """:func:`runner.prepare` of ``cfg``, made once per setup: cells that differ only in their
-    seed and start pose (a map's seeds) share the compiled plant, the nominal model, the
-    reference samples, the feasibility and the gains, none of which depends on either."""
-    # the dataclasses' repr names every class (a reference's kind) and every field exactly
-    key = repr(dataclasses.replace(cfg, seed=0, initial=config.InitialConfig()))
-    if key not in setups:
-        setups[key] = runner.prepare(cfg)
-        return setups[key]
-    return dataclasses.replace(setups[key], config=perturb.from_environment(cfg))
+Made = tuple[runner.Prepared | ConfigError, float]
+"""A cell's setup (or why it has none) and the CPU time it took [s]."""
+
+
+def _prepare_all(cfgs: list[config.ExperimentConfig], nthread: int) -> list[Made]:
+    """:func:`runner.prepare` of every cell, made once per setup: cells that differ only in
+    their seed and start pose (a map's seeds) share the compiled plant, the nominal model, the
+    reference samples, the feasibility and the gains, none of which depends on either. The
+    distinct setups are made on ``nthread`` threads (MuJoCo's compiler, most of a setup,
+    releases the GIL); each is what it is alone."""
+    keys = [_setup_key(cfg) for cfg in cfgs]
+    first: dict[str, int] = {}
+    for i, key in enumerate(keys):
+        first.setdefault(key, i)
+    distinct = list(first.values())
+    if nthread > 1 and len(distinct) > 1:
+        with ThreadPoolExecutor(min(nthread, len(distinct))) as pool:
+            made = dict(zip(distinct, pool.map(lambda i: _made(cfgs[i]), distinct), strict=True))
+    else:
+        made = {i: _made(cfgs[i]) for i in distinct}
+    out: list[Made] = []
+    for i, key in enumerate(keys):
+        setup, seconds = made[first[key]]
+        if i != first[key]:  # the shared setup, with this cell's seed and start pose
+            if isinstance(setup, ConfigError):
+                setup, seconds = _made(cfgs[i])  # its own reason
+            else:
+                setup, seconds = (
+                    dataclasses.replace(setup, config=perturb.from_environment(cfgs[i])),
+                    0.0,
+                )
+        out.append((setup, seconds))
+    return out
+
+
+def _setup_key(cfg: config.ExperimentConfig) -> str:
+    """What a cell's setup depends on: its configuration but the seed and the start pose (the
+    dataclasses' repr names every class, a reference's kind, and every field exactly)."""
+    return repr(dataclasses.replace(cfg, seed=0, initial=config.InitialConfig()))
+
+
+def _made(cfg: config.ExperimentConfig) -> Made:
+    """:func:`runner.prepare` of ``cfg`` (or the ConfigError that refuses it) and its CPU time
+    on this thread [s]."""
+    c0 = time.thread_time()
+    try:
+        setup: runner.Prepared | ConfigError = runner.prepare(cfg)
+    except ConfigError as exc:  # e.g. the reference is infeasible for this cell's plant
+        setup = exc
+    return setup, time.thread_time() - c0
 
 
 def _outcome(prepared: runner.Prepared, result: runner.ExperimentResult) -> Record:
