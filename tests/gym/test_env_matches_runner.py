@@ -68,20 +68,20 @@ def _env_is_the_runner(prepared) -> tuple:
 
 def test_env_trajectory_equals_the_runners_bit_for_bit(disturbed):
     env, run = _env_is_the_runner(disturbed)  # the wrench and the battery by PlantStep
-    assert not env._compiled
+    assert env._compiled == native.AVAILABLE
     assert np.abs(run.voltage[run.t >= 0.3]).max() == 8.0  # the battery dropped
 
 
 @pytest.mark.skipif(not native.AVAILABLE, reason="no compiled plant step on this platform")
 def test_the_compiled_plant_step_is_the_runners_bit_for_bit(disturbed_toml, parse_experiment):
-    """Without a wrench or a battery schedule the env steps the plant in the engine's compiled
-    period (:func:`omni_mj.experiment.engine_loop.plant_period`); the runner steps a plugin
-    in its Python loop. Noise and delay stay on."""
+    """Without a wrench or a battery schedule, too: the env steps the plant in the engine's
+    compiled period (:func:`omni_mj.experiment.engine_loop.plant_period`); the runner steps
+    a plugin in its Python loop. Noise and delay stay on."""
     text = (
         disturbed_toml.split("[[disturbances.forces]]")[0] + disturbed_toml.split("value = 8.0")[1]
     )
     env, run = _env_is_the_runner(prepare(parse_experiment(text)))
-    assert env._compiled
+    assert env._compiled and not env._disturbed
     assert np.abs(run.voltage).max() == 24.0  # clipped to the battery
 
 

@@ -2,14 +2,17 @@
 the controller.
 
 The env runs the engine's pipeline (:mod:`omni_mj.experiment.engine`) one control period per
-:meth:`step`, from the same pieces: the plant copy of :func:`~omni_mj.experiment.runner.
-make_plant` stepped by :class:`~omni_mj.sim.plant_step.PlantStep` (battery clipping, disturbance
-wrench, substeps), the engine's compiled record and measurement of the state
-(:func:`~omni_mj.experiment.engine_kernels.observe`, ``measure``: the unwrapped heading, the
-:class:`~omni_mj.experiment.sensing.MeasurementNoise` stream, block by block), a delay line of
-whole control periods (zeros before the first command arrives) and
-:func:`~omni_mj.experiment.runaway.runaway`. The same voltages and seed give the runner's
-trajectory, bit for bit.
+:meth:`step`, with the agent's voltages in place of the law's: on the plant copy of
+:func:`~omni_mj.experiment.runner.make_plant`, the engine's compiled plant period
+(:func:`~omni_mj.experiment.engine_loop.plant_period`: the voltages from a delay line of whole
+control periods, zeros before the first arrives, clipped to the battery; the substeps; the
+record of the state; MuJoCo's warnings; the runaway screen, which
+:func:`~omni_mj.experiment.runaway.runaway` decides), with
+:class:`~omni_mj.sim.plant_step.PlantStep` giving the battery of the moment and writing the
+disturbance wrench; then the engine's compiled measurement (``measure``: the unwrapped heading,
+the :class:`~omni_mj.experiment.sensing.MeasurementNoise` stream, block by block). Where the
+compiled step is unavailable (:data:`omni_mj.sim.native.AVAILABLE`), ``PlantStep`` steps the
+plant. The same voltages and seed give the runner's trajectory, bit for bit.
 
 Spaces (float64 throughout: the plant's own precision, so that nothing is rounded on the way in
 or out; wrap with ``gymnasium.wrappers.RescaleAction`` / ``DtypeObservation`` for [−1, 1] or
@@ -179,10 +182,13 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         samples = self.prepared.samples
         self._refs = np.concatenate([samples.q, samples.qdot, samples.qddot], axis=1)[None]
         """The references [q_d, q̇_d, q̈_d] of the episode's steps, (1, n, 9)."""
-        self._compiled = native.AVAILABLE and not (self.plant.forces or self.plant.supply_changes)
+        self._compiled = native.AVAILABLE
         """Whether a step's plant side is the engine's compiled one
-        (:func:`~omni_mj.experiment.engine_loop.plant_period`); a battery schedule or a wrench
-        is applied by :class:`~omni_mj.sim.plant_step.PlantStep`, as the engine does."""
+        (:func:`~omni_mj.experiment.engine_loop.plant_period`; else
+        :class:`~omni_mj.sim.plant_step.PlantStep` steps it, with the same numbers)."""
+        self._disturbed = bool(self.plant.forces or self.plant.supply_changes)
+        """A battery schedule or a wrench: :class:`~omni_mj.sim.plant_step.PlantStep` gives
+        each period's battery and writes the wrench."""
         own, d = DataStepper(self.model, self.data), dist.delay_steps
         self._plant_args = engine_loop.plant_of(self.model, self.data, self.substeps)
         self._mj = engine_loop.row_data(own, (self._wheel_at, self._contact_at, self._force_at))
@@ -231,13 +237,15 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         cmd, d = self._command, len(self._command) - 1
         cmd[d, 0] = checks.voltages("action", action, (4,), bound=self.plant.nominal_supply)
         if self._compiled:
+            if self._disturbed:
+                self._supply[0] = self.plant.period_inputs()
             why = engine_loop.plant_period(
                 d, 0, 0, self._plant_args, self._mj, cmd, self._delay, self._supply,
                 self._steps, self._before, self._forces, self._state, self._limits,
             )  # fmt: skip
             raised = self._counts[0] > self._before[0] if why == STOP_PLANT else None
             warning = "" if raised is None else warning_message(raised)
-        else:  # delayed by whole control periods, as in the runner's loop
+        else:  # no compiled step on this platform
             self.plant(cmd[0, 0], self.substeps)
             warning, why = self.plant.new_warnings(), STOP_SCREEN
             self._record()

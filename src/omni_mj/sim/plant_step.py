@@ -177,13 +177,19 @@ class PlantStep:
 
     def apply(self, voltage: np.ndarray | Sequence[float]) -> None:
         """Write this period's inputs: ``ctrl`` = voltage clipped to ±Vs(t), and the wrench."""
-        t = self.data.time
-        lo, hi = self._bounds_at(t)
-        self.applied_supply = hi
+        hi = self.period_inputs()
         np.minimum(voltage, hi, out=self._ctrl)
-        np.maximum(self._ctrl, lo, out=self._ctrl)
+        np.maximum(self._ctrl, -hi, out=self._ctrl)
+
+    def period_inputs(self) -> np.ndarray:
+        """This period's battery Vs(t) per actuator [V] (:attr:`applied_supply`), with the
+        wrench written: :meth:`apply` but the voltages, for a caller that clips and writes
+        ``ctrl`` itself (the engine's compiled plant step)."""
+        t = self.data.time
+        self.applied_supply = hi = self._bounds_at(t)[1]
         if self.forces:
             self._apply_wrench(t)
+        return hi
 
     def _apply_wrench(self, t: float) -> None:
         wrench = np.zeros(3)
