@@ -47,16 +47,12 @@ from omni_mj.controllers.contract import Fault, LawGuard
 from omni_mj.controllers.kernels import layout as lay
 from omni_mj.experiment import engine_kernels as kern
 from omni_mj.experiment import engine_loop
-from omni_mj.experiment.engine_rows import DataStepper, Row, Stepper, open_batch
+from omni_mj.experiment.engine_rows import WARNING_COUNT, DataStepper, Row, Stepper, open_batch
 from omni_mj.experiment.runaway import limits_row, runaway
 from omni_mj.experiment.sensing import NOISE_BLOCK, MeasurementNoise
 from omni_mj.experiment.trace import BatchTrace
 from omni_mj.sim.physics import wheel_contact_sensors, wheel_ids
 from omni_mj.sim.plant_step import warning_message
-
-WARNING_COUNT = 1
-"""Where the batch keeps each warning's counter: ``warning`` is (N, mjNWARNING, (lastinfo,
-number)). MuJoCo resets a row's data on a bad qpos, qvel or qacc and counts the warning."""
 
 
 class Engine:
@@ -372,9 +368,7 @@ def _references(rows: Sequence[Row]) -> np.ndarray:
     first = rows[0].samples
     shared = all(r.samples is first or _same(r.samples, first) for r in rows)
     chosen = [first] if shared else [r.samples for r in rows]
-    return np.ascontiguousarray(
-        np.stack([np.concatenate([s.q, s.qdot, s.qddot], axis=1) for s in chosen])
-    )
+    return np.ascontiguousarray(np.stack([s.packed() for s in chosen]))
 
 
 def _same(a: object, b: object) -> bool:

@@ -33,7 +33,7 @@ from omni_mj.experiment.engine_kernels import (
     screen_row,
     settle_row,
 )
-from omni_mj.experiment.engine_rows import DataStepper, Row
+from omni_mj.experiment.engine_rows import WARNING_COUNT, DataStepper, Row
 from omni_mj.experiment.sensing import NOISE_BLOCK
 from omni_mj.experiment.trace import packed_diagnostics
 from omni_mj.sim import native
@@ -186,7 +186,7 @@ def row_data(stepper: DataStepper, ids: tuple[np.ndarray, np.ndarray, int]) -> t
     b = stepper
     return (
         b.bind("qpos"), b.bind("qvel"), b.bind("sensordata"), b.bind("ctrl"),
-        b.bind("actuator_force"), b.warning[:, :, 1], b.status, *ids,
+        b.bind("actuator_force"), b.warning[:, :, WARNING_COUNT], b.status, *ids,
     )  # fmt: skip
 
 

@@ -81,6 +81,12 @@ class _RowData:
         return float(self._time[self._i])
 
 
+WARNING_COUNT = 1
+"""Where a batch (and :class:`DataStepper`) keeps each warning's counter: ``warning`` is
+(N, mjNWARNING, (lastinfo, number)). MuJoCo resets a row's data on a bad qpos, qvel or qacc and
+counts the warning."""
+
+
 class DataStepper:
     """One MuJoCo plant's own ``mjData`` behind the part of ``mujoco.batch.Batch`` the engine
     uses (a single run, N = 1): stepped in place by

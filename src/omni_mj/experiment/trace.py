@@ -58,6 +58,10 @@ class ReferenceSamples:
     qdot: np.ndarray
     qddot: np.ndarray
 
+    def packed(self) -> np.ndarray:
+        """[q_d, q̇_d, q̈_d] per step, (N, 9): the engine's reference row of each period."""
+        return np.concatenate([self.q, self.qdot, self.qddot], axis=1)
+
 
 @dataclasses.dataclass(frozen=True)
 class PlantFacts:

@@ -38,13 +38,12 @@ def warm() -> float:
     timing = dataclasses.replace(cfg.timing, duration=2 * cfg.timing.control_period)
     kinds = (*COMPILED_LAWS, PYTHON_LAW)
     controllers = tuple(ControllerConfig(kind, kind, {}) for kind in kinds)
-    cfg = dataclasses.replace(cfg, timing=timing, controllers=controllers)
-    prepared = runner.prepare(cfg)
-    compiled = dataclasses.replace(cfg, controllers=controllers[:-1])
-    batched.run_batched([runner.prepare(compiled)] * 2)  # the compiled loop, N > 1 …
-    runner.run_controller(prepared, controllers[0])  # … and N = 1
-    python = dataclasses.replace(cfg, controllers=controllers[-1:])
-    batched.run_batched([runner.prepare(python)] * 2)  # the Python loop, N > 1 …
-    runner.run_controller(prepared, controllers[-1])  # … and N = 1
+    cfg = dataclasses.replace(cfg, timing=timing)
+    compiled = runner.prepare(dataclasses.replace(cfg, controllers=controllers[:-1]))
+    batched.run_batched([compiled] * 2)  # the compiled loop, N > 1 …
+    runner.run_controller(compiled, controllers[0])  # … and N = 1
+    python = runner.prepare(dataclasses.replace(cfg, controllers=controllers[-1:]))
+    batched.run_batched([python] * 2)  # the Python loop, N > 1 …
+    runner.run_controller(python, controllers[-1])  # … and N = 1
     _warm = True
     return time.perf_counter() - t0

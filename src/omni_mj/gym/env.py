@@ -48,7 +48,7 @@ from omni_mj.experiment import config, engine_loop
 from omni_mj.experiment import engine_kernels as kern
 from omni_mj.experiment.config import ExperimentConfig
 from omni_mj.experiment.engine_loop import STOP_PLANT, STOP_SCREEN
-from omni_mj.experiment.engine_rows import DataStepper
+from omni_mj.experiment.engine_rows import WARNING_COUNT, DataStepper
 from omni_mj.experiment.runaway import LoopLimits, limits_row, runaway
 from omni_mj.experiment.runner import Prepared, make_plant, prepare
 from omni_mj.experiment.sensing import NOISE_BLOCK, MeasurementNoise
@@ -179,8 +179,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._contact_at = np.asarray(wheel_contact_sensors(self.model), dtype=np.int64)
         self._state = np.zeros((1, 1, N_STATE))
         self._heading, self._ref, self._inp = np.zeros((1, 2)), np.zeros((1, 9)), np.zeros((1, 19))
-        samples = self.prepared.samples
-        self._refs = np.concatenate([samples.q, samples.qdot, samples.qddot], axis=1)[None]
+        self._refs = self.prepared.samples.packed()[None]
         """The references [q_d, q̇_d, q̈_d] of the episode's steps, (1, n, 9)."""
         self._compiled = native.AVAILABLE
         """Whether a step's plant side is the engine's compiled one
@@ -192,7 +191,7 @@ class TrackingEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         own, d = DataStepper(self.model, self.data), dist.delay_steps
         self._plant_args = engine_loop.plant_of(self.model, self.data, self.substeps)
         self._mj = engine_loop.row_data(own, (self._wheel_at, self._contact_at, self._force_at))
-        self._counts = own.warning[:, :, 1]
+        self._counts = own.warning[:, :, WARNING_COUNT]
         self._before = self._counts.copy()
         self._command = np.zeros((d + 1, 1, 4))
         """The delay line: ``[d, 0]`` the action of this step, ``[0, 0]`` the one that reaches
