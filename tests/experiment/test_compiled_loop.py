@@ -63,6 +63,36 @@ def test_the_bundled_laws_run_in_the_compiled_loop(monkeypatch: pytest.MonkeyPat
     assert [r.status for r in result.runs] == ["completed"] * 4
 
 
+def test_a_python_law_in_a_batch_leaves_the_compiled_laws_in_the_compiled_loop(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A batch that holds a law with no compiled loop (PID+FF) runs that law's rows from
+    Python and every other row in the compiled loop, each row as it runs alone."""
+    in_python: list[list[str]] = []
+    python_loop = engine.Engine._steps
+
+    def watched(self: engine.Engine) -> None:
+        in_python.append([r.name for r in self.rows])
+        python_loop(self)
+
+    path = resources.experiments_dir() / "paper_b_uncertain.toml"
+    doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    doc["timing"]["duration"] = 0.4
+    doc["metrics"] = {**doc.get("metrics", {}), "settle_time": 0.3}
+    doc["controllers"] = [{"type": "spac"}, {"type": "pid_ff"}, {"type": "tsmc"}]
+    doc["disturbances"] = {**doc.get("disturbances", {}), "noise": NOISE, "delay_steps": 1}
+    cfgs = [config.parse({**doc, "seed": seed}, str(path)) for seed in (3, 4)]
+    prepared = [runner.prepare(c) for c in cfgs]
+    alone = [runner.run_experiment(c, prepared=p) for c, p in zip(cfgs, prepared, strict=True)]
+    monkeypatch.setattr(engine.Engine, "_steps", watched)
+    batch = run_batched(prepared, nthread=2)
+    assert in_python == [["'pid_ff'", "'pid_ff'"]]  # the two experiments' PID+FF rows
+    for one, both in zip(alone, batch, strict=True):
+        for a, b in zip(one.runs, both.runs, strict=True):
+            assert b.status == "completed"
+            _assert_same_runs(a, b)
+
+
 @pytest.mark.slow
 def test_the_compiled_loop_is_the_python_loop_bit_for_bit(monkeypatch: pytest.MonkeyPatch) -> None:
     controllers = ["spac", "tsmc", "ctc", "rbf_smc"]

@@ -2,7 +2,9 @@
 
 :func:`run_batched` makes one row per (experiment, controller), orders the rows by controller
 type so that each type's law steps a contiguous slice of rows, and runs them in one
-:class:`~omni_mj.experiment.engine.Engine`. The experiments must share the plant's
+:class:`~omni_mj.experiment.engine.Engine`, or two where some laws run in the engine's compiled
+loop and others need Python every period (:func:`loops`: a Python law, the MPC say, would
+otherwise take every row of the batch into the Python loop). The experiments must share the plant's
 structure and timing (:func:`batch_key`); they may differ in everything else the rows carry
 (plant masses, damping and friction, nominal model, gains, noise and seed, battery,
 disturbances, delay, reference). Each run's :class:`~omni_mj.experiment.results.RunResult` is
@@ -17,8 +19,10 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from omni_mj.controllers import controller_class
+from omni_mj.controllers.batch import BatchLaw
 from omni_mj.controllers.batching import make_law
 from omni_mj.controllers.contract import controller_name
+from omni_mj.experiment import engine_loop
 from omni_mj.experiment.budget import frame_stride
 from omni_mj.experiment.config import ControllerConfig
 from omni_mj.experiment.engine import Engine
@@ -75,7 +79,8 @@ def run_batched(
     nthread: int = 1,
     on_result: Callable[[int, ExperimentResult], None] | None = None,
 ) -> list[ExperimentResult]:
-    """Run every controller of every experiment, all in one batch.
+    """Run every controller of every experiment, all in one batch (in two engines where
+    :func:`loops` cuts it).
 
     Args:
         prepareds: The experiments (equal :func:`batch_key`).
@@ -109,7 +114,14 @@ def run_batched(
         laws.append((slice(start, start + len(mine)), law))
         start += len(mine)
     n_steps, stride = len(prepareds[0].samples.time), batch_key(prepareds[0])[-1]
-    trace = BatchTrace(n_steps, len(rows), rows[0].model.nq, stride)
+    groups = loops(rows, laws)
+    traces = [BatchTrace(n_steps, len(idx), rows[0].model.nq, stride) for idx, _ in groups]
+    where = {  # a row's trace, its index there and its law's slice there, and its law
+        idx[local]: (tr, local, sl, law)
+        for tr, (idx, group) in zip(traces, groups, strict=True)
+        for sl, law in group
+        for local in range(sl.start, sl.stop)
+    }
     results: dict[int, ExperimentResult] = {}  # by index in prepareds, as each finishes
     waiting = [sum(e == f for f, _ in pairs) for e in range(len(prepareds))]
 
@@ -131,8 +143,8 @@ def run_batched(
         runs: dict[int, RunResult] = {}  # by index in the experiment's controllers
         for i in mine:
             c, r = pairs[i][1], rows[i]
-            sl, law = next((sl, law) for sl, law in laws if sl.start <= i < sl.stop)
-            tr = trace.row(i, r.steps, sl, list(law.diagnostics))
+            trace, local, sl, law = where[i]
+            tr = trace.row(local, r.steps, sl, list(law.diagnostics))
             facts = PlantFacts(r.model, r.plant.nominal_supply, r.plant.supply_changes, r.delay)
             result = tr.result(c.label, first.control_period, r.samples, facts)
             result.status, result.reason = r.status, r.reason
@@ -142,5 +154,32 @@ def run_batched(
             prepared, [runs[k] for k in range(len(prepared.config.controllers))]
         )
 
-    Engine(rows, laws, trace, first.substeps, first.control_period, nthread, finished).run()
-    return [results[e] for e in range(len(prepareds))]  # the loop stops every row
+    for trace, (idx, group) in zip(traces, groups, strict=True):
+
+        def stopped(local: list[int], idx: list[int] = idx) -> None:
+            finished([idx[j] for j in local])
+
+        own = [rows[i] for i in idx]
+        Engine(own, group, trace, first.substeps, first.control_period, nthread, stopped).run()
+    return [results[e] for e in range(len(prepareds))]  # the loops stop every row
+
+
+def loops(
+    rows: Sequence[Row], laws: Sequence[tuple[slice, BatchLaw]]
+) -> list[tuple[list[int], list[tuple[slice, BatchLaw]]]]:
+    """The batch's rows cut into those whose laws the engine's compiled loop can step and the
+    rest (:func:`~omni_mj.experiment.engine_loop.eligible`, law by law), each part an
+    engine's rows and laws: ``(the rows' indices in the batch, [(slice of those rows, law)])``
+    (one part when every law falls on one side; a row gives the same numbers in either)."""
+    fits = [engine_loop.eligible(rows[sl], [law]) for sl, law in laws]
+    parts = []
+    for side in (True, False):
+        idx: list[int] = []
+        group = []
+        for (sl, law), fit in zip(laws, fits, strict=True):
+            if fit == side:
+                group.append((slice(len(idx), len(idx) + sl.stop - sl.start), law))
+                idx.extend(range(sl.start, sl.stop))
+        if idx:
+            parts.append((idx, group))
+    return parts
