@@ -9,14 +9,17 @@
    ≥ 1.6×, ceiling ``cores``×) and against the process pool of the same cells one per task
    (target ≥ 2.5×), in simulated physics steps per wall second (sweep start to table written:
    compiling each cell's plant and the metrics are included). Every table must be identical.
+   Beside them, ``cores`` bare loops at once, one per process: the machine's own ceiling.
 
 Other load on the machine shrinks the ratios: run it on an otherwise idle machine.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from bench_step import bench_mj_step
@@ -68,6 +71,15 @@ def pool_speedup(cores: int) -> dict[str, float]:
     return {"sweep_1_worker_s": serial, "sweep_all_cores_s": parallel, "speedup": ratio}
 
 
+def parallel_bare(cores: int) -> float:
+    """Physics steps per second of ``cores`` bare ``mj_step`` loops run at once, one per
+    process: what the machine's cores give together (shared caches and memory bandwidth, or
+    SMT siblings, make it less than ``cores`` × one loop), the ceiling of any sweep."""
+    with ProcessPoolExecutor(cores, mp_context=multiprocessing.get_context("spawn")) as pool:
+        us = list(pool.map(bench_mj_step, [5000] * cores))
+    return sum(1e6 / u for u in us)
+
+
 def batched_throughput(
     cores: int, n_cells: int = 16, duration: float = DURATION
 ) -> dict[str, float]:
@@ -75,6 +87,7 @@ def batched_throughput(
     sweep = small_sweep(n_cells, duration)
     cfg = sweep.cells[0]
     bare = 1e6 / bench_mj_step()
+    together = parallel_bare(cores)
     rates, tables = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         runs = {
@@ -88,16 +101,23 @@ def batched_throughput(
     best = max((k for k in rates if k != "pool"), key=rates.__getitem__)
     print(f"{n_cells}-cell sweep ({duration:g} s each, {cfg.axes}…), physics steps per second:")
     print(f"  bare mj_step loop, 1 thread: {bare:9.0f}")
+    print(f"  {cores} bare loops at once:     {together:9.0f}  = {together / bare:4.2f}x bare "
+          "(the machine's ceiling)")  # fmt: skip
     for key, rate in rates.items():
         print(
             f"  {key:<24} {rate:9.0f}  = {rate / bare:4.2f}x bare, {rate / rates['pool']:4.2f}x pool"
         )
     print(
         f"best batched ({best}) / bare mj_step: {rates[best] / bare:.2f}  (target ≥ 1.6, "
-        f"ceiling {cores}); / process pool: {rates[best] / rates['pool']:.2f}  (target ≥ 2.5); "
+        f"ceiling {together / bare:.2f}); / process pool: {rates[best] / rates['pool']:.2f}  "
+        f"(target ≥ 2.5); / the ceiling: {rates[best] / together:.2f}; "
         f"tables identical: {len(set(tables.values())) == 1}"
     )
-    return {"bare_steps_per_s": bare, **{f"{k}_steps_per_s": v for k, v in rates.items()}}
+    return {
+        "bare_steps_per_s": bare,
+        "parallel_bare_steps_per_s": together,
+        **{f"{k}_steps_per_s": v for k, v in rates.items()},
+    }
 
 
 def main() -> dict[str, float]:
