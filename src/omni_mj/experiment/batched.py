@@ -13,6 +13,7 @@ the one :func:`~omni_mj.experiment.runner.run_controller` gives alone, bit for b
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable, Sequence
 
@@ -105,14 +106,7 @@ def run_batched(
     wall0 = time.perf_counter()
     rows = [_row(prepareds[e], c) for e, c in pairs]
     first = prepareds[0].config.timing
-    laws, start = [], 0
-    for kind in types:
-        mine = [(prepareds[e], c) for e, c in pairs if c.type == kind]
-        nominals = [p.nominal for p, _ in mine]
-        gains = [p.gains[c.label] for p, c in mine]
-        law = make_law(controller_class(kind), nominals, first.control_period, gains)
-        laws.append((slice(start, start + len(mine)), law))
-        start += len(mine)
+    laws = _laws(prepareds, pairs, types, first.control_period)
     n_steps, stride = len(prepareds[0].samples.time), batch_key(prepareds[0])[-1]
     groups = loops(rows, laws)
     traces = [BatchTrace(n_steps, len(idx), rows[0].model.nq, stride) for idx, _ in groups]
@@ -154,14 +148,33 @@ def run_batched(
             prepared, [runs[k] for k in range(len(prepared.config.controllers))]
         )
 
-    for trace, (idx, group) in zip(traces, groups, strict=True):
-
-        def stopped(local: list[int], idx: list[int] = idx) -> None:
-            finished([idx[j] for j in local])
-
-        own = [rows[i] for i in idx]
-        Engine(own, group, trace, first.substeps, first.control_period, nthread, stopped).run()
+    for trace, (idx, group) in zip(traces, groups, strict=True):  # rows stop by their index
+        Engine([rows[i] for i in idx], group, trace, first.substeps, first.control_period,
+               nthread, functools.partial(_relay, idx, finished)).run()  # fmt: skip
     return [results[e] for e in range(len(prepareds))]  # the loops stop every row
+
+
+def _relay(idx: list[int], finished: Callable[[list[int]], None], local: list[int]) -> None:
+    """Hand on the rows an engine over ``idx`` stopped, by their index in the batch."""
+    finished([idx[j] for j in local])
+
+
+def _laws(
+    prepareds: Sequence[Prepared],
+    pairs: list[tuple[int, ControllerConfig]],
+    types: list[str],
+    control_period: float,
+) -> list[tuple[slice, BatchLaw]]:
+    """One law per controller type over its contiguous rows of ``pairs``."""
+    laws, start = [], 0
+    for kind in types:
+        mine = [(prepareds[e], c) for e, c in pairs if c.type == kind]
+        nominals = [p.nominal for p, _ in mine]
+        gains = [p.gains[c.label] for p, c in mine]
+        law = make_law(controller_class(kind), nominals, control_period, gains)
+        laws.append((slice(start, start + len(mine)), law))
+        start += len(mine)
+    return laws
 
 
 def loops(
