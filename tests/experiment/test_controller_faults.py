@@ -145,5 +145,6 @@ def test_in_a_batch_a_faulty_row_ends_alone_and_the_others_keep_their_bits() -> 
         ["failed", "failed"],
         ["completed", "failed", "completed"],  # Raises with this Kp does not raise
     ]
-    # every run of cell 2 failed at t = 0.1 s: it was handed on while the others still ran
-    assert delivered[0] == 2 and sorted(delivered) == [0, 1, 2, 3]
+    # every run of cell 2 failed at t = 0.1 s, and so did cell 0's last (its compiled laws'
+    # rows ran first, in their own engine): both were handed on while the others still ran
+    assert delivered[:2] == [0, 2] and sorted(delivered) == [0, 1, 2, 3]
