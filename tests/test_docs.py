@@ -32,6 +32,7 @@ LINKED = (
     *PAGES,
     "docs/DESIGN.md",
     "docs/benchmark.md",  # its commands take minutes: tests/bench/test_benchmark_doc.py runs them
+    "docs/benchmark/LEADERBOARD.md",
     "examples/omni_mj_sta/README.md",
 )
 """The pages whose relative links must resolve."""
