@@ -243,3 +243,36 @@ def test_map_md_states_the_run_time_and_its_processes() -> None:
     run = text.split("## Run", 1)[1]
     assert f"{full['wall_time_s']:.0f} s wall in this invocation." in run
     assert "3 worker processes on a machine with 4 cores." in run
+
+
+def test_the_physics_floor_counts_each_mujoco_experiment_once() -> None:
+    """Each run's t_end over its cell's physics step: 20 s and a run stopped at 12.5 s at 1 ms
+    (32 500 steps), two 20 s runs at 0.2 ms (200 000); a cell run as another cell's experiment,
+    an ode cell and a cell without a record count nothing."""
+    from omni_mj.paper.map.cells import MapCells
+    from omni_mj.paper.map.floor import physics_steps
+    from omni_mj.sweep.spec import Cell
+
+    def cell(cid: str, h: float, **more: Any) -> Cell:
+        return Cell(cid, 0, (0,), {}, {"timing": {"duration": 20.0, "physics_step": h}, **more})
+
+    cells = (cell("a", 1e-3), cell("b", 1e-3), cell("c", 2e-4),
+             cell("d", 1e-3, plant={"backend": "ode"}), cell("e", 1e-3))  # fmt: skip
+    runs = {"spac": {"t_end": 20.0}, "tsmc": {"t_end": 12.5}}
+    records = {
+        "a": {"runs": runs},
+        "b": {"runs": runs, "same_as": "a"},
+        "c": {"runs": {"spac": {"t_end": 20.0}, "tsmc": {"t_end": 20.0}}, "same_as": "c"},
+        "d": {"runs": runs},
+    }
+    got = physics_steps(MapCells(cells, {}, {}, (), (0,), 20.0, None), records)
+    assert got == 32_500 + 200_000
+
+
+def test_the_floor_sentence_sets_the_wall_against_the_floor() -> None:
+    """2 000 000 steps × 50 µs ÷ 2 workers = 50 s; a 60 s wall is 1.20× it."""
+    from omni_mj.paper.map.floor import floor_sentence
+
+    floor, text = floor_sentence(2_000_000, 50.0, 2, 60.0)
+    assert floor == pytest.approx(50.0)
+    assert "= 50 s; the wall time is 1.20× the floor." in text

@@ -28,6 +28,7 @@ from omni_mj.paper.committed import Check, print_check, report_dir
 from omni_mj.paper.map.cells import MapCells, map_cells, with_more_seeds
 from omni_mj.paper.map.contrasts import judge_contrasts
 from omni_mj.paper.map.figures import write_figures
+from omni_mj.paper.map.floor import floor_sentence, physics_steps, replay_us
 from omni_mj.paper.map.judge import experiment_keys, judge, mechanisms
 from omni_mj.paper.map.render import render_map
 from omni_mj.paper.map.spec import MapSpec, load_map
@@ -170,10 +171,13 @@ def run_map(
         (:func:`omni_mj.paper.map.contrasts.judge_contrasts`), ``more_seeds`` (the
         "condition / scenario" pairs run on :attr:`~MapSpec.borderline_seeds`: :func:`borderline`;
         their further seeds in ``runs``'s sibling ``<name>-more``), ``cells``, ``wall_time_s``,
-        ``workers`` (processes asked for), ``cores`` (of this machine) and ``fingerprint``
+        ``workers`` (processes asked for), ``cores`` (of this machine), ``physics_floor``
+        (:mod:`omni_mj.paper.map.floor`: the distinct experiments' MuJoCo physics steps, the
+        replay's µs per step measured before the run, the floor [s]) and ``fingerprint``
         (:func:`omni_mj.fingerprint.fingerprint`: the environment the numbers were made in).
     """
     cells = map_cells(spec, fast=fast)
+    us = replay_us()  # before the workers start: on an idle machine
     swept = [run_sweep(_sweep_of(spec, cells), runs, workers=workers, progress=progress,
                        notice=notice)]  # fmt: skip
     records = {r["cell_id"]: r for r in swept[0].records}
@@ -196,6 +200,11 @@ def run_map(
         for c in cells.conditions
     ]
     extended = sorted({f"{cid} / {key}" for cid, key in more})
+    n_workers = workers or cpu_count()
+    steps = physics_steps(cells, records)
+    floor, against = floor_sentence(steps, us, n_workers, wall)
+    if skipped:  # resumed cells cost this invocation nothing: no ratio
+        against = f"Its physics floor is not set against a resumed run ({skipped} cells resumed)."
     return {
         "setup": {
             **_setup(spec, cells),
@@ -211,13 +220,14 @@ def run_map(
         "cells": len(cells.cells),
         "wall_time_s": wall,
         "cell_time_s": cell_s,
-        "workers": workers or cpu_count(),
+        "workers": n_workers,
         "cores": cpu_count(),
         "fingerprint": fingerprint(),
+        "physics_floor": {"steps": steps, "replay_us": us, "floor_s": floor},
         "timing_sentence": (
             f"{len(cells.cells)} cells ({computed} computed now, {skipped} resumed), "
             f"of which {same} the same experiment as another cell, run once; "
-            f"{cell_s:.0f} s of cell time, {wall:.0f} s wall in this invocation."
+            f"{cell_s:.0f} s of cell time, {wall:.0f} s wall in this invocation. {against}"
         ),
     }
 
