@@ -55,16 +55,19 @@ __all__ = [
 
 RUNS_DIR = Path("runs") / "map"
 """Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
-STEP_COST_S = {"physics": 59e-6, "control": 30e-6}
+STEP_COST_S = {"physics": 43e-6, "control": 3e-6}
 """Wall time per physics step and per control step of one controller's run in a batch of the
-map, on each of 2 busy cores [s] (MuJoCo 4.0.1): the full map's cells of SPAC and TSMC, 20 s
-each, took 3.54 s of a worker at a 1 ms control period and 2.59 s at 5 ms (1 ms physics step
-both), solved for the two costs; 3.14 s at 2 ms (predicted 2.95 s), 7.03 s at 0.5 ms (7.08 s),
-16.1 s at 0.2 ms (17.7 s). :func:`estimate_seconds` uses them (the full map: 1696 cells, 1312
-distinct experiments, measured 53.8 min on 2 cores)."""
-ODE_STEP_COST_S = 19e-6
+map, on each of 2 busy cores [s] (MuJoCo 4.1.0, the engine's compiled loop, an AMD EPYC): the
+full map's cells of SPAC and TSMC, 20 s each, took a median 1.75 s of a worker at a 5 ms
+control period and 1.68 s at 1 ms (predicted 1.84 s), 1.66 s at 2 ms (1.78 s), 3.44 s at
+0.5 ms (3.68 s), 9.97 s at 0.2 ms (9.2 s): the physics step costs more where SPAC chatters
+harder, within ± 9 % of these two costs. :func:`estimate_seconds` uses them (the full map:
+1696 cells, 1312 distinct experiments, measured 32 min on 2 cores, 37 min with the
+borderline cells' further seeds)."""
+ODE_STEP_COST_S = 9.5e-6
 """Wall time per RK4 step (with its control step) of one controller's run on the ``ode``
-backend, batched [s]: the map's ode cells took 3.80 s of a worker at 0.2 ms (20 s runs)."""
+backend, batched [s]: the map's ode cells took a median 1.9 s of a worker at 0.2 ms (20 s
+runs)."""
 OPERATING_POINT_TEXT = (
     "The paper's scenarios as in REPORT.md: circle R = 1 m at 0.5 rad/s from q(0) = [0.5, 0.5, "
     "0.5] (scattered per seed), 1 kHz control with a 1 ms MuJoCo step, 24 V supply, floor "
