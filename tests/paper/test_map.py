@@ -10,8 +10,8 @@ import pytest
 
 from omni_mj import cli
 from omni_mj.experiment import storage
+from omni_mj.paper.map import floor as map_floor
 from omni_mj.paper.map import rules as map_rules
-from omni_mj.paper.map import run as map_run
 from omni_mj.paper.map.cells import map_cells
 from omni_mj.paper.map.judge import measure_values
 from omni_mj.paper.map.render import cell_text, render_map
@@ -178,10 +178,12 @@ def test_estimate_counts_physics_and_control_steps():
     ode = Cell("b", 0, (0,), {}, {"timing": {**timing, "control_period": 0.001},
                                   "plant": {"backend": "ode"}})  # fmt: skip
     cells = MapCells((mj, ode), {}, {}, (), (0,), 20.0, None)
-    c = map_run.STEP_COST_S
-    expect = 2 * (20000 * c["physics"] + 4000 * c["control"]) + 2 * 20000 * map_run.ODE_STEP_COST_S
-    assert map_run.estimate_seconds(cells, 2, 1) == pytest.approx(expect)
-    assert map_run.estimate_seconds(cells, 2, 2) == pytest.approx(expect / 2)
+    c = map_floor.STEP_COST_S
+    expect = (
+        2 * (20000 * c["physics"] + 4000 * c["control"]) + 2 * 20000 * map_floor.ODE_STEP_COST_S
+    )
+    assert map_floor.estimate_seconds(cells, 2, 1) == pytest.approx(expect)
+    assert map_floor.estimate_seconds(cells, 2, 2) == pytest.approx(expect / 2)
 
 
 def test_estimate_counts_one_experiment_once() -> None:
@@ -196,8 +198,8 @@ def test_estimate_counts_one_experiment_once() -> None:
     one = MapCells(tuple(pick[:1]), {}, {}, (), cells.seeds, 20.0, None)
     same = MapCells(tuple(pick[:2]), {}, {}, (), cells.seeds, 20.0, None)
     other = MapCells((pick[0], pick[2]), {}, {}, (), cells.seeds, 20.0, None)
-    assert map_run.estimate_seconds(same, 2, 1) == map_run.estimate_seconds(one, 2, 1) > 0
-    assert map_run.estimate_seconds(other, 2, 1) == 2 * map_run.estimate_seconds(one, 2, 1)
+    assert map_floor.estimate_seconds(same, 2, 1) == map_floor.estimate_seconds(one, 2, 1) > 0
+    assert map_floor.estimate_seconds(other, 2, 1) == 2 * map_floor.estimate_seconds(one, 2, 1)
 
 
 def _listed(text: str, ids: list[str]) -> list[str]:

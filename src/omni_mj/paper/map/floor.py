@@ -1,4 +1,5 @@
-"""The claim map's physics floor: what its run would cost if nothing but MuJoCo ran.
+"""The claim map's time: its physics floor (what its run would cost if nothing but MuJoCo ran)
+and the estimate printed before it runs (:func:`estimate_seconds`).
 
 The floor is the MuJoCo physics steps the map's distinct experiments simulated (each run's
 ``t_end`` over its cell's physics step; a cell that is another cell's experiment ran once and
@@ -24,11 +25,33 @@ import numpy as np
 from omni_mj import resources
 from omni_mj.experiment import config, runner
 from omni_mj.paper.map.cells import MapCells
+from omni_mj.sweep.plan import experiment_key
 
-__all__ = ["REPLAY_SECONDS", "floor_sentence", "physics_steps", "replay_us"]
+__all__ = [
+    "ODE_STEP_COST_S",
+    "REPLAY_SECONDS",
+    "STEP_COST_S",
+    "estimate_seconds",
+    "floor_sentence",
+    "physics_steps",
+    "replay_us",
+]
 
 REPLAY_SECONDS = 5.0
 """Simulated seconds of the replay that :func:`replay_us` times (5000 physics steps)."""
+STEP_COST_S = {"physics": 43e-6, "control": 3e-6}
+"""Wall time per physics step and per control step of one controller's run in a batch of the
+map, on each of 2 busy cores [s] (MuJoCo 4.1.0, the engine's compiled loop, an AMD EPYC): the
+full map's cells of SPAC and TSMC, 20 s each, took a median 1.75 s of a worker at a 5 ms
+control period and 1.68 s at 1 ms (predicted 1.84 s), 1.66 s at 2 ms (1.78 s), 3.44 s at
+0.5 ms (3.68 s), 9.97 s at 0.2 ms (9.2 s): the physics step costs more where SPAC chatters
+harder, within ± 9 % of these two costs. :func:`estimate_seconds` uses them (the full map:
+1696 cells, 1312 distinct experiments, measured 32 min on 2 cores, 37 min with the
+borderline cells' further seeds)."""
+ODE_STEP_COST_S = 9.5e-6
+"""Wall time per RK4 step (with its control step) of one controller's run on the ``ode``
+backend, batched [s]: the map's ode cells took a median 1.9 s of a worker at 0.2 ms (20 s
+runs)."""
 
 
 def physics_steps(cells: MapCells, records: Mapping[str, Mapping[str, Any]]) -> int:
@@ -78,3 +101,25 @@ def floor_sentence(steps: int, us: float, workers: int, wall: float) -> tuple[fl
         f"{us:.1f} µs (an open-loop replay's step, measured before the run) ÷ {workers} "
         f"workers = {floor:.0f} s; the wall time is {wall / floor:.2f}× the floor."
     )
+
+
+def estimate_seconds(cells: MapCells, n_controllers: int, workers: int) -> float:
+    """Predicted wall time of running ``cells`` on ``workers`` free cores [s]
+    (:data:`STEP_COST_S`, :data:`ODE_STEP_COST_S`; cells spread evenly over the workers; cells
+    that are one experiment, :mod:`omni_mj.sweep.plan`, count once)."""
+    total, seen = 0.0, set()
+    for cell in cells.cells:
+        key = experiment_key({"cell_id": cell.cell_id, "document": cell.document, "source": ""})
+        if key in seen:
+            continue
+        seen.add(key)
+        timing = cell.document["timing"]
+        n_phys = timing["duration"] / timing["physics_step"]
+        n_ctrl = timing["duration"] / timing["control_period"]
+        if cell.document.get("plant", {}).get("backend") == "ode":
+            total += n_controllers * n_phys * ODE_STEP_COST_S
+        else:
+            total += n_controllers * (
+                n_phys * STEP_COST_S["physics"] + n_ctrl * STEP_COST_S["control"]
+            )
+    return total / workers

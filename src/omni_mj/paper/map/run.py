@@ -28,14 +28,13 @@ from omni_mj.paper.committed import Check, print_check, report_dir
 from omni_mj.paper.map.cells import MapCells, map_cells, with_more_seeds
 from omni_mj.paper.map.contrasts import judge_contrasts
 from omni_mj.paper.map.figures import write_figures
-from omni_mj.paper.map.floor import floor_sentence, physics_steps, replay_us
+from omni_mj.paper.map.floor import estimate_seconds, floor_sentence, physics_steps, replay_us
 from omni_mj.paper.map.judge import experiment_keys, judge, mechanisms
 from omni_mj.paper.map.render import render_map
 from omni_mj.paper.map.spec import MapSpec, load_map
 from omni_mj.paper.map.summary import BEGIN, END, map_summary
 from omni_mj.paper.stats.exact import FRAGILE
 from omni_mj.sweep.backends import Record, cpu_count
-from omni_mj.sweep.plan import experiment_key
 from omni_mj.sweep.run import run_sweep
 from omni_mj.sweep.spec import Axis, Sweep
 
@@ -44,7 +43,6 @@ __all__ = [
     "RUNS_DIR",
     "borderline",
     "check_map",
-    "estimate_seconds",
     "fast_floors",
     "inconsistent_intervals",
     "main_map",
@@ -55,19 +53,6 @@ __all__ = [
 
 RUNS_DIR = Path("runs") / "map"
 """Where the map's cell records go (``<name>`` and ``<name>-fast`` below it)."""
-STEP_COST_S = {"physics": 43e-6, "control": 3e-6}
-"""Wall time per physics step and per control step of one controller's run in a batch of the
-map, on each of 2 busy cores [s] (MuJoCo 4.1.0, the engine's compiled loop, an AMD EPYC): the
-full map's cells of SPAC and TSMC, 20 s each, took a median 1.75 s of a worker at a 5 ms
-control period and 1.68 s at 1 ms (predicted 1.84 s), 1.66 s at 2 ms (1.78 s), 3.44 s at
-0.5 ms (3.68 s), 9.97 s at 0.2 ms (9.2 s): the physics step costs more where SPAC chatters
-harder, within ± 9 % of these two costs. :func:`estimate_seconds` uses them (the full map:
-1696 cells, 1312 distinct experiments, measured 32 min on 2 cores, 37 min with the
-borderline cells' further seeds)."""
-ODE_STEP_COST_S = 9.5e-6
-"""Wall time per RK4 step (with its control step) of one controller's run on the ``ode``
-backend, batched [s]: the map's ode cells took a median 1.9 s of a worker at 0.2 ms (20 s
-runs)."""
 OPERATING_POINT_TEXT = (
     "The paper's scenarios as in REPORT.md: circle R = 1 m at 0.5 rad/s from q(0) = [0.5, 0.5, "
     "0.5] (scattered per seed), 1 kHz control with a 1 ms MuJoCo step, 24 V supply, floor "
@@ -97,28 +82,6 @@ def _setup(spec: MapSpec, cells: MapCells) -> dict[str, Any]:
 def _rel(source: str) -> str:
     parts = Path(source).parts
     return "/".join(parts[parts.index("experiments") :]) if "experiments" in parts else source
-
-
-def estimate_seconds(cells: MapCells, n_controllers: int, workers: int) -> float:
-    """Predicted wall time of running ``cells`` on ``workers`` free cores [s]
-    (:data:`STEP_COST_S`, :data:`ODE_STEP_COST_S`; cells spread evenly over the workers; cells
-    that are one experiment, :mod:`omni_mj.sweep.plan`, count once)."""
-    total, seen = 0.0, set()
-    for cell in cells.cells:
-        key = experiment_key({"cell_id": cell.cell_id, "document": cell.document, "source": ""})
-        if key in seen:
-            continue
-        seen.add(key)
-        timing = cell.document["timing"]
-        n_phys = timing["duration"] / timing["physics_step"]
-        n_ctrl = timing["duration"] / timing["control_period"]
-        if cell.document.get("plant", {}).get("backend") == "ode":
-            total += n_controllers * n_phys * ODE_STEP_COST_S
-        else:
-            total += n_controllers * (
-                n_phys * STEP_COST_S["physics"] + n_ctrl * STEP_COST_S["control"]
-            )
-    return total / workers
 
 
 def _sweep_of(spec: MapSpec, cells: MapCells, seeds: tuple[int, ...] | None = None) -> Sweep:
@@ -395,7 +358,7 @@ def main_map(check: bool, fast: bool, out: Path | None = None, workers: int | No
         full = run_map(spec, RUNS_DIR / spec.name, workers=workers, progress=_progress,
                        notice=_notice)  # fmt: skip
     fast_result["estimate"] = (
-        f"{estimate} ({len(cells.cells)} cells; omni_mj.paper.map.run.estimate_seconds)"
+        f"{estimate} ({len(cells.cells)} cells; omni_mj.paper.map.floor.estimate_seconds)"
     )
     written = write_map(out, full, fast_result)
     print(f"map: {written} ({time.perf_counter() - t0:.0f} s)")
