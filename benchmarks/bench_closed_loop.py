@@ -30,7 +30,6 @@ import time
 from pathlib import Path
 
 import mujoco
-import mujoco.rollout
 import numpy as np
 from bench_step import bench_mj_step
 
@@ -38,7 +37,8 @@ from omni_mj import cli
 from omni_mj.controllers import BatchLaw
 from omni_mj.experiment import config, pipeline
 from omni_mj.experiment.results import SAMPLED_FIELDS
-from omni_mj.experiment.runner import make_plant, prepare, run_controller, run_experiment
+from omni_mj.experiment.runner import make_plant, run_controller, run_experiment
+from omni_mj.paper.map.floor import replay_step_us, spac_prepared
 from omni_mj.viz import live, recording  # imports rerun: before anything is timed
 from omni_mj.viz.artifacts import write_recording
 
@@ -61,13 +61,6 @@ def closed_loop_us(duration: float = 5.0, record: bool = False) -> float:
         t0 = time.perf_counter()
         pipeline.run_and_save(cfg, Path(tmp), artifacts=[write_recording] if record else [])
         return (time.perf_counter() - t0) / n * 1e6
-
-
-def _spac_prepared(duration: float):
-    cfg = config.load(cli.EXPERIMENTS_DIR / "paper_a_exact.toml")
-    cfg = dataclasses.replace(cfg, timing=dataclasses.replace(cfg.timing, duration=duration))
-    spac = tuple(c for c in cfg.controllers if c.type == "spac")
-    return prepare(dataclasses.replace(cfg, controllers=spac)), spac[0]
 
 
 def _time_closed_loop(prepared, ctrl) -> tuple[float, np.ndarray, float]:
@@ -107,17 +100,6 @@ def _time_runner_alone(prepared, ctrl, voltages: np.ndarray) -> float:
     return (time.perf_counter() - t0) / run.n_steps * 1e6
 
 
-def _time_replay(prepared, voltages: np.ndarray, out: np.ndarray) -> float:
-    """µs per physics step of ``mujoco.rollout`` replaying ``voltages`` from the run's start."""
-    model, data, _ = make_plant(prepared)
-    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
-    mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-    control = np.repeat(voltages, prepared.config.timing.substeps, axis=0)[None]
-    t0 = time.perf_counter()
-    mujoco.rollout.rollout(model, data, state, control, state=out)
-    return (time.perf_counter() - t0) / control.shape[1] * 1e6
-
-
 def _time_constant_drive(prepared, n_steps: int) -> float:
     """µs per bare ``mj_step`` driving at constant voltages (bench_step's drive)."""
     model, data, _ = make_plant(prepared)
@@ -130,7 +112,7 @@ def _time_constant_drive(prepared, n_steps: int) -> float:
 
 def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
     """Closed loop / replay and / constant drive, best of ``rounds`` interleaved rounds."""
-    prepared, ctrl = _spac_prepared(duration)
+    prepared, ctrl = spac_prepared(duration)
     best = {"loop": np.inf, "runner": np.inf, "replay": np.inf, "drive": np.inf, "law": np.inf}
     out = None
     for _ in range(rounds):
@@ -140,7 +122,7 @@ def engine_ratios(duration: float = 5.0, rounds: int = 3) -> dict[str, float]:
             n_state = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
             out = np.empty((1, len(voltages) * prepared.config.timing.substeps, n_state))
         runner = _time_runner_alone(prepared, ctrl, voltages)
-        replay = _time_replay(prepared, voltages, out)
+        replay = replay_step_us(prepared, voltages, out)
         drive = _time_constant_drive(prepared, out.shape[1])
         for key, value in (
             ("loop", loop),
@@ -216,7 +198,7 @@ def _recording_round(prepared, ctrl, url: str, rrd: Path, out) -> dict[str, floa
     mark()
     stream.close()
     mark()
-    _time_replay(prepared, voltages, out)
+    replay_step_us(prepared, voltages, out)
     mark()
     run = run_controller(prepared, ctrl)
     recording.write_recording(rrd, prepared.model, [run])
@@ -233,7 +215,7 @@ def recording_ratios(duration: float = 20.0, rounds: int = 3) -> dict[str, float
     """Loop + .rrd / replay and live-streamed loop / loop over interleaved rounds: the best
     and the median of the rounds' ratios (each from measurements side by side), in wall
     time and in CPU time."""
-    prepared, ctrl = _spac_prepared(duration)
+    prepared, ctrl = spac_prepared(duration)
     n = len(prepared.samples.time) * prepared.config.timing.substeps
     n_state = mujoco.mj_stateSize(prepared.model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
     out = np.empty((1, n, n_state))

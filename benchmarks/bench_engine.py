@@ -26,10 +26,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from bench_closed_loop import _spac_prepared, _time_closed_loop, _time_constant_drive, _time_replay
+from bench_closed_loop import _time_closed_loop, _time_constant_drive
 
 from omni_mj import cli
 from omni_mj.experiment import config, pipeline
+from omni_mj.paper.map.floor import replay_step_us, spac_prepared
 
 ROUNDS = 3
 
@@ -77,7 +78,7 @@ def _inherited() -> dict[str, str]:
 
 
 def ratios(duration: float = 5.0, rounds: int = ROUNDS) -> dict[str, float]:
-    prepared, ctrl = _spac_prepared(duration)
+    prepared, ctrl = spac_prepared(duration)
     best = dict.fromkeys(("loop", "run", "gym", "replay", "drive"), np.inf)
     out = None
     for _ in range(rounds):
@@ -91,7 +92,7 @@ def ratios(duration: float = 5.0, rounds: int = ROUNDS) -> dict[str, float]:
             "loop": loop,
             "run": _run_us(duration),
             "gym": _gym_us(voltages),
-            "replay": _time_replay(prepared, voltages, out),
+            "replay": replay_step_us(prepared, voltages, out),
             "drive": _time_constant_drive(prepared, out.shape[1]),
         }
         for key, value in measured.items():

@@ -29,7 +29,7 @@ from pathlib import Path
 
 from bench_step import bench_mj_step
 
-from omni_mj.paper.map.floor import replay_us
+from omni_mj.paper.map.floor import physics_steps, replay_us
 from omni_mj.sweep.backends import cpu_count
 from omni_mj.sweep.run import parse_sweep, run_sweep
 
@@ -55,13 +55,8 @@ def small_sweep(n_cells: int, duration: float = DURATION):
 def _timed(sweep, out: Path, **options) -> tuple[float, str, int]:
     t0 = time.perf_counter()
     result = run_sweep(sweep, out, **options)
-    return time.perf_counter() - t0, (out / "table.csv").read_text(), _steps(result.records)
-
-
-def _steps(records) -> int:
-    """Physics steps the runs simulated (1 kHz, one physics step per control period)."""
-    ends = [m.get("t_end") for r in records for m in r["runs"].values()]
-    return sum(round(t / 1e-3) for t in ends if isinstance(t, (int, float)))
+    steps = physics_steps(sweep.cells, {r["cell_id"]: r for r in result.records})
+    return time.perf_counter() - t0, (out / "table.csv").read_text(), steps
 
 
 def pool_speedup(cores: int) -> dict[str, float]:
@@ -106,7 +101,7 @@ def batched_throughput(
         for r in range(rounds):
             rates["bare"] = max(rates["bare"], 1e6 / bench_mj_step())
             rates["together"] = max(rates["together"], parallel_bare(cores))
-            rates["floor"] = max(rates["floor"], cores * 1e6 / replay_us())
+            rates["floor"] = max(rates["floor"], cores * 1e6 / replay_us(rounds=1))
             for key, options in runs.items():
                 wall, tables[f"{key}-{r}"], steps = _timed(sweep, Path(tmp) / f"{key}-{r}",
                                                            **options)  # fmt: skip

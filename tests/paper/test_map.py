@@ -251,7 +251,6 @@ def test_the_physics_floor_counts_each_mujoco_experiment_once() -> None:
     """Each run's t_end over its cell's physics step: 20 s and a run stopped at 12.5 s at 1 ms
     (32 500 steps), two 20 s runs at 0.2 ms (200 000); a cell run as another cell's experiment,
     an ode cell and a cell without a record count nothing."""
-    from omni_mj.paper.map.cells import MapCells
     from omni_mj.paper.map.floor import physics_steps
     from omni_mj.sweep.spec import Cell
 
@@ -267,7 +266,7 @@ def test_the_physics_floor_counts_each_mujoco_experiment_once() -> None:
         "c": {"runs": {"spac": {"t_end": 20.0}, "tsmc": {"t_end": 20.0}}, "same_as": "c"},
         "d": {"runs": runs},
     }
-    got = physics_steps(MapCells(cells, {}, {}, (), (0,), 20.0, None), records)
+    got = physics_steps(cells, records)
     assert got == 32_500 + 200_000
 
 
@@ -278,3 +277,5 @@ def test_the_floor_sentence_sets_the_wall_against_the_floor() -> None:
     floor, text = floor_sentence(2_000_000, 50.0, 2, 60.0)
     assert floor == pytest.approx(50.0)
     assert "= 50 s; the wall time is 1.20× the floor." in text
+    assert floor_sentence(0, 50.0, 2, 60.0) == (0.0, "It simulated no MuJoCo physics steps: "
+                                                 "it has no physics floor.")  # fmt: skip

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import mujoco
@@ -24,8 +24,10 @@ import numpy as np
 
 from omni_mj import resources
 from omni_mj.experiment import config, runner
+from omni_mj.experiment.config import ControllerConfig
 from omni_mj.paper.map.cells import MapCells
 from omni_mj.sweep.plan import experiment_key
+from omni_mj.sweep.spec import Cell
 
 __all__ = [
     "ODE_STEP_COST_S",
@@ -34,7 +36,9 @@ __all__ = [
     "estimate_seconds",
     "floor_sentence",
     "physics_steps",
+    "replay_step_us",
     "replay_us",
+    "spac_prepared",
 ]
 
 REPLAY_SECONDS = 5.0
@@ -54,11 +58,11 @@ backend, batched [s]: the map's ode cells took a median 1.9 s of a worker at 0.2
 runs)."""
 
 
-def physics_steps(cells: MapCells, records: Mapping[str, Mapping[str, Any]]) -> int:
+def physics_steps(cells: Iterable[Cell], records: Mapping[str, Mapping[str, Any]]) -> int:
     """MuJoCo physics steps the distinct experiments among ``cells`` simulated, from their
     ``records`` (by cell id: each run's ``t_end`` [s] over the cell's physics step)."""
     total = 0
-    for cell in cells.cells:
+    for cell in cells:
         record = records.get(cell.cell_id)
         if record is None or record.get("same_as", cell.cell_id) != cell.cell_id:
             continue  # not run, or run once as another cell
@@ -70,32 +74,43 @@ def physics_steps(cells: MapCells, records: Mapping[str, Mapping[str, Any]]) -> 
     return total
 
 
-def replay_us(seconds: float = REPLAY_SECONDS, rounds: int = 3) -> float:
-    """µs per physics step of an open-loop replay of SPAC's voltages (``paper_a_exact``,
-    ``seconds`` long), the best of ``rounds``."""
+def spac_prepared(seconds: float) -> tuple[runner.Prepared, ControllerConfig]:
+    """``paper_a_exact`` with SPAC alone, ``seconds`` long, prepared; and SPAC's config."""
     cfg = config.load(resources.experiments_dir() / "paper_a_exact.toml")
     spac = tuple(c for c in cfg.controllers if c.type == "spac")
     timing = dataclasses.replace(cfg.timing, duration=seconds)
-    prepared = runner.prepare(dataclasses.replace(cfg, controllers=spac, timing=timing))
-    run = runner.run_controller(prepared, spac[0])
+    return runner.prepare(dataclasses.replace(cfg, controllers=spac, timing=timing)), spac[0]
+
+
+def replay_step_us(prepared: runner.Prepared, voltages: np.ndarray, out: np.ndarray) -> float:
+    """µs per physics step of one ``mujoco.rollout`` replaying ``voltages`` (n, 4) from the
+    run's start into ``out`` (1, n · substeps, full physics state)."""
     model, data, _ = runner.make_plant(prepared)
     kind = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(model, kind))
     mujoco.mj_getState(model, data, state, kind)
-    control = np.repeat(run.voltage, cfg.timing.substeps, axis=0)[None]
-    out = np.empty((1, control.shape[1], state.size))
-    best = np.inf
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        mujoco.rollout.rollout(model, data, state, control, state=out)
-        best = min(best, (time.perf_counter() - t0) / control.shape[1] * 1e6)
-    return float(best)
+    control = np.repeat(voltages, prepared.config.timing.substeps, axis=0)[None]
+    t0 = time.perf_counter()
+    mujoco.rollout.rollout(model, data, state, control, state=out)
+    return (time.perf_counter() - t0) / control.shape[1] * 1e6
+
+
+def replay_us(seconds: float = REPLAY_SECONDS, rounds: int = 3) -> float:
+    """µs per physics step of an open-loop replay of SPAC's voltages (``paper_a_exact``,
+    ``seconds`` long), the best of ``rounds``."""
+    prepared, spac = spac_prepared(seconds)
+    voltages = runner.run_controller(prepared, spac).voltage
+    n_state = mujoco.mj_stateSize(prepared.model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    out = np.empty((1, len(voltages) * prepared.config.timing.substeps, n_state))
+    return min(replay_step_us(prepared, voltages, out) for _ in range(rounds))
 
 
 def floor_sentence(steps: int, us: float, workers: int, wall: float) -> tuple[float, str]:
     """The floor [s] of ``steps`` physics steps at ``us`` each on ``workers`` processes, and
-    the sentence that sets the map's ``wall`` time [s] against it."""
+    the sentence that sets the map's ``wall`` time [s] against it (none without steps)."""
     floor = steps * us * 1e-6 / workers
+    if not floor:
+        return floor, "It simulated no MuJoCo physics steps: it has no physics floor."
     return floor, (
         f"Its physics floor: {steps:,} MuJoCo physics steps of its distinct experiments × "
         f"{us:.1f} µs (an open-loop replay's step, measured before the run) ÷ {workers} "

@@ -167,7 +167,7 @@ def run_map(
     ]
     extended = sorted({f"{cid} / {key}" for cid, key in more})
     n_workers = workers or cpu_count()
-    steps = physics_steps(cells, records)
+    steps = physics_steps(cells.cells, records)
     floor, against = floor_sentence(steps, us, n_workers, wall)
     if skipped:  # resumed cells cost this invocation nothing: no ratio
         against = f"Its physics floor is not set against a resumed run ({skipped} cells resumed)."
